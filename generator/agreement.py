@@ -1,0 +1,82 @@
+"""Agreement of the symbolic per-arm model with Pinocchio at random and named states.
+
+Used by ``multiarm demo`` and the tests: both report the same maximum relative errors.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .arm import ArmDescription
+from .reference import ArmReference
+from .symbolic_arm import ArmModelOptions, SymbolicArm
+
+QUANTITIES = ("T", "J", "Jdqd", "D", "E")
+
+
+def relative_error(value, reference) -> float:
+    """max |value − reference| / max(1, max |reference|): relative to the quantity's magnitude,
+    absolute for quantities smaller than one."""
+    value, reference = np.asarray(value, dtype=float), np.asarray(reference, dtype=float)
+    return float(np.abs(value - reference).max() / max(1.0, float(np.abs(reference).max())))
+
+
+def random_states(arm: ArmDescription, count: int, rng: np.random.Generator,
+                  speed: float = 2.0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Joint positions uniform within the limits (±π where unlimited), velocities uniform in
+    ±speed; velocities are never exactly zero, where Coulomb friction is discontinuous."""
+    lo = np.where(np.isfinite(arm.lower), arm.lower, -np.pi)
+    hi = np.where(np.isfinite(arm.upper), arm.upper, np.pi)
+    states = []
+    for _ in range(count):
+        q = rng.uniform(lo, hi)
+        qd = rng.uniform(-speed, speed, arm.n)
+        qd[qd == 0.0] = 1e-3
+        states.append((q, qd))
+    return states
+
+
+def named_states(arm: ArmDescription, rng: np.random.Generator, speed: float = 2.0):
+    """The arm's named configurations, each with a random non-zero velocity."""
+    return [(name, q, rng.uniform(0.1, speed, arm.n) * rng.choice([-1, 1], arm.n))
+            for name, q in arm.configurations.items()]
+
+
+def evaluate(model: SymbolicArm, ref: ArmReference, q, qd) -> dict[str, float]:
+    """Relative error of every quantity at one state."""
+    friction = model.options.friction
+    width = model.options.smooth_width
+    ours = [np.array(x) for x in model.bundle(q, qd)]
+    theirs = [ref.fk(q), ref.jacobian(q), ref.jdot_qdot(q, qd), ref.mass_matrix(q),
+              ref.bias(q, qd, friction, width)]
+    return {k: relative_error(a.reshape(b.shape), b) for k, a, b in zip(QUANTITIES, ours, theirs)}
+
+
+@dataclass
+class Agreement:
+    label: str
+    states: int
+    max_error: dict
+
+    def row(self) -> str:
+        return f"{self.label:<34} {self.states:>6} " + " ".join(
+            f"{self.max_error[k]:>9.1e}" for k in QUANTITIES)
+
+
+def agreement(arm: ArmDescription, options: ArmModelOptions, samples: int, seed: int,
+              label: str) -> Agreement:
+    """Maximum relative error of each quantity over random and named states."""
+    model = SymbolicArm(arm, options)
+    ref = ArmReference(arm, options.gravity, options.rotors)
+    rng = np.random.default_rng(seed)
+    states = random_states(arm, samples, rng) + [(q, qd) for _, q, qd in named_states(arm, rng)]
+    worst = dict.fromkeys(QUANTITIES, 0.0)
+    for q, qd in states:
+        for k, e in evaluate(model, ref, q, qd).items():
+            worst[k] = max(worst[k], e)
+    return Agreement(label, len(states), worst)
+
+
+def header() -> str:
+    return f"{'arm / options':<34} {'states':>6} " + " ".join(f"{k:>9}" for k in QUANTITIES)

@@ -1,0 +1,82 @@
+"""The ``multiarm`` command."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from . import __version__
+from .fields import DescriptionError
+
+
+def _cmd_arms(args) -> int:
+    from .arm import load_arm, preset_names
+    for name in preset_names():
+        arm = load_arm(name)
+        print(f"{name:<12} {arm.n} joints  {arm.source}")
+    return 0
+
+
+def _arm_report(name: str, samples: int, seed: int) -> tuple[list[str], float]:
+    from .agreement import agreement, header
+    from .arm import load_arm
+    from .symbolic_arm import ArmModelOptions, SymbolicArm, operation_count
+
+    arm = load_arm(name)
+    lines = []
+    t0 = time.perf_counter()
+    plain = SymbolicArm(arm, ArmModelOptions(friction="none"))
+    build = time.perf_counter() - t0
+    lines.append(f"{arm.name}: {arm.n} joints; symbolic build {build * 1e3:.0f} ms; D+E "
+                 f"{operation_count(plain.dynamics)} arithmetic operations "
+                 f"({plain.dynamics.n_instructions()} CasADi instructions), D "
+                 f"{operation_count(plain.mass_matrix)}, E {operation_count(plain.bias)}, "
+                 f"full bundle {operation_count(plain.bundle)}")
+    lines.append(header())
+    worst = 0.0
+    variants = [("rotors, exact friction", ArmModelOptions(friction="exact")),
+                ("rotors, smooth friction", ArmModelOptions(friction="smooth")),
+                ("no rotors, no friction", ArmModelOptions(rotors=False))]
+    for label, opts in variants:
+        a = agreement(arm, opts, samples, seed, f"{arm.name} {label}")
+        lines.append(a.row())
+        worst = max(worst, *a.max_error.values())
+    return lines, worst
+
+
+def _cmd_demo(args) -> int:
+    print("multiarm demo: per-arm symbolic model (CasADi) against Pinocchio, maximum relative "
+          f"error over {args.samples} random states plus the named configurations")
+    worst = 0.0
+    for name in ("puma560", "panda"):
+        lines, w = _arm_report(name, args.samples, args.seed)
+        print("\n".join(lines) + "\n")
+        worst = max(worst, w)
+    ok = worst <= 1e-10
+    print(f"worst relative error {worst:.1e}: {'agrees' if ok else 'DISAGREES'} (tolerance 1e-10)")
+    return 0 if ok else 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="multiarm",
+        description="Symbolic models and embeddable C code for several arms holding one object.")
+    parser.add_argument("--version", action="version", version=f"multiarm {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("arms", help="list the arm presets")
+    p.set_defaults(func=_cmd_arms)
+    p = sub.add_parser("demo", help="the main job: derive the models and show their agreement "
+                                    "with Pinocchio")
+    p.add_argument("--samples", type=int, default=200, help="random states per arm (default 200)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.set_defaults(func=_cmd_demo)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except DescriptionError as exc:
+        print(f"multiarm: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
