@@ -1,0 +1,204 @@
+"""System description: r arms on fixed bases rigidly grasping one object (paper §2).
+
+A system file names the arms (preset, arm file or URDF arm file), where each base stands in the
+world frame Σ0, how each hand holds the object (the object frame Σa expressed in the hand frame,
+which fixes the virtual stick l_hi), a home configuration at which every grasp closes, the
+object's inertia, an optional environment contact and the selection matrices of the hybrid law.
+Angles are in degrees, like arm files.
+"""
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .arm import ArmDescription, load_arm, preset_names as arm_presets
+from .fields import DescriptionError, Reader
+
+DEFAULT_S_E = (1, 1, 0, 1, 1, 1)
+"""The paper's experiments: force control along z of the contact frame, position elsewhere."""
+CLOSURE_TOLERANCE = 1e-6
+"""Largest position (m) or rotation (rad) mismatch between the object poses the arms imply at
+their home configurations; published dimensions have 4-5 digits, so 1e-6 catches a wrong grasp
+without rejecting rounding of a written-out pose."""
+
+
+@dataclass(frozen=True)
+class ArmMount:
+    """One arm of the system."""
+
+    arm: ArmDescription
+    """The arm's description."""
+    base: np.ndarray
+    """(4, 4) pose of the arm's base frame in the world frame Σ0."""
+    grasp: np.ndarray
+    """(4, 4) pose of the object frame Σa in the hand frame; its translation is l_hi in hand
+    coordinates (from the hand origin O_hi to the object's centre of mass O_a)."""
+    home: np.ndarray
+    """Joint configuration (rad) at which this grasp closes with all others."""
+
+
+@dataclass(frozen=True)
+class ObjectDescription:
+    """The grasped rigid object."""
+
+    mass: float
+    """Mass, kg, > 0."""
+    inertia: np.ndarray
+    """(3, 3) inertia about the centre of mass, axes of Σa, positive definite."""
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Where the object touches the environment."""
+
+    point: np.ndarray
+    """O_e in Σa (m)."""
+    rotation: np.ndarray
+    """(3, 3) orientation of the contact frame Σe in Σa."""
+
+
+@dataclass(frozen=True)
+class SystemDescription:
+    """A validated multi-arm system."""
+
+    name: str
+    """System name, the default prefix of its generated C."""
+    gravity: np.ndarray
+    """Gravity vector in Σ0, m/s^2."""
+    arms: tuple[ArmMount, ...]
+    """The r arms, in the order of the paper's index i."""
+    object: ObjectDescription
+    """The held object."""
+    contact: Contact
+    """The environment contact (at O_a, aligned with Σa, when the file gives none)."""
+    s_e: np.ndarray
+    """Selection S_e (6 flags; 1 = position controlled) for the contact wrench/object motion."""
+    s_i: np.ndarray
+    """Selection S_i (6(r−1) flags) for the internal wrench/motion."""
+    path: str = "<memory>"
+    """The file it was read from."""
+
+    @property
+    def r(self) -> int:
+        return len(self.arms)
+
+    @property
+    def n(self) -> int:
+        return sum(m.arm.n for m in self.arms)
+
+    @property
+    def joint_counts(self) -> tuple[int, ...]:
+        return tuple(m.arm.n for m in self.arms)
+
+    def base_gravity(self, i: int) -> np.ndarray:
+        """Gravity in the base frame of arm i (what its per-arm model is built with)."""
+        return self.arms[i].base[:3, :3].T @ self.gravity
+
+    @property
+    def home(self) -> np.ndarray:
+        return np.concatenate([m.home for m in self.arms])
+
+
+# --------------------------------------------------------------------------------------------
+
+def system_presets() -> list[str]:
+    return sorted(p.name[:-5] for p in resources.files("generator.presets.systems").iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def load_system(name_or_path: str | Path) -> SystemDescription:
+    """Load a system from a preset name (see ``system_presets()``) or a TOML file path."""
+    name = str(name_or_path)
+    if name in system_presets():
+        text = (resources.files("generator.presets.systems") / f"{name}.toml").read_text()
+        path, base_dir = f"<preset {name}>", None
+    else:
+        p = Path(name)
+        if not p.is_file():
+            raise DescriptionError(name, "<file>", "no such file and no system preset of that "
+                                                   f"name; presets are {system_presets()}")
+        text, path, base_dir = p.read_text(), str(p), p.parent
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise DescriptionError(path, "<toml>", str(exc)) from None
+    return parse_system(data, Reader(path), base_dir)
+
+
+def parse_system(data: dict, r: Reader, base_dir: Path | None = None) -> SystemDescription:
+    from .arm import _read_pose
+
+    r.table(data, "", required=("name", "arms", "object"),
+            optional=("gravity", "contact", "selection", "description"))
+    name = r.string(data["name"], "name")
+    if not name.isidentifier():
+        raise r.fail("name", f"{name!r} must be a C identifier (letters, digits, underscore)")
+    if "description" in data:
+        r.string(data["description"], "description")
+    gravity = r.vector(data.get("gravity", [0.0, 0.0, -9.81]), "gravity", 3)
+    rows = data["arms"]
+    if not isinstance(rows, list) or not rows:
+        raise r.fail("arms", "expected a non-empty array of tables [[arms]] (r >= 1)")
+    mounts = []
+    for k, row in enumerate(rows):
+        f = f"arms[{k}]"
+        r.table(row, f, required=("arm", "base", "grasp", "home"))
+        arm = _load_member_arm(r, r.string(row["arm"], f"{f}.arm"), f"{f}.arm", base_dir)
+        base = _read_pose(r, row["base"], f"{f}.base")
+        grasp = _read_pose(r, row["grasp"], f"{f}.grasp")
+        home_deg = r.vector(row["home"], f"{f}.home", arm.n)
+        home = np.array([np.radians(v) if j.kind == "revolute" else v
+                         for v, j in zip(home_deg, arm.joints)])
+        for j, (v, joint) in enumerate(zip(home, arm.joints)):
+            if not joint.lower <= v <= joint.upper:
+                raise r.fail(f"{f}.home[{j}]", f"outside the joint limits of {joint.name!r}")
+        mounts.append(ArmMount(arm=arm, base=base, grasp=grasp, home=home))
+    obj = r.table(data["object"], "object", required=("mass", "inertia"))
+    mass = r.number(obj["mass"], "object.mass", positive=True)
+    inertia = r.inertia(obj["inertia"], "object.inertia", definite=True)
+    contact = Contact(point=np.zeros(3), rotation=np.eye(3))
+    if "contact" in data:
+        c = r.table(data["contact"], "contact", required=("point",), optional=("rpy",))
+        pose = _read_pose(r, {"xyz": c["point"], "rpy": c.get("rpy", [0, 0, 0])}, "contact")
+        contact = Contact(point=pose[:3, 3], rotation=pose[:3, :3])
+    nr = len(mounts)
+    sel = r.table(data.get("selection", {}), "selection", optional=("S_e", "S_i"))
+    s_e = r.flags(sel.get("S_e", list(DEFAULT_S_E)), "selection.S_e", 6)
+    s_i = r.flags(sel.get("S_i", [0] * 6 * (nr - 1)), "selection.S_i", 6 * (nr - 1))
+    system = SystemDescription(name=name, gravity=gravity, arms=tuple(mounts),
+                               object=ObjectDescription(mass=mass, inertia=inertia),
+                               contact=contact, s_e=s_e, s_i=s_i, path=r.file)
+    _check_closure(r, system)
+    return system
+
+
+def _load_member_arm(r: Reader, spec: str, field: str, base_dir: Path | None) -> ArmDescription:
+    if spec in arm_presets():
+        return load_arm(spec)
+    path = Path(spec) if base_dir is None or Path(spec).is_absolute() else base_dir / spec
+    if not path.is_file():
+        raise r.fail(field, f"{spec!r} is neither an arm preset {arm_presets()} nor an arm file")
+    return load_arm(path)
+
+
+def object_pose_through(mount: ArmMount, q: np.ndarray) -> np.ndarray:
+    """The object pose in Σ0 that arm ``mount`` implies at joint configuration q."""
+    from .reference import ArmReference
+    hand = ArmReference(mount.arm).fk(q)
+    return mount.base @ hand @ mount.grasp
+
+
+def _check_closure(r: Reader, system: SystemDescription) -> None:
+    poses = [object_pose_through(m, m.home) for m in system.arms]
+    for k, pose in enumerate(poses[1:], start=1):
+        dp = float(np.linalg.norm(pose[:3, 3] - poses[0][:3, 3]))
+        rel = poses[0][:3, :3].T @ pose[:3, :3]
+        angle = float(np.arccos(np.clip((np.trace(rel) - 1) / 2, -1, 1)))
+        if dp > CLOSURE_TOLERANCE or angle > CLOSURE_TOLERANCE:
+            raise r.fail(f"arms[{k}].grasp", f"the grasps do not close at the home "
+                         f"configurations: arm {k} puts the object {dp:.3g} m and "
+                         f"{np.degrees(angle):.3g} deg away from where arm 0 puts it")
