@@ -1,0 +1,330 @@
+"""The object-oriented model of r cooperating arms (paper §2–3; MODEL.md), in CasADi.
+
+Structure, so that cost grows linearly with r:
+
+* per arm **type** (one arm description with one base-frame gravity) two SX Functions are built
+  once and called by every arm of that type with its own base pose and grasp as inputs:
+  ``terms`` (hand and stick-tip kinematics in Σ0, D_i, E_i) and ``inverse`` (P_i = J_i⁺ D_biᵀ and
+  the null-space projector I − J_i⁺ J_i);
+* the system Functions are MX graphs that call those per-arm Functions and couple the arms only
+  through U, applied block by block: s_a is the mean of the tip twists, s_r their differences from
+  it, f_a the sum of the tip wrenches, f_r their differences from the last one.
+
+The block forms used (derived from the definitions in MODEL.md; P_i = J_i⁺ D_biᵀ, J_bi = D_bi⁻ᵀ J_i):
+  J       row a: J_bi / r;           row r_j: J_bi (δ_ij − 1/r)
+  J⁺      row i: [P_i, P_i (δ_ij − δ_ir)]                      (J⁺ = J_h⁺ D_hᵀ U⁻ᵀ)
+  H       row i: [D_i P_i + J_biᵀ M_a / r, D_i P_i (δ_ij − δ_ir)]
+  L       row i: E_i − D_i P_i b_i + D_i (I − J_i⁺ J_i) σ_i + J_biᵀ N_a / r
+with b_i the tip acceleration bias, since J⁺ J̇θ̇ = J_h⁺ D_hᵀ b and J⁺ J = blockdiag(J_i⁺ J_i).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .rotation import exp_so3, log_so3, skew
+from .symbolic_arm import ArmModelOptions, SymbolicArm
+from .system import SystemDescription
+
+GEOMETRY_SIZE = 24
+"""Per-arm geometry input: vec(R_base) (9, column-major), p_base (3), l_hand (3), vec(R_grasp) (9)."""
+
+
+@dataclass(frozen=True)
+class SystemModelOptions:
+    """What the multi-arm model includes (applied to every arm)."""
+
+    rotors: bool = True
+    """Rotor inertia on the diagonal of each D_i."""
+    friction: str = "none"
+    """Joint friction in each E_i: "none", "exact" or "smooth" (see ArmModelOptions)."""
+    smooth_width: float = 0.01
+    """Width of the smooth Coulomb model, rad/s."""
+
+    def arm_options(self, gravity) -> ArmModelOptions:
+        return ArmModelOptions(gravity=tuple(float(g) for g in gravity), rotors=self.rotors,
+                               friction=self.friction, smooth_width=self.smooth_width)
+
+
+def geometry_vector(base: np.ndarray, grasp: np.ndarray) -> np.ndarray:
+    """The per-arm geometry input of ``ArmType.terms`` (see GEOMETRY_SIZE)."""
+    return np.concatenate([base[:3, :3].flatten(order="F"), base[:3, 3], grasp[:3, 3],
+                           grasp[:3, :3].flatten(order="F")])
+
+
+def _stick_matrix(l):
+    """D(l) = [[I3, 0], [−[l]×, I3]] (MODEL.md: f_bi = D_bi f_hi)."""
+    z = ca.DM.zeros(3, 3)
+    return ca.vertcat(ca.horzcat(ca.DM.eye(3), z), ca.horzcat(-skew(l), ca.DM.eye(3)))
+
+
+class ArmType:
+    """The per-arm Functions shared by every arm of one type (description + base gravity)."""
+
+    def __init__(self, arm_model: SymbolicArm, name: str):
+        self.model, self.name = arm_model, name
+        n = arm_model.arm.n
+        self.n = n
+        q, qd = arm_model.q, arm_model.qd
+        ex = arm_model.expressions
+        geom = ca.SX.sym("geometry", GEOMETRY_SIZE)
+        rb = ca.reshape(geom[0:9], 3, 3)
+        pb = geom[9:12]
+        l_hand = geom[12:15]
+        rg = ca.reshape(geom[15:24], 3, 3)
+        t = ex["T"]
+        r_h = ca.mtimes(rb, t[:3, :3])
+        p_h = ca.mtimes(rb, t[:3, 3]) + pb
+        jv, jw = ca.mtimes(rb, ex["J"][:3, :]), ca.mtimes(rb, ex["J"][3:, :])
+        jdv, jdw = ca.mtimes(rb, ex["Jdqd"][:3]), ca.mtimes(rb, ex["Jdqd"][3:])
+        l = ca.mtimes(r_h, l_hand)                 # virtual stick O_hi -> O_a, world axes
+        p_b = p_h + l
+        r_b = ca.mtimes(r_h, rg)                   # object orientation seen through this arm
+        j_b = ca.vertcat(jv - ca.mtimes(skew(l), jw), jw)     # D_bi^-T J_i
+        w = ca.mtimes(jw, qd)
+        # Tip bias: the stick rotates with the hand (MODEL.md, J̇ includes d/dt D_h^-T).
+        b = ca.vertcat(jdv + ca.cross(jdw, l) + ca.cross(w, ca.cross(w, l)), jdw)
+        j_h = ca.vertcat(jv, jw)
+        opts = {"cse": True}
+        self.terms = ca.Function(
+            f"{name}_terms", [q, qd, geom],
+            [p_h, r_h, p_b, r_b, l, j_h, ca.vertcat(jdv, jdw), j_b, b, ex["D"], ex["E"]],
+            ["q", "qd", "geometry"],
+            ["p_h", "R_h", "p_b", "R_b", "l", "J_h", "Jdqd_h", "J_b", "b", "D", "E"], opts)
+        # Position-level subset, for Functions of θ alone (an MX call depends on all its inputs).
+        self.kinematics = ca.Function(
+            f"{name}_kinematics", [q, geom], [p_h, r_h, p_b, r_b, l, j_h, j_b, ex["D"]],
+            ["q", "geometry"], ["p_h", "R_h", "p_b", "R_b", "l", "J_h", "J_b", "D"], opts)
+        jh, ls, lam = ca.SX.sym("J_h", 6, n), ca.SX.sym("l", 3), ca.SX.sym("damping")
+        dbt = _stick_matrix(ls).T
+        if n < 6:
+            raise ValueError(f"arm type {name!r} has {n} joints; a rigid grasp needs >= 6")
+        if n == 6:
+            p_exact = ca.solve(jh, dbt)
+            null_exact = ca.SX.zeros(n, n)
+        else:
+            jjt = ca.mtimes(jh, jh.T)
+            p_exact = ca.mtimes(jh.T, ca.solve(jjt, dbt))
+            null_exact = ca.DM.eye(n) - ca.mtimes(jh.T, ca.solve(jjt, jh))
+        self.inverse = ca.Function(f"{name}_inverse", [jh, ls], [p_exact, null_exact],
+                                   ["J_h", "l"], ["P", "N"], opts)
+        jjt_d = ca.mtimes(jh, jh.T) + lam ** 2 * ca.DM.eye(6)
+        p_dls = ca.mtimes(jh.T, ca.solve(jjt_d, dbt))
+        null_dls = ca.DM.eye(n) - ca.mtimes(jh.T, ca.solve(jjt_d, jh))
+        self.inverse_dls = ca.Function(f"{name}_inverse_dls", [jh, ls, lam], [p_dls, null_dls],
+                                       ["J_h", "l", "damping"], ["P", "N"], opts)
+
+
+def _type_key(mount, gravity, options) -> tuple:
+    arm = mount.arm
+    return (arm.path, arm.name, tuple(np.round(gravity, 12)), options)
+
+
+class SymbolicSystem:
+    """CasADi Functions of the whole system, named as in the paper (see ``FUNCTIONS``)."""
+
+    FUNCTIONS = ("z", "u", "J", "Jdot_qdot", "Jpinv", "Jpinv_dls", "D_h", "D_e", "J_e", "M_a",
+                 "N_a", "H", "L", "L_dls", "sensor", "Psi", "arm_terms")
+
+    def __init__(self, system: SystemDescription, options: SystemModelOptions = SystemModelOptions()):
+        self.system, self.options = system, options
+        r, n = system.r, system.n
+        self.r, self.n = r, n
+        # ---- per-arm types, built once each
+        self.types: dict[tuple, ArmType] = {}
+        self.arm_type: list[ArmType] = []
+        for i, mount in enumerate(system.arms):
+            g = system.base_gravity(i)
+            key = _type_key(mount, g, options)
+            if key not in self.types:
+                name = mount.arm.name if len(self.types) == 0 or all(
+                    t.model.arm.name != mount.arm.name for t in self.types.values()) \
+                    else f"{mount.arm.name}_{len(self.types)}"
+                self.types[key] = ArmType(SymbolicArm(mount.arm, options.arm_options(g)), name)
+            self.arm_type.append(self.types[key])
+        self.geometry = [ca.DM(geometry_vector(m.base, m.grasp)) for m in system.arms]
+        offsets = np.cumsum([0] + [m.arm.n for m in system.arms])
+        self.slices = [slice(int(offsets[i]), int(offsets[i + 1])) for i in range(r)]
+        # ---- symbols
+        th, dth, sig = ca.MX.sym("theta", n), ca.MX.sym("dtheta", n), ca.MX.sym("sigma", n)
+        self.theta, self.dtheta, self.sigma = th, dth, sig
+        names = ("p_h", "R_h", "p_b", "R_b", "l", "J_h", "Jdqd_h", "J_b", "b", "D", "E")
+        arms = [dict(zip(names, self.arm_type[i].terms(th[s], dth[s], self.geometry[i])))
+                for i, s in enumerate(self.slices)]
+        kin_names = ("p_h", "R_h", "p_b", "R_b", "l", "J_h", "J_b", "D")
+        kin = [dict(zip(kin_names, self.arm_type[i].kinematics(th[s], self.geometry[i])))
+               for i, s in enumerate(self.slices)]
+        # Expressions of θ alone are built from `kin`, those of θ and θ̇ from `arms`.
+        pose = self._pose(kin)
+        r_a = self._pose(arms)[1]
+        # ---- motion u = J θ̇ = Uᵀ D_h^-T J_h θ̇ and J̇θ̇ = Uᵀ b
+        s_b = [ca.mtimes(a["J_b"], dth[s]) for a, s in zip(arms, self.slices)]
+        u = self._apply_Ut(s_b)
+        jdqd = self._apply_Ut([a["b"] for a in arms])
+        jac = self._jacobian(kin)
+        # ---- object
+        obj = system.object
+        w_a = u[3:6]
+        m_a_pos = self._object_inertia(pose[1])
+        m_a = self._object_inertia(r_a)
+        n_a = ca.vertcat(-obj.mass * ca.DM(system.gravity),
+                         ca.cross(w_a, ca.mtimes(m_a[3:, 3:], w_a)))
+        m_a_prime = ca.diagcat(m_a_pos, ca.MX(6 * (r - 1), 6 * (r - 1)))
+        n_a_prime = ca.vertcat(n_a, ca.MX(6 * (r - 1), 1))
+        point = ca.DM(system.contact.point)
+        l_e_pos = -ca.mtimes(pose[1], point)                     # from O_e to O_a
+        l_e = -ca.mtimes(r_a, point)
+        d_e = _stick_matrix(l_e_pos)
+        j_e = ca.diagcat(d_e, ca.MX.eye(6 * (r - 1))) if r > 1 else d_e
+        d_h = ca.diagcat(*[_stick_matrix(a["l"]) for a in kin])
+        # ---- inverses per arm, H and L
+        inv_pos = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(kin)]
+        inv = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(arms)]
+        lam = ca.MX.sym("damping")
+        inv_dls_pos = [self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam)
+                       for i, a in enumerate(kin)]
+        inv_dls = [self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(arms)]
+        jpinv = self._jpinv([p for p, _ in inv_pos])
+        jpinv_dls = self._jpinv([p for p, _ in inv_dls_pos])
+        h_mat = self._h_matrix(kin, [p for p, _ in inv_pos], m_a_pos)
+        l_vec = self._l_vector(arms, inv, n_a)
+        l_vec_dls = self._l_vector(arms, inv_dls, n_a)
+        # ---- sensor map: wrist wrenches (hand frames) -> h = [f_e; f_r]
+        f_h = ca.MX.sym("f_h", 6 * r)
+        acc_a = ca.MX.sym("sdot_a", 6)
+        q_b = []
+        for i, a in enumerate(arms):
+            f_loc = f_h[6 * i:6 * i + 6]
+            f_w = ca.vertcat(ca.mtimes(a["R_h"], f_loc[:3]), ca.mtimes(a["R_h"], f_loc[3:]))
+            q_b.append(ca.mtimes(_stick_matrix(a["l"]), f_w))
+        f_a = sum(q_b)
+        f_r = [qb - q_b[-1] for qb in q_b[:-1]]
+        f_e = ca.mtimes(_stick_matrix(-l_e), f_a - ca.mtimes(m_a, acc_a) - n_a)
+        h_vec = ca.vertcat(f_e, *f_r)
+        # ---- selection matrices in Σ0, from the contact frame R_e and the object frame R_a
+        r_e, r_a_in = ca.MX.sym("R_e", 3, 3), ca.MX.sym("R_a", 3, 3)
+        # ---- Functions
+        f = ca.Function
+        self.z = f("z", [th], list(pose), ["theta"], ["z", "R_a", "p_a"])
+        self.u = f("u", [th, dth], [u], ["theta", "dtheta"], ["u"])
+        self.J = f("J", [th], [jac], ["theta"], ["J"])
+        self.Jdot_qdot = f("Jdot_qdot", [th, dth], [jdqd], ["theta", "dtheta"], ["Jdot_qdot"])
+        self.Jpinv = f("Jpinv", [th], [jpinv], ["theta"], ["Jpinv"])
+        self.Jpinv_dls = f("Jpinv_dls", [th, lam], [jpinv_dls], ["theta", "damping"], ["Jpinv"])
+        self.D_h = f("D_h", [th], [d_h], ["theta"], ["D_h"])
+        self.D_e = f("D_e", [th], [d_e], ["theta"], ["D_e"])
+        self.J_e = f("J_e", [th], [j_e], ["theta"], ["J_e"])
+        self.M_a = f("M_a", [th], [m_a_prime], ["theta"], ["M_a"])
+        self.N_a = f("N_a", [th, dth], [n_a_prime], ["theta", "dtheta"], ["N_a"])
+        self.H = f("H", [th], [h_mat], ["theta"], ["H"])
+        self.L = f("L", [th, dth, sig], [l_vec], ["theta", "dtheta", "sigma"], ["L"])
+        self.L_dls = f("L_dls", [th, dth, sig, lam], [l_vec_dls],
+                       ["theta", "dtheta", "sigma", "damping"], ["L"])
+        self.sensor = f("sensor", [th, dth, f_h, acc_a], [h_vec, f_a],
+                        ["theta", "dtheta", "f_h", "sdot_a"], ["h", "f_a"])
+        self.Psi = f("Psi", [r_e, r_a_in], list(self._psi(r_e, r_a_in)), ["R_e", "R_a"],
+                     ["Psi", "Psi_bar"])
+        self.arm_terms = f("arm_terms", [th, dth],
+                           [ca.vertcat(*[a["p_h"] for a in arms]),
+                            ca.diagcat(*[a["J_h"] for a in arms]),
+                            ca.vertcat(*[a["Jdqd_h"] for a in arms]),
+                            ca.diagcat(*[a["D"] for a in arms]),
+                            ca.vertcat(*[a["E"] for a in arms])],
+                           ["theta", "dtheta"], ["p_h", "J_h", "Jdqd_h", "D", "E"])
+
+    def _object_inertia(self, r_a):
+        """M_a = diag(m I3, R_a I_body R_aᵀ)."""
+        obj = self.system.object
+        return ca.diagcat(obj.mass * ca.DM.eye(3),
+                          ca.mtimes(ca.mtimes(r_a, ca.DM(obj.inertia)), r_a.T))
+
+    def _pose(self, arms):
+        """z = [p_a; φ_a; p_r], R_a, p_a: positions averaged, orientations by one Karcher step
+        (see rotation.py), differences as p_bi − p_a and log(R_bi R_aᵀ)."""
+        r_b1 = arms[0]["R_b"]
+        mean_log = sum(log_so3(ca.mtimes(a["R_b"], r_b1.T)) for a in arms) / self.r
+        r_a = ca.mtimes(exp_so3(mean_log), r_b1)
+        p_a = sum(a["p_b"] for a in arms) / self.r
+        z = [p_a, log_so3(r_a)]
+        for a in arms[:-1]:
+            z += [a["p_b"] - p_a, log_so3(ca.mtimes(a["R_b"], r_a.T))]
+        return ca.vertcat(*z), r_a, p_a
+
+    # -- block algebra through U ------------------------------------------------------------
+    def _apply_Ut(self, tips: list):
+        """[s_a; s_r] = Uᵀ w: the mean of the tip vectors, then each but the last minus it."""
+        mean = sum(tips) / self.r
+        return ca.vertcat(mean, *[t - mean for t in tips[:-1]])
+
+    def _jacobian(self, arms):
+        r = self.r
+        rows = [ca.horzcat(*[a["J_b"] / r for a in arms])]
+        for j in range(r - 1):
+            rows.append(ca.horzcat(*[a["J_b"] * ((1.0 if i == j else 0.0) - 1.0 / r)
+                                     for i, a in enumerate(arms)]))
+        return ca.vertcat(*rows)
+
+    def _jpinv(self, ps: list):
+        r = self.r
+        rows = []
+        for i, p in enumerate(ps):
+            blocks = [p] + [p * ((1.0 if i == j else 0.0) - (1.0 if i == r - 1 else 0.0))
+                            for j in range(r - 1)]
+            rows.append(ca.horzcat(*blocks))
+        return ca.vertcat(*rows)
+
+    def _h_matrix(self, arms, ps, m_a):
+        r = self.r
+        rows = []
+        for i, (a, p) in enumerate(zip(arms, ps)):
+            dp = ca.mtimes(a["D"], p)
+            blocks = [dp + ca.mtimes(a["J_b"].T, m_a) / r]
+            blocks += [dp * ((1.0 if i == j else 0.0) - (1.0 if i == r - 1 else 0.0))
+                       for j in range(r - 1)]
+            rows.append(ca.horzcat(*blocks))
+        return ca.vertcat(*rows)
+
+    def _l_vector(self, arms, inverses, n_a):
+        out = []
+        for i, (a, (p, null), s) in enumerate(zip(arms, inverses, self.slices)):
+            term = a["E"] - ca.mtimes(a["D"], ca.mtimes(p, a["b"])) \
+                + ca.mtimes(a["J_b"].T, n_a) / self.r
+            if self.arm_type[i].n > 6:   # square arms have no null space
+                term = term + ca.mtimes(a["D"], ca.mtimes(null, self.sigma[s]))
+            out.append(term)
+        return ca.vertcat(*out)
+
+    def _psi(self, r_e, r_a):
+        """Ψ = diag(A_e S_e A_eᵀ, A_a S_i A_aᵀ) and Ψ̄ = I − Ψ (MODEL.md, hybrid control)."""
+        sys_ = self.system
+        blocks = []
+        for k in range(2):
+            blocks.append(ca.mtimes(ca.mtimes(r_e, ca.diag(ca.DM(sys_.s_e[3 * k:3 * k + 3]))),
+                                    r_e.T))
+        for k in range(2 * (self.r - 1)):
+            blocks.append(ca.mtimes(ca.mtimes(r_a, ca.diag(ca.DM(sys_.s_i[3 * k:3 * k + 3]))),
+                                    r_a.T))
+        psi = ca.diagcat(*blocks)
+        return psi, ca.MX.eye(6 * self.r) - psi
+
+    # -- numeric conveniences ---------------------------------------------------------------
+    def closed_chain_dynamics(self, theta, dtheta, tau, f_e=np.zeros(6), sigma=None):
+        """Solve equation (6) with s_r ≡ 0 for [ṡ_a; f_r] (least squares, exact when
+        consistent): H_a ṡ_a + Jᵀ_r f_r = τ − L − Jᵀ_a D_e f_e."""
+        sigma = np.zeros(self.n) if sigma is None else sigma
+        h = np.array(self.H(theta))
+        lv = np.array(self.L(theta, dtheta, sigma)).ravel()
+        jt = np.array(self.J(theta)).T
+        d_e = np.array(self.D_e(theta))
+        rhs = np.asarray(tau) - lv - jt[:, :6] @ d_e @ np.asarray(f_e)
+        a = np.hstack([h[:, :6], jt[:, 6:]])
+        x = np.linalg.lstsq(a, rhs, rcond=None)[0]
+        return x[:6], x[6:]
+
+
+def symbolic_system(system: SystemDescription,
+                    options: SystemModelOptions = SystemModelOptions()) -> SymbolicSystem:
+    """The CasADi model of a multi-arm system (see ``SymbolicSystem``)."""
+    return SymbolicSystem(system, options)

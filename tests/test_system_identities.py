@@ -1,0 +1,146 @@
+"""Identities of the grasp matrices, kinematics by finite differences, statics (5) against
+Pinocchio's frame Jacobians, and the r = 1 reduction to a single arm carrying a payload.
+
+Tolerances: identities of exact rationals are checked exactly in SymPy; float results at 1e-10
+relative (double rounding of a few thousand operations, far below any wrong term); finite
+differences at 1e-6 (central differences with step 1e-6 have truncation error ~1e-12 times the
+third derivative and rounding ~1e-10 / 1e-6, so 1e-6 bounds both).
+"""
+import dataclasses
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import sympy as sp
+
+from generator import grasp_matrices as gm
+from generator.reference import ArmReference, add_arm
+from generator.system import load_system
+from generator.symbolic_system import SymbolicSystem
+
+TOL = 1e-10
+
+
+@pytest.mark.parametrize("r", [1, 2, 3, 4, 8])
+def test_grasp_matrix_identities_exact(r):
+    u, u_inv, w, v = gm.U(r), gm.U_inv(r), gm.W(r), gm.V(r)
+    assert u_inv * u == sp.eye(6 * r)
+    assert u * u_inv == sp.eye(6 * r)
+    if r > 1:
+        assert w * v == sp.zeros(6, 6 * (r - 1))
+    assert w * gm.W_pinv(r) == sp.eye(6)
+
+
+@pytest.mark.parametrize("r", [2, 3, 4])
+def test_power_duality(r):
+    """q_bᵀ w_b = f_aᵀ s_a + f_rᵀ s_r with q_b = U [f_a; f_r], [s_a; s_r] = Uᵀ w_b."""
+    rng = np.random.default_rng(r)
+    u = gm.numeric(gm.U(r))
+    f = rng.normal(size=6 * r)
+    w_b = rng.normal(size=6 * r)
+    q_b = u @ f
+    s = u.T @ w_b
+    assert abs(q_b @ w_b - f @ s) <= TOL * np.abs(q_b).max() * np.abs(w_b).max() * 6 * r
+
+
+@pytest.fixture(scope="module")
+def dual():
+    system = load_system("dual_puma560_rod")
+    return system, SymbolicSystem(system)
+
+
+def _perturbed(system, rng, scale=0.2):
+    return system.home + rng.uniform(-scale, scale, system.n)
+
+
+def test_u_is_J_theta_dot_and_J_matches_finite_differences_of_z(dual):
+    system, model = dual
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        th = _perturbed(system, rng)
+        dth = rng.normal(size=system.n)
+        jac = np.array(model.J(th))
+        np.testing.assert_allclose(np.array(model.u(th, dth)).ravel(), jac @ dth, atol=TOL)
+        eps = 1e-6
+        zp = [np.array(x) for x in model.z(th + eps * dth)]
+        zm = [np.array(x) for x in model.z(th - eps * dth)]
+        z0 = [np.array(x) for x in model.z(th)]
+        u = jac @ dth
+        # position of the object and internal position differences: plain derivatives
+        np.testing.assert_allclose((zp[2] - zm[2]).ravel() / (2 * eps), u[:3], atol=1e-6)
+        for j in range(system.r - 1):
+            dz = (zp[0] - zm[0]).ravel()[6 + 6 * j:9 + 6 * j] / (2 * eps)
+            np.testing.assert_allclose(dz, u[6 + 6 * j:9 + 6 * j], atol=1e-6)
+        # object angular velocity: Ṙ_a R_aᵀ = [ω_a]×
+        wdot = (zp[1] - zm[1]) / (2 * eps) @ z0[1].T
+        np.testing.assert_allclose([wdot[2, 1], wdot[0, 2], wdot[1, 0]], u[3:6], atol=1e-6)
+
+
+def test_statics_against_pinocchio_frame_jacobians(dual):
+    """(5): Jᵀ [f_a; f_r] = Σ J_iᵀ f_hi, f_hi = D_bi⁻¹ f_bi, q_b = U [f_a; f_r]."""
+    system, model = dual
+    rng = np.random.default_rng(5)
+    u = gm.numeric(gm.U(system.r))
+    for _ in range(20):
+        th = _perturbed(system, rng)
+        f = rng.normal(size=6 * system.r)
+        q_b = u @ f
+        tau = []
+        k = 0
+        for i, mount in enumerate(system.arms):
+            ref = ArmReference(mount.arm, system.base_gravity(i))
+            q = th[k:k + mount.arm.n]
+            k += mount.arm.n
+            rb = mount.base[:3, :3]
+            hand = ref.fk(q)
+            l = rb @ hand[:3, :3] @ mount.grasp[:3, 3]
+            j = ref.jacobian(q)
+            j_world = np.vstack([rb @ j[:3], rb @ j[3:]])
+            f_b = q_b[6 * i:6 * i + 6]
+            f_h = np.concatenate([f_b[:3], f_b[3:] + np.cross(l, f_b[:3])])   # D_bi⁻¹ f_bi
+            tau.append(j_world.T @ f_h)
+        ours = np.array(model.J(th)).T @ f
+        np.testing.assert_allclose(ours, np.concatenate(tau), rtol=0,
+                                   atol=TOL * max(1, np.abs(ours).max()))
+
+
+def test_jpinv_is_inverse_and_dls_tends_to_it(dual):
+    system, model = dual
+    th = system.home + 0.1
+    jac, jp = np.array(model.J(th)), np.array(model.Jpinv(th))
+    np.testing.assert_allclose(jp @ jac, np.eye(system.n), atol=1e-9)
+    np.testing.assert_allclose(np.array(model.Jpinv_dls(th, 0.0)), jp, atol=1e-9)
+    damped = np.array(model.Jpinv_dls(th, 0.1))
+    assert np.abs(damped - jp).max() > 1e-3       # damping changes it ...
+    assert np.isfinite(damped).all()
+
+
+def test_r1_reduces_to_the_single_arm_carrying_the_object():
+    """With r = 1, (6) is the arm's operational-space equation with the object as payload:
+    H ṡ_a + L = τ − J_bᵀ D_e f_e. Pinocchio: the object's inertia appended to the last link at
+    the grasp, ABA for θ̈, the object's classical acceleration at the grasp frame."""
+    dual_sys = load_system("dual_puma560_rod")
+    system = dataclasses.replace(dual_sys, arms=dual_sys.arms[:1], s_i=np.zeros(0, dtype=int))
+    model = SymbolicSystem(system)
+    mount = system.arms[0]
+    pm = pin.Model()
+    last, hand = add_arm(pm, mount.arm, mount.base)
+    pm.gravity.linear = system.gravity
+    grasp_in_joint = pin.SE3(mount.arm.tool) * pin.SE3(mount.grasp)
+    obj = system.object
+    pm.appendBodyToJoint(last, pin.Inertia(obj.mass, np.zeros(3), obj.inertia), grasp_in_joint)
+    frame = pm.addFrame(pin.Frame("object", last, grasp_in_joint, pin.FrameType.OP_FRAME))
+    data = pm.createData()
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        q = _perturbed(system, rng)
+        qd = rng.normal(size=6)
+        tau = rng.normal(scale=20, size=6)
+        qdd = pin.aba(pm, data, q, qd, tau)
+        pin.forwardKinematics(pm, data, q, qd, qdd)
+        pin.updateFramePlacements(pm, data)
+        acc = pin.getFrameClassicalAcceleration(pm, data, frame, pin.LOCAL_WORLD_ALIGNED).vector
+        h = np.array(model.H(q))
+        lv = np.array(model.L(q, qd, np.zeros(6))).ravel()
+        lhs = h @ acc + lv
+        np.testing.assert_allclose(lhs, tau, rtol=0, atol=1e-8 * max(1, np.abs(tau).max()))
