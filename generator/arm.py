@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import spatial
-from .fields import DescriptionError, Reader
+from .fields import DescriptionError, Reader, check_inertia
 
 ANGLE_UNIT = "deg"
 JOINT_KINDS = ("revolute", "prismatic")
@@ -139,12 +139,16 @@ def _read_source(name_or_path: str | Path) -> tuple[str, str]:
     name = str(name_or_path)
     if name in preset_names():
         res = resources.files("generator.presets.arms") / f"{name}.toml"
-        return res.read_text(), f"<preset {name}>"
+        return res.read_text(encoding="utf-8"), f"<preset {name}>"
     p = Path(name)
     if not p.is_file():
         raise DescriptionError(name, "<file>", f"no such file and no preset of that name; "
                                               f"presets are {preset_names()}")
-    return p.read_text(), str(p)
+    # TOML is UTF-8 by definition; the locale's encoding must not decide how a file reads.
+    try:
+        return p.read_text(encoding="utf-8"), str(p)
+    except UnicodeDecodeError as exc:
+        raise DescriptionError(str(p), "<toml>", f"not valid UTF-8: {exc}") from None
 
 
 _TOP_KEYS = ("name", "convention", "source", "urdf", "base_link", "tip_link", "tool", "joints",
@@ -156,7 +160,7 @@ def parse_arm(data: dict, reader: Reader, base_dir: Path = Path(".")) -> ArmDesc
     r = reader
     r.table(data, "", required=("name", "convention"), optional=_TOP_KEYS)
     name = r.string(data["name"], "name")
-    if not name.isidentifier():
+    if not (name.isascii() and name.isidentifier()):
         raise r.fail("name", f"{name!r} must be a C identifier (letters, digits, underscore)")
     convention = r.string(data["convention"], "convention", CONVENTIONS)
     source = r.string(data.get("source", ""), "source")
@@ -304,7 +308,7 @@ def _read_coulomb(r: Reader, value, f: str) -> tuple[float, float]:
 # URDF, through Pinocchio's parser: it resolves fixed joints, inertia placement and limits as the
 # URDF specification says; a hand-written reader would have to re-implement all of that.
 
-_URDF_JOINT_KEYS = ("name", "limits") + _DRIVE_KEYS
+_URDF_JOINT_KEYS = ("name", "limits", "non_physical_inertia") + _DRIVE_KEYS
 
 
 def _resolve_urdf(r: Reader, spec: str, base_dir: Path) -> Path:
@@ -336,21 +340,30 @@ def _urdf_joints(r: Reader, data: dict, base_dir: Path, tool: np.ndarray):
             raise r.fail(key, "missing required key (convention = \"urdf\")")
     path = _resolve_urdf(r, r.string(data["urdf"], "urdf"), base_dir)
     tip = r.string(data["tip_link"], "tip_link")
-    full = pin.buildModelFromUrdf(str(path))
-    if not full.existFrame(tip):
+    try:
+        full = pin.buildModelFromUrdf(str(path))
+    except ValueError as exc:
+        raise r.fail("urdf", f"cannot read {path.name}: {exc}") from None
+    # Links only: a URDF may name a joint like a link, and a joint frame is not the link's frame.
+    if not full.existFrame(tip, pin.FrameType.BODY):
         raise r.fail("tip_link", f"no link {tip!r} in {path.name}")
-    tip_frame = full.frames[full.getFrameId(tip)]
+    tip_frame = full.frames[full.getFrameId(tip, pin.FrameType.BODY)]
     chain = []
     jid = tip_frame.parentJoint
     while jid != 0:
         chain.append(jid)
         jid = full.parents[jid]
     chain.reverse()
+    if not chain:
+        raise r.fail("tip_link", f"{tip!r} is fixed to the URDF root: no joint moves it")
     base = data.get("base_link")
+    root_base = np.eye(4)     # the arm base (base_link) in the URDF root frame
     if base is not None:
         r.string(base, "base_link")
-        if not full.existFrame(base) or full.frames[full.getFrameId(base)].parentJoint != 0:
+        if (not full.existFrame(base, pin.FrameType.BODY)
+                or full.frames[full.getFrameId(base, pin.FrameType.BODY)].parentJoint != 0):
             raise r.fail("base_link", f"{base!r} is not a link fixed to the URDF root")
+        root_base = full.frames[full.getFrameId(base, pin.FrameType.BODY)].placement.homogeneous
     # Lock every joint off the base-to-tip chain at zero; Pinocchio merges their inertias.
     locked = [j for j in range(1, full.njoints) if j not in chain]
     model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
@@ -364,15 +377,26 @@ def _urdf_joints(r: Reader, data: dict, base_dir: Path, tool: np.ndarray):
         kind, axis = _urdf_axis(r, jm, name)
         inertia = model.inertias[j]
         ov = overrides.pop(name, {})
+        _check_urdf_inertia(r, inertia, f"the link moved by joint {name!r} in {path.name}",
+                            triangle=not ov.get("non_physical_inertia", False))
+        placement = model.jointPlacements[j].homogeneous
+        if j == 1:
+            # Joint placements are in the URDF root frame; the arm's base is base_link.
+            placement = spatial.inverse_transform(root_base) @ placement
         lo = float(model.lowerPositionLimit[jm.idx_q])
         hi = float(model.upperPositionLimit[jm.idx_q])
         if "limits" in ov:
             lo, hi = ov["limits"]
             if kind == "revolute":
                 lo, hi = math.radians(lo), math.radians(hi)
+        elif not lo < hi:
+            # URDF defaults a missing lower/upper to 0: a joint that could not move.
+            raise r.fail("urdf", f"joint {name!r} in {path.name} has limits [{lo}, {hi}] "
+                                 "(lower must be below upper); give limits in its [[joints]] "
+                                 "entry")
         drive = ov.get("drive", dict(armature=float(model.armature[jm.idx_v])))
         joints.append(Joint(name=name, kind=kind,
-                            placement=spatial._snap(model.jointPlacements[j].homogeneous),
+                            placement=spatial._snap(placement),
                             axis=axis,
                             link=Inertial(mass=float(inertia.mass),
                                           com=np.array(inertia.lever),
@@ -380,7 +404,7 @@ def _urdf_joints(r: Reader, data: dict, base_dir: Path, tool: np.ndarray):
                             lower=lo, upper=hi, **drive))
     if overrides:
         raise r.fail("joints", f"no joint named {sorted(overrides)} on the chain to {tip!r}")
-    tip_in_model = model.frames[model.getFrameId(tip)]
+    tip_in_model = model.frames[model.getFrameId(tip, pin.FrameType.BODY)]
     hand = spatial._snap(tip_in_model.placement.homogeneous) @ tool
     return joints, hand
 
@@ -392,14 +416,29 @@ def _urdf_overrides(r: Reader, rows) -> dict:
     for k, row in enumerate(rows):
         f = f"joints[{k}]"
         r.table(row, f, required=("name",), optional=_URDF_JOINT_KEYS)
-        entry = {"drive": _read_drive(r, row, f)}
+        name = r.string(row["name"], f"{f}.name")
+        if name in out:
+            raise r.fail(f"{f}.name", f"duplicate joint name {name!r}")
+        entry = {"drive": _read_drive(r, row, f),
+                 "non_physical_inertia": r.boolean(row.get("non_physical_inertia", False),
+                                                   f"{f}.non_physical_inertia")}
         if "limits" in row:
             lo, hi = r.vector(row["limits"], f"{f}.limits", 2)
             if lo >= hi:
                 raise r.fail(f"{f}.limits", f"lower limit {lo} must be below upper limit {hi}")
             entry["limits"] = (lo, hi)
-        out[r.string(row["name"], f"{f}.name")] = entry
+        out[name] = entry
     return out
+
+
+def _check_urdf_inertia(r: Reader, inertia, what: str, triangle: bool) -> None:
+    """The checks a DH row's inertial gets, for a (merged) URDF link; Pinocchio's parser makes
+    none, so a negative mass or a non-physical tensor would otherwise pass silently."""
+    mass = float(inertia.mass)
+    if not mass >= 0:
+        raise r.fail("urdf", f"{what}: mass must be >= 0, got {mass}")
+    check_inertia(np.array(inertia.inertia), lambda problem: r.fail("urdf", f"{what}: {problem}"),
+                  triangle=triangle)
 
 
 def _urdf_axis(r: Reader, jm, name: str) -> tuple[str, np.ndarray]:
