@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 
@@ -54,6 +55,28 @@ def _cmd_demo(args) -> int:
         worst = max(worst, w)
     ok = worst <= 1e-10
     print(f"worst relative error {worst:.1e}: {'agrees' if ok else 'DISAGREES'} (tolerance 1e-10)")
+    print("\nmultiarm check dual_puma560_rod: the multi-arm model (paper §2-3) against "
+          "Pinocchio's closed chain")
+    text, _, sys_ok = _check("dual_puma560_rod", args.samples // 4, args.seed)
+    print(text)
+    return 0 if ok and sys_ok else 1
+
+
+def _check(system_name: str, samples: int, seed: int) -> tuple[str, dict, bool]:
+    from .check import check_system, passed, table
+    from .system import load_system
+    system = load_system(system_name)
+    errors = check_system(system, samples=samples, seed=seed)
+    return table(system, errors, samples), errors, passed(errors)
+
+
+def _cmd_check(args) -> int:
+    text, errors, ok = _check(args.system, args.samples, args.seed)
+    if args.json:
+        print(json.dumps({"system": args.system, "samples": args.samples, "seed": args.seed,
+                          "max_relative_error": errors, "passed": ok}, indent=2))
+    else:
+        print(text)
     return 0 if ok else 1
 
 
@@ -70,6 +93,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--samples", type=int, default=200, help="random states per arm (default 200)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.set_defaults(func=_cmd_demo)
+    p = sub.add_parser("check", help="compare a system's model with Pinocchio at random "
+                                     "consistent states; exits non-zero above tolerance")
+    p.add_argument("system", help="system preset name or TOML path")
+    p.add_argument("--samples", type=int, default=20, help="random states (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=_cmd_check)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

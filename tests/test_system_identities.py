@@ -14,6 +14,7 @@ import pytest
 import sympy as sp
 
 from generator import grasp_matrices as gm
+from generator.closed_chain import random_state
 from generator.reference import ArmReference, add_arm
 from generator.system import load_system
 from generator.symbolic_system import SymbolicSystem
@@ -53,12 +54,15 @@ def _perturbed(system, rng, scale=0.2):
     return system.home + rng.uniform(-scale, scale, system.n)
 
 
-def test_u_is_J_theta_dot_and_J_matches_finite_differences_of_z(dual):
-    system, model = dual
+@pytest.mark.parametrize("name", ["dual_puma560_rod", "triple_puma560_plate", "dual_panda_rod"])
+def test_u_is_J_theta_dot_and_J_matches_finite_differences_of_z(name):
+    """At consistent states (the object orientation is one rotation, seen by every arm)."""
+    system = load_system(name)
+    model = SymbolicSystem(system)
     rng = np.random.default_rng(4)
     for _ in range(5):
-        th = _perturbed(system, rng)
-        dth = rng.normal(size=system.n)
+        state = random_state(system, rng, null_speed=0.3)
+        th, dth = state.q, state.qd
         jac = np.array(model.J(th))
         np.testing.assert_allclose(np.array(model.u(th, dth)).ravel(), jac @ dth, atol=TOL)
         eps = 1e-6

@@ -1,0 +1,147 @@
+"""``multiarm check``: the multi-arm model against Pinocchio at random consistent states.
+
+Three groups of quantities, each as the maximum relative error over the states
+(|ours − Pinocchio|∞ / max(1, |Pinocchio|∞)):
+
+* per arm, in Σ0: hand position, J_i, J̇_iθ̇_i, D_i, E_i (Pinocchio per-arm models);
+* statics (5): Jᵀ [f_a; f_r] against Σ J_iᵀ f_hi with Pinocchio's frame Jacobians;
+* dynamics (6): solving (6) with s_r ≡ 0 for [ṡ_a; f_r], against Pinocchio's
+  ``constraintDynamics`` of the closed chain (object acceleration, and f_r from the hand
+  wrenches of each arm's own dynamics), without and with a contact wrench f_e; for redundant
+  arms σ is Pinocchio's θ̈ (its null-space part is what (6) leaves free).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import grasp_matrices as gm
+from .agreement import relative_error
+from .closed_chain import ClosedChain, random_state
+from .reference import ArmReference
+from .symbolic_system import SymbolicSystem, SystemModelOptions
+from .system import SystemDescription
+
+TOLERANCE = {"per-arm": 1e-10, "statics": 1e-10, "dynamics": 1e-8}
+"""Per-arm terms and statics are a few thousand double operations (~1e-13); (6) adds a linear
+solve with the closed chain's conditioning (~1e3 here) and Pinocchio's proximal iterations, so
+1e-8."""
+
+QUANTITIES = [("p_h", "per-arm"), ("J_h", "per-arm"), ("Jdqd_h", "per-arm"), ("D", "per-arm"),
+              ("E", "per-arm"), ("statics J^T f", "statics"), ("sdot_a", "dynamics"),
+              ("f_r", "dynamics"), ("sdot_a with f_e", "dynamics"), ("f_r with f_e", "dynamics")]
+
+
+def _block_diag(blocks):
+    n = sum(b.shape[0] for b in blocks)
+    m = sum(b.shape[1] for b in blocks)
+    out = np.zeros((n, m))
+    i = j = 0
+    for b in blocks:
+        out[i:i + b.shape[0], j:j + b.shape[1]] = b
+        i, j = i + b.shape[0], j + b.shape[1]
+    return out
+
+
+class _PinocchioArms:
+    """Per-arm Pinocchio references, world-aligned through each base."""
+
+    def __init__(self, system: SystemDescription, options: SystemModelOptions):
+        self.system = system
+        self.refs = [ArmReference(m.arm, system.base_gravity(i), options.rotors)
+                     for i, m in enumerate(system.arms)]
+        self.friction, self.width = options.friction, options.smooth_width
+
+    def split(self, x):
+        out, k = [], 0
+        for m in self.system.arms:
+            out.append(x[k:k + m.arm.n])
+            k += m.arm.n
+        return out
+
+    def terms(self, theta, dtheta):
+        p, j, jd, d, e = [], [], [], [], []
+        for mount, ref, q, qd in zip(self.system.arms, self.refs, self.split(theta),
+                                     self.split(dtheta)):
+            rb, pb = mount.base[:3, :3], mount.base[:3, 3]
+            rot6 = _block_diag([rb, rb])
+            p.append(rb @ ref.fk(q)[:3, 3] + pb)
+            j.append(rot6 @ ref.jacobian(q))
+            jd.append(rot6 @ ref.jdot_qdot(q, qd))
+            d.append(ref.mass_matrix(q))
+            e.append(ref.bias(q, qd, self.friction, self.width))
+        return dict(p_h=np.concatenate(p), J_h=_block_diag(j), Jdqd_h=np.concatenate(jd),
+                    D=_block_diag(d), E=np.concatenate(e))
+
+    def sticks(self, theta):
+        """l_hi = R_hi · (grasp translation), world axes, from Pinocchio's hand poses."""
+        out = []
+        for mount, ref, q in zip(self.system.arms, self.refs, self.split(theta)):
+            r_h = mount.base[:3, :3] @ ref.fk(q)[:3, :3]
+            out.append(r_h @ mount.grasp[:3, 3])
+        return out
+
+
+def _internal_force(hand_wrenches, sticks):
+    """f_r from hand wrenches: f_bi = D_bi f_hi (moment moved to O_a), f_r,i = f_bi − f_br."""
+    f_b = [np.concatenate([f[:3], f[3:] - np.cross(l, f[:3])]) for f, l in zip(hand_wrenches, sticks)]
+    return np.concatenate([fb - f_b[-1] for fb in f_b[:-1]]) if len(f_b) > 1 else np.zeros(0)
+
+
+def check_system(system: SystemDescription, samples: int = 20, seed: int = 0,
+                 options: SystemModelOptions = SystemModelOptions(), model=None) -> dict:
+    """Maximum relative error of each quantity (see QUANTITIES) over ``samples`` random
+    consistent states. ``model`` defaults to the symbolic model; any object with the same
+    callables (e.g. the compiled generated C) can be checked instead."""
+    model = SymbolicSystem(system, options) if model is None else model
+    arms = _PinocchioArms(system, options)
+    chain = ClosedChain(system, rotors=options.rotors)
+    rng = np.random.default_rng(seed)
+    u_mat = gm.numeric(gm.U(system.r))
+    redundant = any(m.arm.n > 6 for m in system.arms)
+    worst = {name: 0.0 for name, _ in QUANTITIES}
+    for _ in range(samples):
+        state = random_state(system, rng, null_speed=0.3 if redundant else 0.0)
+        th, dth = state.q, state.qd
+        ours = dict(zip(("p_h", "J_h", "Jdqd_h", "D", "E"),
+                        (np.array(x) for x in model.arm_terms(th, dth))))
+        ref = arms.terms(th, dth)
+        for k in ours:
+            worst[k] = max(worst[k], relative_error(ours[k].reshape(ref[k].shape), ref[k]))
+        # statics (5)
+        f = rng.normal(scale=10.0, size=6 * system.r)
+        q_b = u_mat @ f
+        f_h = [np.concatenate([q_b[6 * i:6 * i + 3], q_b[6 * i + 3:6 * i + 6]
+                               + np.cross(l, q_b[6 * i:6 * i + 3])])
+               for i, l in enumerate(arms.sticks(th))]
+        tau_ref = ref["J_h"].T @ np.concatenate(f_h)
+        worst["statics J^T f"] = max(worst["statics J^T f"],
+                                     relative_error(np.array(model.J(th)).T @ f, tau_ref))
+        # dynamics (6)
+        tau = ref["E"] + rng.normal(scale=10.0, size=system.n)
+        for suffix, f_e in (("", None), (" with f_e", rng.normal(scale=5.0, size=6))):
+            pin_dyn = chain.forward_dynamics(th, dth, tau, f_e)
+            sigma = pin_dyn.qdd if redundant else np.zeros(system.n)
+            sdot_a, f_r = model.closed_chain_dynamics(
+                th, dth, tau, np.zeros(6) if f_e is None else f_e, sigma)
+            f_r_ref = _internal_force(pin_dyn.hand_wrenches, arms.sticks(th))
+            worst["sdot_a" + suffix] = max(worst["sdot_a" + suffix],
+                                           relative_error(sdot_a, pin_dyn.sdot_a))
+            if system.r > 1:
+                worst["f_r" + suffix] = max(worst["f_r" + suffix], relative_error(f_r, f_r_ref))
+    return worst
+
+
+def passed(errors: dict) -> bool:
+    group = dict(QUANTITIES)
+    return all(e <= TOLERANCE[group[k]] for k, e in errors.items())
+
+
+def table(system: SystemDescription, errors: dict, samples: int) -> str:
+    group = dict(QUANTITIES)
+    lines = [f"{system.name}: r = {system.r}, n = {system.n}; maximum relative error against "
+             f"Pinocchio over {samples} random consistent states",
+             f"  {'quantity':<18} {'error':>9} {'tolerance':>9}"]
+    for k, e in errors.items():
+        tol = TOLERANCE[group[k]]
+        lines.append(f"  {k:<18} {e:>9.1e} {tol:>9.0e} {'ok' if e <= tol else 'FAIL'}")
+    return "\n".join(lines)
