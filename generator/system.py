@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import spatial
 from .arm import ArmDescription, load_arm, preset_names as arm_presets
 from .fields import DescriptionError, Reader
 
@@ -24,6 +25,12 @@ CLOSURE_TOLERANCE = 1e-6
 """Largest position (m) or rotation (rad) mismatch between the object poses the arms imply at
 their home configurations; published dimensions have 4-5 digits, so 1e-6 catches a wrong grasp
 without rejecting rounding of a written-out pose."""
+MIN_JOINTS = 6
+"""A rigidly grasping hand must follow every object twist, so each arm needs >= 6 joints
+(otherwise J is not of full row rank 6r and J⁺ is no right inverse: equation (6) is wrong)."""
+SINGULAR_TOLERANCE = 1e-6
+"""Smallest singular value of a hand Jacobian at home, relative to its largest, below which the
+home configuration counts as singular (J⁻¹ / J⁺ of the model blow up there)."""
 
 
 @dataclass(frozen=True)
@@ -121,7 +128,12 @@ def load_system(name_or_path: str | Path) -> SystemDescription:
         if not p.is_file():
             raise DescriptionError(name, "<file>", "no such file and no system preset of that "
                                                    f"name; presets are {system_presets()}")
-        text, path, base_dir = p.read_text(), str(p), p.parent
+        # TOML is UTF-8 by definition; the locale's encoding must not decide how a file reads.
+        try:
+            text = p.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise DescriptionError(str(p), "<toml>", f"not valid UTF-8: {exc}") from None
+        path, base_dir = str(p), p.parent
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -135,7 +147,7 @@ def parse_system(data: dict, r: Reader, base_dir: Path | None = None) -> SystemD
     r.table(data, "", required=("name", "arms", "object"),
             optional=("gravity", "contact", "selection", "description"))
     name = r.string(data["name"], "name")
-    if not name.isidentifier():
+    if not (name.isascii() and name.isidentifier()):
         raise r.fail("name", f"{name!r} must be a C identifier (letters, digits, underscore)")
     if "description" in data:
         r.string(data["description"], "description")
@@ -148,6 +160,10 @@ def parse_system(data: dict, r: Reader, base_dir: Path | None = None) -> SystemD
         f = f"arms[{k}]"
         r.table(row, f, required=("arm", "base", "grasp", "home"))
         arm = _load_member_arm(r, r.string(row["arm"], f"{f}.arm"), f"{f}.arm", base_dir)
+        if arm.n < MIN_JOINTS:
+            raise r.fail(f"{f}.arm", f"arm {arm.name!r} has {arm.n} joints; a rigid grasp needs "
+                                     f"at least {MIN_JOINTS} (the hand must follow every "
+                                     "object twist)")
         base = _read_pose(r, row["base"], f"{f}.base")
         grasp = _read_pose(r, row["grasp"], f"{f}.grasp")
         home_deg = r.vector(row["home"], f"{f}.home", arm.n)
@@ -163,8 +179,10 @@ def parse_system(data: dict, r: Reader, base_dir: Path | None = None) -> SystemD
     contact = Contact(point=np.zeros(3), rotation=np.eye(3))
     if "contact" in data:
         c = r.table(data["contact"], "contact", required=("point",), optional=("rpy",))
-        pose = _read_pose(r, {"xyz": c["point"], "rpy": c.get("rpy", [0, 0, 0])}, "contact")
-        contact = Contact(point=pose[:3, 3], rotation=pose[:3, :3])
+        # Read each key under its own name, so that errors name contact.point / contact.rpy.
+        point = r.vector(c["point"], "contact.point", 3)
+        rpy = np.radians(r.vector(c.get("rpy", [0, 0, 0]), "contact.rpy", 3))
+        contact = Contact(point=point, rotation=spatial.rpy_matrix(*rpy))
     nr = len(mounts)
     sel = r.table(data.get("selection", {}), "selection", optional=("S_e", "S_i"))
     s_e = r.flags(sel.get("S_e", list(DEFAULT_S_E)), "selection.S_e", 6)
@@ -173,6 +191,7 @@ def parse_system(data: dict, r: Reader, base_dir: Path | None = None) -> SystemD
                                object=ObjectDescription(mass=mass, inertia=inertia),
                                contact=contact, s_e=s_e, s_i=s_i, path=r.file)
     _check_closure(r, system)
+    _check_home_regular(r, system)
     return system
 
 
@@ -202,3 +221,13 @@ def _check_closure(r: Reader, system: SystemDescription) -> None:
             raise r.fail(f"arms[{k}].grasp", f"the grasps do not close at the home "
                          f"configurations: arm {k} puts the object {dp:.3g} m and "
                          f"{np.degrees(angle):.3g} deg away from where arm 0 puts it")
+
+
+def _check_home_regular(r: Reader, system: SystemDescription) -> None:
+    from .reference import ArmReference
+    for k, m in enumerate(system.arms):
+        sv = np.linalg.svd(ArmReference(m.arm).jacobian(m.home), compute_uv=False)
+        if sv[-1] <= SINGULAR_TOLERANCE * sv[0]:
+            raise r.fail(f"arms[{k}].home", f"singular configuration: the hand Jacobian's "
+                         f"singular values are {np.round(sv, 9).tolist()} (smallest relative "
+                         f"to largest must exceed {SINGULAR_TOLERANCE:g})")
