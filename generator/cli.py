@@ -59,6 +59,8 @@ def _cmd_demo(args) -> int:
           "Pinocchio's closed chain")
     text, _, sys_ok = _check("dual_puma560_rod", args.samples // 4, args.seed)
     print(text)
+    print()
+    print(_scaling_table((1, 2, 3, 4, 8, 16)))
     return 0 if ok and sys_ok else 1
 
 
@@ -68,6 +70,24 @@ def _check(system_name: str, samples: int, seed: int) -> tuple[str, dict, bool]:
     system = load_system(system_name)
     errors = check_system(system, samples=samples, seed=seed)
     return table(system, errors, samples), errors, passed(errors)
+
+
+def _scaling_table(counts) -> str:
+    from .scaling import model_cost
+    cols = ("u", "Jdot_qdot", "H", "L", "sensor")
+    lines = ["cost against r (ring of PUMA 560): build time and scalar operations of the main "
+             "functions (MX expanded to SX instructions)",
+             f"  {'r':>3} {'n':>4} {'build ms':>9} " + " ".join(f"{c:>10}" for c in cols)]
+    for r in counts:
+        c = model_cost(r)
+        lines.append(f"  {r:>3} {c['n']:>4} {c['build_s'] * 1e3:>9.0f} "
+                     + " ".join(f"{c[k]:>10}" for k in cols))
+    return "\n".join(lines)
+
+
+def _cmd_scaling(args) -> int:
+    print(_scaling_table(args.r))
+    return 0
 
 
 def _cmd_check(args) -> int:
@@ -100,6 +120,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=_cmd_check)
+    p = sub.add_parser("scaling", help="build time and operation counts of the model against r")
+    p.add_argument("r", type=int, nargs="*", default=[1, 2, 3, 4, 8, 16], help="arm counts")
+    p.set_defaults(func=_cmd_scaling)
     args = parser.parse_args(argv)
     try:
         return args.func(args)
