@@ -66,3 +66,54 @@ def test_check_command_fails_loudly_on_a_wrong_model(capsys, monkeypatch):
     monkeypatch.setattr(check, "SymbolicSystem", wrong)
     assert main(["check", "dual_puma560_rod", "--samples", "2"]) == 1
     assert "FAIL" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name", ["dual_puma560_rod", "triple_puma560_plate"])
+def test_sensor_map_recovers_contact_and_internal_wrenches(name):
+    """Wrist wrenches from Pinocchio's closed chain (a known f_e applied), expressed in the hand
+    frames as a wrist sensor reports them, map to h = [f_e; f_r] with the true f_e."""
+    from generator.check import _PinocchioArms, _internal_force
+    from generator.closed_chain import ClosedChain, random_state
+    from generator.symbolic_system import SymbolicSystem
+
+    system = load_system(name)
+    model = SymbolicSystem(system)
+    chain = ClosedChain(system)
+    arms = _PinocchioArms(system, SystemModelOptions())
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        state = random_state(system, rng)
+        f_e = rng.normal(scale=5.0, size=6)
+        tau = arms.terms(state.q, state.qd)["E"] + rng.normal(scale=10.0, size=system.n)
+        dyn = chain.forward_dynamics(state.q, state.qd, tau, f_e)
+        f_hand = []
+        for i in range(system.r):
+            r_h = chain.hand_pose(state.q, i)[:3, :3]
+            w = dyn.hand_wrenches[i]
+            f_hand.append(np.concatenate([r_h.T @ w[:3], r_h.T @ w[3:]]))
+        h, f_a = (np.array(x).ravel() for x in model.sensor(state.q, state.qd,
+                                                            np.concatenate(f_hand), dyn.sdot_a))
+        scale = max(1.0, np.abs(dyn.hand_wrenches).max())
+        np.testing.assert_allclose(h[:6], f_e, rtol=0, atol=1e-8 * scale)
+        np.testing.assert_allclose(h[6:], _internal_force(dyn.hand_wrenches,
+                                                          arms.sticks(state.q)),
+                                   rtol=0, atol=1e-8 * scale)
+
+
+def test_selection_matrices_psi():
+    """Ψ_e = A_e S_e A_eᵀ, Ψ_i = A_a S_i A_aᵀ; Ψ idempotent and symmetric, Ψ + Ψ̄ = I, and the
+    force-controlled direction of the paper's S_e is z of Σe."""
+    from generator.symbolic_system import SymbolicSystem
+    from generator.spatial import rpy_matrix
+
+    system = load_system("dual_puma560_rod")
+    system = dataclasses.replace(system, s_i=np.array([1, 0, 1, 0, 0, 1]))
+    model = SymbolicSystem(system)
+    r_e, r_a = rpy_matrix(0.3, -0.2, 0.5), rpy_matrix(-0.1, 0.4, 1.0)
+    psi, psi_bar = (np.array(x) for x in model.Psi(r_e, r_a))
+    np.testing.assert_allclose(psi @ psi, psi, atol=1e-14)
+    np.testing.assert_allclose(psi, psi.T, atol=1e-14)
+    np.testing.assert_allclose(psi + psi_bar, np.eye(12), atol=1e-15)
+    np.testing.assert_allclose(psi_bar[:3, :3], np.outer(r_e[:, 2], r_e[:, 2]), atol=1e-14)
+    np.testing.assert_allclose(psi[6:9, 6:9], r_a @ np.diag([1, 0, 1]) @ r_a.T, atol=1e-14)
+    np.testing.assert_allclose(psi[9:12, 9:12], r_a @ np.diag([0, 0, 1]) @ r_a.T, atol=1e-14)
