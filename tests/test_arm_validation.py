@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tomli_w import dumps as to_toml
 
 from generator.arm import load_arm, preset_names
 from generator.fields import DescriptionError
@@ -21,41 +22,6 @@ from generator.fields import DescriptionError
 
 # --------------------------------------------------------------------------------------------
 # A tiny TOML writer: cases edit a Python dict, the file on disk is what the loader reads.
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)          # a JSON string is a valid TOML basic string
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(v)
-
-
-def to_toml(data: dict) -> str:
-    lines, sections = [], []
-    for key, value in data.items():
-        if isinstance(value, list) and value and all(isinstance(x, dict) for x in value):
-            for row in value:
-                sections.append(f"\n[[{key}]]")
-                sections += [f"{k} = {_toml_value(x)}" for k, x in row.items()]
-        elif isinstance(value, dict) and key == "configurations":
-            sections.append(f"\n[{key}]")
-            sections += [f"{k} = {_toml_value(x)}" for k, x in value.items()]
-        else:
-            lines.append(f"{key} = {_toml_value(value)}")
-    return "\n".join(lines + sections) + "\n"
-
 
 DH_BASE = {
     "name": "tiny",

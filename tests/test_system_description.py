@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from tomli_w import dumps as to_toml
 
 from generator.fields import DescriptionError
 from generator.system import CLOSURE_TOLERANCE, DEFAULT_S_E, load_system, system_presets
@@ -221,37 +222,6 @@ def test_plate_and_rod_inertias_are_those_of_the_stated_bodies():
 
 # --------------------------------------------------------------------------------------------
 # A tiny TOML writer: cases edit a Python dict, the file on disk is what the loader reads.
-
-def _toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)          # a JSON string is a valid TOML basic string
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(v)
-
-
-def to_toml(data: dict) -> str:
-    lines, sections = [], []
-    for key, value in data.items():
-        if isinstance(value, list) and value and all(isinstance(x, dict) for x in value):
-            for row in value:
-                sections.append(f"\n[[{key}]]")
-                sections += [f"{k} = {_toml_value(x)}" for k, x in row.items()]
-        elif isinstance(value, dict):
-            sections.append(f"\n[{key}]")
-            sections += [f"{k} = {_toml_value(x)}" for k, x in value.items()]
-        else:
-            lines.append(f"{key} = {_toml_value(value)}")
-    return "\n".join(lines + sections) + "\n"
-
 
 DUAL = tomllib.loads(preset_text("dual_puma560_rod"))
 TRIPLE = tomllib.loads(preset_text("triple_puma560_plate"))
