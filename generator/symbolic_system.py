@@ -60,6 +60,23 @@ def _stick_matrix(l):
     return ca.vertcat(ca.horzcat(ca.DM.eye(3), z), ca.horzcat(-skew(l), ca.DM.eye(3)))
 
 
+def _manipulability(j):
+    """Yoshikawa's w = sqrt(det(J Jᵀ)) of a 6 x n Jacobian, by a Cholesky factorisation of
+    J Jᵀ (det = Π L_kk²); clamped at zero so a singular J gives 0, never NaN."""
+    a = ca.mtimes(j, j.T)
+    n = a.shape[0]
+    low = [[None] * n for _ in range(n)]
+    w = 1
+    for k in range(n):
+        d = ca.fmax(a[k, k] - sum((low[k][m] ** 2 for m in range(k)), 0), 0)
+        low[k][k] = ca.sqrt(d)
+        w = w * low[k][k]
+        for i in range(k + 1, n):
+            acc = a[i, k] - sum((low[i][m] * low[k][m] for m in range(k)), 0)
+            low[i][k] = ca.if_else(low[k][k] > 0, acc / ca.fmax(low[k][k], 1e-300), 0)
+    return w
+
+
 class ArmType:
     """The per-arm Functions shared by every arm of one type (description + base gravity)."""
 
@@ -126,7 +143,8 @@ class SymbolicSystem:
     """CasADi Functions of the whole system, named as in the paper (see ``FUNCTIONS``)."""
 
     FUNCTIONS = ("z", "u", "J", "Jdot_qdot", "Jpinv", "Jpinv_dls", "D_h", "D_e", "J_e", "M_a",
-                 "N_a", "H", "L", "L_dls", "sensor", "Psi", "arm_terms")
+                 "N_a", "H", "L", "L_dls", "sensor", "Psi", "arm_terms", "control", "control_dls",
+                 "measure")
 
     def __init__(self, system: SystemDescription, options: SystemModelOptions = SystemModelOptions()):
         self.system, self.options = system, options
@@ -233,6 +251,46 @@ class SymbolicSystem:
                             ca.diagcat(*[a["D"] for a in arms]),
                             ca.vertcat(*[a["E"] for a in arms])],
                            ["theta", "dtheta"], ["p_h", "J_h", "Jdqd_h", "D", "E"])
+        # ---- the control step (7), as products: nothing of size n x 6r is formed
+        x_p, x_f = ca.MX.sym("x_p", 6 * r), ca.MX.sym("x_f", 6 * r)
+        ctrl_in = ["theta", "dtheta", "sigma", "x_p", "x_f"]
+        ctrl_out = ["tau_p", "tau_f", "tau_m"]
+        d_e_vel = _stick_matrix(l_e)
+        self.control = f("control", [th, dth, sig, x_p, x_f],
+                         list(self._control(arms, inv, m_a, d_e_vel, l_vec, x_p, x_f)),
+                         ctrl_in, ctrl_out)
+        self.control_dls = f("control_dls", [th, dth, sig, x_p, x_f, lam],
+                             list(self._control(arms, inv_dls, m_a, d_e_vel, l_vec_dls, x_p, x_f)),
+                             ctrl_in + ["damping"], ctrl_out)
+        z_vel = self._pose(arms)
+        manip = ca.vertcat(*[_manipulability(a["J_h"]) for a in arms])
+        self.measure = f("measure", [th, dth, f_h, acc_a], [z_vel[0], r_a, u, h_vec, manip],
+                         ["theta", "dtheta", "f_h", "sdot_a"], ["z", "R_a", "u", "h", "w"])
+
+    def _control(self, arms, inverses, m_a, d_e, l_vec, x_p, x_f):
+        """τ_p = H x_p = D J⁺ x_p + Jᵀ M'_a x_p, τ_f = Jᵀ J_e x_f, τ_m = L, arm by arm:
+        J⁺ y → P_i (U⁻ᵀ y)_i and Jᵀ y → J_biᵀ (U y)_i."""
+        w_p = self._apply_Uinv_t(x_p)
+        m_x = ca.mtimes(m_a, x_p[:6]) / self.r
+        y_f = self._apply_U(ca.vertcat(ca.mtimes(d_e, x_f[:6]), x_f[6:]))
+        tau_p, tau_f = [], []
+        for a, (p, _), wp, yf in zip(arms, inverses, w_p, y_f):
+            tau_p.append(ca.mtimes(a["D"], ca.mtimes(p, wp)) + ca.mtimes(a["J_b"].T, m_x))
+            tau_f.append(ca.mtimes(a["J_b"].T, yf))
+        return ca.vertcat(*tau_p), ca.vertcat(*tau_f), l_vec
+
+    def _apply_Uinv_t(self, y):
+        """U⁻ᵀ [y_a; y_r] per arm: y_a + y_r,i (i < r), y_a − Σ_j y_r,j (i = r)."""
+        r = self.r
+        y_a, y_r = y[:6], [y[6 * (j + 1):6 * (j + 2)] for j in range(r - 1)]
+        return [y_a + yr for yr in y_r] + [y_a - sum(y_r, ca.MX.zeros(6))]
+
+    def _apply_U(self, y):
+        """U [y_a; y_r] per arm: y_a / r + y_r,i − S / r (i < r), y_a / r − S / r, S = Σ y_r,j."""
+        r = self.r
+        y_a, y_r = y[:6], [y[6 * (j + 1):6 * (j + 2)] for j in range(r - 1)]
+        common = (y_a - sum(y_r, ca.MX.zeros(6))) / r
+        return [common + yr for yr in y_r] + [common]
 
     def _object_inertia(self, r_a):
         """M_a = diag(m I3, R_a I_body R_aᵀ)."""

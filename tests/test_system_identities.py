@@ -148,3 +148,40 @@ def test_r1_reduces_to_the_single_arm_carrying_the_object():
         lv = np.array(model.L(q, qd, np.zeros(6))).ravel()
         lhs = h @ acc + lv
         np.testing.assert_allclose(lhs, tau, rtol=0, atol=1e-8 * max(1, np.abs(tau).max()))
+
+
+@pytest.mark.parametrize("name", ["dual_puma560_rod", "triple_puma560_plate", "dual_panda_rod"])
+def test_control_products_equal_the_matrices(name):
+    """The structured products of the control step equal H x_p, Jᵀ J_e x_f and L formed from
+    the matrix Functions (which test_system_dynamics proves against Pinocchio), and the
+    manipulability equals sqrt(det(J_i J_iᵀ)) from Pinocchio's Jacobian."""
+    system = load_system(name)
+    model = SymbolicSystem(system)
+    rng = np.random.default_rng(8)
+    for _ in range(10):
+        state = random_state(system, rng, null_speed=0.3)
+        th, dth = state.q, state.qd
+        sig = rng.normal(size=system.n)
+        x_p, x_f = rng.normal(size=6 * system.r), rng.normal(size=6 * system.r)
+        for lam, (tp, tf, tm) in ((None, model.control(th, dth, sig, x_p, x_f)),
+                                  (0.05, model.control_dls(th, dth, sig, x_p, x_f, 0.05))):
+            jt = np.array(model.J(th)).T
+            if lam is None:
+                h = np.array(model.H(th))
+                lv = np.array(model.L(th, dth, sig)).ravel()
+            else:   # H with the damped inverse: D J⁺_λ + Jᵀ M'_a
+                d = np.array(model.arm_terms(th, dth)[3])
+                h = d @ np.array(model.Jpinv_dls(th, lam)) + jt @ np.array(model.M_a(th))
+                lv = np.array(model.L_dls(th, dth, sig, lam)).ravel()
+            jt_je = jt @ np.array(model.J_e(th))
+            scale = max(1.0, np.abs(lv).max())
+            np.testing.assert_allclose(np.array(tp).ravel(), h @ x_p, atol=TOL * scale)
+            np.testing.assert_allclose(np.array(tf).ravel(), jt_je @ x_f, atol=TOL * scale)
+            np.testing.assert_allclose(np.array(tm).ravel(), lv, atol=TOL * scale)
+        w = np.array(model.measure(th, dth, np.zeros(6 * system.r), np.zeros(6))[4]).ravel()
+        k = 0
+        for i, mount in enumerate(system.arms):
+            q = th[k:k + mount.arm.n]
+            k += mount.arm.n
+            j = ArmReference(mount.arm, system.base_gravity(i)).jacobian(q)
+            assert w[i] == pytest.approx(np.sqrt(np.linalg.det(j @ j.T)), rel=1e-10)
