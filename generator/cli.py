@@ -64,11 +64,16 @@ def _cmd_demo(args) -> int:
     return 0 if ok and sys_ok else 1
 
 
-def _check(system_name: str, samples: int, seed: int) -> tuple[str, dict, bool]:
+def _check(system_name: str, samples: int, seed: int,
+           generated: str | None = None) -> tuple[str, dict, bool]:
     from .check import check_system, passed, table
     from .system import load_system
     system = load_system(system_name)
-    errors = check_system(system, samples=samples, seed=seed)
+    model = None
+    if generated is not None:
+        from .binding import load
+        model = load(generated)
+    errors = check_system(system, samples=samples, seed=seed, model=model)
     return table(system, errors, samples), errors, passed(errors)
 
 
@@ -91,7 +96,9 @@ def _cmd_scaling(args) -> int:
 
 
 def _cmd_check(args) -> int:
-    text, errors, ok = _check(args.system, args.samples, args.seed)
+    text, errors, ok = _check(args.system, args.samples, args.seed, args.generated)
+    if args.generated:
+        text = f"(compiled C of {args.generated})\n" + text
     if args.json:
         print(json.dumps({"system": args.system, "samples": args.samples, "seed": args.seed,
                           "max_relative_error": errors, "passed": ok}, indent=2))
@@ -119,10 +126,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--samples", type=int, default=20, help="random states (default 20)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--generated", metavar="DIR", help="check the compiled C of a generated "
+                                                       "folder instead of the symbolic model")
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser("scaling", help="build time and operation counts of the model against r")
     p.add_argument("r", type=int, nargs="*", default=[1, 2, 3, 4, 8, 16], help="arm counts")
     p.set_defaults(func=_cmd_scaling)
+    from .codegen import add_generate_parser
+    add_generate_parser(sub)
     args = parser.parse_args(argv)
     try:
         return args.func(args)

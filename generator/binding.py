@@ -1,0 +1,267 @@
+"""Python binding to a generated C folder (``multiarm generate``), through ctypes.
+
+``load(dir)`` compiles the folder's sources with gcc (``-O2 -shared -fPIC``) into a cache
+directory keyed by a hash of the sources and the flags (``<repo>/.cache/build/<hash>``, or
+``$MULTIARM_BUILD_CACHE/<hash>``), loads the shared library and returns a ``GeneratedModel``:
+one method per function of the manifest, taking numpy arrays (any layout; matrices in their
+natural 2-D shape) and returning numpy arrays shaped as the manifest says (vectors 1-D), i.e.
+the same values a ``SymbolicSystem`` / ``SymbolicArm`` Function returns.
+
+    lib = load("generated/dual_puma560_rod")
+    H = lib.H(theta)                     # (n, 6r)
+    h, f_a = lib.sensor(theta, dtheta, f_h, sdot_a)
+    T = lib.arm0_fk(q0)
+
+``agreement(lib, model, ...)`` evaluates every function of the compiled C and of the CasADi
+model at random states and returns the worst relative differences; and since a GeneratedModel
+has the callables ``generator.check.check_system`` uses (arm_terms, J, closed_chain_dynamics),
+``check_system(system, model=load(dir))`` checks the compiled C against Pinocchio's closed
+chain (what ``multiarm check SYSTEM --generated DIR`` runs).
+
+A GeneratedModel owns one work struct, so it is not re-entrant: use one per thread.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+CFLAGS = ("-std=c99", "-O2", "-shared", "-fPIC")
+
+
+def cache_root() -> Path:
+    env = os.environ.get("MULTIARM_BUILD_CACHE")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[1] / ".cache" / "build"
+
+
+def _sources(directory: Path, manifest: dict) -> list[Path]:
+    files = manifest["files"]
+    return [directory / files["header"]] + [directory / s for s in files["sources"]]
+
+
+def build(directory: str | Path, precision: str | None = None, cc: str = "gcc",
+          extra_flags: tuple[str, ...] = ()) -> Path:
+    """Compile a generated folder into a shared library (cached); returns its path."""
+    directory = Path(directory)
+    manifest = json.loads((directory / "manifest.json").read_text(encoding="utf-8"))
+    precision = precision or manifest["precision"]
+    if precision not in ("double", "float"):
+        raise ValueError(f"precision must be 'double' or 'float', got {precision!r}")
+    macro = manifest["precision_macro"]
+    flags = list(CFLAGS) + [f"-D{macro}={1 if precision == 'float' else 0}"] + list(extra_flags)
+    sources = _sources(directory, manifest)
+    h = hashlib.sha256()
+    h.update(json.dumps([cc, flags]).encode())
+    for s in sources:
+        h.update(s.name.encode() + b"\0" + s.read_bytes() + b"\0")
+    out_dir = cache_root() / h.hexdigest()[:24]
+    lib = out_dir / f"lib{manifest['prefix']}.so"
+    if lib.is_file():
+        return lib
+    out_dir.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out_dir)
+    os.close(fd)
+    cmd = [cc, *flags, *[str(s) for s in sources if s.suffix == ".c"], "-o", tmp, "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"compiling {directory} failed:\n{' '.join(cmd)}\n{proc.stderr}")
+        os.replace(tmp, lib)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return lib
+
+
+@dataclass
+class _Fn:
+    name: str
+    c_name: str
+    inputs: list[dict]
+    outputs: list[dict]
+    summary: str
+
+
+class GeneratedModel:
+    """The compiled functions of one generated folder (see the module docstring)."""
+
+    def __init__(self, directory: str | Path, precision: str | None = None, cc: str = "gcc"):
+        self.directory = Path(directory)
+        self.manifest = json.loads((self.directory / "manifest.json").read_text(encoding="utf-8"))
+        self.precision = precision or self.manifest["precision"]
+        self.library_path = build(self.directory, self.precision, cc)
+        self._lib = ctypes.CDLL(str(self.library_path))
+        m = self.manifest
+        self.prefix, self.r, self.n = m["prefix"], m["r"], m["n"]
+        self.dtype = np.float32 if self.precision == "float" else np.float64
+        real = ctypes.c_float if self.precision == "float" else ctypes.c_double
+        w = m["work"]
+
+        class Work(ctypes.Structure):      # mirrors <prefix>_work in <prefix>.h
+            _fields_ = [("arg", ctypes.c_void_p * w["sz_arg"]),
+                        ("res", ctypes.c_void_p * w["sz_res"]),
+                        ("iw", ctypes.c_int * max(1, w["sz_iw"])),
+                        ("w", real * max(1, w["sz_w"]))]
+
+        self._work = Work()
+        self.functions: dict[str, _Fn] = {}
+        for f in m["functions"]:
+            name = f["c_name"][len(self.prefix) + 1:]
+            fn = _Fn(name, f["c_name"], f["inputs"], f["outputs"], f["summary"])
+            cfun = getattr(self._lib, f["c_name"])
+            cfun.restype = ctypes.c_int
+            cfun.argtypes = [ctypes.c_void_p] * (len(fn.inputs) + len(fn.outputs) + 1)
+            self.functions[name] = fn
+            setattr(self, name, self._method(fn, cfun))
+
+    def _method(self, fn: _Fn, cfun):
+        dtype, work = self.dtype, ctypes.addressof(self._work)
+
+        def call(*args):
+            if len(args) != len(fn.inputs):
+                raise TypeError(f"{fn.name}() takes {len(fn.inputs)} inputs "
+                                f"({', '.join(a['name'] for a in fn.inputs)}), got {len(args)}")
+            ins = []
+            for a, spec in zip(args, fn.inputs):
+                x = np.asarray(a, dtype=np.float64)
+                if x.size != spec["size"]:
+                    raise ValueError(f"{fn.name}: input {spec['name']} needs {spec['size']} "
+                                     f"values (shape {spec['shape']}), got shape {x.shape}")
+                x = x.reshape(spec["shape"]) if x.ndim == 2 else x
+                ins.append(np.ascontiguousarray(x.ravel(order="F"), dtype=dtype))
+            outs = [np.zeros(spec["size"], dtype=dtype) for spec in fn.outputs]
+            rc = cfun(*[x.ctypes.data for x in ins], *[y.ctypes.data for y in outs], work)
+            if rc != 0:
+                raise RuntimeError(f"{fn.c_name} returned {rc}")
+            shaped = [y.reshape(spec["shape"], order="F") if spec["shape"][1] > 1 else y
+                      for y, spec in zip(outs, fn.outputs)]
+            return shaped[0] if len(shaped) == 1 else tuple(shaped)
+
+        call.__name__ = fn.name
+        call.__doc__ = (f"{fn.c_name}: {fn.summary}\ninputs: "
+                        + ", ".join(f"{a['name']} {a['shape']}" for a in fn.inputs)
+                        + "\noutputs: " + ", ".join(f"{a['name']} {a['shape']}"
+                                                    for a in fn.outputs))
+        return call
+
+    def closed_chain_dynamics(self, theta, dtheta, tau, f_e=np.zeros(6), sigma=None):
+        """Equation (6) with s_r = 0 solved for [sdot_a; f_r] from the compiled H, L, J and
+        D_e, as ``SymbolicSystem.closed_chain_dynamics`` does, so that
+        ``generator.check.check_system(system, model=lib)`` checks the compiled C against
+        Pinocchio's closed chain."""
+        sigma = np.zeros(self.n) if sigma is None else sigma
+        h = np.asarray(self.H(theta), dtype=float)
+        lv = np.asarray(self.L(theta, dtheta, sigma), dtype=float)
+        jt = np.asarray(self.J(theta), dtype=float).T
+        d_e = np.asarray(self.D_e(theta), dtype=float)
+        rhs = np.asarray(tau) - lv - jt[:, :6] @ d_e @ np.asarray(f_e)
+        a = np.hstack([h[:, :6], jt[:, 6:]])
+        x = np.linalg.lstsq(a, rhs, rcond=None)[0]
+        return x[:6], x[6:]
+
+    def call_raw(self, name: str, inputs: list, outputs: list[bool]):
+        """Call with some outputs NULL (``outputs[k]`` False: not written) and inputs None
+        (passed as NULL: read as zeros); returns the outputs as flat arrays (None if NULL)."""
+        fn = self.functions[name]
+        cfun = getattr(self._lib, fn.c_name)
+        ins = [None if a is None else
+               np.ascontiguousarray(np.asarray(a, dtype=np.float64).ravel(order="F"),
+                                    dtype=self.dtype) for a in inputs]
+        outs = [np.full(s["size"], np.nan, dtype=self.dtype) if want else None
+                for s, want in zip(fn.outputs, outputs)]
+        rc = cfun(*[x.ctypes.data if x is not None else None for x in ins],
+                  *[y.ctypes.data if y is not None else None for y in outs],
+                  ctypes.addressof(self._work))
+        if rc != 0:
+            raise RuntimeError(f"{fn.c_name} returned {rc}")
+        return outs
+
+
+def load(directory: str | Path, precision: str | None = None, cc: str = "gcc") -> GeneratedModel:
+    """Compile (cached) and load a generated folder; see ``GeneratedModel``."""
+    if shutil.which(cc) is None:
+        raise RuntimeError(f"C compiler {cc!r} not found")
+    return GeneratedModel(directory, precision, cc)
+
+
+# ---- agreement with the CasADi model --------------------------------------------------------
+
+def random_rotation(rng: np.random.Generator) -> np.ndarray:
+    """A rotation matrix from a random rotation vector of angle below pi."""
+    phi = rng.normal(size=3)
+    phi *= rng.uniform(0, 3.0) / np.linalg.norm(phi)
+    t = np.linalg.norm(phi)
+    k = np.array([[0, -phi[2], phi[1]], [phi[2], 0, -phi[0]], [-phi[1], phi[0], 0]]) / t
+    return np.eye(3) + np.sin(t) * k + (1 - np.cos(t)) * k @ k
+
+
+def sample_inputs(system, rng: np.random.Generator, spread: float = 0.3) -> dict:
+    """One random state: θ = home + U(±spread), θ̇, σ ~ N(0, 1), damping U(0.01, 0.1), wrist
+    wrenches N(0, 10²), object acceleration N(0, 1), random rotations R_e, R_a, control-law
+    terms x_p ~ N(0, 1), x_f ~ N(0, 10²). Inputs of other names get N(0, 1) in agreement()."""
+    n, r = system.n, system.r
+    return {"theta": system.home + rng.uniform(-spread, spread, n),
+            "dtheta": rng.normal(size=n), "sigma": rng.normal(size=n),
+            "damping": np.array([rng.uniform(0.01, 0.1)]),
+            "f_h": 10 * rng.normal(size=6 * r), "sdot_a": rng.normal(size=6),
+            "R_e": random_rotation(rng), "R_a": random_rotation(rng),
+            "x_p": rng.normal(size=6 * r), "x_f": 10 * rng.normal(size=6 * r)}
+
+
+def _model_function(model, name: str):
+    """The CasADi Function of a manifest function name (system or per-arm)."""
+    if name.startswith("arm") and name[3].isdigit() and "_" in name:
+        i, kernel = name[3:].split("_", 1)
+        return model.arm_type[int(i)].model.__getattribute__(kernel), int(i)
+    return getattr(model, name), None
+
+
+def _as_numpy(v, spec) -> np.ndarray:
+    a = np.array(v, dtype=float)
+    return a.reshape(spec["shape"], order="F") if spec["shape"][1] > 1 else a.ravel()
+
+
+def relative_error(got: np.ndarray, ref: np.ndarray) -> float:
+    """max |got − ref| / max |ref| (0 when both are exactly zero)."""
+    scale = float(np.max(np.abs(ref))) if ref.size else 0.0
+    err = float(np.max(np.abs(np.asarray(got, dtype=float) - ref))) if ref.size else 0.0
+    return err / scale if scale > 0 else err
+
+
+def agreement(lib: GeneratedModel, model, samples: int = 200, seed: int = 0,
+              spread: float = 0.3) -> dict[str, float]:
+    """Worst relative difference, per function and output, between the compiled C and the
+    CasADi model (a ``SymbolicSystem`` of the same system) at random states."""
+    rng = np.random.default_rng(seed)
+    system = model.system
+    worst: dict[str, float] = {}
+    for _ in range(samples):
+        x = sample_inputs(system, rng, spread)
+        for name, fn in lib.functions.items():
+            f, arm = _model_function(model, name)
+            if arm is not None:
+                s = model.slices[arm]
+                args = [x["theta"][s] if a["name"] == "q" else x["dtheta"][s]
+                        for a in fn.inputs]
+            else:
+                args = [x[a["name"]] if a["name"] in x else rng.normal(size=a["shape"])
+                        for a in fn.inputs]
+            ref = f(*args)
+            ref = [ref] if len(fn.outputs) == 1 else list(ref)
+            got = getattr(lib, name)(*args)
+            got = [got] if len(fn.outputs) == 1 else list(got)
+            for spec, g, r_ in zip(fn.outputs, got, ref):
+                key = f"{name}.{spec['name']}"
+                e = relative_error(g, _as_numpy(r_, spec))
+                worst[key] = max(worst.get(key, 0.0), e)
+    return worst

@@ -1,0 +1,425 @@
+"""The emitted C (``multiarm generate``, issue 4), compiled and called through the binding.
+
+* Double build against the CasADi model (every function, 200 random states) and, per arm,
+  against Pinocchio (ArmReference with the arm's base-frame gravity): <= 1e-10 relative, the
+  tolerance of the symbolic model's own tests (double rounding of ~1e3 operations is ~1e-13);
+  and through ``generator.check`` against Pinocchio's closed chain at 200 random consistent
+  states (per-arm terms, statics through J, dynamics (6) through H, L, J, D_e).
+  The C evaluates the same operations in the same order as CasADi's virtual machine, so in
+  practice the two agree bit for bit.
+* Float build against the CasADi model: <= FLOAT_TOL = 1e3 eps_f, eps_f = 6e-8 (float's unit
+  roundoff). Justification: each output is the end of a chain of O(1e3) rounded operations
+  (the CSE'd per-arm graph alone is ~2.5e3), which accumulates like a random walk, ~sqrt(1e3)
+  ~ 30 eps_f; on top, conditioning multiplies it by up to ~30: J_i^-1 and (J_i J_i^T)^-1 by
+  cond(J_i) (<= ~15 at home +- 0.3 rad), and J_i-dot qd is formed with gravity folded into the
+  Newton-Euler pass and added back at the end, so its error is relative to |g| ~ 10 m/s^2, not
+  to |J-dot qd| ~ 1. Observed worst: ~250 eps_f (J-dot qd), ~160 eps_f (J^+ of the Panda).
+* Embedded grade: nm of the objects (prefix on every external symbol, no heap, stdio or mutable
+  data), two prefixes linked into one program, the CI compile script, CMake add_subdirectory.
+* Determinism (twice in a row gives identical bytes, no paths) and the committed
+  generated/dual_puma560_rod/ equals a fresh generation.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import re
+import shutil
+import subprocess
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from generator import __version__, binding, codegen
+from generator.reference import ArmReference
+from generator.scaling import ring_system
+from generator.symbolic_system import SymbolicSystem
+from generator.system import load_system
+
+REPO = Path(__file__).resolve().parents[1]
+COMMITTED = REPO / "generated" / "dual_puma560_rod"
+TOL = 1e-10
+EPS_F = 6e-8
+FLOAT_TOL = 1e3 * EPS_F
+SAMPLES = 200
+SYSTEMS = ("dual_puma560_rod", "dual_panda_rod")
+
+needs_gcc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory):
+    """Fresh generations (default prefix, double) of the test systems."""
+    out = {}
+    for name in SYSTEMS:
+        d = tmp_path_factory.mktemp(name)
+        codegen.generate(name, d)
+        out[name] = d
+    return out
+
+
+@pytest.fixture(scope="module")
+def models():
+    return {name: SymbolicSystem(load_system(name)) for name in SYSTEMS}
+
+
+# ---- numerics -------------------------------------------------------------------------------
+
+@needs_gcc
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_double_build_equals_casadi_model(generated, models, name):
+    lib = binding.load(generated[name])
+    worst = binding.agreement(lib, models[name], samples=SAMPLES, seed=1)
+    expected = {f"{s['c_name'][len(lib.prefix) + 1:]}.{o['name']}"
+                for s in lib.manifest["functions"] for o in s["outputs"]}
+    assert set(worst) == expected
+    bad = {k: v for k, v in worst.items() if not v <= TOL}
+    assert not bad, f"compiled C differs from the CasADi model: {bad}"
+
+
+@needs_gcc
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_double_build_per_arm_equals_pinocchio(generated, models, name):
+    """fk, J_i, J_i-dot qd, D_i, E_i of every arm (and the bundle, and the world-frame
+    arm_terms) against Pinocchio with that arm's base-frame gravity."""
+    lib = binding.load(generated[name])
+    model = models[name]
+    system = model.system
+    refs = [ArmReference(m.arm, system.base_gravity(i)) for i, m in enumerate(system.arms)]
+    rng = np.random.default_rng(2)
+    worst: dict[str, float] = {}
+
+    def check(key, got, ref):
+        worst[key] = max(worst.get(key, 0.0), binding.relative_error(got, ref))
+
+    for _ in range(SAMPLES):
+        th = system.home + rng.uniform(-0.3, 0.3, system.n)
+        dth = rng.normal(size=system.n)
+        p_h, j_h, jd_h, d_all, e_all = lib.arm_terms(th, dth)
+        for i, (ref, s) in enumerate(zip(refs, model.slices)):
+            q, qd = th[s], dth[s]
+            want = {"T": ref.fk(q), "J": ref.jacobian(q), "Jdqd": ref.jdot_qdot(q, qd),
+                    "D": ref.mass_matrix(q), "E": ref.bias(q, qd)}
+            check(f"arm{i}_fk", getattr(lib, f"arm{i}_fk")(q), want["T"])
+            check(f"arm{i}_jacobian", getattr(lib, f"arm{i}_jacobian")(q), want["J"])
+            check(f"arm{i}_jdot_qdot", getattr(lib, f"arm{i}_jdot_qdot")(q, qd), want["Jdqd"])
+            check(f"arm{i}_mass_matrix", getattr(lib, f"arm{i}_mass_matrix")(q), want["D"])
+            check(f"arm{i}_bias", getattr(lib, f"arm{i}_bias")(q, qd), want["E"])
+            for key, got in zip(("T", "J", "Jdqd", "D", "E"),
+                                getattr(lib, f"arm{i}_bundle")(q, qd)):
+                check(f"arm{i}_bundle.{key}", got, want[key])
+            # world frame: rotate by the base
+            base = system.arms[i].base
+            rb = base[:3, :3]
+            a6 = np.kron(np.eye(2), rb)
+            check("arm_terms.p_h", p_h[3 * i:3 * i + 3], rb @ want["T"][:3, 3] + base[:3, 3])
+            check("arm_terms.J_h", j_h[6 * i:6 * i + 6, s], a6 @ want["J"])
+            check("arm_terms.Jdqd_h", jd_h[6 * i:6 * i + 6], a6 @ want["Jdqd"])
+            check("arm_terms.D", d_all[s, s], want["D"])
+            check("arm_terms.E", e_all[s], want["E"])
+    bad = {k: v for k, v in worst.items() if not v <= TOL}
+    assert not bad, f"compiled C differs from Pinocchio: {bad}"
+
+
+@needs_gcc
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_double_build_against_pinocchio_closed_chain(generated, name):
+    """generator.check on the compiled C: arm_terms, statics (5) through J and dynamics (6)
+    through H, L, J, D_e against Pinocchio's closed chain at 200 random consistent states
+    (tolerances of generator.check: 1e-10 per-arm and statics, 1e-8 dynamics)."""
+    from generator.check import check_system, passed, table
+    system = load_system(name)
+    lib = binding.load(generated[name])
+    errors = check_system(system, samples=SAMPLES, seed=4, model=lib)
+    assert passed(errors), table(system, errors, SAMPLES)
+
+
+@needs_gcc
+@pytest.mark.parametrize("name", SYSTEMS)
+def test_float_build_within_float_bound(generated, models, name):
+    lib = binding.load(generated[name], precision="float")
+    assert lib.dtype == np.float32
+    worst = binding.agreement(lib, models[name], samples=SAMPLES, seed=3)
+    bad = {k: f"{v / EPS_F:.0f} eps_f" for k, v in worst.items() if not v <= FLOAT_TOL}
+    assert not bad, f"float build beyond {FLOAT_TOL:.0e}: {bad}"
+    # and it is really single precision: not bit-equal to the double model
+    assert max(worst.values()) > 1e-9
+
+
+@needs_gcc
+def test_null_outputs_are_skipped_null_inputs_read_as_zeros(generated, models):
+    """The header's promise: any output pointer may be NULL (the others are still right),
+    an input pointer NULL reads as zeros; wrong sizes are refused by the binding."""
+    lib = binding.load(generated["dual_puma560_rod"])
+    system = models["dual_puma560_rod"].system
+    x = binding.sample_inputs(system, np.random.default_rng(5))
+    for name, fn in lib.functions.items():
+        if fn.name.startswith("arm") and fn.name[3].isdigit():
+            s = models["dual_puma560_rod"].slices[int(fn.name[3])]
+            args = [x["theta"][s] if a["name"] == "q" else x["dtheta"][s] for a in fn.inputs]
+        else:
+            args = [x[a["name"]] for a in fn.inputs]
+        full = lib.call_raw(name, args, [True] * len(fn.outputs))
+        for k in range(len(fn.outputs)):
+            only = lib.call_raw(name, args, [j == k for j in range(len(fn.outputs))])
+            np.testing.assert_array_equal(only[k], full[k], err_msg=f"{name} output {k}")
+        zeros = [np.zeros(a["size"]) for a in fn.inputs]
+        for k in range(len(fn.inputs)):
+            with_null = [None if j == k else zeros[j] for j in range(len(fn.inputs))]
+            a = lib.call_raw(name, with_null, [True] * len(fn.outputs))
+            b = lib.call_raw(name, zeros, [True] * len(fn.outputs))
+            for ya, yb in zip(a, b):
+                np.testing.assert_array_equal(ya, yb, err_msg=f"{name} input {k} NULL")
+    th = system.home + 0.1
+    with pytest.raises(ValueError, match="needs 12 values"):
+        lib.z(th[:6])
+    with pytest.raises(TypeError):
+        lib.u(th)
+
+
+# ---- what is emitted ------------------------------------------------------------------------
+
+def test_manifest_header_and_readme(generated):
+    d = generated["dual_puma560_rod"]
+    m = json.loads((d / "manifest.json").read_text())
+    system = load_system("dual_puma560_rod")
+    text = (resources.files("generator.presets.systems") / "dual_puma560_rod.toml").read_text(
+        encoding="utf-8")
+    assert m["system"] == "dual_puma560_rod" and m["prefix"] == "dual_puma560_rod"
+    assert (m["r"], m["n"], m["precision"]) == (2, 12, "double")
+    assert m["generator_version"] == __version__
+    assert m["description"] == {"source": "preset dual_puma560_rod",
+                                "sha256": hashlib.sha256(text.encode()).hexdigest()}
+    names = [f["c_name"] for f in m["functions"]]
+    for q in ("z", "u", "J", "Jdot_qdot", "H", "L", "D_h", "D_e", "J_e", "M_a", "N_a",
+              "sensor", "Jpinv", "Psi"):
+        assert f"dual_puma560_rod_{q}" in names
+    for i in range(system.r):
+        for k in ("fk", "jacobian", "jdot_qdot", "mass_matrix", "bias", "bundle"):
+            assert f"dual_puma560_rod_arm{i}_{k}" in names
+    header = (d / "dual_puma560_rod.h").read_text()
+    for f in m["functions"]:
+        assert f"int {f['c_name']}(" in header
+        for a in f["inputs"] + f["outputs"]:
+            assert a["storage"] == "column-major" and a["meaning"]
+            assert a["size"] == a["shape"][0] * a["shape"][1]
+    h = next(f for f in m["functions"] if f["c_name"] == "dual_puma560_rod_H")
+    assert h["outputs"][0]["shape"] == [12, 12]
+    for macro in ("DUAL_PUMA560_ROD_R 2", "DUAL_PUMA560_ROD_N 12", "DUAL_PUMA560_ROD_N_ARM0 6",
+                  "DUAL_PUMA560_ROD_N_ARM1 6", "DUAL_PUMA560_ROD_SZ_W",
+                  "#ifndef DUAL_PUMA560_ROD_SINGLE_PRECISION",
+                  "typedef float dual_puma560_rod_real", "typedef double dual_puma560_rod_real",
+                  "} dual_puma560_rod_work;"):
+        assert macro in header
+    assert "dual_puma560_rod_H" in (d / "README.md").read_text()
+    assert "add_library(dual_puma560_rod STATIC" in (d / "CMakeLists.txt").read_text()
+
+
+def test_cleaned_source_has_no_casadi_boilerplate_and_float_safe_calls(generated):
+    src = (generated["dual_puma560_rod"] / "dual_puma560_rod.c").read_text()
+    for word in ("_checkout", "_release", "_incref", "_decref", "_sparsity_in", "_name_in",
+                 "casadi_version", "CASADI_SYMBOL_EXPORT", "malloc", "printf", "stdio"):
+        assert word not in src
+    code = codegen._COMMENT.sub("", src)
+    # every libm call and floating literal goes through the precision macros
+    assert "DUAL_PUMA560_ROD_MATH(sin)(" in code and "DUAL_PUMA560_ROD_C(1.)" in code
+    bare = re.sub(r"DUAL_PUMA560_ROD_C2?\([^)]*\)", "LIT", code)
+    bare = re.sub(r"DUAL_PUMA560_ROD_MATH\(\w+\)", "FN", bare)
+    assert codegen._FLOAT_LIT.search(bare) is None
+    assert codegen._MATH_CALL.search(bare) is None
+    # every CasADi function is internal
+    assert not re.search(r"^int dual_puma560_rod_\w+_casadi\(", src, re.M)
+
+
+def test_identical_arms_share_code():
+    """r = 2 and r = 4 rings of PUMA 560 emit the same set of CasADi functions (one per-type
+    kernel each): only the MX glue grows with r."""
+    def census(r):
+        res = codegen.generate_system(ring_system(r), None)
+        src = res.files[f"ring{r}_puma560.c"]
+        return src.count("static int casadi_f"), src.count("/* puma560_terms:"), len(src)
+    n2, t2, size2 = census(2)
+    n4, t4, size4 = census(4)
+    assert (t2, t4) == (1, 1)
+    assert n2 == n4
+    assert size4 - size2 < 0.5 * size2
+
+
+# ---- determinism and the committed folder ---------------------------------------------------
+
+def test_generation_is_deterministic(tmp_path):
+    a = codegen.generate("dual_puma560_rod", tmp_path / "a").files
+    b = codegen.generate("dual_puma560_rod", tmp_path / "b").files
+    assert a == b
+    for name, text in a.items():
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+        for leak in (str(tmp_path), str(REPO), str(Path.home()), "/tmp/"):
+            assert leak not in text, f"{name} contains the path {leak}"
+    assert not any(f.endswith("~") for f in os.listdir(tmp_path / "a"))
+
+
+def test_committed_generated_folder_is_fresh(tmp_path):
+    assert COMMITTED.is_dir(), "generated/dual_puma560_rod is missing: run `make generated`"
+    fresh = codegen.generate("dual_puma560_rod", tmp_path / "fresh").files
+    committed = {p.name: p.read_bytes() for p in COMMITTED.iterdir() if p.is_file()}
+    assert sorted(committed) == sorted(fresh), "file set differs: run `make generated`"
+    stale = [n for n, t in fresh.items() if committed[n] != t.encode("utf-8")]
+    assert not stale, f"generated/dual_puma560_rod is stale ({stale}): run `make generated`"
+
+
+def test_cli_generate(tmp_path, capsys):
+    parser = argparse.ArgumentParser(prog="multiarm")
+    sub = parser.add_subparsers(dest="command", required=True)
+    codegen.add_generate_parser(sub)
+    out = tmp_path / "cli"
+    args = parser.parse_args(["generate", "dual_puma560_rod", "-o", str(out), "--prefix", "rod",
+                              "--precision", "float"])
+    assert args.func(args) == 0
+    err = capsys.readouterr().err
+    assert "[1/4]" in err and "[4/4]" in err
+    assert sorted(os.listdir(out)) == ["CMakeLists.txt", "README.md", "manifest.json", "rod.c",
+                                       "rod.h"]
+    assert "#define ROD_SINGLE_PRECISION 1" in (out / "rod.h").read_text()
+    assert json.loads((out / "manifest.json").read_text())["precision"] == "float"
+    with pytest.raises(SystemExit):
+        parser.parse_args(["generate", "--help"])
+    helptext = capsys.readouterr().out
+    for opt in ("--prefix", "--precision", "-o DIR", "SYSTEM"):
+        assert opt in helptext
+    with pytest.raises(SystemExit):
+        parser.parse_args(["generate", "dual_puma560_rod", "--precision", "half"])
+    args = parser.parse_args(["generate", "dual_puma560_rod", "-o", str(out), "--prefix", "1x"])
+    assert args.func(args) == 2
+
+
+# ---- embedded grade -------------------------------------------------------------------------
+
+MAIN_C = r"""
+#include <stdio.h>
+#include "alpha.h"
+#include "beta.h"
+
+int main(void) {
+  static alpha_work wa;
+  static beta_work wb;
+  alpha_real tha[ALPHA_N], Ha[ALPHA_N * ALPHA_NU];
+  beta_real thb[BETA_N], Hb[BETA_N * BETA_NU];
+  int i;
+  for (i = 0; i < ALPHA_N; ++i) tha[i] = 0.1 * i;
+  for (i = 0; i < BETA_N; ++i) thb[i] = 0.05 * i;
+  if (alpha_H(tha, Ha, &wa) || beta_H(thb, Hb, &wb)) return 1;
+  printf("%.17g %.17g %d %d\n", Ha[0], Hb[BETA_N * BETA_NU - 1], ALPHA_R, BETA_R);
+  return 0;
+}
+"""
+
+
+def _defined_globals(obj: Path) -> list[str]:
+    out = subprocess.run(["nm", "-g", "--defined-only", str(obj)], check=True,
+                         capture_output=True, text=True).stdout
+    return [line.split()[-1] for line in out.splitlines() if line.strip()]
+
+
+def _undefined(obj: Path) -> set[str]:
+    out = subprocess.run(["nm", "-u", str(obj)], check=True, capture_output=True,
+                         text=True).stdout
+    return {line.split()[-1] for line in out.splitlines() if line.strip()}
+
+
+LIBM_AND_COMPILER = set(codegen.MATH_FUNCTIONS) | {f + "f" for f in codegen.MATH_FUNCTIONS} | {
+    "sincos", "sincosf", "memset", "memcpy", "memmove"}
+
+
+@needs_gcc
+def test_two_prefixes_link_into_one_binary(tmp_path):
+    a = tmp_path / "alpha"
+    b = tmp_path / "beta"
+    codegen.generate("dual_puma560_rod", a, prefix="alpha")
+    codegen.generate("triple_puma560_plate", b, prefix="beta")
+    objs = []
+    for d, p in ((a, "alpha"), (b, "beta")):
+        obj = tmp_path / f"{p}.o"
+        subprocess.run(["gcc", "-std=c99", "-O1", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
+                        "-c", str(d / f"{p}.c"), "-o", str(obj)], check=True)
+        names = _defined_globals(obj)
+        assert names and all(n.startswith(f"{p}_") for n in names), names
+        assert _undefined(obj) <= LIBM_AND_COMPILER, _undefined(obj)
+        objs.append(obj)
+    (tmp_path / "main.c").write_text(MAIN_C)
+    exe = tmp_path / "main"
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{a}", f"-I{b}",
+                    str(tmp_path / "main.c"), *map(str, objs), "-o", str(exe), "-lm"],
+                   check=True)
+    out = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout.split()
+    lib_a, lib_b = binding.load(a), binding.load(b)
+    h_a = lib_a.H(0.1 * np.arange(lib_a.n))
+    h_b = lib_b.H(0.05 * np.arange(lib_b.n))
+    assert float(out[0]) == h_a[0, 0]
+    assert float(out[1]) == h_b[-1, -1]
+    assert out[2:] == ["2", "3"]
+
+
+def test_compile_script(tmp_path):
+    """.ci/compile_generated.sh on the committed folder (gcc, clang, arm-none-eabi; the cross
+    compile and clang are skipped here only when not installed; CI runs the script itself)."""
+    script = REPO / ".ci" / "compile_generated.sh"
+    env = dict(os.environ)
+    if not all(shutil.which(c) for c in ("gcc", "clang", "arm-none-eabi-gcc")):
+        env["MULTIARM_ALLOW_MISSING_COMPILERS"] = "1"
+    if shutil.which("gcc") is None:
+        pytest.skip("gcc not installed")
+    proc = subprocess.run(["bash", str(script), str(COMMITTED)], env=env, capture_output=True,
+                          text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "compile_generated: " in proc.stdout and "OK" in proc.stdout
+    if shutil.which("arm-none-eabi-gcc"):
+        assert "arm-none-eabi-size (cortex-m4f-float" in proc.stdout
+
+
+def test_compile_script_fails_on_missing_compiler(tmp_path):
+    env = dict(os.environ, PATH=str(tmp_path), MULTIARM_ALLOW_MISSING_COMPILERS="0")
+    bash = shutil.which("bash")
+    for tool in ("basename", "tr", "mktemp", "dirname", "rm", "cat", "printf"):
+        path = shutil.which(tool)
+        if path:
+            os.symlink(path, tmp_path / tool)
+    proc = subprocess.run([bash, str(REPO / ".ci" / "compile_generated.sh"), str(COMMITTED)],
+                          env=env, capture_output=True, text=True)
+    assert proc.returncode != 0
+    assert "gcc not found" in proc.stderr
+
+
+CMAKE_APP = """cmake_minimum_required(VERSION 3.13)
+project(app C)
+add_subdirectory({gen} gen)
+add_executable(app main.c)
+target_link_libraries(app PRIVATE dual_puma560_rod)
+"""
+
+CMAKE_MAIN = r"""
+#include "dual_puma560_rod.h"
+int main(void) {
+  static dual_puma560_rod_work w;
+  dual_puma560_rod_real th[DUAL_PUMA560_ROD_N] = {0}, L[DUAL_PUMA560_ROD_N];
+  dual_puma560_rod_real dth[DUAL_PUMA560_ROD_N] = {0}, sig[DUAL_PUMA560_ROD_N] = {0};
+  return dual_puma560_rod_L(th, dth, sig, L, &w) != 0 || !(L[1] == L[1]);
+}
+"""
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None or shutil.which("gcc") is None,
+                    reason="cmake or gcc not installed")
+def test_cmake_add_subdirectory(tmp_path):
+    (tmp_path / "CMakeLists.txt").write_text(CMAKE_APP.format(gen=COMMITTED.as_posix()))
+    (tmp_path / "main.c").write_text(CMAKE_MAIN)
+    build = tmp_path / "build"
+    for cmd in (["cmake", "-S", str(tmp_path), "-B", str(build), "-DCMAKE_BUILD_TYPE=Release",
+                 "-DDUAL_PUMA560_ROD_SINGLE_PRECISION=ON"],
+                ["cmake", "--build", str(build)]):
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert subprocess.run([str(build / "app")]).returncode == 0
