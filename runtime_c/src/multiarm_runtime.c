@@ -1,0 +1,335 @@
+/* multiarm_runtime.c: the hybrid control law (7) around a generated model; see the header. */
+#include "multiarm_runtime.h"
+
+#include <math.h>
+
+typedef MA(real) real;
+#define C_(x) MA_DIM(C)(x)
+#define M_(fn) MA_DIM(MATH)(fn)
+
+/* ---- small helpers ------------------------------------------------------------------------- */
+
+static int all_finite(const real *x, int n, real bound) {
+  int i;
+  for (i = 0; i < n; ++i) {
+    if (!isfinite(x[i]) || M_(fabs)(x[i]) > bound) return 0;
+  }
+  return 1;
+}
+
+static int finite_nonneg(const real *x, int n) {
+  int i;
+  for (i = 0; i < n; ++i) {
+    if (!isfinite(x[i]) || x[i] < C_(0.0)) return 0;
+  }
+  return 1;
+}
+
+static int finite_positive(const real *x, int n) {
+  int i;
+  for (i = 0; i < n; ++i) {
+    if (!isfinite(x[i]) || x[i] <= C_(0.0)) return 0;
+  }
+  return 1;
+}
+
+/* R (column-major 3x3) times x, or its transpose. */
+static void rot(const real *R, const real *x, real *y) {
+  int i;
+  for (i = 0; i < 3; ++i) y[i] = R[i] * x[0] + R[i + 3] * x[1] + R[i + 6] * x[2];
+}
+
+static void rot_t(const real *R, const real *x, real *y) {
+  int i;
+  for (i = 0; i < 3; ++i) y[i] = R[3 * i] * x[0] + R[3 * i + 1] * x[1] + R[3 * i + 2] * x[2];
+}
+
+/* exp([phi]x), Rodrigues, column-major. */
+static void exp_so3(const real *phi, real *R) {
+  real t2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2];
+  real t = M_(sqrt)(t2), a, b;
+  real k[9];
+  int i, j, m;
+  if (t < C_(1e-6)) {
+    a = C_(1.0) - t2 / C_(6.0);
+    b = C_(0.5) - t2 / C_(24.0);
+  } else {
+    a = M_(sin)(t) / t;
+    b = (C_(1.0) - M_(cos)(t)) / t2;
+  }
+  /* k = [phi]x, column-major */
+  k[0] = C_(0.0); k[1] = phi[2]; k[2] = -phi[1];
+  k[3] = -phi[2]; k[4] = C_(0.0); k[5] = phi[0];
+  k[6] = phi[1]; k[7] = -phi[0]; k[8] = C_(0.0);
+  for (j = 0; j < 3; ++j) {
+    for (i = 0; i < 3; ++i) {
+      real kk = C_(0.0);
+      for (m = 0; m < 3; ++m) kk += k[i + 3 * m] * k[m + 3 * j];
+      R[i + 3 * j] = (i == j ? C_(1.0) : C_(0.0)) + a * k[i + 3 * j] + b * kk;
+    }
+  }
+}
+
+/* Rotation vector of R (angle < pi). */
+static void log_so3(const real *R, real *phi) {
+  real v[3], s, c, theta, k;
+  v[0] = C_(0.5) * (R[5] - R[7]);
+  v[1] = C_(0.5) * (R[6] - R[2]);
+  v[2] = C_(0.5) * (R[1] - R[3]);
+  s = M_(sqrt)(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  c = C_(0.5) * (R[0] + R[4] + R[8] - C_(1.0));
+  if (c > C_(1.0)) c = C_(1.0);
+  if (c < C_(-1.0)) c = C_(-1.0);
+  theta = M_(atan2)(s, c);
+  k = s < C_(1e-6) ? C_(1.0) + theta * theta / C_(6.0) : theta / s;
+  phi[0] = k * v[0];
+  phi[1] = k * v[1];
+  phi[2] = k * v[2];
+}
+
+/* Rotation-error vector log(exp(phi_d) exp(phi_c)^T) (world axes). */
+static void rotation_error(const real *phi_d, const real *phi_c, real *e) {
+  real Rd[9], Rc[9], Re[9];
+  int i, j, m;
+  exp_so3(phi_d, Rd);
+  exp_so3(phi_c, Rc);
+  for (j = 0; j < 3; ++j) {
+    for (i = 0; i < 3; ++i) {
+      real acc = C_(0.0);
+      for (m = 0; m < 3; ++m) acc += Rd[i + 3 * m] * Rc[j + 3 * m];
+      Re[i + 3 * j] = acc;
+    }
+  }
+  log_so3(Re, e);
+}
+
+/* y = R diag(s) R^T x for one 3-vector; selected = 1 keeps the direction. */
+static void select3(const real *R, const int *s, const real *x, real *y) {
+  real t[3];
+  int i;
+  rot_t(R, x, t);
+  for (i = 0; i < 3; ++i) t[i] = s[i] ? t[i] : C_(0.0);
+  rot(R, t, y);
+}
+
+/* Psi x (position part) into xp and Psi_bar x into xf, block by block (MODEL.md). */
+static void apply_psi(const MA(controller) *c, const real *R_a, const real *x, real *psi_x) {
+  int k;
+  select3(c->R_e, c->s_e, x, psi_x);
+  select3(c->R_e, c->s_e + 3, x + 3, psi_x + 3);
+  for (k = 0; k < 2 * (MA_R - 1); ++k) select3(R_a, c->s_i + 3 * k, x + 6 + 3 * k, psi_x + 6 + 3 * k);
+}
+
+/* ---- parameters ------------------------------------------------------------------------------ */
+
+static const real q_lower[MA_N] = MA_DIM(JOINT_LOWER);
+static const real q_upper[MA_N] = MA_DIM(JOINT_UPPER);
+
+int MA(ctrl_init)(MA(controller) *c) {
+  int i;
+  if (!c) return MA_CTRL_ERR_NULL;
+  for (i = 0; i < MA_NU; ++i) {
+    c->kp[i] = C_(400.0);
+    c->kd[i] = C_(40.0);
+    c->kf[i] = C_(1.0);
+    c->ki[i] = C_(5.0);
+    c->kv[i] = C_(0.0);
+    c->integral_max[i] = C_(50.0);
+  }
+  for (i = 0; i < 6; ++i) c->s_e[i] = (i == 2) ? 0 : 1;
+  for (i = 0; i < (int)(sizeof c->s_i / sizeof c->s_i[0]); ++i) c->s_i[i] = 0;
+  for (i = 0; i < 9; ++i) c->R_e[i] = (i % 4 == 0) ? C_(1.0) : C_(0.0);
+  c->dt = C_(0.007);
+  for (i = 0; i < MA_N; ++i) {
+    c->tau_max[i] = C_(500.0);
+    c->q_min[i] = q_lower[i];
+    c->q_max[i] = q_upper[i];
+    c->qd_max[i] = C_(20.0);
+  }
+  c->manipulability_min = C_(0.01);
+  c->damping = C_(0.05);
+  c->f_max = C_(5000.0);
+  c->ref_max = C_(1e6);
+  c->hold_damping = C_(5.0);
+  MA(ctrl_reset)(c);
+  return MA_CTRL_OK;
+}
+
+static int is_rotation(const real *R) {
+  int i, j, m;
+  real det;
+  for (i = 0; i < 3; ++i) {
+    for (j = 0; j < 3; ++j) {
+      real dotp = C_(0.0);
+      for (m = 0; m < 3; ++m) dotp += R[m + 3 * i] * R[m + 3 * j];
+      if (!isfinite(dotp) || M_(fabs)(dotp - (i == j ? C_(1.0) : C_(0.0))) > C_(1e-4)) return 0;
+    }
+  }
+  det = R[0] * (R[4] * R[8] - R[7] * R[5]) - R[3] * (R[1] * R[8] - R[7] * R[2])
+      + R[6] * (R[1] * R[5] - R[4] * R[2]);
+  return det > C_(0.0);
+}
+
+int MA(ctrl_validate)(const MA(controller) *c) {
+  int i;
+  if (!c) return MA_CTRL_ERR_NULL;
+  if (!finite_nonneg(c->kp, MA_NU) || !finite_nonneg(c->kd, MA_NU) ||
+      !finite_nonneg(c->kf, MA_NU) || !finite_nonneg(c->ki, MA_NU) ||
+      !finite_nonneg(c->kv, MA_NU) || !finite_nonneg(&c->hold_damping, 1))
+    return MA_CTRL_ERR_GAIN;
+  if (!finite_positive(&c->dt, 1)) return MA_CTRL_ERR_PERIOD;
+  if (!finite_positive(c->tau_max, MA_N) || !finite_positive(c->integral_max, MA_NU) ||
+      !finite_positive(c->qd_max, MA_N) || !finite_positive(&c->f_max, 1) ||
+      !finite_positive(&c->ref_max, 1))
+    return MA_CTRL_ERR_LIMIT;
+  for (i = 0; i < MA_N; ++i) {
+    if (!isfinite(c->q_min[i]) || !isfinite(c->q_max[i]) || c->q_min[i] >= c->q_max[i])
+      return MA_CTRL_ERR_LIMIT;
+  }
+  for (i = 0; i < 6; ++i) if (c->s_e[i] != 0 && c->s_e[i] != 1) return MA_CTRL_ERR_SELECTION;
+  for (i = 0; i < MA_NU - 6; ++i) if (c->s_i[i] != 0 && c->s_i[i] != 1) return MA_CTRL_ERR_SELECTION;
+  if (!is_rotation(c->R_e)) return MA_CTRL_ERR_FRAME;
+  if (!finite_nonneg(&c->manipulability_min, 1) || !finite_positive(&c->damping, 1))
+    return MA_CTRL_ERR_SINGULAR;
+  return MA_CTRL_OK;
+}
+
+void MA(ctrl_reset)(MA(controller) *c) {
+  int i;
+  if (!c) return;
+  for (i = 0; i < MA_NU; ++i) c->integral[i] = C_(0.0);
+  c->saturated_last = 0;
+  c->fault = MA_CTRL_FAULT_NONE;
+  c->status = 0u;
+}
+
+/* ---- the step -------------------------------------------------------------------------------- */
+
+static void clear(real *x, int n) {
+  int i;
+  for (i = 0; i < n; ++i) x[i] = C_(0.0);
+}
+
+/* The safe output. With a usable state: gravity hold, tau = L(theta, 0, 0) (arm gravity and
+ * the object's weight shared through the closed chain) - hold_damping * dtheta, saturated.
+ * Otherwise zero torque. Never non-finite. */
+static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_ok,
+                        MA(ctrl_output) *out) {
+  static const real zeros[MA_NU > MA_N ? MA_NU : MA_N] = {0};
+  int i, ok = state_ok;
+  clear(out->tau_p, MA_N);
+  clear(out->tau_f, MA_N);
+  clear(out->tau_m, MA_N);
+  if (ok) {
+    MA(control)(in->theta, zeros, zeros, zeros, zeros, out->tau_p, out->tau_f, out->tau_m,
+                &c->work);
+    for (i = 0; i < MA_N; ++i) {
+      real t = out->tau_m[i] - c->hold_damping * in->dtheta[i];
+      if (!isfinite(t)) { ok = 0; break; }
+      if (t > c->tau_max[i]) t = c->tau_max[i];
+      if (t < -c->tau_max[i]) t = -c->tau_max[i];
+      out->tau[i] = t;
+    }
+  }
+  if (!ok) {
+    clear(out->tau, MA_N);
+    clear(out->tau_m, MA_N);
+    c->status |= MA_CTRL_ZERO;
+  } else {
+    c->status |= MA_CTRL_HOLD;
+  }
+  clear(out->tau_p, MA_N);
+  clear(out->tau_f, MA_N);
+}
+
+static int state_usable(const MA(controller) *c, const MA(ctrl_input) *in) {
+  int i;
+  for (i = 0; i < MA_N; ++i) {
+    if (!isfinite(in->theta[i]) || in->theta[i] < c->q_min[i] || in->theta[i] > c->q_max[i])
+      return 0;
+    if (!isfinite(in->dtheta[i]) || M_(fabs)(in->dtheta[i]) > c->qd_max[i]) return 0;
+  }
+  return 1;
+}
+
+int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *out) {
+  static const real zero_sigma[MA_N] = {0};
+  real e_z[MA_NU], e_u[MA_NU], e_h[MA_NU], x[MA_NU], x_p[MA_NU], x_f[MA_NU];
+  real integral_new[MA_NU];
+  int i, k, state_ok, damped = 0, saturated = 0, measured = 0;
+  if (!c || !in || !out) return MA_CTRL_ERR_NULL;
+  c->status = 0u;
+  state_ok = state_usable(c, in);
+  if (c->fault == MA_CTRL_FAULT_NONE) {
+    if (!state_ok) c->fault = MA_CTRL_FAULT_STATE;
+    else if (!all_finite(in->f_h, MA_NU, c->f_max)) c->fault = MA_CTRL_FAULT_SENSOR;
+    else if (!all_finite(in->z_d, MA_NU, c->ref_max) || !all_finite(in->u_d, MA_NU, c->ref_max) ||
+             !all_finite(in->du_d, MA_NU, c->ref_max) || !all_finite(in->h_d, MA_NU, c->ref_max))
+      c->fault = MA_CTRL_FAULT_REFERENCE;
+  }
+  if (c->fault == MA_CTRL_FAULT_NONE) {
+    /* measured z, R_a, u, h, manipulability (the sensor map uses the desired acceleration) */
+    MA(measure)(in->theta, in->dtheta, in->f_h, in->du_d, out->z_c, out->R_a, out->u_c,
+                out->h_c, out->manipulability, &c->work);
+    measured = 1;
+    for (i = 0; i < MA_R; ++i) damped |= !(out->manipulability[i] >= c->manipulability_min);
+    /* errors: positions and rotation-error vectors (B_a = I) */
+    for (k = 0; k < MA_R; ++k) {
+      for (i = 0; i < 3; ++i) e_z[6 * k + i] = in->z_d[6 * k + i] - out->z_c[6 * k + i];
+      rotation_error(in->z_d + 6 * k + 3, out->z_c + 6 * k + 3, e_z + 6 * k + 3);
+    }
+    for (i = 0; i < MA_NU; ++i) {
+      e_u[i] = in->u_d[i] - out->u_c[i];
+      e_h[i] = in->h_d[i] - out->h_c[i];
+    }
+    /* force integral: clamped, and frozen while the output saturated (anti-windup) */
+    for (i = 0; i < MA_NU; ++i) {
+      real v = c->integral[i];
+      if (!c->saturated_last) v += e_h[i] * c->dt;
+      if (v > c->integral_max[i]) { v = c->integral_max[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
+      if (v < -c->integral_max[i]) { v = -c->integral_max[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
+      integral_new[i] = v;
+    }
+    if (c->saturated_last) c->status |= MA_CTRL_INTEGRAL_FROZEN;
+    /* x_p = Psi [K_p e_z + K_d e_u + du_d];  x_f = Psi_bar [K_f e_h + K_i int + K_v e_u + h_d] */
+    for (i = 0; i < MA_NU; ++i) x[i] = c->kp[i] * e_z[i] + c->kd[i] * e_u[i] + in->du_d[i];
+    apply_psi(c, out->R_a, x, x_p);
+    for (i = 0; i < MA_NU; ++i)
+      x[i] = c->kf[i] * e_h[i] + c->ki[i] * integral_new[i] + c->kv[i] * e_u[i] + in->h_d[i];
+    apply_psi(c, out->R_a, x, x_f);
+    for (i = 0; i < MA_NU; ++i) x_f[i] = x[i] - x_f[i];
+    if (damped) {
+      MA(control_dls)(in->theta, in->dtheta, zero_sigma, x_p, x_f, &c->damping, out->tau_p,
+                      out->tau_f, out->tau_m, &c->work);
+      c->status |= MA_CTRL_DAMPED;
+    } else {
+      MA(control)(in->theta, in->dtheta, zero_sigma, x_p, x_f, out->tau_p, out->tau_f,
+                  out->tau_m, &c->work);
+    }
+    for (i = 0; i < MA_N; ++i) {
+      real t = out->tau_p[i] + out->tau_f[i] + out->tau_m[i];
+      if (!isfinite(t)) { c->fault = MA_CTRL_FAULT_NUMERIC; break; }
+      if (t > c->tau_max[i]) { t = c->tau_max[i]; saturated = 1; }
+      if (t < -c->tau_max[i]) { t = -c->tau_max[i]; saturated = 1; }
+      out->tau[i] = t;
+    }
+    if (c->fault == MA_CTRL_FAULT_NONE) {
+      for (i = 0; i < MA_NU; ++i) c->integral[i] = integral_new[i];
+      c->saturated_last = saturated;
+      if (saturated) c->status |= MA_CTRL_SATURATED;
+    }
+  }
+  if (c->fault != MA_CTRL_FAULT_NONE) {
+    if (!measured) {
+      clear(out->z_c, MA_NU);
+      clear(out->u_c, MA_NU);
+      clear(out->h_c, MA_NU);
+      clear(out->R_a, 9);
+      clear(out->manipulability, MA_R);
+    }
+    safe_output(c, in, state_ok, out);
+  }
+  out->status = c->status;
+  out->fault = c->fault;
+  return c->fault == MA_CTRL_FAULT_NONE ? MA_CTRL_OK : MA_CTRL_FAULT;
+}
