@@ -61,7 +61,31 @@ def _cmd_demo(args) -> int:
     print(text)
     print()
     print(_scaling_table((1, 2, 3, 4, 8, 16)))
-    return 0 if ok and sys_ok else 1
+    c_ok = _demo_generated(args)
+    return 0 if ok and sys_ok and c_ok else 1
+
+
+def _demo_generated(args) -> bool:
+    """Generate the dual-PUMA C into a scratch folder, compare it with the committed one,
+    compile it and check the compiled functions against Pinocchio."""
+    import filecmp
+    import tempfile
+    from pathlib import Path
+
+    from .codegen import generate
+    print("\nmultiarm generate dual_puma560_rod: emitted C, compiled with gcc, against Pinocchio")
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "dual_puma560_rod"
+        generate("dual_puma560_rod", out)
+        committed = Path("generated/dual_puma560_rod")
+        if committed.is_dir():
+            same = all(filecmp.cmp(out / f.name, f, shallow=False)
+                       for f in committed.iterdir() if f.is_file())
+            print(f"committed generated/dual_puma560_rod is "
+                  f"{'identical to a fresh generation' if same else 'STALE (run make generated)'}")
+        text, _, ok = _check("dual_puma560_rod", args.samples // 4, args.seed, str(out))
+    print(text)
+    return ok
 
 
 def _check(system_name: str, samples: int, seed: int,
