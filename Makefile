@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test install clean generated
+.PHONY: demo test install clean generated notebooks
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -27,3 +27,7 @@ clean:
 # Refresh the committed generated C (a test fails when it is stale).
 generated: $(STAMP)
 	$(BIN)/multiarm generate dual_puma560_rod -o generated/dual_puma560_rod
+
+# Rewrite and execute the notebooks (their cells live in notebooks/make_notebooks.py).
+notebooks: $(STAMP)
+	$(BIN)/python notebooks/make_notebooks.py

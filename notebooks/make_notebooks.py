@@ -1,0 +1,141 @@
+"""Writes and executes the notebooks of this folder from the cell lists below (the .ipynb files
+are outputs: edit here and run `make notebooks`). tests/test_notebooks.py executes them again."""
+from pathlib import Path
+
+import nbformat
+from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+HERE = Path(__file__).parent
+
+DERIVATION = [
+    new_markdown_cell(
+        "# 01 Derivation: the grasp matrices, the sticks, the PUMA 560 Jacobian, block structure\n"
+        "SymPy forms of the constant matrices of the paper's §2 (MODEL.md, *Grasp geometry*), "
+        "the stick matrix D_bi, the PUMA 560 hand Jacobian in closed form, and the sparsity of J "
+        "and H that makes the model's cost linear in r."),
+    new_code_cell(
+        "%matplotlib inline\nimport numpy as np\nimport sympy as sp\n"
+        "import matplotlib.pyplot as plt\nfrom IPython.display import Math, display\n"
+        "from generator import grasp_matrices as gm\n"
+        "I6 = sp.Symbol('I_6', commutative=True)\n\n"
+        "def blocks(m, r_rows, r_cols):\n"
+        "    \"\"\"A 6x6-block matrix of multiples of I6, shown at block level.\"\"\"\n"
+        "    return sp.Matrix(r_rows, r_cols, lambda i, j: m[6 * i, 6 * j] * I6)"),
+    new_markdown_cell("## W, W⁺, V, U, U⁻¹ for r = 2 and r = 3 (block level, I₆ the 6×6 identity)"),
+    new_code_cell(
+        "for r in (2, 3):\n"
+        "    display(Math(rf'r = {r}:\\quad W = ' + sp.latex(blocks(gm.W(r), 1, r))\n"
+        "                 + r',\\quad W^+ = ' + sp.latex(blocks(gm.W_pinv(r), r, 1))))\n"
+        "    display(Math(r'V = ' + sp.latex(blocks(gm.V(r), r, r - 1))\n"
+        "                 + r',\\quad U = ' + sp.latex(blocks(gm.U(r), r, r))\n"
+        "                 + r',\\quad U^{-1} = ' + sp.latex(blocks(gm.U_inv(r), r, r))))\n"
+        "    assert gm.U_inv(r) * gm.U(r) == sp.eye(6 * r)  # exact\n"
+        "    assert gm.W(r) * gm.V(r) == sp.zeros(6, 6 * (r - 1))\n"
+        "print('U^-1 U = I and W V = 0 hold exactly for r = 2, 3')"),
+    new_markdown_cell("## The stick matrix D_bi = D(l_hi): f_bi = D_bi f_hi"),
+    new_code_cell(
+        "lx, ly, lz = sp.symbols('l_x l_y l_z', real=True)\n"
+        "l = sp.Matrix([lx, ly, lz])\n"
+        "skew = sp.Matrix([[0, -lz, ly], [lz, 0, -lx], [-ly, lx, 0]])\n"
+        "D = sp.Matrix(sp.BlockMatrix([[sp.eye(3), sp.zeros(3)], [-skew, sp.eye(3)]]))\n"
+        "display(Math(r'D(l) = ' + sp.latex(D)))\n"
+        "display(Math(r'D(l)^{-T} = ' + sp.latex(sp.simplify(D.inv().T))))"),
+    new_markdown_cell(
+        "## The PUMA 560 hand Jacobian in closed form\n"
+        "From `generator.sympy_arm` (exact rationals of the DH table, energy-route derivation); "
+        "the first column and the angular rows, simplified."),
+    new_code_cell(
+        "import generator\nfrom generator.sympy_arm import sympy_arm\n"
+        "puma = sympy_arm(generator.load_arm('puma560'))\n"
+        "J = puma.J\n"
+        "col0 = sp.simplify(J[:, 0])\n"
+        "display(Math(r'J_{:,1} = ' + sp.latex(col0)))\n"
+        "display(Math(r'J_{\\omega} = ' + sp.latex(sp.simplify(J[3:, :3]))))"),
+    new_markdown_cell(
+        "## Block structure of J and H\n"
+        "J = Uᵀ D_h⁻ᵀ J_h is dense by blocks (every arm enters the mean s_a), but H = D J⁺ + Jᵀ M'_a "
+        "has the structure of U⁻ᵀ: arm i's rows are non-zero only in the object columns, its own "
+        "internal columns and (for the last arm) all internal columns."),
+    new_code_cell(
+        "from generator.system import load_system\nfrom generator.symbolic_system import symbolic_system\n"
+        "fig, axes = plt.subplots(1, 4, figsize=(14, 4))\n"
+        "for k, name in enumerate(('dual_puma560_rod', 'triple_puma560_plate')):\n"
+        "    system = load_system(name)\n"
+        "    model = symbolic_system(system)\n"
+        "    th = system.home + 0.1\n"
+        "    for j, (label, m) in enumerate((('J', model.J(th)), ('H', model.H(th)))):\n"
+        "        ax = axes[2 * k + j]\n"
+        "        ax.spy(np.abs(np.array(m)) > 1e-12, markersize=2)\n"
+        "        ax.set_title(f'{label}, r = {system.r}')\n"
+        "        for x in range(6, 6 * system.r, 6):\n"
+        "            ax.axvline(x - 0.5, color='0.7', lw=0.5)\n"
+        "fig.tight_layout()\nplt.show()"),
+]
+
+NEW_SYSTEM = [
+    new_markdown_cell(
+        "# 04 A new system, end to end\n"
+        "Write a system file for three PUMA 560 arms holding a plate, generate its C, compile "
+        "it, and check the compiled functions against Pinocchio — the regenerate-and-verify "
+        "workflow. (Angles in degrees; the grasp is the object frame in the hand frame.)"),
+    new_code_cell(
+        "import tempfile, textwrap\nfrom pathlib import Path\nimport numpy as np\n"
+        "from generator.scaling import ring_system\n"
+        "from generator import spatial\n"
+        "work = Path(tempfile.mkdtemp())\n"
+        "# Bases of a ring of three arms whose grasps close at the home posture\n"
+        "ring = ring_system(3)\n"
+        "def pose(t):\n"
+        "    import pinocchio as pin\n"
+        "    rpy = np.degrees(pin.rpy.matrixToRpy(t[:3, :3]))\n"
+        "    return '{ xyz = [%s], rpy = [%s] }' % (', '.join(f'{v:.13f}' for v in t[:3, 3]),\n"
+        "                                          ', '.join(f'{v:.13f}' for v in rpy))\n"
+        "arms = ''.join(textwrap.dedent(f'''\n"
+        "    [[arms]]\n    arm = \"puma560\"\n    base = {pose(m.base)}\n    grasp = {pose(m.grasp)}\n"
+        "    home = [0, 30, -180, 0, 60, 0]\n    ''') for m in ring.arms)\n"
+        "text = textwrap.dedent('''\n"
+        "    name = \"my_three_arms\"\n    gravity = [0, 0, -9.81]\n"
+        "    [object]\n    mass = 3.0\n    inertia = [0.23, 0.23, 0.45]\n"
+        "    [contact]\n    point = [0, 0, -0.005]\n''') + arms\n"
+        "(work / 'my_three_arms.toml').write_text(text)\nprint(text[:600])"),
+    new_code_cell(
+        "from generator.system import load_system\n"
+        "system = load_system(work / 'my_three_arms.toml')  # validated: grasps must close\n"
+        "print(system.name, 'r =', system.r, 'n =', system.n)"),
+    new_code_cell(
+        "import subprocess, sys\n"
+        "out = work / 'generated'\n"
+        "subprocess.run([sys.executable, '-m', 'generator.cli', 'generate', str(work / 'my_three_arms.toml'),\n"
+        "                '-o', str(out)], check=True)\n"
+        "print(sorted(p.name for p in out.iterdir()))"),
+    new_code_cell(
+        "from generator.binding import load\nfrom generator.check import check_system, table, passed\n"
+        "compiled = load(out)       # gcc -O2 -shared, cached\n"
+        "errors = check_system(system, samples=10, seed=0, model=compiled)\n"
+        "print(table(system, errors, 10))\nassert passed(errors)"),
+]
+
+
+def write(name: str, cells: list) -> None:
+    nb = new_notebook(cells=cells, metadata={"kernelspec": {"name": "python3",
+                                                           "display_name": "Python 3",
+                                                           "language": "python"}})
+    nbformat.write(nb, HERE / f"{name}.ipynb")
+
+
+def execute(name: str) -> None:
+    """Run a notebook in place so the committed copy carries its (small) outputs."""
+    from nbclient import NotebookClient
+    path = HERE / f"{name}.ipynb"
+    nb = nbformat.read(path, as_version=4)
+    NotebookClient(nb, timeout=600, kernel_name="python3",
+                   resources={"metadata": {"path": str(HERE)}}).execute()
+    nbformat.write(nb, path)
+
+
+NOTEBOOKS = {"01_derivation": DERIVATION, "04_new_system": NEW_SYSTEM}
+
+if __name__ == "__main__":
+    for name, cells in NOTEBOOKS.items():
+        write(name, cells)
+        execute(name)
