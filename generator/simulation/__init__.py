@@ -1,0 +1,22 @@
+"""Closed-loop simulation of the paper's experiments (§5): the plant side.
+
+- ``plant``: Pinocchio's closed chain (both arms with rotor inertia and joint friction, the
+  object as a free-flyer, 6D grasp constraints with Baumgarte stabilisation), integrated at a
+  fine step, with wrist force/torque sensors read from the constraint forces.
+- ``environment``: a scale (unilateral spring-damper along world z) and a sinusoidal surface
+  (penalty contact along its normal, optional smoothed Coulomb friction and roughness).
+- ``experiments``: the configs ``track``, ``press`` and ``surface``, their references
+  (z_d, u_d, du_d, h_d as the C runtime takes them) and start states; ``run`` and ``write_csv``.
+
+The controller is not here: ``run`` takes any callable
+``controller(t, theta, dtheta, f_h) -> tau`` sampled every ``dt_ctrl`` (7 ms) with zero-order
+hold (see ``experiments.run``).
+"""
+from .environment import ContactState, Roughness, Scale, SinusoidalSurface
+from .experiments import (EXPERIMENTS, Motion, PathCheck, Press, References, Scenario, Surface,
+                          Track, experiment_by_name, run, write_csv)
+from .plant import Measurement, Plant, SensorNoise
+
+__all__ = ["EXPERIMENTS", "ContactState", "Measurement", "Motion", "PathCheck", "Plant", "Press",
+           "References", "Roughness", "Scale", "Scenario", "SensorNoise", "SinusoidalSurface",
+           "Surface", "Track", "experiment_by_name", "run", "write_csv"]
