@@ -221,8 +221,11 @@ static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_o
   clear(out->tau_f, MA_N);
   clear(out->tau_m, MA_N);
   if (ok) {
-    MA(control)(in->theta, zeros, zeros, zeros, zeros, out->tau_p, out->tau_f, out->tau_m,
-                &c->work);
+    /* The damped inverse: at dtheta = 0 and sigma = 0 the inverse only meets zero vectors, so
+     * L is the same, but it stays finite at an exactly singular J, where the exact inverse
+     * gives 0 * Inf = NaN (and so zero torque instead of the hold). */
+    MA(control_dls)(in->theta, zeros, zeros, zeros, zeros, &c->damping, out->tau_p, out->tau_f,
+                    out->tau_m, &c->work);
     for (i = 0; i < MA_N; ++i) {
       real t = out->tau_m[i] - c->hold_damping * in->dtheta[i];
       if (!isfinite(t)) { ok = 0; break; }

@@ -1,0 +1,347 @@
+"""Python binding to the C control runtime (runtime_c/, issue 5) compiled with a generated folder.
+
+``Controller(dir)`` compiles ``runtime_c/src/multiarm_runtime.c`` together with the folder's
+generated sources (gcc ``-std=c99 -O2 -shared -fPIC``, MULTIARM_PREFIX / MULTIARM_PREFIX_UPPER /
+MULTIARM_MODEL_HEADER from its manifest.json) into the same cache as ``generator.binding``
+(``<repo>/.cache/build/<hash>`` or ``$MULTIARM_BUILD_CACHE/<hash>``; the hash covers the sources
+and the flags) and mirrors the C structs with ctypes; a small layout probe compiled in with the
+runtime checks sizes and offsets against the C compiler's, so a drift between this file and
+multiarm_runtime.h fails loudly instead of corrupting memory.
+
+    ctrl = Controller("generated/dual_puma560_rod")     # ctrl_init: defaults
+    ctrl.kp[:] = 100.0                                   # parameters are numpy views of the C struct
+    ctrl.s_e[2] = 0; ctrl.R_e[:] = R                     # R_e as a 3x3 view (column-major in C)
+    ctrl.dt = 0.007
+    assert ctrl.validate() == OK                         # or ctrl.check() (raises)
+    out = ctrl.step(theta, dtheta, f_h, z_d, u_d, du_d, h_d)
+    out["tau"], out["tau_p"], out["h_c"], out["status"], flag_names(out["status"])
+
+``step`` returns a dict of copies: tau, tau_p, tau_f, tau_m (n), z_c, u_c, h_c (6r), R_a (3x3),
+manipulability (r), status, fault, rc and flags (the names of the status bits). The state
+(integral, saturated_last, fault, status) is visible and writable the same way.
+
+A Controller owns its C struct (with the generated kernels' scratch), so it is not
+re-entrant: one per thread. Wrist wrenches f_h are hand-on-object, hand-frame axes (see
+multiarm_runtime.h).
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .binding import cache_root
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNTIME_DIR = ROOT / "runtime_c"
+DEFAULT_GENERATED = ROOT / "generated" / "dual_puma560_rod"
+CFLAGS = ("-std=c99", "-O2", "-shared", "-fPIC")
+
+# ---- the constants of multiarm_runtime.h -----------------------------------------------------
+OK, ERR_NULL, ERR_GAIN, ERR_PERIOD, ERR_LIMIT, ERR_SELECTION, ERR_FRAME, ERR_SINGULAR, FAULT = \
+    range(9)
+CODE_NAMES = {OK: "OK", ERR_NULL: "ERR_NULL", ERR_GAIN: "ERR_GAIN", ERR_PERIOD: "ERR_PERIOD",
+              ERR_LIMIT: "ERR_LIMIT", ERR_SELECTION: "ERR_SELECTION", ERR_FRAME: "ERR_FRAME",
+              ERR_SINGULAR: "ERR_SINGULAR", FAULT: "FAULT"}
+SATURATED, DAMPED, INTEGRAL_CLAMPED, INTEGRAL_FROZEN, HOLD, ZERO = (1 << k for k in range(6))
+FLAG_NAMES = {SATURATED: "SATURATED", DAMPED: "DAMPED", INTEGRAL_CLAMPED: "INTEGRAL_CLAMPED",
+              INTEGRAL_FROZEN: "INTEGRAL_FROZEN", HOLD: "HOLD", ZERO: "ZERO"}
+FAULT_NONE, FAULT_STATE, FAULT_SENSOR, FAULT_REFERENCE, FAULT_NUMERIC = range(5)
+FAULT_NAMES = {FAULT_NONE: "NONE", FAULT_STATE: "STATE", FAULT_SENSOR: "SENSOR",
+               FAULT_REFERENCE: "REFERENCE", FAULT_NUMERIC: "NUMERIC"}
+
+
+def flag_names(status: int) -> list[str]:
+    """Names of the status bits set in ``status``."""
+    return [name for bit, name in FLAG_NAMES.items() if status & bit]
+
+
+# Layout probe compiled with the runtime: sizes and offsets as the C compiler lays them out.
+_PROBE = r"""
+#include "multiarm_runtime.h"
+#include <stddef.h>
+#define PROBE_CAT_(a, b) a##b
+#define PROBE_CAT(a, b) PROBE_CAT_(a, b)
+size_t MA(ctrl_layout_probe)(int what);
+size_t MA(ctrl_layout_probe)(int what) {
+  switch (what) {
+    case 0: return sizeof(MA(controller));
+    case 1: return sizeof(MA(ctrl_input));
+    case 2: return sizeof(MA(ctrl_output));
+    case 3: return offsetof(MA(controller), s_e);
+    case 4: return offsetof(MA(controller), R_e);
+    case 5: return offsetof(MA(controller), hold_damping);
+    case 6: return offsetof(MA(controller), integral);
+    case 7: return offsetof(MA(controller), status);
+    case 8: return offsetof(MA(controller), work);
+    case 9: return offsetof(MA(ctrl_output), manipulability);
+    case 10: return offsetof(MA(ctrl_output), fault);
+    default: return 0;
+  }
+}
+"""
+_PROBE_FIELDS = [(0, "controller", None), (1, "input", None), (2, "output", None),
+                 (3, "controller", "s_e"), (4, "controller", "R_e"),
+                 (5, "controller", "hold_damping"), (6, "controller", "integral"),
+                 (7, "controller", "status"), (8, "controller", "work"),
+                 (9, "output", "manipulability"), (10, "output", "fault")]
+
+
+def build(directory: str | Path = DEFAULT_GENERATED, precision: str | None = None,
+          cc: str = "gcc", extra_flags: tuple[str, ...] = ()) -> Path:
+    """Compile the runtime with a generated folder into a shared library (cached); its path."""
+    directory = Path(directory).resolve()
+    manifest = json.loads((directory / "manifest.json").read_text(encoding="utf-8"))
+    precision = precision or manifest["precision"]
+    if precision not in ("double", "float"):
+        raise ValueError(f"precision must be 'double' or 'float', got {precision!r}")
+    prefix = manifest["prefix"]
+    files = manifest["files"]
+    flags = list(CFLAGS) + [
+        f"-D{manifest['precision_macro']}={1 if precision == 'float' else 0}",
+        f"-DMULTIARM_PREFIX={prefix}", f"-DMULTIARM_PREFIX_UPPER={prefix.upper()}",
+        f'-DMULTIARM_MODEL_HEADER="{files["header"]}"',
+        f"-I{directory}", f"-I{RUNTIME_DIR / 'include'}"] + list(extra_flags)
+    sources = [directory / s for s in files["sources"]] + [RUNTIME_DIR / "src" / "multiarm_runtime.c"]
+    headers = [directory / files["header"], RUNTIME_DIR / "include" / "multiarm_runtime.h"]
+    h = hashlib.sha256()
+    h.update(json.dumps(["runtime", cc, [f for f in flags if not f.startswith("-I")]]).encode())
+    for s in headers + sources:
+        h.update(s.name.encode() + b"\0" + s.read_bytes() + b"\0")
+    h.update(_PROBE.encode())
+    out_dir = cache_root() / h.hexdigest()[:24]
+    lib = out_dir / f"lib{prefix}_runtime.so"
+    if lib.is_file():
+        return lib
+    out_dir.mkdir(parents=True, exist_ok=True)
+    probe = out_dir / "layout_probe.c"
+    probe.write_text(_PROBE, encoding="utf-8")
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=out_dir)
+    os.close(fd)
+    cmd = [cc, *flags, *[str(s) for s in sources], str(probe), "-o", tmp, "-lm"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"compiling the runtime with {directory} failed:\n"
+                               f"{' '.join(cmd)}\n{proc.stderr}")
+        os.replace(tmp, lib)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return lib
+
+
+def _structs(manifest: dict, real):
+    """ctypes mirrors of <prefix>_work, <prefix>_controller, _ctrl_input, _ctrl_output."""
+    r, n = manifest["r"], manifest["n"]
+    nu = 6 * r
+    w = manifest["work"]
+
+    class Work(ctypes.Structure):
+        _fields_ = [("arg", ctypes.c_void_p * w["sz_arg"]), ("res", ctypes.c_void_p * w["sz_res"]),
+                    ("iw", ctypes.c_int * max(1, w["sz_iw"])), ("w", real * max(1, w["sz_w"]))]
+
+    class ControllerStruct(ctypes.Structure):
+        _fields_ = [("kp", real * nu), ("kd", real * nu), ("kf", real * nu), ("ki", real * nu),
+                    ("kv", real * nu), ("s_e", ctypes.c_int * 6),
+                    ("s_i", ctypes.c_int * max(nu - 6, 1)), ("R_e", real * 9), ("dt", real),
+                    ("tau_max", real * n), ("integral_max", real * nu),
+                    ("manipulability_min", real), ("damping", real), ("q_min", real * n),
+                    ("q_max", real * n), ("qd_max", real * n), ("f_max", real),
+                    ("ref_max", real), ("hold_damping", real), ("integral", real * nu),
+                    ("saturated_last", ctypes.c_int), ("fault", ctypes.c_int),
+                    ("status", ctypes.c_uint), ("work", Work)]
+
+    class InputStruct(ctypes.Structure):
+        _fields_ = [("theta", real * n), ("dtheta", real * n), ("f_h", real * nu),
+                    ("z_d", real * nu), ("u_d", real * nu), ("du_d", real * nu),
+                    ("h_d", real * nu)]
+
+    class OutputStruct(ctypes.Structure):
+        _fields_ = [("tau", real * n), ("tau_p", real * n), ("tau_f", real * n),
+                    ("tau_m", real * n), ("z_c", real * nu), ("u_c", real * nu),
+                    ("h_c", real * nu), ("R_a", real * 9), ("manipulability", real * r),
+                    ("status", ctypes.c_uint), ("fault", ctypes.c_int)]
+
+    return ControllerStruct, InputStruct, OutputStruct
+
+
+class _ArrayField:
+    """A parameter or state array: reading gives a numpy view of the C struct, assigning
+    copies into it (shape-checked)."""
+
+    def __init__(self, name: str, matrix: bool = False):
+        self.name, self.matrix = name, matrix
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        return obj._views[self.name]
+
+    def __set__(self, obj, value):
+        view = obj._views[self.name]
+        value = np.asarray(value)
+        if value.shape != view.shape and value.size != 1:
+            raise ValueError(f"{self.name} needs shape {view.shape}, got {value.shape}")
+        view[...] = value
+
+
+class _ScalarField:
+    def __init__(self, name: str, kind=float):
+        self.name, self.kind = name, kind
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            return self
+        return self.kind(getattr(obj._c, self.name))
+
+    def __set__(self, obj, value):
+        setattr(obj._c, self.name, self.kind(value))
+
+
+_REAL_ARRAYS = ("kp", "kd", "kf", "ki", "kv", "tau_max", "integral_max", "q_min", "q_max",
+                "qd_max", "integral")
+_INT_ARRAYS = ("s_e", "s_i")
+_REAL_SCALARS = ("dt", "manipulability_min", "damping", "f_max", "ref_max", "hold_damping")
+_INPUTS = ("theta", "dtheta", "f_h", "z_d", "u_d", "du_d", "h_d")
+_OUTPUTS = ("tau", "tau_p", "tau_f", "tau_m", "z_c", "u_c", "h_c", "manipulability")
+PARAMETERS = ("kp", "kd", "kf", "ki", "kv", "s_e", "s_i", "R_e", "dt", "tau_max",
+              "integral_max", "manipulability_min", "damping", "q_min", "q_max", "qd_max",
+              "f_max", "ref_max", "hold_damping")
+"""The parameter fields of <prefix>_controller, in the header's order."""
+
+
+class Controller:
+    """One <prefix>_controller of the C runtime (see the module docstring)."""
+
+    # parameter and state fields (descriptors, attached below the class)
+    R_e = _ArrayField("R_e", matrix=True)
+    saturated_last = _ScalarField("saturated_last", int)
+    fault = _ScalarField("fault", int)
+    status = _ScalarField("status", int)
+
+    def __init__(self, directory: str | Path = DEFAULT_GENERATED, precision: str | None = None,
+                 cc: str = "gcc"):
+        if shutil.which(cc) is None:
+            raise RuntimeError(f"C compiler {cc!r} not found")
+        self.directory = Path(directory)
+        self.manifest = json.loads((self.directory / "manifest.json").read_text(encoding="utf-8"))
+        m = self.manifest
+        self.precision = precision or m["precision"]
+        self.prefix, self.r, self.n = m["prefix"], m["r"], m["n"]
+        self.nu = 6 * self.r
+        self.library_path = build(self.directory, self.precision, cc)
+        self._lib = ctypes.CDLL(str(self.library_path))
+        self.dtype = np.float32 if self.precision == "float" else np.float64
+        real = ctypes.c_float if self.precision == "float" else ctypes.c_double
+        cs, ins, outs = _structs(m, real)
+        self._check_layout(cs, ins, outs)
+        self._c, self._in, self._out = cs(), ins(), outs()
+        p = self.prefix
+        self._init = self._fn(f"{p}_ctrl_init", [ctypes.c_void_p])
+        self._validate = self._fn(f"{p}_ctrl_validate", [ctypes.c_void_p])
+        self._reset = self._fn(f"{p}_ctrl_reset", [ctypes.c_void_p], None)
+        self._step = self._fn(f"{p}_ctrl_step", [ctypes.c_void_p] * 3)
+        self._views = {}
+        for name in _REAL_ARRAYS + _INT_ARRAYS:
+            self._views[name] = np.ctypeslib.as_array(getattr(self._c, name))
+        if self.nu == 6:
+            self._views["s_i"] = self._views["s_i"][:0]
+        self._views["R_e"] = np.ctypeslib.as_array(self._c.R_e).reshape((3, 3), order="F")
+        self._in_views = {k: np.ctypeslib.as_array(getattr(self._in, k)) for k in _INPUTS}
+        self._out_views = {k: np.ctypeslib.as_array(getattr(self._out, k))
+                           for k in _OUTPUTS + ("R_a",)}
+        rc = self.init()
+        if rc != OK:
+            raise RuntimeError(f"{p}_ctrl_init returned {rc}")
+
+    def _fn(self, name, argtypes, restype=ctypes.c_int):
+        f = getattr(self._lib, name)
+        f.argtypes, f.restype = argtypes, restype
+        return f
+
+    def _check_layout(self, cs, ins, outs):
+        probe = self._fn(f"{self.prefix}_ctrl_layout_probe", [ctypes.c_int], ctypes.c_size_t)
+        types = {"controller": cs, "input": ins, "output": outs}
+        for what, struct, field in _PROBE_FIELDS:
+            t = types[struct]
+            mine = ctypes.sizeof(t) if field is None else getattr(t, field).offset
+            theirs = probe(what)
+            if mine != theirs:
+                item = f"sizeof {struct}" if field is None else f"offset of {struct}.{field}"
+                raise RuntimeError(f"runtime_binding: {item} is {mine} here but {theirs} in C: "
+                                   "this file and multiarm_runtime.h disagree")
+
+    # ---- the C functions ------------------------------------------------------------------
+    def init(self) -> int:
+        """<prefix>_ctrl_init: defaults and a cleared state; returns the code (OK)."""
+        return self._init(ctypes.addressof(self._c))
+
+    def validate(self) -> int:
+        """<prefix>_ctrl_validate: OK or the first error code (ERR_GAIN, ERR_PERIOD, ...)."""
+        return self._validate(ctypes.addressof(self._c))
+
+    def check(self) -> None:
+        """validate(), raising ValueError with the code's name when the parameters are bad."""
+        rc = self.validate()
+        if rc != OK:
+            raise ValueError(f"{self.prefix}_ctrl_validate: {CODE_NAMES.get(rc, rc)}")
+
+    def reset(self) -> None:
+        """<prefix>_ctrl_reset: clears the integral, the latched fault and the flags."""
+        self._reset(ctypes.addressof(self._c))
+
+    def step(self, theta, dtheta, f_h, z_d, u_d, du_d, h_d) -> dict:
+        """<prefix>_ctrl_step on one set of inputs (each a vector: theta, dtheta n; the others
+        6r); returns the outputs (copies) with rc, status, fault and the flag names."""
+        for name, value in zip(_INPUTS, (theta, dtheta, f_h, z_d, u_d, du_d, h_d)):
+            view = self._in_views[name]
+            x = np.asarray(value, dtype=float).ravel()
+            if x.size != view.size:
+                raise ValueError(f"step: {name} needs {view.size} values, got {x.size}")
+            view[:] = x
+        rc = self._step(ctypes.addressof(self._c), ctypes.addressof(self._in),
+                        ctypes.addressof(self._out))
+        res = {k: self._out_views[k].copy() for k in _OUTPUTS}
+        res["R_a"] = self._out_views["R_a"].reshape((3, 3), order="F").copy()
+        res["status"] = int(self._out.status)
+        res["fault"] = int(self._out.fault)
+        res["rc"] = int(rc)
+        res["flags"] = flag_names(res["status"])
+        return res
+
+    # ---- conveniences ---------------------------------------------------------------------
+    def params(self) -> dict:
+        """A snapshot (copies) of every parameter field."""
+        return {k: (np.array(getattr(self, k)) if k not in _REAL_SCALARS else getattr(self, k))
+                for k in PARAMETERS}
+
+    def set_params(self, **values) -> None:
+        """Assign parameter fields by name (arrays are shape-checked; a scalar broadcasts)."""
+        for k, v in values.items():
+            if k not in PARAMETERS:
+                raise AttributeError(f"no parameter {k!r} (one of {', '.join(PARAMETERS)})")
+            setattr(self, k, v)
+
+    @property
+    def model(self):
+        """The generated folder's own functions (generator.binding.GeneratedModel), loaded on
+        first use."""
+        if not hasattr(self, "_model"):
+            from .binding import load
+            self._model = load(self.directory, self.precision)
+        return self._model
+
+
+for _name in _REAL_ARRAYS + _INT_ARRAYS:
+    setattr(Controller, _name, _ArrayField(_name))
+for _name in _REAL_SCALARS:
+    setattr(Controller, _name, _ScalarField(_name))
+del _name

@@ -1,0 +1,156 @@
+# The hybrid control runtime (issue 5) built around one folder emitted by `multiarm generate`.
+#
+#   cmake -S runtime_c -B build [-DMULTIARM_GENERATED_DIR=generated/<system>]
+#         [-D<PREFIX>_SINGLE_PRECISION=ON] [-DMULTIARM_SANITIZE=ON] [-DMULTIARM_PYTHON=.venv/bin/python]
+#   cmake --build build -j && ctest --test-dir build --output-on-failure
+#
+# The model prefix, header and precision macro are read from the folder's manifest.json; the
+# generated static library is built with add_subdirectory, the runtime as the static library
+# `multiarm_runtime` with MULTIARM_PREFIX, MULTIARM_PREFIX_UPPER and MULTIARM_MODEL_HEADER
+# defined (PUBLIC, so users of the library see them too). Every target, the generated code
+# included, is compiled with -std=c99 -Wall -Wextra -Wpedantic -Werror -Wdouble-promotion.
+cmake_minimum_required(VERSION 3.19) # string(JSON)
+project(multiarm_runtime LANGUAGES C)
+
+set(MULTIARM_GENERATED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../generated/dual_puma560_rod"
+    CACHE PATH "folder emitted by `multiarm generate` (with manifest.json and CMakeLists.txt)")
+get_filename_component(MULTIARM_GENERATED_DIR "${MULTIARM_GENERATED_DIR}" ABSOLUTE
+                       BASE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
+if(NOT EXISTS "${MULTIARM_GENERATED_DIR}/manifest.json")
+  message(FATAL_ERROR "no manifest.json in MULTIARM_GENERATED_DIR=${MULTIARM_GENERATED_DIR}")
+endif()
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+             "${MULTIARM_GENERATED_DIR}/manifest.json")
+file(READ "${MULTIARM_GENERATED_DIR}/manifest.json" MULTIARM_MANIFEST)
+string(JSON MULTIARM_PREFIX GET "${MULTIARM_MANIFEST}" prefix)
+string(JSON MULTIARM_MODEL_HEADER GET "${MULTIARM_MANIFEST}" files header)
+string(JSON MULTIARM_PRECISION_MACRO GET "${MULTIARM_MANIFEST}" precision_macro)
+string(JSON MULTIARM_DEFAULT_PRECISION GET "${MULTIARM_MANIFEST}" precision)
+string(TOUPPER "${MULTIARM_PREFIX}" MULTIARM_PREFIX_UPPER)
+
+if(MULTIARM_DEFAULT_PRECISION STREQUAL "float")
+  set(_single_default ON)
+else()
+  set(_single_default OFF)
+endif()
+# The generated CMakeLists.txt declares the same option; declaring it first sets the default
+# from the manifest. ON = float everywhere (library, runtime, tests).
+option(${MULTIARM_PRECISION_MACRO} "Build ${MULTIARM_PREFIX} and the runtime in float"
+       ${_single_default})
+option(MULTIARM_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(MULTIARM_BUILD_TESTS "Build the ctest unit tests and the fuzz driver" ON)
+option(MULTIARM_BUILD_EXAMPLES "Build the examples (rt_loop)" ON)
+option(MULTIARM_REQUIRE_VECTORS
+       "Fail when the Python model is unavailable for the law's reference vectors" OFF)
+set(MULTIARM_FUZZ_STEPS 100000 CACHE STRING "steps of the fuzz_step ctest")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "build type" FORCE)
+endif()
+set(CMAKE_C_STANDARD 99)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  add_compile_options(-Wall -Wextra -Wpedantic -Werror -Wdouble-promotion)
+  if(MULTIARM_SANITIZE)
+    add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all
+                        -fno-omit-frame-pointer -g)
+    add_link_options(-fsanitize=address,undefined)
+  endif()
+endif()
+
+message(STATUS "multiarm runtime: model ${MULTIARM_PREFIX} from ${MULTIARM_GENERATED_DIR}, "
+               "${MULTIARM_PRECISION_MACRO}=${${MULTIARM_PRECISION_MACRO}}, "
+               "sanitize=${MULTIARM_SANITIZE}")
+
+add_subdirectory("${MULTIARM_GENERATED_DIR}" "${CMAKE_CURRENT_BINARY_DIR}/generated")
+
+add_library(multiarm_runtime STATIC src/multiarm_runtime.c)
+target_include_directories(multiarm_runtime PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_compile_definitions(multiarm_runtime PUBLIC
+  MULTIARM_PREFIX=${MULTIARM_PREFIX}
+  MULTIARM_PREFIX_UPPER=${MULTIARM_PREFIX_UPPER}
+  MULTIARM_MODEL_HEADER="${MULTIARM_MODEL_HEADER}")
+target_link_libraries(multiarm_runtime PUBLIC ${MULTIARM_PREFIX})
+
+if(MULTIARM_BUILD_EXAMPLES)
+  add_executable(embedded_step examples/embedded_step.c)
+  target_link_libraries(embedded_step PRIVATE multiarm_runtime)
+  if(UNIX)
+    add_executable(rt_loop examples/rt_loop.c)
+    target_link_libraries(rt_loop PRIVATE multiarm_runtime)
+  endif()
+endif()
+
+if(MULTIARM_BUILD_TESTS)
+  enable_testing()
+  foreach(t test_params test_safety)
+    add_executable(${t} tests/${t}.c)
+    target_link_libraries(${t} PRIVATE multiarm_runtime)
+    add_test(NAME ${t} COMMAND ${t})
+  endforeach()
+
+  add_executable(fuzz_step tests/fuzz_step.c)
+  target_link_libraries(fuzz_step PRIVATE multiarm_runtime)
+  add_test(NAME fuzz_step COMMAND fuzz_step ${MULTIARM_FUZZ_STEPS} 1)
+
+  if(TARGET rt_loop)
+    add_test(NAME rt_loop_smoke COMMAND rt_loop 20)
+  endif()
+  if(TARGET embedded_step)
+    add_test(NAME embedded_step COMMAND embedded_step)
+  endif()
+
+  # libFuzzer target, when the compiler is clang (optional; not a ctest).
+  if(CMAKE_C_COMPILER_ID MATCHES "Clang")
+    add_executable(fuzz_libfuzzer tests/fuzz_libfuzzer.c)
+    target_compile_options(fuzz_libfuzzer PRIVATE -fsanitize=fuzzer)
+    target_link_options(fuzz_libfuzzer PRIVATE -fsanitize=fuzzer)
+    target_link_libraries(fuzz_libfuzzer PRIVATE multiarm_runtime)
+  endif()
+
+  # Reference values of each term of the law, computed through the Python model
+  # (tests/make_vectors.py) into a header that test_law includes.
+  set(_default_python "")
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/../.venv/bin/python")
+    set(_default_python "${CMAKE_CURRENT_SOURCE_DIR}/../.venv/bin/python")
+  else()
+    find_program(_found_python NAMES python3 python)
+    if(_found_python)
+      set(_default_python "${_found_python}")
+    endif()
+  endif()
+  set(MULTIARM_PYTHON "${_default_python}" CACHE FILEPATH
+      "Python with the generator package (for tests/make_vectors.py)")
+  set(_have_model OFF)
+  if(MULTIARM_PYTHON)
+    execute_process(COMMAND "${MULTIARM_PYTHON}" -c "import generator.symbolic_system"
+                    WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/.."
+                    RESULT_VARIABLE _rc OUTPUT_QUIET ERROR_QUIET)
+    if(_rc EQUAL 0)
+      set(_have_model ON)
+    endif()
+  endif()
+  if(_have_model)
+    set(_vectors "${CMAKE_CURRENT_BINARY_DIR}/vectors/${MULTIARM_PREFIX}_vectors.h")
+    add_custom_command(
+      OUTPUT "${_vectors}"
+      COMMAND "${MULTIARM_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/tests/make_vectors.py"
+              --generated "${MULTIARM_GENERATED_DIR}" --out "${_vectors}"
+      DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/tests/make_vectors.py"
+              "${MULTIARM_GENERATED_DIR}/manifest.json"
+      WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}/.."
+      COMMENT "reference vectors of the control law from the Python model")
+    add_executable(test_law tests/test_law.c "${_vectors}")
+    target_include_directories(test_law PRIVATE "${CMAKE_CURRENT_BINARY_DIR}/vectors")
+    target_compile_definitions(test_law PRIVATE
+      MULTIARM_VECTORS_HEADER="${MULTIARM_PREFIX}_vectors.h")
+    target_link_libraries(test_law PRIVATE multiarm_runtime)
+    add_test(NAME test_law COMMAND test_law)
+  elseif(MULTIARM_REQUIRE_VECTORS)
+    message(FATAL_ERROR "MULTIARM_PYTHON='${MULTIARM_PYTHON}' cannot import the generator "
+                        "package: test_law's reference vectors need it")
+  else()
+    message(WARNING "no Python with the generator package (MULTIARM_PYTHON): test_law skipped")
+  endif()
+endif()

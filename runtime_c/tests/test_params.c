@@ -1,0 +1,185 @@
+/* test_params.c: ctrl_init defaults, ctrl_validate's error code for each bad parameter,
+ * ctrl_reset, NULL pointers. */
+#include "test_util.h"
+
+static controller c;
+
+static void fresh(void) { CHECK(MA(ctrl_init)(&c) == MA_CTRL_OK, "init"); }
+
+#define EXPECT_CODE(code, what)                                                       \
+  do {                                                                                \
+    int rc_ = MA(ctrl_validate)(&c);                                                  \
+    CHECK(rc_ == (code), "%s: validate returned %d, expected %d", what, rc_, code);   \
+    fresh();                                                                          \
+  } while (0)
+
+static void test_defaults(void) {
+  static const real lo[MA_N] = MA_DIM(JOINT_LOWER);
+  static const real hi[MA_N] = MA_DIM(JOINT_UPPER);
+  int i;
+  fresh();
+  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "defaults validate");
+  CHECK(c.dt == (real)0.007, "default dt 7 ms");
+  for (i = 0; i < 6; ++i) CHECK(c.s_e[i] == (i == 2 ? 0 : 1), "S_e = diag(1,1,0,1,1,1)");
+  for (i = 0; i < MA_NU - 6; ++i) CHECK(c.s_i[i] == 0, "S_i = 0");
+  for (i = 0; i < 9; ++i) CHECK(c.R_e[i] == (i % 4 == 0 ? (real)1 : (real)0), "R_e = I");
+  for (i = 0; i < MA_N; ++i) {
+    CHECK(c.q_min[i] == lo[i] && c.q_max[i] == hi[i], "joint limits from the model, joint %d", i);
+    CHECK(c.tau_max[i] > (real)0, "tau_max positive");
+  }
+  for (i = 0; i < MA_NU; ++i) CHECK(c.integral[i] == (real)0, "integral cleared");
+  CHECK(c.fault == MA_CTRL_FAULT_NONE && c.status == 0u && c.saturated_last == 0, "state clear");
+}
+
+static void test_gains(void) {
+  const real bad[3] = {(real)-1, (real)NAN, (real)INFINITY};
+  int k, j, b;
+  for (b = 0; b < 3; ++b) {
+    for (j = 0; j < MA_NU; j += MA_NU - 1) {
+      for (k = 0; k < 5; ++k) {
+        real *g[5];
+        g[0] = c.kp; g[1] = c.kd; g[2] = c.kf; g[3] = c.ki; g[4] = c.kv;
+        g[k][j] = bad[b];
+        EXPECT_CODE(MA_CTRL_ERR_GAIN, "bad gain");
+      }
+    }
+    c.hold_damping = bad[b];
+    EXPECT_CODE(MA_CTRL_ERR_GAIN, "bad hold_damping");
+  }
+  /* zero gains are valid */
+  for (j = 0; j < MA_NU; ++j) c.kp[j] = c.kd[j] = c.kf[j] = c.ki[j] = c.kv[j] = (real)0;
+  c.hold_damping = (real)0;
+  EXPECT_CODE(MA_CTRL_OK, "zero gains");
+}
+
+static void test_period(void) {
+  const real bad[5] = {(real)0, (real)-0.007, (real)NAN, (real)INFINITY, (real)-INFINITY};
+  int b;
+  for (b = 0; b < 5; ++b) {
+    c.dt = bad[b];
+    EXPECT_CODE(MA_CTRL_ERR_PERIOD, "bad dt");
+  }
+  c.dt = (real)1e-4;
+  EXPECT_CODE(MA_CTRL_OK, "small dt");
+}
+
+static void test_limits(void) {
+  const real bad[4] = {(real)0, (real)-1, (real)NAN, (real)INFINITY};
+  int b, j;
+  for (b = 0; b < 4; ++b) {
+    for (j = 0; j < MA_N; j += MA_N - 1) {
+      c.tau_max[j] = bad[b];
+      EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad tau_max");
+      c.qd_max[j] = bad[b];
+      EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad qd_max");
+    }
+    for (j = 0; j < MA_NU; j += MA_NU - 1) {
+      c.integral_max[j] = bad[b];
+      EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad integral_max");
+    }
+    c.f_max = bad[b];
+    EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad f_max");
+    c.ref_max = bad[b];
+    EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad ref_max");
+  }
+  for (j = 0; j < MA_N; j += MA_N - 1) {
+    c.q_min[j] = c.q_max[j];
+    EXPECT_CODE(MA_CTRL_ERR_LIMIT, "q_min == q_max");
+    c.q_min[j] = c.q_max[j] + (real)1;
+    EXPECT_CODE(MA_CTRL_ERR_LIMIT, "q_min > q_max");
+    c.q_min[j] = (real)NAN;
+    EXPECT_CODE(MA_CTRL_ERR_LIMIT, "q_min NaN");
+    c.q_max[j] = (real)INFINITY;
+    EXPECT_CODE(MA_CTRL_ERR_LIMIT, "q_max Inf");
+  }
+}
+
+static void test_selection(void) {
+  const int bad[3] = {2, -1, 7};
+  int b, j;
+  for (b = 0; b < 3; ++b) {
+    for (j = 0; j < 6; ++j) {
+      c.s_e[j] = bad[b];
+      EXPECT_CODE(MA_CTRL_ERR_SELECTION, "bad S_e flag");
+    }
+    for (j = 0; j < MA_NU - 6; ++j) {
+      c.s_i[j] = bad[b];
+      EXPECT_CODE(MA_CTRL_ERR_SELECTION, "bad S_i flag");
+    }
+  }
+  for (j = 0; j < 6; ++j) c.s_e[j] = 1;
+  for (j = 0; j < MA_NU - 6; ++j) c.s_i[j] = 1;
+  EXPECT_CODE(MA_CTRL_OK, "all position controlled");
+}
+
+static void test_frame(void) {
+  int i;
+  /* a valid rotation: 90 degrees about x */
+  const real rx[9] = {1, 0, 0, 0, 0, 1, 0, -1, 0};
+  for (i = 0; i < 9; ++i) c.R_e[i] = rx[i];
+  EXPECT_CODE(MA_CTRL_OK, "R_e rotation about x");
+  for (i = 0; i < 9; ++i) c.R_e[i] = (real)1.01 * c.R_e[i];
+  EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e scaled by 1.01");
+  c.R_e[8] = (real)-1; /* reflection: orthonormal, det -1 */
+  EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e reflection");
+  c.R_e[3] = (real)0.1; /* skewed */
+  EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e not orthogonal");
+  for (i = 0; i < 9; ++i) c.R_e[i] = (real)0;
+  EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e zero");
+  c.R_e[4] = (real)NAN;
+  EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e NaN");
+  c.R_e[0] = (real)INFINITY;
+  EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e Inf");
+}
+
+static void test_singular_params(void) {
+  c.manipulability_min = (real)-0.01;
+  EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "negative manipulability threshold");
+  c.manipulability_min = (real)NAN;
+  EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "NaN manipulability threshold");
+  c.damping = (real)0;
+  EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "zero damping");
+  c.damping = (real)-0.05;
+  EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "negative damping");
+  c.damping = (real)INFINITY;
+  EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "Inf damping");
+  c.manipulability_min = (real)0;
+  EXPECT_CODE(MA_CTRL_OK, "zero threshold (never damped)");
+}
+
+static void test_reset_and_null(void) {
+  ctrl_input in;
+  ctrl_output out;
+  int i;
+  fresh();
+  for (i = 0; i < MA_NU; ++i) c.integral[i] = (real)3;
+  c.fault = MA_CTRL_FAULT_SENSOR;
+  c.status = 0xffu;
+  c.saturated_last = 1;
+  MA(ctrl_reset)(&c);
+  for (i = 0; i < MA_NU; ++i) CHECK(c.integral[i] == (real)0, "reset clears the integral");
+  CHECK(c.fault == MA_CTRL_FAULT_NONE && c.status == 0u && c.saturated_last == 0,
+        "reset clears fault, flags, saturation memory");
+  CHECK(c.kp[0] == (real)400 && c.dt == (real)0.007, "reset keeps the parameters");
+  CHECK(MA(ctrl_init)(NULL) == MA_CTRL_ERR_NULL, "init NULL");
+  CHECK(MA(ctrl_validate)(NULL) == MA_CTRL_ERR_NULL, "validate NULL");
+  MA(ctrl_reset)(NULL);
+  t_nominal_input(&c, &in);
+  CHECK(MA(ctrl_step)(NULL, &in, &out) == MA_CTRL_ERR_NULL, "step NULL controller");
+  CHECK(MA(ctrl_step)(&c, NULL, &out) == MA_CTRL_ERR_NULL, "step NULL input");
+  CHECK(MA(ctrl_step)(&c, &in, NULL) == MA_CTRL_ERR_NULL, "step NULL output");
+  CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step nominal");
+}
+
+int main(void) {
+  test_defaults();
+  fresh();
+  test_gains();
+  test_period();
+  test_limits();
+  test_selection();
+  test_frame();
+  test_singular_params();
+  test_reset_and_null();
+  return t_report("test_params");
+}

@@ -1,0 +1,189 @@
+"""The C control runtime (runtime_c/, issue 5).
+
+* the CMake project builds (strict flags, reference vectors from the Python model) and its
+  ctest suite passes: the law term by term, every safety behaviour, parameter validation, the
+  fuzz driver (100 000 steps), the rt_loop smoke run;
+* the Python binding (generator.runtime_binding) agrees with the Python-model reference of each
+  term (runtime_c/tests/make_vectors.py) and shows the safety behaviour;
+* an ASan + UBSan build (Debug, to keep it quick) runs the safety tests and the fuzz driver
+  clean.
+.ci/runtime_checks.sh runs the longer checks (float build, 10^6 fuzz steps, libFuzzer,
+Cortex-M cross-compiles, the 7 ms loop).
+"""
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNTIME = ROOT / "runtime_c"
+GENERATED = ROOT / "generated" / "dual_puma560_rod"
+
+needs_cmake = pytest.mark.skipif(shutil.which("cmake") is None or shutil.which("gcc") is None,
+                                 reason="cmake or gcc not installed")
+needs_gcc = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+
+
+def _vectors_module():
+    spec = importlib.util.spec_from_file_location("make_vectors", RUNTIME / "tests" / "make_vectors.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def mv():
+    return _vectors_module()
+
+
+@pytest.fixture(scope="module")
+def model(mv):
+    return mv.load_model(GENERATED)[0]
+
+
+def _run(cmd, cwd=None, timeout=300):
+    proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, f"{' '.join(map(str, cmd))} failed:\n{proc.stdout}\n{proc.stderr}"
+    return proc.stdout
+
+
+def _configure_build(build: Path, *args: str, targets: tuple[str, ...] = ()) -> None:
+    _run(["cmake", "-S", str(RUNTIME), "-B", str(build), f"-DMULTIARM_GENERATED_DIR={GENERATED}",
+          f"-DMULTIARM_PYTHON={sys.executable}", "-DMULTIARM_REQUIRE_VECTORS=ON", *args])
+    cmd = ["cmake", "--build", str(build), "-j", str(os.cpu_count() or 2)]
+    for t in targets:
+        cmd += ["--target", t]
+    _run(cmd)
+
+
+def _ctest_summary(text: str) -> tuple[int, int]:
+    m = re.search(r"(\d+)% tests passed, (\d+) tests? failed out of (\d+)", text)
+    assert m, f"no ctest summary in:\n{text}"
+    return int(m.group(2)), int(m.group(3))
+
+
+@needs_cmake
+def test_cmake_build_and_ctest(tmp_path):
+    build = tmp_path / "build"
+    _configure_build(build)
+    proc = subprocess.run(["ctest", "--output-on-failure"], cwd=build, capture_output=True,
+                          text=True, timeout=300)
+    failed, total = _ctest_summary(proc.stdout)
+    assert failed == 0 and proc.returncode == 0, proc.stdout + proc.stderr
+    names = set(re.findall(r"Test\s+#\d+: (\S+)", proc.stdout))
+    assert {"test_law", "test_safety", "test_params", "fuzz_step", "rt_loop_smoke"} <= names
+    assert total >= 5
+    law = _run([str(build / "test_law")])
+    worst = float(re.search(r"worst relative error (\S+)", law).group(1))
+    assert worst < 1e-8
+    fuzz = _run([str(build / "fuzz_step"), "100000", "3"])
+    assert "100000 steps" in fuzz and "0 violations" in fuzz
+
+
+@needs_cmake
+def test_sanitizer_build_safety_and_fuzz(tmp_path):
+    build = tmp_path / "asan"
+    _configure_build(build, "-DMULTIARM_SANITIZE=ON", "-DCMAKE_BUILD_TYPE=Debug",
+                     targets=("fuzz_step", "test_safety", "test_params"))
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=1",
+               UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+    for exe, args in (("test_safety", []), ("test_params", []), ("fuzz_step", ["100000", "9"])):
+        proc = subprocess.run([str(build / exe), *args], capture_output=True, text=True,
+                              env=env, timeout=300)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        assert "runtime error" not in proc.stderr and "Sanitizer" not in proc.stderr, proc.stderr
+    assert "0 violations" in proc.stdout
+
+
+# ---- the Python binding ------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def controller():
+    from generator.runtime_binding import Controller
+    return Controller(GENERATED)
+
+
+def _load_case(ctrl, case):
+    ctrl.init()
+    ctrl.set_params(**{k: case[k] for k in ("kp", "kd", "kf", "ki", "kv", "s_e", "R_e", "dt",
+                                             "tau_max", "integral_max", "manipulability_min",
+                                             "damping")})
+    ctrl.s_i = case["s_i"][:ctrl.s_i.size]
+    ctrl.check()
+    ctrl.integral = case["integral0"]
+
+
+def _rel(got, ref):
+    ref = np.asarray(ref, dtype=float)
+    return float(np.max(np.abs(np.asarray(got) - ref)) / max(np.max(np.abs(ref)), 1.0))
+
+
+@needs_gcc
+def test_binding_matches_python_model_term_by_term(controller, model, mv):
+    terms = ("z_c", "R_a", "u_c", "h_c", "manipulability", "tau_p", "tau_f", "tau_m", "tau")
+    for case in mv.cases(model, seed=11):
+        ref = mv.reference(model, case)
+        _load_case(controller, case)
+        out = controller.step(case["theta"], case["dtheta"], case["f_h"], case["z_d"],
+                              case["u_d"], case["du_d"], case["h_d"])
+        assert out["rc"] == 0 and out["fault"] == 0, (case["name"], out)
+        for k in terms:
+            assert _rel(out[k], ref[k]) < 1e-9, (case["name"], k, _rel(out[k], ref[k]))
+        assert _rel(controller.integral, ref["integral"]) < 1e-9, case["name"]
+        mask = 1 | 2 | 4
+        assert out["status"] & mask == ref["status"], (case["name"], out["flags"])
+
+
+@needs_gcc
+def test_binding_safety_and_validation(controller, model):
+    from generator import runtime_binding as rb
+    th = model.system.home
+    z = np.array(model.z(th)[0]).ravel()
+    nu, n = controller.nu, controller.n
+    zeros = np.zeros(nu)
+    controller.init()
+    out = controller.step(th, np.zeros(n), zeros, z, zeros, zeros, zeros)
+    assert out["rc"] == rb.OK and out["flags"] == []
+    hold = out["tau_m"]
+    # a NaN wrist wrench: sensor fault, gravity hold, latched until reset
+    bad = zeros.copy()
+    bad[2] = np.nan
+    out = controller.step(th, np.zeros(n), bad, z, zeros, zeros, zeros)
+    assert out["rc"] == rb.FAULT and out["fault"] == rb.FAULT_SENSOR and "HOLD" in out["flags"]
+    assert np.allclose(out["tau"], hold, rtol=1e-9, atol=1e-9)
+    out = controller.step(th, np.zeros(n), zeros, z, zeros, zeros, zeros)
+    assert out["rc"] == rb.FAULT and controller.fault == rb.FAULT_SENSOR
+    # an infinite joint angle: zero torque
+    th_bad = th.copy()
+    th_bad[0] = np.inf
+    out = controller.step(th_bad, np.zeros(n), zeros, z, zeros, zeros, zeros)
+    assert "ZERO" in out["flags"] and np.all(out["tau"] == 0)
+    controller.reset()
+    assert controller.fault == rb.FAULT_NONE
+    assert controller.step(th, np.zeros(n), zeros, z, zeros, zeros, zeros)["rc"] == rb.OK
+    # validation codes through the binding
+    for field, value, code in (("kp", -1.0, rb.ERR_GAIN), ("dt", 0.0, rb.ERR_PERIOD),
+                               ("tau_max", 0.0, rb.ERR_LIMIT), ("damping", 0.0, rb.ERR_SINGULAR)):
+        controller.init()
+        setattr(controller, field, value)
+        assert controller.validate() == code, field
+        with pytest.raises(ValueError):
+            controller.check()
+    controller.init()
+    controller.s_e[0] = 2
+    assert controller.validate() == rb.ERR_SELECTION
+    controller.init()
+    controller.R_e[:, 0] *= 1.1
+    assert controller.validate() == rb.ERR_FRAME
+    controller.init()
+    assert controller.validate() == rb.OK
+    with pytest.raises(ValueError):
+        controller.step(th[:3], np.zeros(n), zeros, z, zeros, zeros, zeros)
