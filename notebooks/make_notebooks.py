@@ -72,6 +72,54 @@ DERIVATION = [
         "fig.tight_layout()\nplt.show()"),
 ]
 
+SYMBOLIC_VS_NUMERIC = [
+    new_markdown_cell(
+        "# 02 Symbolic versus numeric\n"
+        "The CasADi model, the compiled generated C and Pinocchio at many random consistent "
+        "states of the dual-PUMA system: the distribution of the relative error per quantity, "
+        "then the model's cost against the number of arms r. (Errors that are exactly zero are drawn "
+        "at 1e-18.)"),
+    new_code_cell(
+        "%matplotlib inline\nimport numpy as np\nimport matplotlib.pyplot as plt\n"
+        "from generator.system import load_system\nfrom generator.symbolic_system import symbolic_system\n"
+        "from generator.binding import load\nfrom generator.codegen import generate\n"
+        "from generator.check import _PinocchioArms\nfrom generator.closed_chain import random_state\n"
+        "from generator.symbolic_system import SystemModelOptions\nfrom generator.agreement import relative_error\n"
+        "import tempfile\n"
+        "system = load_system('dual_puma560_rod')\nsymbolic = symbolic_system(system)\n"
+        "out = tempfile.mkdtemp() + '/model'\ngenerate('dual_puma560_rod', out)\ncompiled = load(out)\n"
+        "pin_arms = _PinocchioArms(system, SystemModelOptions())"),
+    new_code_cell(
+        "names = ('p_h', 'J_h', 'Jdqd_h', 'D', 'E')\n"
+        "errors = {'CasADi': {k: [] for k in names}, 'generated C': {k: [] for k in names}}\n"
+        "rng = np.random.default_rng(0)\n"
+        "for _ in range(300):\n"
+        "    s = random_state(system, rng)\n"
+        "    ref = pin_arms.terms(s.q, s.qd)\n"
+        "    for label, model in (('CasADi', symbolic), ('generated C', compiled)):\n"
+        "        for k, v in zip(names, model.arm_terms(s.q, s.qd)):\n"
+        "            v = np.asarray(v).reshape(ref[k].shape)\n"
+        "            errors[label][k].append(max(relative_error(v, ref[k]), 1e-18))\n"
+        "fig, axes = plt.subplots(1, 2, figsize=(11, 3.5), sharey=True)\n"
+        "for ax, (label, per) in zip(axes, errors.items()):\n"
+        "    for k in names:\n"
+        "        ax.hist(np.log10(per[k]), bins=30, histtype='step', label=k)\n"
+        "    ax.set_title(f'{label} vs Pinocchio, 300 states')\n"
+        "    ax.set_xlabel('log10 relative error')\n"
+        "axes[0].legend()\nplt.show()\n"
+        "print({label: {k: f'{max(v):.1e}' for k, v in per.items()} for label, per in errors.items()})"),
+    new_markdown_cell("## Cost against r (ring of PUMA 560 arms)"),
+    new_code_cell(
+        "from generator.scaling import model_cost\n"
+        "rs = [1, 2, 3, 4, 8, 16]\ncosts = [model_cost(r) for r in rs]\n"
+        "fig, ax = plt.subplots(figsize=(6, 3.5))\n"
+        "for k in ('u', 'Jdot_qdot', 'H', 'L', 'sensor'):\n"
+        "    ax.plot(rs, [c[k] for c in costs], 'o-', label=k)\n"
+        "ax.set_xlabel('arms r')\nax.set_ylabel('scalar operations')\nax.legend()\nax.grid(alpha=0.3)\n"
+        "plt.show()\n"
+        "print('H(16) / H(2) =', round(costs[-1]['H'] / costs[1]['H'], 2), '(8x the arms)')"),
+]
+
 NEW_SYSTEM = [
     new_markdown_cell(
         "# 04 A new system, end to end\n"
@@ -133,7 +181,8 @@ def execute(name: str) -> None:
     nbformat.write(nb, path)
 
 
-NOTEBOOKS = {"01_derivation": DERIVATION, "04_new_system": NEW_SYSTEM}
+NOTEBOOKS = {"01_derivation": DERIVATION, "02_symbolic_vs_numeric": SYMBOLIC_VS_NUMERIC,
+             "04_new_system": NEW_SYSTEM}
 
 if __name__ == "__main__":
     for name, cells in NOTEBOOKS.items():
