@@ -170,7 +170,7 @@ def parse_arm(data: dict, reader: Reader, base_dir: Path = Path(".")) -> ArmDesc
     else:
         for key in ("urdf", "base_link", "tip_link"):
             if key in data:
-                raise r.fail(key, f"only allowed with convention = \"urdf\"")
+                raise r.fail(key, "only allowed with convention = \"urdf\"")
         joints, tool = _dh_joints(r, data.get("joints"), convention, tool)
     names = [j.name for j in joints]
     for k, nm in enumerate(names):

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from generator import __version__, binding, codegen
+from generator import __version__, binding, c_cleanup, codegen
 from generator.reference import ArmReference
 from generator.scaling import ring_system
 from generator.symbolic_system import SymbolicSystem
@@ -224,13 +224,13 @@ def test_cleaned_source_has_no_casadi_boilerplate_and_float_safe_calls(generated
     for word in ("_checkout", "_release", "_incref", "_decref", "_sparsity_in", "_name_in",
                  "casadi_version", "CASADI_SYMBOL_EXPORT", "malloc", "printf", "stdio"):
         assert word not in src
-    code = codegen._COMMENT.sub("", src)
+    code = c_cleanup._COMMENT.sub("", src)
     # every libm call and floating literal goes through the precision macros
     assert "DUAL_PUMA560_ROD_MATH(sin)(" in code and "DUAL_PUMA560_ROD_C(1.)" in code
     bare = re.sub(r"DUAL_PUMA560_ROD_C2?\([^)]*\)", "LIT", code)
     bare = re.sub(r"DUAL_PUMA560_ROD_MATH\(\w+\)", "FN", bare)
-    assert codegen._FLOAT_LIT.search(bare) is None
-    assert codegen._MATH_CALL.search(bare) is None
+    assert c_cleanup._FLOAT_LIT.search(bare) is None
+    assert c_cleanup._MATH_CALL.search(bare) is None
     # every CasADi function is internal
     assert not re.search(r"^int dual_puma560_rod_\w+_casadi\(", src, re.M)
 
@@ -330,7 +330,7 @@ def _undefined(obj: Path) -> set[str]:
     return {line.split()[-1] for line in out.splitlines() if line.strip()}
 
 
-LIBM_AND_COMPILER = set(codegen.MATH_FUNCTIONS) | {f + "f" for f in codegen.MATH_FUNCTIONS} | {
+LIBM_AND_COMPILER = set(c_cleanup.MATH_FUNCTIONS) | {f + "f" for f in c_cleanup.MATH_FUNCTIONS} | {
     "sincos", "sincosf", "memset", "memcpy", "memmove"}
 
 
