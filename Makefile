@@ -17,6 +17,8 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/multiarm demo
+	for e in track press surface control; do $(BIN)/multiarm simulate $$e || exit 1; done
+	$(BIN)/multiarm simulate surface --roughness
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -8,15 +8,22 @@
 - ``experiments``: the configs ``track``, ``press`` and ``surface``, their references
   (z_d, u_d, du_d, h_d as the C runtime takes them) and start states; ``run`` and ``write_csv``.
 
-The controller is not here: ``run`` takes any callable
-``controller(t, theta, dtheta, f_h) -> tau`` sampled every ``dt_ctrl`` (7 ms) with zero-order
-hold (see ``experiments.run``).
+``run`` takes any callable ``controller(t, theta, dtheta, f_h) -> tau`` sampled every
+``dt_ctrl`` (7 ms) with zero-order hold (see ``experiments.run``). The closed loop:
+- ``closed_loop``: the C runtime (law (7)) as that controller (``RuntimeController``), the
+  tuned gains per experiment (``GAINS``), ``simulate``;
+- ``metrics``: RMS errors, internal wrench, contact-force errors, and the issue's targets;
+- ``plots``: the Fig. 4-like PNGs (matplotlib, imported on use);
+- ``cli``: ``multiarm simulate {track,press,surface,control}``.
 """
 from .environment import ContactState, Roughness, Scale, SinusoidalSurface
 from .experiments import (EXPERIMENTS, Motion, PathCheck, Press, References, Scenario, Surface,
                           Track, experiment_by_name, run, write_csv)
 from .plant import Measurement, Plant, SensorNoise
+from .closed_loop import GAINS, Gains, RuntimeController, simulate
+from . import metrics
 
-__all__ = ["EXPERIMENTS", "ContactState", "Measurement", "Motion", "PathCheck", "Plant", "Press",
+__all__ = ["EXPERIMENTS", "GAINS", "ContactState", "Gains", "RuntimeController", "metrics",
+           "simulate", "Measurement", "Motion", "PathCheck", "Plant", "Press",
            "References", "Roughness", "Scale", "Scenario", "SensorNoise", "SinusoidalSurface",
            "Surface", "Track", "experiment_by_name", "run", "write_csv"]

@@ -1,0 +1,182 @@
+"""``multiarm simulate {track,press,surface,control}``: the paper's experiments in closed loop.
+
+The plant (``plant``, Pinocchio's closed chain, RK4 at 1 ms) under the C runtime (``closed_loop``,
+7 ms zero-order hold) with the tuned ``closed_loop.GAINS``. Writes into DIR (default
+``results/<experiment>``; ``results/surface_rough`` with --roughness, ``+ _noise`` with
+--noise):
+
+    <name>.csv         the time series of ``experiments.run`` (one row per 7 ms sample)
+    <name>.png         the figure (``plots.figure``: motion along x and z, contact force,
+                       pose error, internal force and moment), as the paper's Fig. 4
+    track_path.png     (track) the x–z path of the object
+    metrics.json       ``metrics.compute`` and the targets
+
+``control`` is the control experiment: ``track`` with the force terms switched off (K_f = K_i
+= K_v = 0, h_d = 0), everything else equal; it also runs ``track`` with them on and draws both
+(control.csv is the force-off run, track_force_on.csv the other).
+
+Prints the metrics and the targets (PASS / FAIL); exit status 1 when a target fails.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+EXPERIMENT_NAMES = ("track", "press", "surface", "control")
+NOISE = {"force_std": 0.1, "moment_std": 0.005, "seed": 1}
+"""--noise: Gaussian wrist-sensor noise (N, N m per component and sample), as a 6-axis
+F/T sensor of the PUMA era (about 0.1 N resolution)."""
+
+
+class _Progress:
+    """Progress on stderr: a line every 10 % of the simulated time (or \\r updates on a TTY)."""
+
+    def __init__(self, label: str, quiet: bool = False):
+        self.label, self.quiet = label, quiet
+        self.start = time.perf_counter()
+        self.next = 0.1
+        self.tty = sys.stderr.isatty()
+
+    def __call__(self, t: float, duration: float) -> None:
+        if self.quiet:
+            return
+        frac = t / duration if duration > 0 else 1.0
+        if frac + 1e-9 < self.next and frac < 1.0:
+            return
+        self.next = (int(frac * 10 + 1e-6) + 1) / 10.0
+        wall = time.perf_counter() - self.start
+        msg = (f"simulate {self.label}: {100 * frac:3.0f} %  ({t:.2f} / {duration:.2f} s "
+               f"simulated, {wall:.1f} s wall)")
+        end = "\r" if self.tty and frac < 1.0 else "\n"
+        print(msg, end=end, file=sys.stderr, flush=True)
+
+
+def _jsonable(d: dict) -> dict:
+    return {k: (float(v) if not isinstance(v, (str, bool, list, dict)) else v)
+            for k, v in d.items()}
+
+
+def _gains_dict(g) -> dict:
+    import dataclasses
+    return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(g).items()}
+
+
+def _cmd_simulate(args) -> int:
+    import numpy as np
+
+    from ..system import load_system
+    from . import metrics as mt
+    from .closed_loop import simulate
+    from .environment import Roughness
+    from .experiments import Scenario, experiment_by_name, write_csv
+    from .plant import SensorNoise
+    from .plots import figure, track_path_figure
+
+    name = args.experiment
+    system = load_system(args.system)
+    base = "track" if name == "control" else name
+    overrides = {}
+    if args.roughness:
+        if base != "surface":
+            print("multiarm simulate: --roughness applies to surface only", file=sys.stderr)
+            return 2
+        overrides["roughness"] = Roughness()
+    scenario = Scenario(system, experiment_by_name(base, **overrides))
+    noise = SensorNoise(**NOISE) if args.noise else None
+    label = name + ("_rough" if args.roughness else "") + ("_noise" if args.noise else "")
+    out = Path(args.out) if args.out else Path("results") / label
+    out.mkdir(parents=True, exist_ok=True)
+    kwargs = dict(duration=args.duration, noise=noise)
+    if args.generated:
+        kwargs["generated"] = args.generated
+
+    res, ctrl = simulate(system, scenario, force_terms=(name != "control"),
+                         progress=_Progress(label, args.quiet), **kwargs)
+    m = mt.compute(res, scenario)
+    report = {"experiment": name, "scenario": base, "roughness": bool(args.roughness),
+              "noise": NOISE if args.noise else None, "duration_s": m["duration_s"],
+              "gains": _gains_dict(ctrl.gains), "metrics": _jsonable(m),
+              "wall_time_s": float(res["wall_time"])}
+    files = [write_csv(res, out / f"{name}.csv")]
+    compare = None
+    if name == "control":
+        compare, ctrl_on = simulate(system, scenario, progress=_Progress("track (force on)",
+                                                                         args.quiet), **kwargs)
+        m_on = mt.compute(compare, scenario)
+        files.append(write_csv(compare, out / "track_force_on.csv"))
+        report["force_on"] = {"gains": _gains_dict(ctrl_on.gains), "metrics": _jsonable(m_on)}
+        ratio = {k: m[k] / m_on[k] for k in ("internal_force_rms_N", "internal_moment_rms_Nm")
+                 if m_on[k] > 0}
+        report["ratio_off_over_on"] = ratio
+        title = ("control experiment: track with the force terms off (colours) vs on (grey); "
+                 f"|f_r| RMS {m['internal_force_rms_N']:.2f} N vs "
+                 f"{m_on['internal_force_rms_N']:.2f} N")
+        targets = []
+    else:
+        title = f"{label}: the C runtime (law (7), 7 ms ZOH) on the simulated dual PUMA 560"
+        targets = mt.targets(m, name, rough=bool(args.roughness))
+    report["targets"] = [{"name": t.name, "value": t.value, "limit": t.limit,
+                          "passed": t.passed, "text": t.text} for t in targets]
+    files.append(figure(res, scenario, out / f"{name}.png", title=title, compare=compare,
+                        labels=("force terms off", "force terms on") if compare is not None
+                        else ("simulated", "")))
+    if name == "track":
+        files.append(track_path_figure(res, out / "track_path.png"))
+    (out / "metrics.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    files.append(out / "metrics.json")
+    ok = all(t.passed for t in targets)
+    report["passed"] = ok
+    report["files"] = [str(f) for f in files]
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(f"multiarm simulate {label}: {m['duration_s']:.2f} s simulated in "
+              f"{float(res['wall_time']):.1f} s wall")
+        print(mt.format_metrics(m))
+        if compare is not None:
+            print("  with the force terms on (same task, same gains otherwise):")
+            print(mt.format_metrics({k: m_on[k] for k in (
+                "position_rms_mm", "orientation_rms_deg", "internal_force_rms_N",
+                "internal_force_max_N", "internal_moment_rms_Nm", "internal_moment_max_Nm")}))
+            print("  internal force RMS off / on: "
+                  f"{ratio.get('internal_force_rms_N', np.nan):.1f} x, internal moment RMS "
+                  f"off / on: {ratio.get('internal_moment_rms_Nm', np.nan):.1f} x")
+        if targets:
+            print("targets:")
+            print("\n".join(t.row() for t in targets))
+        print("wrote " + ", ".join(str(f) for f in files))
+    return 0 if ok else 1
+
+
+def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``multiarm simulate`` on an argparse subparsers object."""
+    p = subparsers.add_parser(
+        "simulate", help="the paper's experiments in closed loop: the C runtime controls "
+                         "the simulated dual PUMA 560",
+        description="Simulate one of the paper's experiments (§5) with the C runtime (law (7), "
+                    "sampled every 7 ms with zero-order hold) controlling Pinocchio's closed "
+                    "chain (RK4 at 1 ms, joint friction and rotor inertia on). Writes a CSV, "
+                    "PNG figures and metrics.json; prints the metrics and the targets.",
+        epilog="control = track with the force terms off (K_f = K_i = K_v = 0, h_d = 0), "
+               "run beside track with them on.")
+    p.add_argument("experiment", choices=EXPERIMENT_NAMES)
+    p.add_argument("--duration", type=float, metavar="S", default=None,
+                   help="simulated seconds (default: the whole experiment)")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="output folder (default results/<experiment>[_rough][_noise])")
+    p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--roughness", action="store_true", help="surface: a rough surface "
+                   "(±0.2 mm, wavelengths 5-12 mm)")
+    p.add_argument("--noise", action="store_true",
+                   help=f"wrist sensor noise (σ = {NOISE['force_std']} N, "
+                        f"{NOISE['moment_std']} N m)")
+    p.add_argument("--system", default="dual_puma560_rod", help=argparse.SUPPRESS)
+    p.add_argument("--generated", metavar="DIR", default=None,
+                   help="generated folder the runtime is compiled with (default "
+                        "generated/dual_puma560_rod)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=_cmd_simulate)
+    return p

@@ -1,0 +1,267 @@
+"""The C runtime (runtime_c/, the paper's law (7)) as the controller of the simulated plant.
+
+``RuntimeController(scenario, gains)`` is a callable ``controller(t, theta, dtheta, f_h) -> tau``
+for ``experiments.run``: at every control sample it takes the scenario's references at t,
+sets the contact frame, and calls one ``<prefix>_ctrl_step`` of the compiled runtime
+(``generator.runtime_binding.Controller``; the committed folder generated/dual_puma560_rod by
+default). Everything the law computes — z_c, u_c, h_c from the encoders and wrist sensors, Ψ,
+τ_p, τ_f, τ_m, saturation, anti-windup — is the C code's; this module only feeds it.
+
+What the adapter decides
+    - Gains and selection: ``Gains`` (one per experiment, ``GAINS``), written into the
+      runtime's parameter views before the run and validated (``ctrl_validate``).
+    - Contact frame R_e (Σe in Σ0) and the contact-force reference, each step:
+        * no environment or the scale: R_e = I (world; the scale's normal is world z);
+        * the sinusoidal surface: Σe follows the NOMINAL (smooth) surface's normal at the
+          contact point's x — z_e = n = (−h′, 0, 1)/√(1 + h′²), x_e = (1, 0, h′)/√(1 + h′²) the
+          tangent, y_e = world y — with x the contact point O_e = p_a + R_a c of the previous
+          step's measured pose (the reference's at the first step). The controller knows the
+          surface's shape but not its roughness.
+      h_d = [f_e desired; 0]: f_e is the object's wrench ON the environment, so pressing with
+      F newtons along the normal n is f_e = −F n (the scenario's h_d, −F along world z, is
+      exactly this for the scale). The runtime applies Ψ̄ = I − Ψ, i.e. only the Σe-z
+      component of the force reference and error acts, and the position loop acts in the
+      tangent plane (S_e = diag(1, 1, 0, 1, 1, 1) in Σe).
+    - "Force terms off" (``force_terms=False``, the control experiment): K_f = K_i = K_v = 0
+      and h_d = 0, so τ = τ_p + τ_m: the position PD on the object and the model's L, no force
+      feedback and no force feedforward. The selection is left as configured, i.e. the
+      internal wrench (S_i = 0) is then left to the model alone.
+
+Gains (units of the runtime: the law works in accelerations for the position part and in
+wrenches for the force part, MODEL.md §4)
+    - position, Ψ directions: K_p (s⁻²) and K_d (s⁻¹) on the object's pose; ω_n = √K_p,
+      ζ = K_d / (2 √K_p). With the model's H the error obeys ë + K_d ė + K_p e = d, d the
+      acceleration equivalent of what the model misses. The generated model has no joint
+      friction (manifest: friction "none"), the plant has the PUMA's (Coulomb up to 25 N m at
+      the waist), so d is dominated by friction and the error by d/K_p: K_p = 4900 s⁻²
+      (ω_n = 70 rad/s, ω_n·T = 0.49 at T = 7 ms) with ζ = 1 (K_d = 140 s⁻¹).
+    - internal wrench (S_i = 0, force controlled in full): the hands' internal wrench responds
+      to torque algebraically (rigid grasp, no internal motion), so with the sample delay the
+      loop f_{k+1} = d − K_f f_k − K_i T Σ f is z² + (K_f + K_i T − 1) z − K_f = 0: stable for
+      |K_f| < 1, 0 < K_i T < 2 − 2 K_f. K_f = 0, K_i = 200 s⁻¹ (K_i T = 1.4, poles 0 and −0.4)
+      leaves the step-to-step change of the friction disturbance divided by K_i T.
+      K_f ≥ 1 is unstable here (the runtime's default K_f = 1 sits on the limit; measured on
+      the track with K_i = 20 s⁻¹: K_f = 0.9 holds, 1.1 diverges; K_i T = 1.89 holds, 2.1
+      diverges).
+    - contact force (Ψ̄ directions of Σe: world z for the scale, the normal on the surface):
+      K_f = 2, K_i = 200 s⁻¹, K_v = 3000 N s/m. The environment is stiff (k = 2e4 N/m,
+      c = 200 N s/m) and the joint friction the model misses acts on the pushing direction
+      too, so the integral does the steady work (K_i ≥ ~150 s⁻¹ keeps |F_n − 9.8| < 0.3 N
+      while sliding; 100 s⁻¹ gives 0.43 N) and K_v — damping relative to the reference
+      velocity of the nominal surface — is what keeps the loop stable against the 7 ms delay
+      and the rough surface: on the rough surface K_v ≤ 600 N s/m loses contact and limit-
+      cycles (or diverges) for most K_f, K_i; K_v ≥ 1200 N s/m never lost contact in the
+      scan. The upper limit, on the smooth surface (Σe tilted by up to 9°, where the arms'
+      smaller inertia along the rod enters): K_v = 6000 stable, 8000 unstable; 3000 keeps a
+      factor 2. K_f from 0.5 to 4 changes little (the proportional path matters less than the
+      integral and K_v here; the press's largest error, 0.25 N on the ramp, is the same at
+      K_f = 1 and 2); K_f = 2 is in the middle of that range.
+    - Measured with these gains (full runs, no sensor noise): track 0.40 mm / 0.041° /
+      0.40 N / 0.039 N m RMS; press |F_n − 20| ≤ 0.005 N after 1 s; smooth surface
+      |F_n − 9.8| ≤ 0.21 N while sliding; rough surface ≤ 6.7 N while sliding, 0.012 N at rest.
+      With the wrist noise of ``cli.NOISE`` (σ 0.1 N) the high internal gain lets 0.54-0.72 N
+      RMS through to the internal force: the internal targets hold without noise only.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..runtime_binding import DEFAULT_GENERATED, Controller
+from .environment import SinusoidalSurface
+from .experiments import Scenario
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Gains and selection of the runtime for one experiment (written into its parameter views).
+
+    Each pair is (translational, rotational): the same value on the three world components of
+    that 3-block, so the gains do not depend on how Σe is turned (Ψ and Ψ̄ select afterwards).
+    Object block (the first 6 of each 6r-vector):
+        kp (s⁻²), kd (s⁻¹): PD on the object's pose, active in the Ψ directions;
+        kf (–), ki (s⁻¹), kv (N s/m, N m s/rad): PID with velocity damping on the contact
+        wrench f_e, active in the Ψ̄ directions (none when S_e is all ones).
+    Internal block (the other 6(r−1)): kf_internal (–), ki_internal (s⁻¹) on the internal
+    wrench f_r (S_i = 0: wholly force controlled); kv_internal on the internal velocity (zero
+    for a rigid grasp).
+    s_e: S_e in Σe (1 = position controlled). s_i: S_i in Σa.
+    integral_max: the runtime's anti-windup clamp on ∫(h_d − h_c) dt (N s, N m s).
+    """
+
+    kp: tuple[float, float] = (4900.0, 4900.0)
+    kd: tuple[float, float] = (140.0, 140.0)
+    kf: tuple[float, float] = (0.0, 0.0)
+    ki: tuple[float, float] = (0.0, 0.0)
+    kv: tuple[float, float] = (0.0, 0.0)
+    kf_internal: tuple[float, float] = (0.0, 0.0)
+    ki_internal: tuple[float, float] = (200.0, 200.0)
+    kv_internal: tuple[float, float] = (0.0, 0.0)
+    s_e: tuple[int, ...] = (1, 1, 0, 1, 1, 1)
+    s_i: tuple[int, ...] = (0, 0, 0, 0, 0, 0)
+    integral_max: float = 50.0
+    note: str = ""
+
+    def vectors(self, r: int) -> dict[str, np.ndarray]:
+        """The runtime's 6r-vectors kp, kd, kf, ki, kv."""
+        def block(pair):
+            return np.repeat(np.asarray(pair, dtype=float), 3)
+        out = {}
+        for name in ("kp", "kd", "kf", "ki", "kv"):
+            internal = getattr(self, f"{name}_internal", (0.0, 0.0))
+            out[name] = np.concatenate([block(getattr(self, name))]
+                                       + [block(internal)] * (r - 1))
+        return out
+
+    def without_force_terms(self) -> "Gains":
+        """The same with K_f = K_i = K_v = 0 everywhere (the control experiment)."""
+        z = (0.0, 0.0)
+        return replace(self, kf=z, ki=z, kv=z, kf_internal=z, ki_internal=z, kv_internal=z,
+                       note=(self.note + " [force terms off]").strip())
+
+
+GAINS: dict[str, Gains] = {
+    "track": Gains(
+        s_e=(1, 1, 1, 1, 1, 1),
+        note="free object: all six object directions position controlled (S_e = I), the "
+             "internal wrench force controlled (PI, K_i T = 1.4)"),
+    "press": Gains(
+        kf=(2.0, 0.0), ki=(200.0, 0.0), kv=(3000.0, 0.0),
+        note="S_e = diag(1,1,0,1,1,1) in Σe = Σ0: PID on f_e,z with K_v damping"),
+    "surface": Gains(
+        kf=(2.0, 0.0), ki=(200.0, 0.0), kv=(3000.0, 0.0),
+        note="S_e = diag(1,1,0,1,1,1) in Σe along the nominal surface normal"),
+}
+"""The tuned gains of each experiment (see the module docstring and ``Gains``)."""
+
+
+def surface_frame(surface: SinusoidalSurface, x: float) -> tuple[np.ndarray, np.ndarray]:
+    """(R_e (3, 3), n (3,)): the nominal surface's tangent frame at world x (z_e = normal)."""
+    _, dh, _ = surface.profile(x, rough=False)
+    norm = math.sqrt(1.0 + dh * dh)
+    t = np.array([1.0, 0.0, dh]) / norm
+    n = np.array([-dh, 0.0, 1.0]) / norm
+    return np.column_stack([t, np.array([0.0, 1.0, 0.0]), n]), n
+
+
+@dataclass
+class StepLog:
+    """What the adapter recorded per control step (lists, one entry per call)."""
+
+    t: list = field(default_factory=list)
+    status: list = field(default_factory=list)
+    h_c: list = field(default_factory=list)
+    z_c: list = field(default_factory=list)
+    R_e: list = field(default_factory=list)
+    tau_f: list = field(default_factory=list)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {"ctrl_t": np.asarray(self.t), "ctrl_status": np.asarray(self.status),
+                "h_c": np.asarray(self.h_c), "z_c": np.asarray(self.z_c),
+                "R_e": np.asarray(self.R_e), "tau_f": np.asarray(self.tau_f)}
+
+
+class RuntimeController:
+    """The C runtime as ``controller(t, theta, dtheta, f_h) -> tau`` for ``experiments.run``.
+
+    scenario: the Scenario whose references it follows; gains: a ``Gains`` (default
+    ``GAINS[scenario.name]``); force_terms: False for the control experiment (K_f = K_i =
+    K_v = 0, h_d = 0); follow_normal: on the sinusoidal surface, turn Σe with the nominal
+    normal (False: Σe = Σ0); generated / precision: the generated folder the runtime is
+    compiled with; dt: the sample period written into the runtime (must equal ``run``'s
+    dt_ctrl).
+
+    Attributes: ctrl (its own runtime_binding.Controller: parameters, integral and fault state;
+    the library is compiled once per folder and cached), log (StepLog), faults (steps whose
+    return code was not OK).
+    """
+
+    def __init__(self, scenario: Scenario, gains: Gains | None = None, *,
+                 force_terms: bool = True, follow_normal: bool = True,
+                 generated: str | Path = DEFAULT_GENERATED, precision: str | None = None,
+                 dt: float = 0.007, log: bool = True):
+        self.scenario = scenario
+        gains = GAINS[scenario.name] if gains is None else gains
+        self.gains = gains if force_terms else gains.without_force_terms()
+        self.force_terms = force_terms
+        self.follow_normal = follow_normal
+        self.ctrl = Controller(generated, precision)  # its own C struct (compiled once, cached)
+        self._configure(dt)
+        self.log = StepLog() if log else None
+        self.faults = 0
+        self._c = np.asarray(scenario.system.contact.point, dtype=float)
+        self._last_p_e: np.ndarray | None = None
+
+    def _configure(self, dt: float) -> None:
+        c, g, r = self.ctrl, self.gains, self.scenario.system.r
+        for name, vec in g.vectors(r).items():
+            setattr(c, name, vec)
+        c.s_e = np.asarray(g.s_e, dtype=np.int32)
+        c.s_i = np.tile(np.asarray(g.s_i, dtype=np.int32), r - 1)
+        c.integral_max = g.integral_max
+        c.dt = dt
+        c.R_e = np.eye(3)
+        c.check()
+
+    def contact_frame(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(R_e, n): the contact frame and the direction of the desired push at t."""
+        env = self.scenario.environment
+        if isinstance(env, SinusoidalSurface) and self.follow_normal:
+            if self._last_p_e is None:
+                m = self.scenario.motion(t)
+                x = float((m.p + m.R @ self._c)[0])
+            else:
+                x = float(self._last_p_e[0])
+            return surface_frame(env, x)
+        return np.eye(3), np.array([0.0, 0.0, 1.0])
+
+    def __call__(self, t: float, theta: np.ndarray, dtheta: np.ndarray, f_h: np.ndarray
+                 ) -> np.ndarray:
+        ref = self.scenario.references(t)
+        R_e, n = self.contact_frame(t)
+        self.ctrl.R_e = R_e
+        h_d = np.zeros_like(ref.h_d)
+        if self.force_terms:
+            F = self.scenario.experiment.push(t)[0]
+            h_d[:3] = -F * n  # the object's force ON the environment, pushing along −n
+        out = self.ctrl.step(theta, dtheta, f_h, ref.z_d, ref.u_d, ref.du_d, h_d)
+        if out["rc"] != 0:
+            self.faults += 1
+        z_c = out["z_c"]
+        self._last_p_e = z_c[:3] + out["R_a"] @ self._c
+        if self.log is not None:
+            lg = self.log
+            lg.t.append(t)
+            lg.status.append(out["status"])
+            lg.h_c.append(out["h_c"])
+            lg.z_c.append(z_c)
+            lg.R_e.append(R_e.copy())
+            lg.tau_f.append(out["tau_f"])
+        return out["tau"]
+
+
+def simulate(system, experiment, gains: Gains | None = None, *, force_terms: bool = True,
+             duration: float | None = None, noise=None, generated: str | Path = DEFAULT_GENERATED,
+             follow_normal: bool = True, progress=None, plant_options: dict | None = None,
+             dt_ctrl: float = 0.007, dt_plant: float = 1e-3) -> tuple[dict, RuntimeController]:
+    """Run ``experiment`` (name, config or Scenario) in closed loop with the runtime.
+
+    Returns (result, controller): ``experiments.run``'s dict with the adapter's log added
+    (ctrl_status (K,), h_c, z_c (K, 6r): the runtime's measured h and z; R_e (K, 3, 3);
+    tau_f (K, n)) and the RuntimeController (for its gains)."""
+    from .experiments import run
+    scenario = experiment if isinstance(experiment, Scenario) else Scenario(system, experiment)
+    ctrl = RuntimeController(scenario, gains, force_terms=force_terms, generated=generated,
+                             follow_normal=follow_normal, dt=dt_ctrl)
+    res = run(system, scenario, ctrl, duration=duration, dt_plant=dt_plant, dt_ctrl=dt_ctrl,
+              noise=noise, plant_options=plant_options, progress=progress)
+    res.update(ctrl.log.arrays())
+    res["faults"] = np.array(ctrl.faults)
+    return res, ctrl
+
+
+__all__ = ["GAINS", "Gains", "RuntimeController", "StepLog", "simulate", "surface_frame"]
+
