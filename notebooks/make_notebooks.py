@@ -120,6 +120,44 @@ SYMBOLIC_VS_NUMERIC = [
         "print('H(16) / H(2) =', round(costs[-1]['H'] / costs[1]['H'], 2), '(8x the arms)')"),
 ]
 
+EXPERIMENTS = [
+    new_markdown_cell(
+        "# 03 The paper's experiments, short runs\n"
+        "The C runtime (law (7), sampled every 7 ms with zero-order hold) controls Pinocchio's "
+        "closed chain of two PUMA 560 and the rod (RK4 at 1 ms, friction and rotor inertia on). "
+        "Shortened runs of `press` and `surface`, the first seconds of `track`, and the control "
+        "experiment (force terms off). Full runs: `multiarm simulate {track,press,surface,control}`."),
+    new_code_cell(
+        "%matplotlib inline\nimport json, tempfile\nfrom pathlib import Path\nimport numpy as np\n"
+        "from IPython.display import Image, display\n"
+        "from generator.system import load_system\n"
+        "from generator.simulation import simulate\n"
+        "from generator.simulation import metrics as M\n"
+        "from generator.simulation.experiments import Scenario, experiment_by_name\n"
+        "from generator.simulation.plots import figure\n"
+        "system = load_system('dual_puma560_rod')\nout = Path(tempfile.mkdtemp())\n"
+        "def run(name, duration, **kw):\n"
+        "    scenario = Scenario(system, experiment_by_name(name))\n"
+        "    result, _ = simulate(system, scenario, duration=duration, **kw)\n"
+        "    m = M.compute(result, scenario)\n"
+        "    return scenario, result, m"),
+    new_code_cell(
+        "scenario, result, m = run('press', 2.0)\n"
+        "print({k: round(v, 4) for k, v in m.items() if 'contact' in k or 'internal' in k})\n"
+        "display(Image(figure(result, scenario, out / 'press.png', dpi=55)))"),
+    new_code_cell(
+        "scenario, result, m = run('surface', 4.0)\n"
+        "print({k: round(v, 4) for k, v in m.items() if 'contact' in k or 'internal' in k})\n"
+        "display(Image(figure(result, scenario, out / 'surface.png', dpi=55)))"),
+    new_code_cell(
+        "on = run('track', 3.0)\noff = run('track', 3.0, force_terms=False)\n"
+        "for label, (_, _, m) in (('force terms on', on), ('force terms off', off)):\n"
+        "    print(f\"{label:>16}: position RMS {m['position_rms_mm']:.2f} mm, \"\n"
+        "          f\"internal force RMS {m['internal_force_rms_N']:.2f} N\")\n"
+        "display(Image(figure(off[1], off[0], out / 'control.png', compare=on[1],\n"
+        "                     labels=('force terms off', 'force on'), dpi=55)))"),
+]
+
 NEW_SYSTEM = [
     new_markdown_cell(
         "# 04 A new system, end to end\n"
@@ -182,7 +220,7 @@ def execute(name: str) -> None:
 
 
 NOTEBOOKS = {"01_derivation": DERIVATION, "02_symbolic_vs_numeric": SYMBOLIC_VS_NUMERIC,
-             "04_new_system": NEW_SYSTEM}
+             "03_experiments": EXPERIMENTS, "04_new_system": NEW_SYSTEM}
 
 if __name__ == "__main__":
     for name, cells in NOTEBOOKS.items():
