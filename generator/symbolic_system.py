@@ -110,6 +110,12 @@ class ArmType:
             [p_h, r_h, p_b, r_b, l, j_h, ca.vertcat(jdv, jdw), j_b, b, ex["D"], ex["E"]],
             ["q", "qd", "geometry"],
             ["p_h", "R_h", "p_b", "R_b", "l", "J_h", "Jdqd_h", "J_b", "b", "D", "E"], opts)
+        # Velocity-level subset without D_i, E_i and the tip bias: what a controller measures
+        # (z, u, h) needs only this, and the dynamics is the bulk of `terms`.
+        s_b = ca.mtimes(j_b, qd)
+        self.motion = ca.Function(
+            f"{name}_motion", [q, qd, geom], [p_h, r_h, p_b, r_b, l, j_h, s_b],
+            ["q", "qd", "geometry"], ["p_h", "R_h", "p_b", "R_b", "l", "J_h", "s_b"], opts)
         # Position-level subset, for Functions of θ alone (an MX call depends on all its inputs).
         self.kinematics = ca.Function(
             f"{name}_kinematics", [q, geom], [p_h, r_h, p_b, r_b, l, j_h, j_b, ex["D"]],
@@ -174,21 +180,28 @@ class SymbolicSystem:
         kin_names = ("p_h", "R_h", "p_b", "R_b", "l", "J_h", "J_b", "D")
         kin = [dict(zip(kin_names, self.arm_type[i].kinematics(th[s], self.geometry[i])))
                for i, s in enumerate(self.slices)]
-        # Expressions of θ alone are built from `kin`, those of θ and θ̇ from `arms`.
+        mot_names = ("p_h", "R_h", "p_b", "R_b", "l", "J_h", "s_b")
+        mot = [dict(zip(mot_names, self.arm_type[i].motion(th[s], dth[s], self.geometry[i])))
+               for i, s in enumerate(self.slices)]
+        # Expressions of θ alone are built from `kin`, the measured motion from `mot`, the
+        # dynamics from `arms` (each MX call evaluates its whole per-arm Function).
         pose = self._pose(kin)
-        r_a = self._pose(arms)[1]
+        vel_pose = self._pose(mot)
+        r_a = vel_pose[1]
         # ---- motion u = J θ̇ = Uᵀ D_h^-T J_h θ̇ and J̇θ̇ = Uᵀ b
-        s_b = [ca.mtimes(a["J_b"], dth[s]) for a, s in zip(arms, self.slices)]
-        u = self._apply_Ut(s_b)
+        u = self._apply_Ut([a["s_b"] for a in mot])
         jdqd = self._apply_Ut([a["b"] for a in arms])
         jac = self._jacobian(kin)
         # ---- object
-        obj = system.object
-        w_a = u[3:6]
         m_a_pos = self._object_inertia(pose[1])
         m_a = self._object_inertia(r_a)
-        n_a = ca.vertcat(-obj.mass * ca.DM(system.gravity),
-                         ca.cross(w_a, ca.mtimes(m_a[3:, 3:], w_a)))
+        n_a = self._object_bias(m_a, u[3:6])
+        # The same object terms from `arms`, for the dynamics Functions (L, control), so that
+        # they call only `terms` per arm and not `motion` as well.
+        r_a_dyn = self._pose(arms)[1]
+        m_a_dyn = self._object_inertia(r_a_dyn)
+        w_a_dyn = sum(ca.mtimes(a["J_b"][3:, :], dth[s]) for a, s in zip(arms, self.slices)) / r
+        n_a_dyn = self._object_bias(m_a_dyn, w_a_dyn)
         m_a_prime = ca.diagcat(m_a_pos, ca.MX(6 * (r - 1), 6 * (r - 1)))
         n_a_prime = ca.vertcat(n_a, ca.MX(6 * (r - 1), 1))
         point = ca.DM(system.contact.point)
@@ -207,13 +220,13 @@ class SymbolicSystem:
         jpinv = self._jpinv([p for p, _ in inv_pos])
         jpinv_dls = self._jpinv([p for p, _ in inv_dls_pos])
         h_mat = self._h_matrix(kin, [p for p, _ in inv_pos], m_a_pos)
-        l_vec = self._l_vector(arms, inv, n_a)
-        l_vec_dls = self._l_vector(arms, inv_dls, n_a)
+        l_vec = self._l_vector(arms, inv, n_a_dyn)
+        l_vec_dls = self._l_vector(arms, inv_dls, n_a_dyn)
         # ---- sensor map: wrist wrenches (hand frames) -> h = [f_e; f_r]
         f_h = ca.MX.sym("f_h", 6 * r)
         acc_a = ca.MX.sym("sdot_a", 6)
         q_b = []
-        for i, a in enumerate(arms):
+        for i, a in enumerate(mot):
             f_loc = f_h[6 * i:6 * i + 6]
             f_w = ca.vertcat(ca.mtimes(a["R_h"], f_loc[:3]), ca.mtimes(a["R_h"], f_loc[3:]))
             q_b.append(ca.mtimes(_stick_matrix(a["l"]), f_w))
@@ -255,16 +268,16 @@ class SymbolicSystem:
         x_p, x_f = ca.MX.sym("x_p", 6 * r), ca.MX.sym("x_f", 6 * r)
         ctrl_in = ["theta", "dtheta", "sigma", "x_p", "x_f"]
         ctrl_out = ["tau_p", "tau_f", "tau_m"]
-        d_e_vel = _stick_matrix(l_e)
+        d_e_dyn = _stick_matrix(-ca.mtimes(r_a_dyn, point))
         self.control = f("control", [th, dth, sig, x_p, x_f],
-                         list(self._control(arms, inv, m_a, d_e_vel, l_vec, x_p, x_f)),
+                         list(self._control(arms, inv, m_a_dyn, d_e_dyn, l_vec, x_p, x_f)),
                          ctrl_in, ctrl_out)
         self.control_dls = f("control_dls", [th, dth, sig, x_p, x_f, lam],
-                             list(self._control(arms, inv_dls, m_a, d_e_vel, l_vec_dls, x_p, x_f)),
+                             list(self._control(arms, inv_dls, m_a_dyn, d_e_dyn, l_vec_dls, x_p,
+                                                x_f)),
                              ctrl_in + ["damping"], ctrl_out)
-        z_vel = self._pose(arms)
-        manip = ca.vertcat(*[_manipulability(a["J_h"]) for a in arms])
-        self.measure = f("measure", [th, dth, f_h, acc_a], [z_vel[0], r_a, u, h_vec, manip],
+        manip = ca.vertcat(*[_manipulability(a["J_h"]) for a in mot])
+        self.measure = f("measure", [th, dth, f_h, acc_a], [vel_pose[0], r_a, u, h_vec, manip],
                          ["theta", "dtheta", "f_h", "sdot_a"], ["z", "R_a", "u", "h", "w"])
 
     def _control(self, arms, inverses, m_a, d_e, l_vec, x_p, x_f):
@@ -291,6 +304,12 @@ class SymbolicSystem:
         y_a, y_r = y[:6], [y[6 * (j + 1):6 * (j + 2)] for j in range(r - 1)]
         common = (y_a - sum(y_r, ca.MX.zeros(6))) / r
         return [common + yr for yr in y_r] + [common]
+
+    def _object_bias(self, m_a, w_a):
+        """N_a = [−m g; ω_a × (I_a ω_a)]."""
+        obj = self.system.object
+        return ca.vertcat(-obj.mass * ca.DM(self.system.gravity),
+                          ca.cross(w_a, ca.mtimes(m_a[3:, 3:], w_a)))
 
     def _object_inertia(self, r_a):
         """M_a = diag(m I3, R_a I_body R_aᵀ)."""
