@@ -158,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_cmd_scaling)
     from .codegen import add_generate_parser
     add_generate_parser(sub)
+    from .bench import add_bench_parser
+    add_bench_parser(sub)
     from .simulation.cli import add_simulate_parser
     add_simulate_parser(sub)
     args = parser.parse_args(argv)

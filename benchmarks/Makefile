@@ -1,0 +1,124 @@
+# Builds the benchmark harness (issue 7). Normally driven by `multiarm bench` /
+# `python -m generator.bench`, which generates the C of the systems into $(BUILD)/gen first and
+# passes the variables below; by hand:
+#
+#   make -C benchmarks BUILD=$PWD/benchmarks/build SYSTEMS="dual_puma560_rod ring2_puma560" \
+#        PIN="lib hdr" PIN_PREFIX=.venv/lib/python3.11/site-packages/cmeel.prefix \
+#        EIGEN_INC=/usr/include/eigen3 CONFIG=full
+#
+# Objects are cached in $(BUILD)/obj: the two Pinocchio translation units (about a minute each)
+# are compiled once and rebuilt only when pin_terms.cpp, bench.h or the flags change.
+#
+# Variables:
+#   BUILD       build folder (absolute); generated C in $(BUILD)/gen/<prefix>/
+#   SYSTEMS     prefixes of the generated systems linked into the harness
+#   PIN         Pinocchio builds to link: "lib" (libpinocchio_default, with
+#               PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION), "hdr" (templates instantiated here at
+#               $(OPT), in a shared object exporting only pinhdr_*), both, or empty (no C++ part)
+#   PIN_PREFIX  the pin wheel's cmeel prefix (include/, lib/)
+#   EIGEN_INC   Eigen 3 headers
+#   OPT         optimisation flags of every C and C++ file (default -O3 -DNDEBUG)
+#   CONFIG      suffix of the harness binary, bench_harness_$(CONFIG)
+#   XSYSTEMS    systems of SYSTEMS that also have the expanded kernels of the structure
+#               experiment ($(GEN)/<prefix>/<prefix>_x.c, written by bench.py)
+
+BUILD ?= $(CURDIR)/build
+GEN ?= $(BUILD)/gen
+OBJ := $(BUILD)/obj
+SYSTEMS ?= dual_puma560_rod
+PIN ?=
+PIN_PREFIX ?=
+EIGEN_INC ?= /usr/include/eigen3
+OPT ?= -O3 -DNDEBUG
+CONFIG ?= default
+XSYSTEMS ?=
+CC ?= cc
+CXX ?= c++
+
+SRC := $(CURDIR)
+RUNTIME := $(abspath $(SRC)/../runtime_c)
+CSTD := -std=c99
+WARN := -Wall -Wextra
+PIN_DEFS := -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 \
+            -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12
+PIN_CXXFLAGS := -std=c++17 $(OPT) $(PIN_DEFS) -I$(PIN_PREFIX)/include -isystem $(EIGEN_INC)
+
+upper = $(shell echo $(1) | tr a-z A-Z)
+# The glue object of a system, compiled with the structure experiment or without it.
+glue_obj = $(OBJ)/$(1)_glue$(if $(filter $(1),$(XSYSTEMS)),_x).o
+
+# Rebuild everything when the compilers or flags change.
+FLAGS_STAMP := $(OBJ)/.flags
+FLAGS_TEXT := $(CC) $(CXX) $(OPT) $(PIN_PREFIX) $(EIGEN_INC)
+$(shell mkdir -p $(OBJ); echo '$(FLAGS_TEXT)' | cmp -s - $(FLAGS_STAMP) || \
+        echo '$(FLAGS_TEXT)' > $(FLAGS_STAMP))
+
+HARNESS := $(BUILD)/bench_harness_$(CONFIG)
+
+.PHONY: all clean
+all: $(HARNESS)
+
+define SYSTEM_RULES
+$(OBJ)/$(1).o: $(GEN)/$(1)/$(1).c $(GEN)/$(1)/$(1).h $(FLAGS_STAMP)
+	$(CC) $(CSTD) $(OPT) -c $(GEN)/$(1)/$(1).c -o $$@
+
+$(OBJ)/$(1)_runtime.o: $(RUNTIME)/src/multiarm_runtime.c $(RUNTIME)/include/multiarm_runtime.h \
+                      $(GEN)/$(1)/$(1).h $(FLAGS_STAMP)
+	$(CC) $(CSTD) $(OPT) -DMULTIARM_PREFIX=$(1) -DMULTIARM_PREFIX_UPPER=$(call upper,$(1)) \
+	  '-DMULTIARM_MODEL_HEADER="$(1).h"' -I$(GEN)/$(1) -I$(RUNTIME)/include \
+	  -c $(RUNTIME)/src/multiarm_runtime.c -o $$@
+
+$(call glue_obj,$(1)): $(SRC)/bench_system.c $(SRC)/bench.h $(RUNTIME)/include/multiarm_runtime.h \
+                   $(GEN)/$(1)/$(1).h $(FLAGS_STAMP) \
+                   $(if $(filter $(1),$(XSYSTEMS)),$(GEN)/$(1)/$(1)_x.h)
+	$(CC) -std=gnu99 $(WARN) $(OPT) -DMULTIARM_PREFIX=$(1) \
+	  -DMULTIARM_PREFIX_UPPER=$(call upper,$(1)) '-DMULTIARM_MODEL_HEADER="$(1).h"' \
+	  $(if $(filter $(1),$(XSYSTEMS)),-DBENCH_EXPANDED '-DMULTIARM_X_HEADER="$(1)_x.h"') \
+	  -I$(GEN)/$(1) -I$(RUNTIME)/include -I$(SRC) -c $(SRC)/bench_system.c -o $$@
+
+$(OBJ)/$(1)_x.o: $(GEN)/$(1)/$(1)_x.c $(FLAGS_STAMP)
+	$(CC) $(CSTD) $(OPT) -c $(GEN)/$(1)/$(1)_x.c -o $$@
+endef
+
+$(foreach s,$(SYSTEMS),$(eval $(call SYSTEM_RULES,$(s))))
+
+SYSTEM_OBJS := $(foreach s,$(SYSTEMS),$(OBJ)/$(s).o $(OBJ)/$(s)_runtime.o $(call glue_obj,$(s))) \
+               $(foreach s,$(XSYSTEMS),$(OBJ)/$(s)_x.o)
+
+# ---- Pinocchio C++ ---------------------------------------------------------------------------
+$(OBJ)/pin_lib.o: $(SRC)/pin_terms.cpp $(SRC)/bench.h $(FLAGS_STAMP)
+	$(CXX) $(PIN_CXXFLAGS) -DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION -c $< -o $@
+
+$(OBJ)/pin_hdr.o: $(SRC)/pin_terms.cpp $(SRC)/bench.h $(FLAGS_STAMP)
+	$(CXX) $(PIN_CXXFLAGS) -DPIN_HDR -fPIC -fvisibility=hidden -fvisibility-inlines-hidden \
+	  -c $< -o $@
+
+$(BUILD)/libbench_pinhdr.so: $(OBJ)/pin_hdr.o $(SRC)/pinhdr.map
+	$(CXX) -shared -o $@ $< -Wl,--version-script=$(SRC)/pinhdr.map \
+	  -L$(PIN_PREFIX)/lib -lpinocchio_default -Wl,-rpath,$(PIN_PREFIX)/lib
+
+HARNESS_DEFS :=
+LINK_PIN :=
+PIN_DEPS :=
+ifneq ($(filter lib,$(PIN)),)
+HARNESS_DEFS += -DBENCH_WITH_PINLIB
+PIN_DEPS += $(OBJ)/pin_lib.o
+LINK_PIN += $(OBJ)/pin_lib.o -L$(PIN_PREFIX)/lib -lpinocchio_default -Wl,-rpath,$(PIN_PREFIX)/lib
+endif
+ifneq ($(filter hdr,$(PIN)),)
+HARNESS_DEFS += -DBENCH_WITH_PINHDR
+PIN_DEPS += $(BUILD)/libbench_pinhdr.so
+LINK_PIN += $(BUILD)/libbench_pinhdr.so -Wl,-rpath,$(BUILD)
+endif
+
+# ---- harness ---------------------------------------------------------------------------------
+$(OBJ)/harness_$(CONFIG).o: $(SRC)/harness.cpp $(SRC)/bench.h $(FLAGS_STAMP)
+	$(CXX) -std=c++17 $(WARN) $(OPT) $(HARNESS_DEFS) -I$(SRC) -c $< -o $@
+
+# Always relinked (cheap): the set of systems and Pinocchio builds is a make variable.
+.PHONY: $(HARNESS)
+$(HARNESS): $(OBJ)/harness_$(CONFIG).o $(SYSTEM_OBJS) $(PIN_DEPS)
+	$(CXX) -o $@ $(OBJ)/harness_$(CONFIG).o $(SYSTEM_OBJS) $(LINK_PIN) -lm
+
+clean:
+	rm -rf $(BUILD)

@@ -1,0 +1,99 @@
+/* bench.h: the C interface between the pieces of the benchmark harness (issue 7).
+ *
+ *   harness.cpp       main: reads the data files, runs the interleaved timing groups, prints JSON
+ *   bench_system.c    per generated system (compiled once per prefix): the generated model and
+ *                     the C runtime behind a uniform table of function pointers, self-registered
+ *   pin_terms.cpp     Pinocchio C++ side: the same per-arm quantities and the system terms from
+ *                     Pinocchio's algorithms plus an Eigen composition of MODEL.md's block
+ *                     formulas.
+ *                     Compiled twice: pinlib_* (against libpinocchio_default, with
+ *                     PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION as Pinocchio's CMake config sets it)
+ *                     and pinhdr_* (every template instantiated in our translation unit at our
+ *                     flags, inside a shared object that exports only pinhdr_*).
+ *
+ * All matrices are column-major, as in the generated C.
+ */
+#ifndef MULTIARM_BENCH_H
+#define MULTIARM_BENCH_H
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- one generated system (bench_system.c) ---------------------------------------------- */
+
+enum {
+  BENCH_TERM_H = 0,        /* <prefix>_H */
+  BENCH_TERM_L = 1,        /* <prefix>_L (sigma = 0) */
+  BENCH_TERM_J = 2,        /* <prefix>_J */
+  BENCH_TERM_JDQD = 3,     /* <prefix>_Jdot_qdot */
+  BENCH_TERM_ALL4 = 4,     /* the four above, one after the other */
+  BENCH_TERM_CONTROL = 5,  /* <prefix>_control (tau_p = H x_p, tau_f, tau_m = L as products) */
+  BENCH_TERM_ARM_TERMS = 6, /* <prefix>_arm_terms (all per-arm terms, world frame) */
+  /* The structure experiment (systems built with an expanded kernel, see bench.py): */
+  BENCH_TERM_MEASURE_CONTROL = 7, /* <prefix>_measure + <prefix>_control, as the step calls them */
+  BENCH_TERM_X_SEPARATE = 8,      /* the same two, each expanded to one SX function (CSE) */
+  BENCH_TERM_X_FUSED = 9          /* measure and control in one expanded SX function (CSE) */
+};
+
+typedef struct bench_system {
+  const char *name;
+  int r, n, nu;
+  /* The system's states (S of them: theta, dtheta, f_h per state, packed) -> context, or NULL
+   * with a message. Builds the controller inputs: references near the measured values. */
+  void *(*create)(int S, const double *theta, const double *dtheta, const double *f_h,
+                  char *err, int errlen);
+  /* K control steps, states k0, k0+1, ... (mod S). */
+  void (*step_batch)(void *ctx, int k0, int K);
+  /* K calls of one system term (BENCH_TERM_*), states k0, ... (mod S). */
+  void (*terms_batch)(void *ctx, int which, int k0, int K);
+  /* Outputs at state k, for the cross-check: H (n x 6r), L (n), J (6r x n), Jdot_qdot (6r). */
+  void (*terms_at)(void *ctx, int k, double *H, double *L, double *J, double *Jdqd);
+  /* The generated per-arm bundle of arm 0: T (16), J (6 x n0), Jdqd (6), D (n0 x n0), E (n0). */
+  void (*arm0_bundle)(void *ctx, const double *q, const double *qd, double *T, double *J,
+                      double *Jdqd, double *D, double *E);
+  /* Steps taken, steps that ended faulted (then reset), steps on the damped path, saturated. */
+  void (*step_stats)(void *ctx, long *steps, long *faults, long *damped, long *saturated);
+  /* One step at state k: the commanded torque (n), for the smoke check. */
+  int (*step_at)(void *ctx, int k, double *tau);
+  /* 1 when the expanded kernels of the structure experiment are linked in; then the largest
+   * relative difference of their outputs from measure + control over all states. */
+  int has_expanded;
+  double (*expanded_check)(void *ctx);
+} bench_system;
+
+void bench_register(const bench_system *s);
+
+/* ---- Pinocchio side (pin_terms.cpp), two builds: pinlib_* and pinhdr_* -------------------- */
+
+enum { PIN_SEPARATE = 0, PIN_ALL_TERMS = 1 };
+
+#define BENCH_PIN_DECLARE(P)                                                                    \
+  void *P##_load(const char *path, char *err, int errlen);                                     \
+  int P##_r(void *sys);                                                                        \
+  int P##_n(void *sys);                                                                        \
+  const char *P##_name(void *sys);                                                             \
+  /* Per-arm bundle of arm `arm` in its base frame: T, J (world-aligned at the hand origin),   \
+   * Jdot qd (classical acceleration), D (symmetric, with armature), E (nle). */                \
+  void P##_bundle(void *sys, int arm, int variant, const double *q, const double *qd,         \
+                  double *T, double *J, double *Jdqd, double *D, double *E);                   \
+  /* K bundles of arm `arm` over packed states [q qd] (S of them), states k0, ... (mod S). */  \
+  void P##_bundle_batch(void *sys, int arm, int variant, const double *qqd, int S, int k0,     \
+                        int K);                                                                \
+  /* K times the bundles of all r arms at system states [theta dtheta] (S of them). */         \
+  void P##_bundles_batch(void *sys, int variant, const double *th, const double *dth, int S,   \
+                         int k0, int K);                                                       \
+  /* H, L (sigma = 0), J, Jdot qd of the system: per-arm Pinocchio + Eigen composition. */      \
+  void P##_terms(void *sys, int variant, const double *theta, const double *dtheta, double *H, \
+                 double *L, double *J, double *Jdqd);                                          \
+  void P##_terms_batch(void *sys, int variant, const double *th, const double *dth, int S,     \
+                       int k0, int K);
+
+BENCH_PIN_DECLARE(pinlib)
+BENCH_PIN_DECLARE(pinhdr)
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* MULTIARM_BENCH_H */

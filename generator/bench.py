@@ -1,0 +1,1401 @@
+"""``multiarm bench``: the generated C measured side by side with Pinocchio C++ (issue 7).
+
+What runs (``run_benchmarks``):
+
+1. **prepare**: the C of ``dual_puma560_rod`` and of the ring systems (``scaling.ring_system``)
+   is generated into ``benchmarks/build/gen/<prefix>/`` (a file is rewritten only when its
+   content changes, so make keeps its objects); the data the harness reads goes to
+   ``benchmarks/build/data/``: per system ``<prefix>.sys`` (the Pinocchio model of every arm,
+   exported from the ``pinocchio.Model`` that ``reference.arm_model`` builds, with its mount,
+   grasp and the object) and ``<prefix>.states`` (consistent closed-chain states from
+   ``closed_chain.random_state`` plus random wrist wrenches), and ``arm_states.txt`` (random
+   joint states of the PUMA 560 within its limits) for the per-arm bundle;
+2. **build**: ``make -C benchmarks`` (see ``benchmarks/Makefile``); the Pinocchio translation
+   units are compiled once and cached in ``benchmarks/build/obj``;
+3. **time**: the harness (``benchmarks/harness.cpp``) runs three groups, each interleaving all
+   its variants in one process over the same states, and reports medians of per-call times;
+4. **count**: ``valgrind --tool=callgrind`` instruction counts of single variants (noise-free),
+   and CasADi operation counts of the generated functions;
+5. **size**: code size and generation time against r (``codegen.scaling``);
+6. **ratios**: every figure against its target (``TARGETS``); ``--report`` writes
+   ``BENCHMARKS.md`` and ``benchmarks/cost_vs_r.png``.
+
+``--quick`` (the smoke run of the tests): r = 2, 3 only, few repetitions, one callgrind run,
+no cross compilers; the Pinocchio part only when asked (``--pinocchio``) or already compiled.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH_SRC = ROOT / "benchmarks"
+DEFAULT_BUILD = BENCH_SRC / "build"
+STEP_RS = (2, 3, 4, 8, 16)
+QUICK_RS = (2, 3)
+BUNDLE_SYSTEM = "dual_puma560_rod"
+ARMSTRONG_OPS = 1165
+"""D + E of the PUMA 560 in the explicit model of Armstrong, Khatib & Burdick (1986)."""
+
+GROUP_REPS = {"bundle": 20000, "terms": 5000, "step": 2000, "structure": 3000}
+"""Repetitions per timing group in a full run (each group takes 20 to 60 s)."""
+
+TARGETS = {
+    "bundle_vs_pinocchio": ("per-arm bundle / Pinocchio bundle (fastest variant)", "<=", 0.25),
+    "ops_D_E": ("operations of D_i + E_i (PUMA 560)", "<=", ARMSTRONG_OPS),
+    "step2_vs_pin_bundles": ("r = 2 control step / Pinocchio bundles of both arms", "<=", 0.5),
+    "step_t16_t2": ("step time t(16) / t(2)", "<=", 9.0),
+    "step_ir16_ir2": ("step instructions Ir(16) / Ir(2)", "<=", 9.0),
+    "code_16_2": ("code size (x86-64 text) s(16) / s(2)", "<=", 9.0),
+    "gen_16_2": ("generation time g(16) / g(2)", "<=", 9.0),
+}
+
+
+# =============================================================================================
+# Tools
+# =============================================================================================
+
+def pin_prefix() -> Path | None:
+    """The pin wheel's cmeel prefix (include/pinocchio, lib/libpinocchio_default.so)."""
+    try:
+        import pinocchio
+    except ImportError:
+        return None
+    p = Path(pinocchio.__file__).resolve().parents[4]
+    if (p / "include" / "pinocchio").is_dir() and (p / "lib" / "libpinocchio_default.so").exists():
+        return p
+    return None
+
+
+def eigen_include() -> Path | None:
+    """Eigen 3 headers: $EIGEN_INC, Debian's libeigen3-dev, or the cmeel-eigen wheel."""
+    cands = []
+    if os.environ.get("EIGEN_INC"):
+        cands.append(Path(os.environ["EIGEN_INC"]))
+    cands.append(Path("/usr/include/eigen3"))
+    pp = pin_prefix()
+    if pp is not None:
+        cands.append(pp / "include" / "eigen3")
+    for c in cands:
+        if (c / "Eigen" / "Core").exists():
+            return c
+    return None
+
+
+def _progress(msg: str, quiet: bool) -> None:
+    if not quiet:
+        print(f"multiarm bench: {msg}", file=sys.stderr, flush=True)
+
+
+def _write_if_changed(path: Path, text: str | bytes) -> bool:
+    data = text.encode("utf-8") if isinstance(text, str) else text
+    if path.exists() and path.read_bytes() == data:
+        return False
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(data)
+    return True
+
+
+# =============================================================================================
+# 1. prepare: generated C and data files
+# =============================================================================================
+
+def bench_systems(rs) -> list:
+    """(prefix, SystemDescription): the dual-PUMA preset and the ring systems of r arms."""
+    from .scaling import ring_system
+    from .system import load_system
+    out = [(BUNDLE_SYSTEM, load_system(BUNDLE_SYSTEM))]
+    for r in rs:
+        s = ring_system(r)
+        out.append((s.name, s))
+    return out
+
+
+def _fmt(values) -> str:
+    return " ".join(f"{float(v):.17g}" for v in np.asarray(values, dtype=float).ravel(order="F"))
+
+
+_JOINT_TYPES = {"JointModelRX": "RX", "JointModelRY": "RY", "JointModelRZ": "RZ",
+                "JointModelPX": "PX", "JointModelPY": "PY", "JointModelPZ": "PZ",
+                "JointModelRevoluteUnaligned": "RU", "JointModelPrismaticUnaligned": "PU"}
+
+
+def system_model_text(system) -> str:
+    """The Pinocchio models of a system's arms, as ``pin_terms.cpp`` reads them: every number
+    is taken from the ``pinocchio.Model`` of ``reference.arm_model`` (gravity in the arm's base
+    frame, rotor inertia as armature), matrices column-major."""
+    import pinocchio as pin
+    from .reference import HAND, arm_model
+    lines = ["multiarm-bench-system 1", f"name {system.name}", f"r {system.r}", f"n {system.n}",
+             f"gravity {_fmt(system.gravity)}", f"object_mass {system.object.mass!r}",
+             f"object_inertia {_fmt(system.object.inertia)}"]
+    for i, mount in enumerate(system.arms):
+        g = system.base_gravity(i)
+        model = arm_model(mount.arm, gravity=g, rotors=True)
+        lines += [f"arm {i}", f"base {_fmt(mount.base)}", f"grasp {_fmt(mount.grasp)}",
+                  f"gravity_base {_fmt(model.gravity.linear)}", f"joints {model.njoints - 1}"]
+        for j in range(1, model.njoints):
+            short = model.joints[j].shortname()
+            if short not in _JOINT_TYPES:
+                raise ValueError(f"joint type {short} is not supported by the benchmark")
+            inertia = model.inertias[j]
+            axis = mount.arm.joints[j - 1].axis
+            lines.append(
+                f"joint {_JOINT_TYPES[short]} axis {_fmt(axis)} "
+                f"placement {_fmt(model.jointPlacements[j].homogeneous)} "
+                f"mass {inertia.mass!r} lever {_fmt(inertia.lever)} "
+                f"inertia {_fmt(inertia.inertia)} "
+                f"armature {float(model.armature[model.joints[j].idx_v])!r}")
+        frame = model.frames[model.getFrameId(HAND)]
+        lines.append(f"hand {_fmt(frame.placement.homogeneous)} parent_joint {frame.parentJoint}")
+        assert isinstance(frame.placement, pin.SE3)
+    lines.append("end")
+    return "\n".join(lines) + "\n"
+
+
+def system_states_text(system, count: int, seed: int) -> str:
+    """Consistent closed-chain states (θ, θ̇) and random wrist wrenches f_h (±20 N, ±2 N m)."""
+    from .closed_chain import InverseKinematicsError, random_state
+    rng = np.random.default_rng(seed)
+    rows = []
+    while len(rows) < count:
+        try:
+            st = random_state(system, rng)
+        except InverseKinematicsError:
+            continue
+        f_h = np.concatenate([np.concatenate([rng.uniform(-20, 20, 3), rng.uniform(-2, 2, 3)])
+                              for _ in range(system.r)])
+        rows.append(_fmt(np.concatenate([st.q, st.qd, f_h])))
+    return f"multiarm-bench-states {count} {system.n} {system.r}\n" + "\n".join(rows) + "\n"
+
+
+def arm_states_text(arm, count: int, seed: int) -> str:
+    """Random joint states of one arm: q uniform within its limits (clipped to ±π), q̇ ±2."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi)
+    rows = [_fmt(np.concatenate([rng.uniform(lo, hi), rng.uniform(-2, 2, arm.n)]))
+            for _ in range(count)]
+    return f"multiarm-bench-arm-states {count} {arm.n}\n" + "\n".join(rows) + "\n"
+
+
+def expanded_functions(system) -> dict:
+    """The structure experiment: the generated ``measure`` and ``control`` each expanded to one
+    SX Function with CSE, and both fused into one (so every arm's terms are computed once per
+    step instead of once in each). Names ``<prefix>_x{measure,control,fused}``."""
+    import casadi as ca
+    from .symbolic_system import SymbolicSystem
+    model = SymbolicSystem(system)
+    r = system.r
+    th, dth, sig = model.theta, model.dtheta, model.sigma
+    f_h, acc = ca.MX.sym("f_h", 6 * r), ca.MX.sym("sdot_a", 6)
+    x_p, x_f = ca.MX.sym("x_p", 6 * r), ca.MX.sym("x_f", 6 * r)
+    outs = list(model.measure(th, dth, f_h, acc)) + list(model.control(th, dth, sig, x_p, x_f))
+    fused = ca.Function("fused", [th, dth, sig, f_h, acc, x_p, x_f], outs,
+                        ["theta", "dtheta", "sigma", "f_h", "sdot_a", "x_p", "x_f"],
+                        list(model.measure.name_out()) + list(model.control.name_out()))
+
+    def sx(f, name):
+        fx = f.expand()
+        ins = fx.sx_in()
+        return ca.Function(name, ins, fx.call(ins), fx.name_in(), fx.name_out(), {"cse": True})
+    p = system.name
+    return {"fused": sx(fused, f"{p}_xfused"), "measure": sx(model.measure, f"{p}_xmeasure"),
+            "control": sx(model.control, f"{p}_xcontrol")}
+
+
+def write_expanded(gen_dir: Path, system) -> tuple[int, dict]:
+    """CasADi's C of ``expanded_functions`` as ``<prefix>_x.c/.h`` (raw CasADi output: it is
+    a measurement, not a deliverable); returns (files changed, operation counts)."""
+    import tempfile
+
+    import casadi as ca
+    from .symbolic_arm import operation_count
+    p = system.name
+    funcs = expanded_functions(system)
+    cg = ca.CodeGenerator(f"{p}_x.c", {"casadi_real": "double", "casadi_int": "int",
+                                       "with_header": True, "prefix": f"{p}_xcs"})
+    for f in funcs.values():
+        cg.add(f)
+    with tempfile.TemporaryDirectory() as tmp:
+        cg.generate(tmp + "/")
+        changed = sum(_write_if_changed(gen_dir / p / f, (Path(tmp) / f).read_bytes())
+                      for f in (f"{p}_x.c", f"{p}_x.h"))
+    return changed, {k: operation_count(f) for k, f in funcs.items()}
+
+
+def prepare(build: Path, rs, states: int = 64, arm_states: int = 256, seed: int = 7,
+            expanded=(), quiet: bool = False) -> dict:
+    """Generate the C of every benchmarked system (and the expanded kernels of the systems in
+    ``expanded``) and write the harness's data files."""
+    from .codegen import generate_system
+    gen_dir, data_dir = build / "gen", build / "data"
+    info = {}
+    for name, system in bench_systems(rs):
+        t0 = time.perf_counter()
+        res = generate_system(system, None)
+        changed = sum(_write_if_changed(gen_dir / name / f, text) for f, text in res.files.items())
+        _write_if_changed(data_dir / f"{name}.sys", system_model_text(system))
+        _write_if_changed(data_dir / f"{name}.states", system_states_text(system, states, seed))
+        info[name] = {"r": system.r, "n": system.n, "files_changed": changed,
+                      "seconds": time.perf_counter() - t0}
+        if name in expanded:
+            c, ops = write_expanded(gen_dir, system)
+            info[name]["expanded_ops"] = ops
+            changed += c
+        _progress(f"prepared {name} (r = {system.r}, {changed} generated files changed)", quiet)
+    arm = bench_systems(())[0][1].arms[0].arm
+    _write_if_changed(data_dir / "arm_states.txt", arm_states_text(arm, arm_states, seed))
+    return info
+
+
+# =============================================================================================
+# 2. build
+# =============================================================================================
+
+def pin_objects_cached(build: Path, pin: tuple[str, ...]) -> bool:
+    obj = build / "obj"
+    return all((obj / f"pin_{p}.o").exists() for p in pin)
+
+
+def build_harness(build: Path, systems: list[str], pin: tuple[str, ...], config: str,
+                  expanded=(), opt: str = "-O3 -DNDEBUG", jobs: int | None = None,
+                  quiet: bool = False) -> Path:
+    """``make -C benchmarks`` for these systems and Pinocchio builds; the harness binary."""
+    if not shutil.which("make"):
+        raise RuntimeError("make is needed to build the benchmark harness")
+    args = ["make", "-C", str(BENCH_SRC), f"-j{jobs or os.cpu_count() or 2}",
+            f"BUILD={build}", f"SYSTEMS={' '.join(systems)}", f"PIN={' '.join(pin)}",
+            f"XSYSTEMS={' '.join(expanded)}",
+            f"CONFIG={config}", f"OPT={opt}",
+            f"CC={os.environ.get('CC', 'gcc')}", f"CXX={os.environ.get('CXX', 'g++')}"]
+    if pin:
+        prefix, eig = pin_prefix(), eigen_include()
+        if prefix is None or eig is None:
+            raise RuntimeError("the Pinocchio part needs the pin wheel's headers and Eigen 3 "
+                               "(apt-get install libeigen3-dev, or EIGEN_INC=...)")
+        args += [f"PIN_PREFIX={prefix}", f"EIGEN_INC={eig}"]
+        if not pin_objects_cached(build, pin):
+            _progress("compiling the Pinocchio C++ translation units (about a minute each, "
+                      "cached afterwards)", quiet)
+    t0 = time.perf_counter()
+    proc = subprocess.run(args, capture_output=True, text=True)
+    if proc.returncode:
+        raise RuntimeError(f"benchmark build failed:\n{proc.stdout[-4000:]}\n{proc.stderr[-4000:]}")
+    _progress(f"harness built in {time.perf_counter() - t0:.0f} s", quiet)
+    return build / f"bench_harness_{config}"
+
+
+# =============================================================================================
+# 3.-4. time and count
+# =============================================================================================
+
+def _harness_args(harness: Path, build: Path, rs, expanded=(), steps=None) -> list[str]:
+    if steps is None:
+        steps = [n for n, _ in bench_systems(rs)]
+        steps = steps[1:] + steps[:1]          # rings first, the dual preset last
+    args = [str(harness), "--data", str(build / "data"), "--bundle", BUNDLE_SYSTEM,
+            "--terms", BUNDLE_SYSTEM, "--step", ",".join(steps)]
+    if expanded:
+        args += ["--structure", ",".join(expanded)]
+    return args
+
+
+def run_timing(harness: Path, build: Path, rs, reps: int, target_us: float,
+               cpu: int | None = None, expanded=(), min_batch: int = 1,
+               batch: int | None = None, groups=None, steps=None) -> dict:
+    """One run of the harness: the interleaved groups, JSON."""
+    args = _harness_args(harness, build, rs, expanded, steps) + [
+        "--reps", str(reps), "--target-us", str(target_us), "--min-batch", str(min_batch)]
+    if batch:
+        args += ["--batch", str(batch)]
+    if groups:
+        args += ["--groups", ",".join(groups)]
+    if cpu is not None:
+        args += ["--cpu", str(cpu)]
+    proc = subprocess.run(args, capture_output=True, text=True)
+    if proc.returncode:
+        raise RuntimeError(f"benchmark harness failed: {proc.stderr.strip()}")
+    return json.loads(proc.stdout)
+
+
+def list_variants(harness: Path, build: Path, rs, expanded=()) -> dict[str, str]:
+    proc = subprocess.run(_harness_args(harness, build, rs, expanded) + ["--list"],
+                          capture_output=True, text=True)
+    if proc.returncode:
+        raise RuntimeError(f"benchmark harness failed: {proc.stderr.strip()}")
+    out = {}
+    for line in proc.stdout.splitlines():
+        group, name, _ = line.split("\t", 2)
+        out[name] = group
+    return out
+
+
+def _callgrind_file(build: Path, variant: str, cache: bool) -> Path:
+    return build / "callgrind" / f"{variant}{'.cache' if cache else ''}.out"
+
+
+def callgrind_run(harness: Path, build: Path, rs, variant: str, group: str, calls: int,
+                  expanded=(), cache: bool = False) -> dict | None:
+    """Events per call of one variant under valgrind --tool=callgrind, collection toggled on
+    bench_measured only (after a warm-up call): {"Ir": ...} (and the cache-simulation events
+    with ``cache``)."""
+    if not shutil.which("valgrind"):
+        return None
+    out = _callgrind_file(build, variant, cache)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    args = ["valgrind", "--tool=callgrind", "--toggle-collect=bench_measured",
+            f"--callgrind-out-file={out}"] + (["--cache-sim=yes"] if cache else []) + \
+        _harness_args(harness, build, rs, expanded) + [
+            "--groups", group, "--callgrind", variant, "--calls", str(calls)]
+    proc = subprocess.run(args, capture_output=True, text=True)
+    if proc.returncode:
+        raise RuntimeError(f"callgrind of {variant} failed: {proc.stderr[-2000:]}")
+    text = out.read_text()
+    events = re.search(r"^events:\s+(.+)$", text, re.M).group(1).split()
+    m = re.search(r"^totals:\s+(.+)$", text, re.M) or re.search(r"^summary:\s+(.+)$", text, re.M)
+    values = [int(x) for x in m.group(1).split()]
+    return {e: v / calls for e, v in zip(events, values)}
+
+
+def callgrind_plan(variants: dict[str, str], quick: bool) -> list[tuple[str, str, int]]:
+    """(variant, group, calls) measured under callgrind."""
+    if quick:
+        return [(v, g, 50) for v, g in variants.items() if v == "gen"]
+    plan = []
+    for v, g in variants.items():
+        if g == "bundle":
+            plan.append((v, g, 2000))
+        elif g == "terms" and (v.startswith("gen_") or v.endswith("_all4")):
+            plan.append((v, g, 500))
+        elif g in ("step", "structure") and not v.endswith("dual_puma560_rod"):
+            plan.append((v, g, max(50, 1600 // _r_of(v))))
+    return plan
+
+
+def _r_of(variant: str) -> int:
+    m = re.search(r"ring(\d+)_", variant)
+    return int(m.group(1)) if m else 2
+
+
+def _kernel_names(c_file: Path) -> dict[str, str]:
+    """casadi_fN -> the CasADi Function it implements, from the comments of a generated .c."""
+    text = c_file.read_text()
+    return {m.group(2): m.group(1) for m in
+            re.finditer(r"/\* (\w+):\([^\n]*\*/\nstatic int casadi_(f\d+)\(", text)}
+
+
+def profile(build: Path, variant: str, calls_hint: int, prefix: str) -> list[dict]:
+    """Self cost per call of the functions of one callgrind run (callgrind_annotate), with the
+    generated kernels named: [{"function", "Ir", "share"}], largest first."""
+    out = _callgrind_file(build, variant, False)
+    if not out.exists() or not shutil.which("callgrind_annotate"):
+        return []
+    text = subprocess.run(["callgrind_annotate", "--threshold=100", str(out)],
+                          capture_output=True, text=True).stdout
+    names = _kernel_names(build / "gen" / prefix / f"{prefix}.c")
+    total = None
+    rows = []
+    for line in text.splitlines():
+        m = re.match(r"^\s*([\d,]+)\s+\(\s*[\d.]+%\)\s+(.+)$", line)
+        if not m:
+            continue
+        ir = int(m.group(1).replace(",", ""))
+        where = m.group(2).split(" [")[0]
+        if where.startswith("PROGRAM TOTALS"):
+            total = ir
+            continue
+        func = where.split(":", 1)[1] if ":" in where else where
+        func = func.split(".constprop")[0].split(".isra")[0].split(".part")[0]
+        km = re.match(rf"{prefix}_cs_(f\d+)$", func)
+        if km and km.group(1) in names:
+            func = f"{names[km.group(1)]} (kernel {km.group(1)})"
+        rows.append({"function": func, "Ir": ir / calls_hint})
+    merged: dict[str, float] = {}
+    for row in rows:
+        merged[row["function"]] = merged.get(row["function"], 0.0) + row["Ir"]
+    tot = (total / calls_hint) if total else sum(merged.values())
+    return [{"function": k, "Ir": v, "share": v / tot} for k, v in
+            sorted(merged.items(), key=lambda kv: -kv[1])]
+
+
+def operation_counts(rs) -> dict:
+    """CasADi operation counts (arithmetic instructions, MX expanded to SX) of the per-arm
+    functions of the PUMA 560 and of the system functions against r."""
+    from .arm import load_arm
+    from .scaling import ring_system
+    from .symbolic_arm import ArmModelOptions, SymbolicArm, operation_count
+    from .symbolic_system import SymbolicSystem
+    import casadi as ca
+    arm = SymbolicArm(load_arm("puma560"), ArmModelOptions(friction="none"))
+    per_arm = {k: operation_count(getattr(arm, k)) for k in
+               ("dynamics", "mass_matrix", "bias", "bundle", "fk", "jacobian", "jdot_qdot")}
+    system, kernels, calls = {}, {}, {}
+    for r in rs:
+        model = SymbolicSystem(ring_system(r))
+        system[r] = {k: operation_count(getattr(model, k).expand())
+                     for k in ("measure", "control", "H", "L", "J", "Jdot_qdot")}
+        if not kernels:
+            at = model.arm_type[0]
+            kernels = {k: operation_count(getattr(at, k))
+                       for k in ("terms", "motion", "kinematics", "inverse")
+                       if isinstance(getattr(at, k, None), ca.Function)}
+            calls = {fn: kernel_calls(getattr(model, fn)) for fn in ("measure", "control")}
+    return {"puma560": per_arm, "ring": system, "arm_type_kernels": kernels,
+            "step_kernel_calls": {"r": min(rs), **calls}}
+
+
+def kernel_calls(f) -> dict[str, int]:
+    """The per-arm Functions an MX Function calls, with their number of calls."""
+    import casadi as ca
+    out: dict[str, int] = {}
+    for k in range(f.n_instructions()):
+        if f.instruction_id(k) == ca.OP_CALL:
+            name = f.instruction_MX(k).which_function().name()
+            out[name] = out.get(name, 0) + 1
+    return out
+
+
+# =============================================================================================
+# 6. ratios
+# =============================================================================================
+
+def _med(res: dict, name: str) -> float | None:
+    v = res["timing"]["variants"].get(name)
+    return v["median_ns"] if v else None
+
+
+def _best(res: dict, group: str, suffix: str, prefix: str = "pin") -> tuple[str, float] | None:
+    t = res["timing"]["variants"]
+    c = {k: v["median_ns"] for k, v in t.items()
+         if v["group"] == group and k.startswith(prefix) and k.endswith(suffix)}
+    if not c:
+        return None
+    k = min(c, key=c.get)
+    return k, c[k]
+
+
+def ratios(res: dict, rs) -> dict:
+    """Every figure the targets speak of, with its value and whether it is met."""
+    out = {}
+
+    def put(key, value, detail=""):
+        label, op, target = TARGETS[key]
+        ok = None if value is None else bool(value <= target)
+        out[key] = {"label": label, "value": value, "target": target, "op": op, "met": ok,
+                    "detail": detail}
+    cg = res.get("callgrind", {})
+
+    def ir_note(x, y):
+        a_, b_ = (cg.get(x) or {}).get("Ir"), (cg.get(y) or {}).get("Ir")
+        return f"; instructions {a_ / b_:.3f}" if a_ and b_ else ""
+    t = res["timing"]["variants"]
+
+    def min_note(x, y):
+        return f"; minima {t[x]['min_ns'] / t[y]['min_ns']:.3f}" if x in t and y in t else ""
+    gen = _med(res, "gen")
+    best = _best(res, "bundle", "")
+    put("bundle_vs_pinocchio", gen / best[1] if best and gen else None,
+        f"medians, against {best[0]}{min_note('gen', best[0])}{ir_note('gen', best[0])}"
+        if best else "Pinocchio C++ not built")
+    put("ops_D_E", res["ops"]["puma560"]["dynamics"], "generator.symbolic_arm.operation_count")
+    r2 = f"ring{min(rs)}_puma560"
+    s2 = _med(res, f"gen_step_{r2}")
+    pb = _best(res, "step", f"_bundles_{r2}")
+    put("step2_vs_pin_bundles", s2 / pb[1] if pb and s2 else None,
+        f"medians, against {pb[0]}{min_note(f'gen_step_{r2}', pb[0])}"
+        f"{ir_note(f'gen_step_{r2}', pb[0])}" if pb else "Pinocchio C++ not built")
+    if max(rs) == 16 and min(rs) == 2:
+        put("step_t16_t2", _med(res, "gen_step_ring16_puma560") / s2,
+            "medians" + min_note("gen_step_ring16_puma560", f"gen_step_{r2}"))
+        a, b = cg.get("gen_step_ring16_puma560"), cg.get("gen_step_ring2_puma560")
+        put("step_ir16_ir2", a["Ir"] / b["Ir"] if a and b else None, "callgrind")
+        sc = {row["r"]: row for row in res.get("scaling", [])}
+        if 16 in sc and 2 in sc:
+            put("code_16_2", sc[16]["text_x86_O2"] / sc[2]["text_x86_O2"], "gcc -O2 text")
+            put("gen_16_2", sc[16]["generate_s"] / sc[2]["generate_s"], "best of 3")
+    return out
+
+
+# =============================================================================================
+# Driver
+# =============================================================================================
+
+def machine() -> dict:
+    info = {"platform": platform.platform(), "python": platform.python_version(),
+            "cpus": os.cpu_count()}
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+        m = re.search(r"model name\s*:\s*(.+)", text)
+        info["cpu"] = m.group(1).strip() if m else platform.processor()
+        m = re.search(r"cpu MHz\s*:\s*(.+)", text)
+        info["cpu_mhz"] = float(m.group(1)) if m else None
+        info["hypervisor"] = " hypervisor" in text
+    except OSError:
+        info["cpu"] = platform.processor()
+    try:
+        lscpu = subprocess.run(["lscpu"], capture_output=True, text=True).stdout
+        for key in ("L1d cache", "L1i cache", "L2 cache", "L3 cache", "Hypervisor vendor"):
+            m = re.search(rf"^{key}:\s*(.+)$", lscpu, re.M)
+            if m:
+                info[key] = m.group(1).strip()
+    except OSError:
+        pass
+    for tool, cmd in (("gcc", ["gcc", "--version"]), ("g++", ["g++", "--version"]),
+                      ("valgrind", ["valgrind", "--version"])):
+        try:
+            info[tool] = subprocess.run(cmd, capture_output=True, text=True).stdout.splitlines()[0]
+        except (OSError, IndexError):
+            info[tool] = None
+    try:
+        import casadi
+        import pinocchio
+        info["casadi"], info["pinocchio"] = casadi.__version__, pinocchio.__version__
+    except ImportError:
+        pass
+    info["eigen"] = str(eigen_include())
+    return info
+
+
+def run_benchmarks(quick: bool = False, pinocchio: bool | None = None,
+                   build: Path | None = None, reps: int | None = None,
+                   callgrind: bool = True, scaling: bool = True, cpu: int | None = None,
+                   quiet: bool = False) -> dict:
+    """Everything in the module docstring; returns the results as a dict (JSON-able)."""
+    build = Path(build or DEFAULT_BUILD).resolve()
+    rs = QUICK_RS if quick else STEP_RS
+    expanded = tuple(f"ring{r}_puma560" for r in (rs[:1] if quick else rs))
+    t_all = time.perf_counter()
+    res = {"quick": quick, "rs": list(rs), "expanded": list(expanded), "machine": machine(),
+           "date": time.strftime("%Y-%m-%d %H:%M")}
+    res["prepare"] = prepare(build, rs, states=16 if quick else 64,
+                             arm_states=64 if quick else 256, expanded=expanded, quiet=quiet)
+    have_pin = pin_prefix() is not None and eigen_include() is not None
+    if pinocchio is None:           # full runs build it; quick runs use it only when cached
+        pinocchio = have_pin and (not quick or pin_objects_cached(build, ("lib",)))
+    if pinocchio and not quick:
+        pin = ("lib", "hdr")
+    elif pinocchio:
+        pin = ("lib", "hdr") if pin_objects_cached(build, ("lib", "hdr")) else ("lib",)
+    else:
+        pin = ()
+    res["pinocchio_builds"] = list(pin)
+    systems = [n for n, _ in bench_systems(rs)]
+    config = ("quick" if quick else "full") + ("_" + "_".join(pin) if pin else "_nopin")
+    harness = build_harness(build, systems, pin, config, expanded=expanded, quiet=quiet)
+    res["expanded_text"] = {}
+    for name in expanded:
+        obj = build / "obj" / f"{name}_x.o"
+        if obj.exists() and shutil.which("size"):
+            from .codegen import _text_size
+            res["expanded_text"][name] = _text_size(["size", str(obj)])
+    res["work"] = {}
+    for name in systems:
+        man = json.loads((build / "gen" / name / "manifest.json").read_text())
+        res["work"][name] = {f["c_name"][len(name) + 1:]: f["work"]["sz_w"]
+                             for f in man["functions"] if f["group"] == "system"}
+    _progress("timing (interleaved groups: bundle, terms, step, structure)", quiet)
+    n_states = 16 if quick else 64
+    if quick:
+        res["timing"] = run_timing(harness, build, rs, reps or 20, target_us=50, cpu=cpu,
+                                   expanded=expanded, min_batch=n_states)
+    else:
+        # One harness run per group; the short groups get more repetitions, so that every
+        # group's medians span a minute or so of the machine's (virtualised) weather.
+        res["timing"] = None
+        for group, n in GROUP_REPS.items():
+            t = run_timing(harness, build, rs, reps or n, target_us=200, cpu=cpu,
+                           expanded=expanded, min_batch=n_states, groups=[group])
+            if res["timing"] is None:
+                res["timing"] = t
+                continue
+            for key in ("variants", "checks", "step_stats"):
+                res["timing"][key].update(t.get(key, {}))
+            res["timing"]["seconds"] += t["seconds"]
+        res["timing"]["meta"]["reps"] = dict(GROUP_REPS) if reps is None else reps
+    if not quick:
+        # How much of a step is re-warming the caches after the other variants ran: the same
+        # interleaved step group with fixed batches of 1, 8 and 64 steps (r = 2 and 16).
+        _progress("batch-length sensitivity of the step (r = 2, 16)", quiet)
+        ends = [f"ring{min(rs)}_puma560", f"ring{max(rs)}_puma560"]
+        res["batch_sensitivity"] = {}
+        for k, n in ((1, 20000), (8, 4000), (64, 1000)):
+            t = run_timing(harness, build, rs, n, 200, cpu=cpu, batch=k, groups=["step"],
+                           steps=ends)
+            res["batch_sensitivity"][k] = {v: d["median_ns"] for v, d in
+                                           t["variants"].items()}
+    res["callgrind"], res["cache"], res["profile"] = {}, {}, {}
+    if callgrind and shutil.which("valgrind"):
+        variants = list_variants(harness, build, rs, expanded)
+        plan = callgrind_plan(variants, quick)
+        _progress(f"callgrind: {len(plan)} variants", quiet)
+        calls_of = {}
+        for v, g, calls in plan:
+            res["callgrind"][v] = callgrind_run(harness, build, rs, v, g, calls, expanded)
+            calls_of[v] = calls
+        if not quick:
+            _progress("callgrind cache simulation and profile of the step", quiet)
+            for r in (min(rs), max(rs)):
+                v = f"gen_step_ring{r}_puma560"
+                res["cache"][v] = callgrind_run(harness, build, rs, v, "step",
+                                                max(50, 1600 // r), expanded, cache=True)
+            for v, prefix in ((f"gen_step_ring{min(rs)}_puma560", f"ring{min(rs)}_puma560"),
+                              ("gen", BUNDLE_SYSTEM)):
+                if v in calls_of:
+                    res["profile"][v] = profile(build, v, calls_of[v], prefix)
+    _progress("operation counts", quiet)
+    res["ops"] = operation_counts(rs)
+    res["ops"]["expanded"] = {k: v.get("expanded_ops") for k, v in res["prepare"].items()
+                              if v.get("expanded_ops")}
+    if scaling:
+        from .codegen import scaling as code_scaling
+        _progress("code size and generation time against r", quiet)
+        res["scaling"] = code_scaling(rs, work_dir=build / "scaling", cross=not quick,
+                                      quiet=True, repeat=1 if quick else 3)
+    res["ratios"] = ratios(res, rs)
+    res["seconds"] = time.perf_counter() - t_all
+    return res
+
+
+# =============================================================================================
+# Report
+# =============================================================================================
+
+REPORT_COMMAND = ".venv/bin/python -m generator.bench --report"
+
+
+def _var(res: dict, name: str) -> dict | None:
+    return res["timing"]["variants"].get(name)
+
+
+def _t(res: dict, name: str, digits: int = 2) -> str:
+    v = _var(res, name)
+    return "-" if v is None else f"{v['median_ns'] / 1e3:.{digits}f}"
+
+
+def _q(res: dict, name: str) -> str:
+    v = _var(res, name)
+    return "-" if v is None else f"{v['p25_ns'] / 1e3:.2f}–{v['p75_ns'] / 1e3:.2f}"
+
+
+def _ir(res: dict, name: str) -> float | None:
+    c = res.get("callgrind", {}).get(name)
+    return c.get("Ir") if c else None
+
+
+def _irs(res: dict, name: str) -> str:
+    v = _ir(res, name)
+    return "-" if v is None else f"{v:,.0f}"
+
+
+def _ratio(a, b, digits: int = 2) -> str:
+    return "-" if a is None or b is None or not b else f"{a / b:.{digits}f}"
+
+
+def _med_or_none(res: dict, name: str) -> float | None:
+    v = _var(res, name)
+    return v["median_ns"] if v else None
+
+
+def _status(met) -> str:
+    return {True: "**met**", False: "**missed**", None: "not measured"}[met]
+
+
+def plot_cost(res: dict, png_path: Path) -> bool:
+    """cost_vs_r.png: step time against r (with Pinocchio's r bundles and the structure
+    experiment), and every cost normalised to r = 2 against the linear r / 2."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    rs = res["rs"]
+    names = {r: f"ring{r}_puma560" for r in rs}
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.4))
+
+    def series(fmt):
+        return [(_med_or_none(res, fmt.format(names[r])) or np.nan) / 1e3 for r in rs]
+    ax1.plot(rs, series("gen_step_{}"), "o-", label="control step (generated C + runtime)")
+    pin = []
+    for r in rs:
+        b = _best(res, "step", f"_bundles_{names[r]}")
+        pin.append(b[1] / 1e3 if b else np.nan)
+    if not all(np.isnan(pin)):
+        ax1.plot(rs, pin, "s--", label="Pinocchio C++: r per-arm bundles (fastest)")
+    ax1.plot(rs, series("gen_measure_control_{}"), "^:", label="measure + control kernels")
+    ax1.plot(rs, series("x_fused_{}"), "v:", label="same, fused and expanded (experiment)")
+    ax1.set_xlabel("arms r")
+    ax1.set_ylabel("median time per call (µs)")
+    ax1.set_xticks(rs)
+    ax1.grid(alpha=0.3)
+    ax1.legend(fontsize=8)
+    ax1.set_title("time against r (ring of PUMA 560)")
+
+    def norm(vals):
+        v = np.asarray(vals, dtype=float)
+        return v / v[0]
+    step_t = series("gen_step_{}")
+    ax2.plot(rs, norm(step_t), "o-", label="step time")
+    irs = [_ir(res, f"gen_step_{names[r]}") or np.nan for r in rs]
+    if not all(np.isnan(irs)):
+        ax2.plot(rs, norm(irs), "o--", label="step instructions (callgrind)")
+    ops = [res["ops"]["ring"][r]["measure"] + res["ops"]["ring"][r]["control"]
+           if r in res["ops"]["ring"] else
+           res["ops"]["ring"][str(r)]["measure"] + res["ops"]["ring"][str(r)]["control"]
+           for r in rs]
+    ax2.plot(rs, norm(ops), "x-", label="operations of measure + control")
+    sc = {row["r"]: row for row in res.get("scaling", [])}
+    if all(r in sc for r in rs):
+        ax2.plot(rs, norm([sc[r]["text_x86_O2"] for r in rs]), "d-", label="code size (x86 text)")
+        ax2.plot(rs, norm([sc[r]["generate_s"] for r in rs]), "d--", label="generation time")
+    ax2.plot(rs, np.asarray(rs) / rs[0], "k:", label="linear: r / 2")
+    if max(rs) == 16:
+        ax2.plot([16], [9], "r*", markersize=12, label="target t(16)/t(2) = 9")
+    ax2.set_xlabel("arms r")
+    ax2.set_ylabel("cost(r) / cost(2)")
+    ax2.set_xticks(rs)
+    ax2.grid(alpha=0.3)
+    ax2.legend(fontsize=8)
+    ax2.set_title("cost normalised to r = 2")
+    fig.tight_layout()
+    png_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png_path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def _ops_of(res: dict, r: int) -> dict:
+    ring = res["ops"]["ring"]
+    return ring.get(r) or ring.get(str(r)) or {}
+
+
+def write_report(res: dict, md_path: Path, png_path: Path) -> None:
+    """BENCHMARKS.md (tables, the closing note of every ratio against its target, and what
+    limits the missed ones) and the plot ``png_path``."""
+    from .codegen import scaling_table
+    rs = res["rs"]
+    m = res["machine"]
+    ra = res["ratios"]
+    r2, r16 = f"ring{min(rs)}_puma560", f"ring{max(rs)}_puma560"
+    have_plot = plot_cost(res, png_path)
+    L: list[str] = []
+    add = L.append
+
+    add("# Benchmarks: the generated C against Pinocchio C++")
+    add("")
+    add("Produced by one command, from the repository root:")
+    add("")
+    add("```sh")
+    add(REPORT_COMMAND + "        # the same as: multiarm bench --report")
+    add("```")
+    add("")
+    add("It generates the C of `dual_puma560_rod` and of ring systems of r = "
+        f"{', '.join(map(str, rs))} PUMA 560 (`generator.scaling.ring_system`), builds "
+        "`benchmarks/` (harness, generated C, the C runtime, Pinocchio C++; the two Pinocchio "
+        "translation units take about two minutes each and are cached in "
+        "`benchmarks/build/obj`), runs every measurement below and rewrites this file, "
+        "`benchmarks/cost_vs_r.png` and `benchmarks/results.json` (every number, with "
+        f"quartiles). This run: {res.get('date', '?')}, {res['seconds']:.0f} s.")
+    add("")
+
+    # ---- closing note ---------------------------------------------------------------------
+    add("## Closing note: every ratio against its target")
+    add("")
+    add("| quantity | measured | target | status | how |")
+    add("|---|---|---|---|---|")
+    for v in ra.values():
+        val = "-" if v["value"] is None else (f"{v['value']:.0f}" if v["value"] > 50
+                                              else f"{v['value']:.3f}")
+        add(f"| {v['label']} | {val} | {v['op']} {v['target']} | {_status(v['met'])} | "
+            f"{v['detail']} |")
+    add("")
+    est = _structure_estimate(res, r2)
+    missed = [k for k, v in ra.items() if v["met"] is False]
+    if missed:
+        them = "it" if len(missed) == 1 else "them"
+        text = ("Missed: " + "; ".join(ra[k]["label"] for k in missed) + f". Section 8 "
+                f"profiles {them} and says what limits {them} and how to fix {them}.")
+        if est and "step2_vs_pin_bundles" in missed:
+            text += (f" With the per-arm terms computed once per step and the coupling algebra "
+                     f"straight-line (the structure experiment of section 7), the r = 2 step "
+                     f"would take about {est['step_us']:.2f} µs, {est['ratio']:.2f} × "
+                     f"Pinocchio's two bundles in time and {est['ir_ratio']:.2f} × in "
+                     f"instructions: {_verdict(est, 0.5)}.")
+        add(text)
+        add("")
+
+    # ---- machine and method ---------------------------------------------------------------
+    add("## Machine")
+    add("")
+    add("| | |")
+    add("|---|---|")
+    rows = [("CPU", f"{m.get('cpu')} ({m.get('cpus')} logical CPUs"
+             + (f", {m['cpu_mhz']:.0f} MHz reported" if m.get("cpu_mhz") else "") + ")"),
+            ("caches", ", ".join(f"{k} {m[k]}" for k in ("L1d cache", "L1i cache", "L2 cache",
+                                                        "L3 cache") if m.get(k))),
+            ("virtualisation", m.get("Hypervisor vendor", "none reported")
+             + (" (a virtual machine: frequency and neighbours are not controlled)"
+                if m.get("hypervisor") else "")),
+            ("OS", m.get("platform")), ("C / C++", f"{m.get('gcc')} / {m.get('g++')}"),
+            ("valgrind", m.get("valgrind")),
+            ("Python, CasADi, Pinocchio", f"{m.get('python')}, {m.get('casadi')}, "
+                                          f"{m.get('pinocchio')} (pin wheel)"),
+            ("Eigen", m.get("eigen"))]
+    for k, v in rows:
+        add(f"| {k} | {v} |")
+    add("")
+    add("## Method")
+    add("")
+    reps = res["timing"]["meta"]["reps"]
+    if isinstance(reps, dict):
+        reps = ", ".join(f"{v} ({k})" for k, v in reps.items())
+    add(f"- **Same process, interleaved.** Each group (bundle, terms, step, structure) runs all "
+        f"its variants in one harness process: a repetition runs every variant once, in a "
+        f"freshly "
+        f"shuffled order, as a batch of calls calibrated to about "
+        f"{res['timing']['meta']['target_us']:.0f} µs and at least "
+        f"{res['timing']['meta'].get('min_batch', 1):.0f} calls (one pass over the states); "
+        f"{reps} repetitions; the figure is the "
+        "median over repetitions of the time per call (quartiles in the tables). A and B thus "
+        "alternate throughout the run, so drift and frequency changes hit them alike.")
+    add("- **Same inputs.** The per-arm bundle runs over 256 random PUMA 560 states (joint "
+        "angles uniform within the limits, rates ±2 rad/s); the system terms and the step over "
+        "64 consistent closed-chain states per system (`closed_chain.random_state`) with random "
+        "wrist wrenches (±20 N, ±2 N m). The states cycle, a new one per call.")
+    add("- **Same model, checked.** The C++ side rebuilds every arm from the `pinocchio.Model` "
+        "of `reference.arm_model` (joint types and placements, inertias, armature, hand frame, "
+        "gravity in the base frame), exported by `generator/bench.py`; each run compares the "
+        "outputs at every state (largest difference relative to the largest entry):")
+    add("")
+    add("  | comparison | T | J | J̇θ̇ / Jdqd | D / H | E / L |")
+    add("  |---|---|---|---|---|---|")
+    for k, c in res["timing"]["checks"].items():
+        if k.startswith("bundle_"):
+            add(f"  | generated bundle vs {k[7:]} | {c['T']:.0e} | {c['J']:.0e} | "
+                f"{c['Jdqd']:.0e} | {c['D']:.0e} | {c['E']:.0e} |")
+        elif k.startswith("terms_"):
+            add(f"  | generated H, L, J, J̇θ̇ vs {k[6:]} | - | {c['J']:.0e} | {c['Jdqd']:.0e} "
+                f"| {c['H']:.0e} | {c['L']:.0e} |")
+    add("")
+    add("- **Flags.** Every C and C++ file at `-O3 -DNDEBUG` (gcc, baseline x86-64, no "
+        "`-march`), double precision. Pinocchio in two builds: `pinlib` links the wheel's "
+        "`libpinocchio_default.so` with `PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION`, as "
+        "Pinocchio's CMake target sets it (the algorithms are the library's compiled "
+        "instantiations); `pinhdr` instantiates every template in our translation unit at our "
+        "flags (a shared object exporting only its C API, so the two cannot interpose). Two "
+        "call sequences each: `sep` = `crba` + `nonLinearEffects` + `forwardKinematics(q, v, "
+        "0)` + `updateFramePlacement` + `computeFrameJacobian` + "
+        "`getFrameClassicalAcceleration`; `all` = `computeAllTerms` + `updateFramePlacement` + "
+        "`getFrameJacobian` + `getFrameClassicalAcceleration`. Both symmetrise `data.M` and "
+        "copy the five outputs out, as the generated function writes them.")
+    st = res["timing"].get("step_stats", {})
+    bad = {k: v for k, v in st.items() if v["faults"] or v["damped"] or v["saturated"]}
+    add("- **The step.** `runtime_c`'s `<prefix>_ctrl_step` with its default gains and limits; "
+        "references near what each state measures (z_d = z_c + 2e-3, u_d = u_c + 1e-2, "
+        "du_d = 5e-2, h_d = h_c ± 0.5), so every step takes the normal path (measure, errors, "
+        "Ψ, control). Over all timed steps: "
+        + (", ".join(f"{k}: {v['faults']} faults, {v['damped']} damped, {v['saturated']} "
+                     f"saturated" for k, v in bad.items()) if bad else
+           "no fault, no damped inverse, no saturation") + ".")
+    add("- **Instructions.** `valgrind --tool=callgrind --toggle-collect=bench_measured`: the "
+        "instructions (Ir) of N calls of one variant after a warm-up call, divided by N; "
+        "unlike the times they do not depend on the machine's noise.")
+    add("")
+
+    # ---- 1. bundle ------------------------------------------------------------------------
+    gen = _med_or_none(res, "gen")
+    add("## 1. Per-arm bundle of the PUMA 560 (hand pose, J_i, J̇_iθ̇_i, D_i, E_i)")
+    add("")
+    add("| variant | what it calls | median µs | quartiles µs | Ir / call | generated ÷ variant "
+        "(time) | (Ir) |")
+    add("|---|---|---|---|---|---|---|")
+    for k, v in res["timing"]["variants"].items():
+        if v["group"] != "bundle":
+            continue
+        add(f"| `{k}` | {v['what']} | {_t(res, k, 3)} | {_q(res, k)} | {_irs(res, k)} | "
+            f"{_ratio(gen, v['median_ns'], 3)} | {_ratio(_ir(res, 'gen'), _ir(res, k), 3)} |")
+    add("")
+    hdr, lib = _best(res, "bundle", "", "pinhdr"), _best(res, "bundle", "", "pinlib")
+    if hdr and lib:
+        add(f"The wheel's compiled algorithms (`pinlib`, fastest {lib[1] / 1e3:.2f} µs) and our "
+            f"-O3 instantiation of the same templates (`pinhdr`, {hdr[1] / 1e3:.2f} µs) differ "
+            f"by {abs(lib[1] / hdr[1] - 1):.0%}; `computeAllTerms` is not faster than the "
+            "separate calls here, since it also computes the centre of mass, the centroidal "
+            "momentum and the energies.")
+        add("")
+    prof = res.get("profile", {}).get("gen", [])
+    if prof:
+        add("Profile of the generated bundle (Ir per call): "
+            + ", ".join(f"{p['function']} {p['Ir']:,.0f} ({p['share']:.0%})"
+                        for p in prof[:2]) + ".")
+        add("")
+
+    # ---- 2. system terms ------------------------------------------------------------------
+    add(f"## 2. System terms H, L, J, J̇θ̇ for r = 2 (`{BUNDLE_SYSTEM}`)")
+    add("")
+    pin4 = _best(res, "terms", "_all4")
+    add("Pinocchio side: the two per-arm bundles, then MODEL.md's block formulas in Eigen "
+        "(J_bi = D_bi⁻ᵀ J_i, tip biases b_i, P_i = J_i⁻¹ D_biᵀ by a 6 × 6 LU, R_a by one "
+        "Karcher step, M_a, N_a; H, L with σ = 0, J and J̇θ̇ = Uᵀ b by blocks). Generated side: "
+        "the four generated functions, each of which evaluates the per-arm kernels it needs "
+        "(so the four together compute the arm terms four times); `_control` is what the "
+        "runtime calls instead (τ_p = H x_p, τ_f = Jᵀ J_e x_f, τ_m = L as products).")
+    add("")
+    if pin4:
+        add(f"The four generated functions together take "
+            f"{_ratio(_med_or_none(res, 'gen_all4'), pin4[1])} × the fastest Pinocchio "
+            f"composition; `_control`, which delivers what the runtime needs, "
+            f"{_ratio(_med_or_none(res, 'gen_control'), pin4[1])} ×.")
+        add("")
+    add(f"| variant | what | median µs | quartiles µs | Ir / call | ÷ fastest Pinocchio "
+        f"composition{' (' + pin4[0] + ')' if pin4 else ''} |")
+    add("|---|---|---|---|---|---|")
+    for k, v in res["timing"]["variants"].items():
+        if v["group"] != "terms":
+            continue
+        add(f"| `{k}` | {v['what']} | {_t(res, k)} | {_q(res, k)} | {_irs(res, k)} | "
+            f"{_ratio(v['median_ns'], pin4[1]) if pin4 else '-'} |")
+    add("")
+
+    # ---- 3. step --------------------------------------------------------------------------
+    add("## 3. The control step against r (ring systems)")
+    add("")
+    s2 = _med_or_none(res, f"gen_step_{r2}")
+    ir2 = _ir(res, f"gen_step_{r2}")
+    add("| r | n | step µs | quartiles µs | µs per arm | t(r) / t(2) | Ir / step | Ir(r) / "
+        "Ir(2) | Pinocchio r bundles µs (fastest) | step ÷ Pinocchio bundles |")
+    add("|---|---|---|---|---|---|---|---|---|---|")
+    for r in rs + ["dual"]:
+        name = BUNDLE_SYSTEM if r == "dual" else f"ring{r}_puma560"
+        v = f"gen_step_{name}"
+        if _var(res, v) is None:
+            continue
+        rr = 2 if r == "dual" else r
+        b = _best(res, "step", f"_bundles_{name}")
+        med = _med_or_none(res, v)
+        add(f"| {r if r != 'dual' else '2 (`' + BUNDLE_SYSTEM + '`)'} | {6 * rr} | "
+            f"{_t(res, v)} | {_q(res, v)} | {med / 1e3 / rr:.2f} | {_ratio(med, s2)} | "
+            f"{_irs(res, v)} | {_ratio(_ir(res, v), ir2)} | "
+            f"{'-' if not b else f'{b[1] / 1e3:.2f}'} | {_ratio(med, b[1]) if b else '-'} |")
+    add("")
+    bs = res.get("batch_sensitivity")
+    if bs:
+        vals = [d.get(f"gen_step_{r16}", 0) / d.get(f"gen_step_{r2}", 1) for d in bs.values()]
+        add("Batch-length sensitivity: the same interleaved group (r = 2 and 16 only) with a "
+            "fixed number of steps per batch. A short batch starts with caches that the other "
+            "variants have refilled, so its first calls are slower; t(16) / t(2) measured this "
+            f"way ranges from {min(vals):.2f} to {max(vals):.2f}. The comparison is fair only "
+            "with equal batch lengths: a batch set by time alone (about 200 µs) would run 8 "
+            "steps at r = 16 but 70 at r = 2, putting one in the cold regime and the other in "
+            "the warm one (in trial runs this inflated the ratio to about 9.5). Hence the "
+            "tables use batches of at least one pass over the 64 states for every variant.")
+        add("")
+        add("| steps per batch | t(2) µs | t(16) µs | t(16) / t(2) | Pinocchio bundles "
+            "16 / 2 (fastest) |")
+        add("|---|---|---|---|---|")
+        for kk, d in bs.items():
+            a, b = d.get(f"gen_step_{r2}"), d.get(f"gen_step_{r16}")
+            pa_ = [v for k2, v in d.items() if k2.startswith("pin") and k2.endswith(r2)]
+            pb_ = [v for k2, v in d.items() if k2.startswith("pin") and k2.endswith(r16)]
+            add(f"| {kk} | {a / 1e3:.2f} | {b / 1e3:.2f} | {b / a:.2f} | "
+                + (f"{min(pb_) / min(pa_):.2f}" if pa_ and pb_ else "-") + " |")
+        add("")
+    if have_plot:
+        add(f"![cost against r]({png_path.relative_to(md_path.parent).as_posix()})")
+        add("")
+        add("Left: median times. Right: each cost divided by its value at r = 2, against the "
+            "linear r / 2 (dotted) and the target t(16) / t(2) = 9 (star).")
+        add("")
+
+    # ---- 4. callgrind extras --------------------------------------------------------------
+    cache = res.get("cache", {})
+    if cache:
+        add("## 4. Cache simulation of the step (callgrind --cache-sim=yes, per step)")
+        add("")
+        add("| r | Ir | data reads | data writes | L1 instruction misses | L1 data read misses "
+            "| L1 data write misses |")
+        add("|---|---|---|---|---|---|---|")
+        for v, c in cache.items():
+            add(f"| {_r_of(v)} | {c['Ir']:,.0f} | {c['Dr']:,.0f} | {c['Dw']:,.0f} | "
+                f"{c['I1mr']:,.0f} | {c['D1mr']:,.0f} | {c['D1mw']:,.0f} |")
+        add("")
+
+    # ---- 5. operation counts --------------------------------------------------------------
+    ops = res["ops"]
+    pa = ops["puma560"]
+    add("## 5. Operation counts (CasADi arithmetic instructions, `operation_count`)")
+    add("")
+    add(f"PUMA 560, per arm (rotor inertia, no friction): **D_i + E_i {pa['dynamics']}** "
+        f"(target ≤ {ARMSTRONG_OPS}, the explicit model of Armstrong, Khatib & Burdick 1986): "
+        f"D_i {pa['mass_matrix']}, E_i {pa['bias']}; the whole bundle (T, J_i, J̇_iθ̇_i, D_i, "
+        f"E_i) {pa['bundle']}; hand pose {pa['fk']}, J_i {pa['jacobian']}, J̇_iθ̇_i "
+        f"{pa['jdot_qdot']}.")
+    k = ops.get("arm_type_kernels", {})
+    if k:
+        what_k = {"terms": "pose, stick, J_i, J_bi, J̇θ̇, tip bias b_i, D_i, E_i in Σ0",
+                  "motion": "pose, stick, J_i, tip twist J_bi θ̇_i: no dynamics",
+                  "kinematics": "position level, with D_i",
+                  "inverse": "P_i = J_i⁻¹ D_biᵀ, a symbolic 6 × 6 solve"}
+        add("Per-arm kernels of the system code: "
+            + ", ".join(f"`{n}` {v} ({what_k.get(n, '')})" for n, v in k.items()) + ".")
+        kc = ops.get("step_kernel_calls", {})
+        if kc:
+            add(f"The step's two functions call, for r = {kc.get('r')}: "
+                + "; ".join(f"`{fn}` → " + ", ".join(f"`{kn}` × {c}" for kn, c in
+                                                    kc.get(fn, {}).items())
+                            for fn in ("measure", "control")) + ".")
+    add("")
+    add("System functions (MX expanded to SX, so every call is inlined and counted):")
+    add("")
+    add("| r | measure | control | measure + control | H | L | J | J̇θ̇ | expanded measure (CSE) "
+        "| expanded control (CSE) | fused measure + control (CSE) |")
+    add("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rs:
+        o = _ops_of(res, r)
+        x = ops.get("expanded", {}).get(f"ring{r}_puma560", {})
+        add(f"| {r} | {o['measure']} | {o['control']} | {o['measure'] + o['control']} | "
+            f"{o['H']} | {o['L']} | {o['J']} | {o['Jdot_qdot']} | {x.get('measure', '-')} | "
+            f"{x.get('control', '-')} | {x.get('fused', '-')} |")
+    add("")
+
+    # ---- 6. code size ---------------------------------------------------------------------
+    if res.get("scaling"):
+        add("## 6. Code size and generation time against r (`generator.codegen.scaling`)")
+        add("")
+        add(scaling_table(res["scaling"]))
+        add("")
+        sc = {row["r"]: row for row in res["scaling"]}
+        lo, hi = min(sc), max(sc)
+        add(f"Ratios r = {hi} over r = {lo}: generation time "
+            f"{sc[hi]['generate_s'] / sc[lo]['generate_s']:.2f}, x86-64 text "
+            f"{sc[hi]['text_x86_O2'] / sc[lo]['text_x86_O2']:.2f}"
+            + (f", Cortex-M7 text {sc[hi]['text_m7_Os'] / sc[lo]['text_m7_Os']:.2f}"
+               if "text_m7_Os" in sc[hi] else "")
+            + f" (linear would be {hi / lo:.0f}; the per-arm kernels are emitted once per arm "
+              "type, so only the O(r) glue grows).")
+        add("")
+
+    # ---- 7. structure experiment ----------------------------------------------------------
+    if any(v["group"] == "structure" for v in res["timing"]["variants"].values()):
+        add("## 7. Structure experiment: the step's two kernels, as generated and restructured")
+        add("")
+        add("The step calls two generated MX functions, `measure` and `control`; each calls "
+            f"per-arm kernels for every arm ({_calls_text(ops)}), so what both need (the hand "
+            "pose, J_i, J_bi) is evaluated in each, and each composes the arms node by node "
+            "through CasADi's work vector. `bench.py` builds the same two functions expanded "
+            "to SX with CSE (`x_separate`), and both in one SX function (`x_fused`: every "
+            "shared per-arm expression once), and times them interleaved with the generated "
+            "pair (outputs equal to "
+            + ", ".join(f"{c['max_rel_diff']:.0e}" for kk, c in res["timing"]["checks"].items()
+                        if kk.startswith("structure_"))
+            + " relative).")
+        add("")
+        add("| r | measure + control as generated µs (Ir) | expanded separately µs (Ir) | fused "
+            "µs (Ir) | fused ÷ generated | step with the fused kernel, estimated µs | ÷ "
+            "Pinocchio r bundles | expanded code text (B) |")
+        add("|---|---|---|---|---|---|---|---|")
+        for r in rs:
+            n = f"ring{r}_puma560"
+            g, xs, xf = (f"gen_measure_control_{n}", f"x_separate_{n}", f"x_fused_{n}")
+            if _var(res, g) is None:
+                continue
+            e = _structure_estimate(res, n)
+            xt = res.get("expanded_text", {}).get(n)
+            add(f"| {r} | {_t(res, g)} ({_irs(res, g)}) | {_t(res, xs)} ({_irs(res, xs)}) | "
+                f"{_t(res, xf)} ({_irs(res, xf)}) | "
+                f"{_ratio(_med_or_none(res, xf), _med_or_none(res, g))} | "
+                f"{e['step_us']:.2f} | {e['ratio']:.2f} | {xt or '-'} |" if e else
+                f"| {r} | {_t(res, g)} | {_t(res, xs)} | {_t(res, xf)} | - | - | - | - |")
+        add("")
+        add("Estimated step = measured step − generated measure + control + fused kernel. The "
+            "expanded form inlines every arm, so its code grows with r at the size of a whole "
+            "per-arm kernel per arm, and its time per arm grows at large r (instruction-cache "
+            "misses); the shared per-arm kernels of the generated code are what keep its code "
+            "size and time linear. Section 8 says how to get both.")
+        add("")
+
+    # ---- 8. limits ------------------------------------------------------------------------
+    add("## 8. Where targets are missed: what limits them, and the improvement")
+    add("")
+    if not missed:
+        add("Every target is met.")
+    if "step2_vs_pin_bundles" in missed:
+        pb2 = _best(res, "step", f"_bundles_{r2}")
+        ig, ip = _ir(res, "gen"), _ir(res, pb2[0]) if pb2 else None
+        budget = ""
+        if ig and ip and ir2:
+            budget = (f" In instructions (noise-free): a generated bundle is {ig:,.0f} Ir and "
+                      f"Pinocchio's two bundles {ip:,.0f}, so the budget, half of that, is "
+                      f"≈ {ip / 2 / ig:.1f} generated bundles; the step takes {ir2:,.0f} Ir = "
+                      f"{ir2 / ig:.1f} bundles, of which 2 are the arms' own terms.")
+        add(f"### The r = 2 step ({ra['step2_vs_pin_bundles']['value']:.2f} × Pinocchio's two "
+            "bundles, target 0.5)")
+        add("")
+        add("The target compares the whole control step (measure z, R_a, u, h, manipulability; "
+            "errors, Ψ, force integral; τ_p = H x_p, τ_f = Jᵀ J_e x_f, τ_m = L) with only the "
+            "per-arm bundles Pinocchio would need as its input." + budget + " Profile of the "
+            "step (callgrind, self instructions per step):")
+        add("")
+        add("| function | Ir / step | share |")
+        add("|---|---|---|")
+        for p in res.get("profile", {}).get(f"gen_step_{r2}", [])[:12]:
+            add(f"| `{p['function']}` | {p['Ir']:,.0f} | {p['share']:.1%} |")
+        add("")
+        kc = ops.get("step_kernel_calls", {})
+        prof2 = {p_["function"]: p_["Ir"]
+                 for p_ in res.get("profile", {}).get(f"gen_step_{r2}", [])}
+        glue = sum(v_ for f_, v_ in prof2.items()
+                   if f_ in (f"{r2}_measure", f"{r2}_control", f"{r2}_cs_mtimes"))
+        n_terms = sum(c_ for kn, c_ in kc.get("measure", {}).items() if kn.endswith("_terms")) \
+            + sum(c_ for kn, c_ in kc.get("control", {}).items() if kn.endswith("_terms"))
+        terms_ir = sum(v_ for f_, v_ in prof2.items()
+                       if f_.startswith("puma560_terms")) / max(n_terms, 1)
+        fused_ops = ops.get("expanded", {}).get(r2, {}).get("fused", 0)
+        coupling = fused_ops - min(rs) * (k.get("terms", 0) + k.get("inverse", 0))
+        add("What limits it:")
+        add("")
+        dyn_in_measure = "terms" in " ".join(kc.get("measure", {}))
+        add("1. **The per-arm kinematics runs twice per arm.** `measure` and `control` are "
+            f"separate generated functions and each calls per-arm kernels ({_calls_text(ops)}); "
+            "the hand pose, J_i and J_bi are computed in both"
+            + (", and the D_i, E_i of `measure`'s `terms` calls are discarded (a CasADi call "
+               "evaluates the whole called Function)" if dyn_in_measure else
+               " (`measure` already uses a kernel without D_i, E_i)")
+            + ". The per-arm kernels are the largest entries of the profile.")
+        add("2. **The coupling algebra runs through CasADi's MX virtual machine.** The system "
+            "functions are MX graphs: every node (a block product, a sum, a copy into a call's "
+            "argument) is a loop over the work vector, and block products go through the "
+            "generic sparse `casadi_mtimes`. The self cost of `measure` and `control` plus "
+            f"`casadi_mtimes` is {glue:,.0f} Ir per step for about {coupling} operations "
+            "outside the per-arm kernels (the fused CSE form of measure + control has "
+            f"{fused_ops} operations, of which {min(rs)} × ({k.get('terms')} + "
+            f"{k.get('inverse')}) are the arms' `terms` and `inverse`): "
+            f"≈ {glue / max(coupling, 1):.0f} instructions "
+            f"per operation, against ≈ {terms_ir / k.get('terms', 1):.1f} in the SX kernel "
+            "`terms`.")
+        add("3. **The 6 × 6 inverse per arm** (`inverse`, P_i = J_i⁻¹ D_biᵀ by a symbolic "
+            f"solve, {k.get('inverse', '-')} operations) and the libm calls (sin/cos of the "
+            "joint angles twice over, atan2 of the rotation logarithms of the Karcher mean).")
+        add("")
+        if est:
+            add(f"The structure experiment (section 7) measures the first two: the same two "
+                f"kernels fused and straight-line take {est['fused_us']:.2f} µs instead of "
+                f"{est['gen_us']:.2f} µs, which would make the step ≈ {est['step_us']:.2f} µs = "
+                f"**{est['ratio']:.2f} × Pinocchio's bundles** ({est['ir_ratio']:.2f} × in "
+                f"instructions): {_verdict(est, 0.5)}. Points 3 and (d) below give the "
+                "margin.")
+            add("")
+        add("Improvement (in the generator, `symbolic_system.py` / `codegen.py`, not in this "
+            "benchmark): (a) evaluate the per-arm terms once per step: a generated "
+            "`<prefix>_arm_pass(θ, θ̇)` that fills the per-arm terms into the work struct, and "
+            "`measure` / `control` as functions of those terms (the law between them, errors "
+            "and Ψ, stays in the runtime); (b) "
+            + ("give `measure` a velocity-level kinematics kernel without D_i, E_i; "
+               if dyn_in_measure else "(done: `measure` calls a velocity-level kernel); ")
+            + "(c) move the per-arm part of the law into the "
+            "per-arm SX kernel (τ_p,i = D_i P_i w_i + J_biᵀ M_a x_a / r, τ_f,i = J_biᵀ y_i, "
+            "τ_m,i = E_i − D_i P_i b_i + J_biᵀ N_a / r, with the O(r) means and differences of U "
+            "left to the MX level), which keeps one kernel per arm type (linear code) and makes "
+            "the MX part a handful of 6-vectors; (d) for arms with a spherical wrist (the PUMA "
+            "560) solve P_i by blocks (J_i is block-triangular at the wrist centre: two 3 × 3 "
+            "solves instead of a 6 × 6 one).")
+        add("")
+    bs_vals = [d.get(f"gen_step_{r16}", 0) / d.get(f"gen_step_{r2}", 1)
+               for d in (res.get("batch_sensitivity") or {}).values()]
+    t16 = ra.get("step_t16_t2", {})
+    tv = res["timing"]["variants"]
+    if f"gen_step_{r16}" in tv and f"gen_step_{r2}" in tv:
+        bs_vals.append(tv[f"gen_step_{r16}"]["min_ns"] / tv[f"gen_step_{r2}"]["min_ns"])
+    near = t16.get("value") is not None and any(v > 0.9 * t16["target"]
+                                                for v in bs_vals + [t16["value"]])
+    if "step_t16_t2" in missed or near:
+        a = ra.get("step_ir16_ir2", {}).get("value")
+        head = "missed" if "step_t16_t2" in missed else "met on the medians, but near"
+        add(f"### t(16) / t(2) = {t16['value']:.2f} (target 9: {head})")
+        add("")
+        if bs_vals:
+            add(f"With other batch lengths or on the minima instead of the medians the time "
+                f"ratio moves between {min(bs_vals):.2f} and {max(bs_vals):.2f} (section 3; "
+                "trial runs on this virtual machine have also given 9.0 to 9.8 with unequal "
+                "batches), so it deserves the analysis of a miss.")
+            add("")
+        c2 = cache.get(f"gen_step_{r2}")
+        c16 = cache.get(f"gen_step_{r16}")
+        mhz = m.get("cpu_mhz") or 2600.0
+        miss_us = ((c16["D1mr"] + c16["D1mw"]) * 14 / mhz) if c16 else 0.0
+        sw = res.get("work", {})
+        sw16 = sw.get(r16, {}).get("control", "?")
+        ws16 = ((sw.get(r16, {}).get("control", 0) + 25 * 96) * 8) / 1024
+        ws2 = ((sw.get(r2, {}).get("control", 0) + 25 * 12) * 8) / 1024
+        add(f"The work is linear: the step's instructions grow {a:.2f} × from r = 2 to 16 "
+            f"(≤ 9, met), {_ir(res, f'gen_step_{r16}') / 16:,.0f} Ir per arm at r = 16 against "
+            f"{ir2 / 2:,.0f} at r = 2. What the time adds to that is the memory hierarchy"
+            + (f": L1 data misses per step go from {c2['D1mr'] + c2['D1mw']:.0f} (r = 2) to "
+               f"{c16['D1mr'] + c16['D1mw']:.0f} (r = 16); at an L2 latency of about 14 cycles "
+               f"that is ≈ {miss_us:.1f} µs per step at {mhz / 1e3:.1f} GHz, enough to add "
+               f"≈ {miss_us * 1e3 / s2:.1f} to t(16) / t(2) when the caches are otherwise warm"
+               if c2 and c16 and a and s2 else "")
+            + ". The working set of one step at r = 16 no longer fits the L1 data cache: the "
+            "CasADi work vector of `control`, in which the outputs of every per-arm call "
+            "(J_bi, D_i, P_i, b_i, …) are alive at once because the coupling needs all arms "
+            f"(about 150 doubles per arm: {sw16} doubles at r = 16), plus the controller's "
+            "inputs, outputs, gains, limits and state (about 25 doubles per joint), together "
+            f"≈ {ws16:.0f} kB at r = 16 against ≈ {ws2:.0f} kB at r = 2, beside a fresh input "
+            "state every step (as a controller gets one every period). How much of this shows "
+            "depends on how warm the caches are: see the batch-length table of section 3.")
+        add("")
+        add("Improvement: the per-arm factorisation of the r = 2 section also fixes this "
+            "one: with the per-arm law in the per-arm kernel, each arm's large intermediates "
+            "die inside its kernel and only a few 6-vectors per arm stay alive, so the working "
+            "set of the MX level is O(r · 6) doubles instead of O(r · 150); a second pass over "
+            "the arms (object quantities first, then the per-arm torques) is all the coupling "
+            "needs. The instruction count already meets the target.")
+        add("")
+    notes = [k_ for k_, v_ in ra.items() if v_.get("met")]
+    if notes:
+        add("Met: " + "; ".join(f"{ra[k_]['label']} {ra[k_]['value']:.3g}" for k_ in notes)
+            + ".")
+        add("")
+    md_path.write_text("\n".join(L))
+
+
+def _calls_text(ops: dict) -> str:
+    kc = ops.get("step_kernel_calls", {})
+    if not kc:
+        return "see section 5"
+    return "; ".join(f"`{fn}`: " + ", ".join(f"{kn} × {c}" for kn, c in kc.get(fn, {}).items())
+                     for fn in ("measure", "control")) + f" at r = {kc.get('r')}"
+
+
+def _verdict(est: dict, target: float) -> str:
+    t, i = est["ratio"] <= target, est["ir_ratio"] <= target
+    if t and i:
+        return f"inside the {target} target"
+    if i:
+        return (f"inside the {target} target in instructions; the time estimate, a "
+                "difference of medians, carries this run's noise")
+    return f"still above the {target} target"
+
+
+def _structure_estimate(res: dict, name: str) -> dict | None:
+    """The step with the fused kernel in place of measure + control, estimated from the
+    interleaved times (and instructions): step - generated pair + fused."""
+    step = _med_or_none(res, f"gen_step_{name}")
+    g = _med_or_none(res, f"gen_measure_control_{name}")
+    f = _med_or_none(res, f"x_fused_{name}")
+    b = _best(res, "step", f"_bundles_{name}")
+    if None in (step, g, f) or not b:
+        return None
+    est = step - g + f
+    irs = [_ir(res, x) for x in (f"gen_step_{name}", f"gen_measure_control_{name}",
+                                 f"x_fused_{name}", b[0])]
+    ir_ratio = (irs[0] - irs[1] + irs[2]) / irs[3] if all(irs) else float("nan")
+    return {"step_us": est / 1e3, "ratio": est / b[1], "ir_ratio": ir_ratio,
+            "gen_us": g / 1e3, "fused_us": f / 1e3}
+
+
+# ---- text output ----------------------------------------------------------------------------
+
+def _us(ns) -> str:
+    return "-" if ns is None else f"{ns / 1e3:.3f}"
+
+
+def summary(res: dict) -> str:
+    lines = []
+    t = res["timing"]["variants"]
+    for grp in ("bundle", "terms", "step", "structure"):
+        rows = [(k, v) for k, v in t.items() if v["group"] == grp]
+        if not rows:
+            continue
+        lines.append(f"[{grp}] median per call (us)")
+        for k, v in rows:
+            ir = (res["callgrind"].get(k) or {}).get("Ir")
+            lines.append(f"  {k:<42} {_us(v['median_ns']):>9}"
+                         + (f"   {ir:>10.0f} Ir" if ir else ""))
+    lines.append("targets")
+    for v in res["ratios"].values():
+        val = "-" if v["value"] is None else f"{v['value']:.3g}"
+        state = {True: "met", False: "MISSED", None: "not measured"}[v["met"]]
+        lines.append(f"  {v['label']:<55} {val:>8} {v['op']} {v['target']:<6} {state} "
+                     f"({v['detail']})")
+    return "\n".join(lines)
+
+
+def _cmd_bench(args) -> int:
+    try:
+        res = run_benchmarks(quick=args.quick, pinocchio=args.pinocchio, build=args.build,
+                             reps=args.reps, callgrind=not args.no_callgrind,
+                             scaling=not args.no_scaling, cpu=args.cpu, quiet=args.json)
+    except RuntimeError as exc:
+        print(f"multiarm bench: error: {exc}", file=sys.stderr)
+        return 2
+    if args.save:
+        Path(args.save).write_text(json.dumps(res, indent=1) + "\n")
+    if args.report:
+        (BENCH_SRC / "results.json").write_text(json.dumps(res, indent=1) + "\n")
+        write_report(res, ROOT / "BENCHMARKS.md", BENCH_SRC / "cost_vs_r.png")
+    if args.json:
+        print(json.dumps(res, indent=1))
+    else:
+        print(summary(res))
+    return 0
+
+
+def add_bench_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``multiarm bench`` on an argparse subparsers object."""
+    p = subparsers.add_parser(
+        "bench", help="time the generated C against Pinocchio C++ (interleaved, medians)",
+        description="Build benchmarks/ (the generated C of dual_puma560_rod and of ring "
+                    "systems of r = 2, 3, 4, 8, 16 PUMA 560, the C runtime, and Pinocchio C++ "
+                    "linked from the pin wheel) and measure, interleaved in one process: the "
+                    "per-arm bundle, the system terms H, L, J, Jdot qd for r = 2, and the "
+                    "control step against r; then callgrind instruction counts, operation "
+                    "counts, code size and generation time, and every ratio against its "
+                    "target.")
+    p.add_argument("--json", action="store_true", help="print the results as JSON")
+    p.add_argument("--quick", action="store_true",
+                   help="smoke run: r = 2, 3, few repetitions, one callgrind run; the "
+                        "Pinocchio C++ part only if already compiled (or with --pinocchio)")
+    p.add_argument("--pinocchio", action=argparse.BooleanOptionalAction, default=None,
+                   help="build and time the Pinocchio C++ side (default: always for a full "
+                        "run; for --quick only when its objects are cached)")
+    p.add_argument("--report", action="store_true",
+                   help="write BENCHMARKS.md, benchmarks/cost_vs_r.png and "
+                        "benchmarks/results.json")
+    p.add_argument("--save", metavar="FILE", help="also write the results as JSON to FILE")
+    p.add_argument("--build", metavar="DIR", default=None,
+                   help="build folder (default benchmarks/build)")
+    p.add_argument("--reps", type=int, default=None,
+                   help="repetitions per variant (default 2000, quick 20)")
+    p.add_argument("--cpu", type=int, default=None, help="pin the harness to this CPU")
+    p.add_argument("--no-callgrind", action="store_true", help="skip the valgrind counts")
+    p.add_argument("--no-scaling", action="store_true",
+                   help="skip code size and generation time against r")
+    p.set_defaults(func=_cmd_bench)
+    return p
+
+
+def main(argv=None) -> int:
+    """``python -m generator.bench [options]`` = ``multiarm bench [options]``."""
+    parser = argparse.ArgumentParser(prog="python -m generator.bench")
+    sub = parser.add_subparsers(dest="command")
+    add_bench_parser(sub)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] != "bench":
+        argv = ["bench"] + argv
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
