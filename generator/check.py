@@ -51,17 +51,10 @@ class _PinocchioArms:
                      for i, m in enumerate(system.arms)]
         self.friction, self.width = options.friction, options.smooth_width
 
-    def split(self, x):
-        out, k = [], 0
-        for m in self.system.arms:
-            out.append(x[k:k + m.arm.n])
-            k += m.arm.n
-        return out
-
     def terms(self, theta, dtheta):
         p, j, jd, d, e = [], [], [], [], []
-        for mount, ref, q, qd in zip(self.system.arms, self.refs, self.split(theta),
-                                     self.split(dtheta)):
+        for mount, ref, q, qd in zip(self.system.arms, self.refs, self.system.split(theta),
+                                     self.system.split(dtheta)):
             rb, pb = mount.base[:3, :3], mount.base[:3, 3]
             rot6 = _block_diag([rb, rb])
             p.append(rb @ ref.fk(q)[:3, 3] + pb)
@@ -75,7 +68,7 @@ class _PinocchioArms:
     def sticks(self, theta):
         """l_hi = R_hi · (grasp translation), world axes, from Pinocchio's hand poses."""
         out = []
-        for mount, ref, q in zip(self.system.arms, self.refs, self.split(theta)):
+        for mount, ref, q in zip(self.system.arms, self.refs, self.system.split(theta)):
             r_h = mount.base[:3, :3] @ ref.fk(q)[:3, :3]
             out.append(r_h @ mount.grasp[:3, 3])
         return out

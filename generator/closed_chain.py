@@ -406,8 +406,7 @@ def state_from_object(system: SystemDescription, T_a: np.ndarray, s_a: np.ndarra
     InverseKinematicsError when the IK fails or lands outside the joint limits."""
     T_a = np.asarray(T_a, dtype=float)
     s_a = np.asarray(s_a, dtype=float).reshape(6)
-    starts = None if q_start is None else np.split(
-        _stack(q_start, system.n, "q_start"), np.cumsum(system.joint_counts)[:-1])
+    starts = None if q_start is None else system.split(_stack(q_start, system.n, "q_start"))
     if rng is None and null_speed:
         rng = np.random.default_rng()
     qs, qds = [], []
@@ -465,7 +464,7 @@ def place_bases(system: SystemDescription, q_arms: ArmVector) -> SystemDescripti
 
     Arm 0 keeps its base and fixes T_a = base_0 · FK_0(θ_0) · grasp_0; arm i ≥ 1 gets
     base_i = T_a · grasp_i⁻¹ · FK_i(θ_i)⁻¹. The configurations become the new home."""
-    q = np.split(_stack(q_arms, system.n, "q_arms"), np.cumsum(system.joint_counts)[:-1])
+    q = system.split(_stack(q_arms, system.n, "q_arms"))
     m0 = system.arms[0]
     T_a = m0.base @ ArmReference(m0.arm).fk(q[0]) @ m0.grasp
     mounts = []

@@ -169,8 +169,7 @@ class SymbolicSystem:
                 self.types[key] = ArmType(SymbolicArm(mount.arm, options.arm_options(g)), name)
             self.arm_type.append(self.types[key])
         self.geometry = [ca.DM(geometry_vector(m.base, m.grasp)) for m in system.arms]
-        offsets = np.cumsum([0] + [m.arm.n for m in system.arms])
-        self.slices = [slice(int(offsets[i]), int(offsets[i + 1])) for i in range(r)]
+        self.slices = list(system.slices)
         # ---- symbols
         th, dth, sig = ca.MX.sym("theta", n), ca.MX.sym("dtheta", n), ca.MX.sym("sigma", n)
         self.theta, self.dtheta, self.sigma = th, dth, sig

@@ -101,6 +101,16 @@ class SystemDescription:
     def joint_counts(self) -> tuple[int, ...]:
         return tuple(m.arm.n for m in self.arms)
 
+    @property
+    def slices(self) -> tuple[slice, ...]:
+        """Each arm's slice of θ (and θ̇, τ, σ): arm 0's joints first."""
+        ends = np.cumsum(self.joint_counts)
+        return tuple(slice(int(e - n), int(e)) for e, n in zip(ends, self.joint_counts))
+
+    def split(self, x) -> list:
+        """A joint-space vector of all arms cut into one piece per arm."""
+        return [x[s] for s in self.slices]
+
     def base_gravity(self, i: int) -> np.ndarray:
         """Gravity in the base frame of arm i (what its per-arm model is built with)."""
         return self.arms[i].base[:3, :3].T @ self.gravity

@@ -139,7 +139,7 @@ def test_states_close_and_match_request(name):
         for i in range(system.r):
             T = chain.object_pose(st.q, i)
             assert np.max(np.abs(T - st.T_a)) < CLOSE_TOL
-        for q, m in zip(np.split(st.q, np.cumsum(system.joint_counts)[:-1]), system.arms):
+        for q, m in zip(system.split(st.q), system.arms):
             assert np.all(q >= m.arm.lower) and np.all(q <= m.arm.upper)
 
 

@@ -90,11 +90,8 @@ def test_statics_against_pinocchio_frame_jacobians(dual):
         f = rng.normal(size=6 * system.r)
         q_b = u @ f
         tau = []
-        k = 0
-        for i, mount in enumerate(system.arms):
+        for i, (mount, q) in enumerate(zip(system.arms, system.split(th))):
             ref = ArmReference(mount.arm, system.base_gravity(i))
-            q = th[k:k + mount.arm.n]
-            k += mount.arm.n
             rb = mount.base[:3, :3]
             hand = ref.fk(q)
             l = rb @ hand[:3, :3] @ mount.grasp[:3, 3]
@@ -179,9 +176,6 @@ def test_control_products_equal_the_matrices(name):
             np.testing.assert_allclose(np.array(tf).ravel(), jt_je @ x_f, atol=TOL * scale)
             np.testing.assert_allclose(np.array(tm).ravel(), lv, atol=TOL * scale)
         w = np.array(model.measure(th, dth, np.zeros(6 * system.r), np.zeros(6))[4]).ravel()
-        k = 0
-        for i, mount in enumerate(system.arms):
-            q = th[k:k + mount.arm.n]
-            k += mount.arm.n
+        for i, (mount, q) in enumerate(zip(system.arms, system.split(th))):
             j = ArmReference(mount.arm, system.base_gravity(i)).jacobian(q)
             assert w[i] == pytest.approx(np.sqrt(np.linalg.det(j @ j.T)), rel=1e-10)

@@ -404,7 +404,6 @@ class Scenario:
         previous solution)."""
         from ..reference import ArmReference
         refs = [ArmReference(m.arm) for m in self.system.arms]
-        counts = np.cumsum(self.system.joint_counts)[:-1]
         ts, thetas, sing, margin = [], [], [], []
         q_prev, error = None, None
         for t in np.linspace(0.0, self.duration, samples):
@@ -418,7 +417,7 @@ class Scenario:
             ts.append(t)
             thetas.append(st.q)
             row_s, row_m = [], []
-            for mount, ref, q in zip(self.system.arms, refs, np.split(st.q, counts)):
+            for mount, ref, q in zip(self.system.arms, refs, self.system.split(st.q)):
                 row_s.append(np.linalg.svd(ref.jacobian(q), compute_uv=False)[-1])
                 row_m.append(float(np.min(np.minimum(q - mount.arm.lower,
                                                      mount.arm.upper - q))))
