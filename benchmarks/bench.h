@@ -28,7 +28,7 @@ enum {
   BENCH_TERM_J = 2,        /* <prefix>_J */
   BENCH_TERM_JDQD = 3,     /* <prefix>_Jdot_qdot */
   BENCH_TERM_ALL4 = 4,     /* the four above, one after the other */
-  BENCH_TERM_CONTROL = 5,  /* <prefix>_control (tau_p = H x_p, tau_f, tau_m = L as products) */
+  BENCH_TERM_CONTROL = 5,  /* the law from the state: <prefix>_measure (step terms) + <prefix>_control */
   BENCH_TERM_ARM_TERMS = 6, /* <prefix>_arm_terms (all per-arm terms, world frame) */
   /* The structure experiment (systems built with an expanded kernel, see bench.py): */
   BENCH_TERM_MEASURE_CONTROL = 7, /* <prefix>_measure + <prefix>_control, as the step calls them */

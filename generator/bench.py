@@ -199,10 +199,11 @@ def expanded_functions(system) -> dict:
     th, dth, sig = model.theta, model.dtheta, model.sigma
     f_h, acc = ca.MX.sym("f_h", 6 * r), ca.MX.sym("sdot_a", 6)
     x_p, x_f = ca.MX.sym("x_p", 6 * r), ca.MX.sym("x_f", 6 * r)
-    outs = list(model.measure(th, dth, f_h, acc)) + list(model.control(th, dth, sig, x_p, x_f))
+    meas = model.measure(th, dth, f_h, acc)
+    outs = list(meas[:5]) + list(model.control(meas[5], sig, x_p, x_f))
     fused = ca.Function("fused", [th, dth, sig, f_h, acc, x_p, x_f], outs,
                         ["theta", "dtheta", "sigma", "f_h", "sdot_a", "x_p", "x_f"],
-                        list(model.measure.name_out()) + list(model.control.name_out()))
+                        list(model.measure.name_out()[:5]) + list(model.control.name_out()))
 
     def sx(f, name):
         fx = f.expand()
@@ -447,7 +448,8 @@ def operation_counts(rs) -> dict:
         if not kernels:
             at = model.arm_type[0]
             kernels = {k: operation_count(getattr(at, k))
-                       for k in ("terms", "motion", "kinematics", "inverse")
+                       for k in ("step_measure", "step_torque", "step_torque_dls", "terms",
+                                 "motion", "kinematics", "inverse")
                        if isinstance(getattr(at, k, None), ca.Function)}
             calls = {fn: kernel_calls(getattr(model, fn)) for fn in ("measure", "control")}
     return {"puma560": per_arm, "ring": system, "arm_type_kernels": kernels,
@@ -1042,10 +1044,15 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
         f"{pa['jdot_qdot']}.")
     k = ops.get("arm_type_kernels", {})
     if k:
-        what_k = {"terms": "pose, stick, J_i, J_bi, J̇θ̇, tip bias b_i, D_i, E_i in Σ0",
+        what_k = {"step_measure": "the step's arm pass: pose, stick, tip twist and wrench, "
+                                  "manipulability, and the step terms J_i, D_i, E_i, b_i",
+                  "step_torque": "the arm's rows of law (7) from the step terms: one solve "
+                                 "with two right-hand sides (3 × 3 blocks at the wrist centre)",
+                  "step_torque_dls": "the same with the damped inverse (Cholesky)",
+                  "terms": "pose, stick, J_i, J_bi, J̇θ̇, tip bias b_i, D_i, E_i in Σ0",
                   "motion": "pose, stick, J_i, tip twist J_bi θ̇_i: no dynamics",
                   "kinematics": "position level, with D_i",
-                  "inverse": "P_i = J_i⁻¹ D_biᵀ, a symbolic 6 × 6 solve"}
+                  "inverse": "P_i = J_i⁻¹ D_biᵀ, a symbolic 6 × 6 solve (H, L, J⁺)"}
         add("Per-arm kernels of the system code: "
             + ", ".join(f"`{n}` {v} ({what_k.get(n, '')})" for n, v in k.items()) + ".")
         kc = ops.get("step_kernel_calls", {})
@@ -1089,17 +1096,18 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
     if any(v["group"] == "structure" for v in res["timing"]["variants"].values()):
         add("## 7. Structure experiment: the step's two kernels, as generated and restructured")
         add("")
-        add("The step calls two generated MX functions, `measure` and `control`; each calls "
-            f"per-arm kernels for every arm ({_calls_text(ops)}), so what both need (the hand "
-            "pose, J_i, J_bi) is evaluated in each, and each composes the arms node by node "
-            "through CasADi's work vector. `bench.py` builds the same two functions expanded "
-            "to SX with CSE (`x_separate`), and both in one SX function (`x_fused`: every "
-            "shared per-arm expression once), and times them interleaved with the generated "
-            "pair (outputs equal to "
+        add("The step calls two generated MX functions: `measure` (every arm's "
+            "`step_measure`, then the SX `measure_coupling`) and `control` (the SX "
+            "`control_coupling`, then every arm's `step_torque`); " + _calls_text(ops) + ". "
+            "`bench.py` builds the same two functions expanded to SX with CSE (`x_separate`), "
+            "and both in one SX function (`x_fused`: the whole step's model as one "
+            "straight-line function), and times them interleaved with the generated pair "
+            "(outputs equal to "
             + ", ".join(f"{c['max_rel_diff']:.0e}" for kk, c in res["timing"]["checks"].items()
                         if kk.startswith("structure_"))
-            + " relative).")
-        add("")
+            + " relative). What separates them is what the structure costs: the calls, the "
+            "copies of the arms' slices into the kernels' arguments, and the step terms written "
+            "by `measure` and read back by `control`.")
         add("| r | measure + control as generated µs (Ir) | expanded separately µs (Ir) | fused "
             "µs (Ir) | fused ÷ generated | step with the fused kernel, estimated µs | ÷ "
             "Pinocchio r bundles | expanded code text (B) |")
@@ -1119,9 +1127,8 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
         add("")
         add("Estimated step = measured step − generated measure + control + fused kernel. The "
             "expanded form inlines every arm, so its code grows with r at the size of a whole "
-            "per-arm kernel per arm, and its time per arm grows at large r (instruction-cache "
-            "misses); the shared per-arm kernels of the generated code are what keep its code "
-            "size and time linear. Section 8 says how to get both.")
+            "per-arm kernel per arm; the shared per-arm kernels of the generated code keep its "
+            "code size linear (section 6) for a small price in time.")
         add("")
 
     # ---- 8. limits ------------------------------------------------------------------------
@@ -1129,87 +1136,8 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
     add("")
     if not missed:
         add("Every target is met.")
-    if "step2_vs_pin_bundles" in missed:
-        pb2 = _best(res, "step", f"_bundles_{r2}")
-        ig, ip = _ir(res, "gen"), _ir(res, pb2[0]) if pb2 else None
-        budget = ""
-        if ig and ip and ir2:
-            budget = (f" In instructions (noise-free): a generated bundle is {ig:,.0f} Ir and "
-                      f"Pinocchio's two bundles {ip:,.0f}, so the budget, half of that, is "
-                      f"≈ {ip / 2 / ig:.1f} generated bundles; the step takes {ir2:,.0f} Ir = "
-                      f"{ir2 / ig:.1f} bundles, of which 2 are the arms' own terms.")
-        add(f"### The r = 2 step ({ra['step2_vs_pin_bundles']['value']:.2f} × Pinocchio's two "
-            "bundles, target 0.5)")
-        add("")
-        add("The target compares the whole control step (measure z, R_a, u, h, manipulability; "
-            "errors, Ψ, force integral; τ_p = H x_p, τ_f = Jᵀ J_e x_f, τ_m = L) with only the "
-            "per-arm bundles Pinocchio would need as its input." + budget + " Profile of the "
-            "step (callgrind, self instructions per step):")
-        add("")
-        add("| function | Ir / step | share |")
-        add("|---|---|---|")
-        for p in res.get("profile", {}).get(f"gen_step_{r2}", [])[:12]:
-            add(f"| `{p['function']}` | {p['Ir']:,.0f} | {p['share']:.1%} |")
-        add("")
-        kc = ops.get("step_kernel_calls", {})
-        prof2 = {p_["function"]: p_["Ir"]
-                 for p_ in res.get("profile", {}).get(f"gen_step_{r2}", [])}
-        glue = sum(v_ for f_, v_ in prof2.items()
-                   if f_ in (f"{r2}_measure", f"{r2}_control", f"{r2}_cs_mtimes"))
-        n_terms = sum(c_ for kn, c_ in kc.get("measure", {}).items() if kn.endswith("_terms")) \
-            + sum(c_ for kn, c_ in kc.get("control", {}).items() if kn.endswith("_terms"))
-        terms_ir = sum(v_ for f_, v_ in prof2.items()
-                       if f_.startswith("puma560_terms")) / max(n_terms, 1)
-        fused_ops = ops.get("expanded", {}).get(r2, {}).get("fused", 0)
-        coupling = fused_ops - min(rs) * (k.get("terms", 0) + k.get("inverse", 0))
-        add("What limits it:")
-        add("")
-        dyn_in_measure = "terms" in " ".join(kc.get("measure", {}))
-        add("1. **The per-arm kinematics runs twice per arm.** `measure` and `control` are "
-            f"separate generated functions and each calls per-arm kernels ({_calls_text(ops)}); "
-            "the hand pose, J_i and J_bi are computed in both"
-            + (", and the D_i, E_i of `measure`'s `terms` calls are discarded (a CasADi call "
-               "evaluates the whole called Function)" if dyn_in_measure else
-               " (`measure` already uses a kernel without D_i, E_i)")
-            + ". The per-arm kernels are the largest entries of the profile.")
-        add("2. **The coupling algebra runs through CasADi's MX virtual machine.** The system "
-            "functions are MX graphs: every node (a block product, a sum, a copy into a call's "
-            "argument) is a loop over the work vector, and block products go through the "
-            "generic sparse `casadi_mtimes`. The self cost of `measure` and `control` plus "
-            f"`casadi_mtimes` is {glue:,.0f} Ir per step for about {coupling} operations "
-            "outside the per-arm kernels (the fused CSE form of measure + control has "
-            f"{fused_ops} operations, of which {min(rs)} × ({k.get('terms')} + "
-            f"{k.get('inverse')}) are the arms' `terms` and `inverse`): "
-            f"≈ {glue / max(coupling, 1):.0f} instructions "
-            f"per operation, against ≈ {terms_ir / k.get('terms', 1):.1f} in the SX kernel "
-            "`terms`.")
-        add("3. **The 6 × 6 inverse per arm** (`inverse`, P_i = J_i⁻¹ D_biᵀ by a symbolic "
-            f"solve, {k.get('inverse', '-')} operations) and the libm calls (sin/cos of the "
-            "joint angles twice over, atan2 of the rotation logarithms of the Karcher mean).")
-        add("")
-        if est:
-            add(f"The structure experiment (section 7) measures the first two: the same two "
-                f"kernels fused and straight-line take {est['fused_us']:.2f} µs instead of "
-                f"{est['gen_us']:.2f} µs, which would make the step ≈ {est['step_us']:.2f} µs = "
-                f"**{est['ratio']:.2f} × Pinocchio's bundles** ({est['ir_ratio']:.2f} × in "
-                f"instructions): {_verdict(est, 0.5)}. Points 3 and (d) below give the "
-                "margin.")
-            add("")
-        add("Improvement (in the generator, `symbolic_system.py` / `codegen.py`, not in this "
-            "benchmark): (a) evaluate the per-arm terms once per step: a generated "
-            "`<prefix>_arm_pass(θ, θ̇)` that fills the per-arm terms into the work struct, and "
-            "`measure` / `control` as functions of those terms (the law between them, errors "
-            "and Ψ, stays in the runtime); (b) "
-            + ("give `measure` a velocity-level kinematics kernel without D_i, E_i; "
-               if dyn_in_measure else "(done: `measure` calls a velocity-level kernel); ")
-            + "(c) move the per-arm part of the law into the "
-            "per-arm SX kernel (τ_p,i = D_i P_i w_i + J_biᵀ M_a x_a / r, τ_f,i = J_biᵀ y_i, "
-            "τ_m,i = E_i − D_i P_i b_i + J_biᵀ N_a / r, with the O(r) means and differences of U "
-            "left to the MX level), which keeps one kernel per arm type (linear code) and makes "
-            "the MX part a handful of 6-vectors; (d) for arms with a spherical wrist (the PUMA "
-            "560) solve P_i by blocks (J_i is block-triangular at the wrist centre: two 3 × 3 "
-            "solves instead of a 6 × 6 one).")
-        add("")
+    if ra.get("step2_vs_pin_bundles", {}).get("value") is not None:
+        _step_analysis(add, res, ops, ra, r2, ir2, "step2_vs_pin_bundles" in missed)
     bs_vals = [d.get(f"gen_step_{r16}", 0) / d.get(f"gen_step_{r2}", 1)
                for d in (res.get("batch_sensitivity") or {}).values()]
     t16 = ra.get("step_t16_t2", {})
@@ -1235,8 +1163,8 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
         miss_us = ((c16["D1mr"] + c16["D1mw"]) * 14 / mhz) if c16 else 0.0
         sw = res.get("work", {})
         sw16 = sw.get(r16, {}).get("control", "?")
-        ws16 = ((sw.get(r16, {}).get("control", 0) + 25 * 96) * 8) / 1024
-        ws2 = ((sw.get(r2, {}).get("control", 0) + 25 * 12) * 8) / 1024
+        ws16 = ((sw.get(r16, {}).get("control", 0) + 25 * 96 + 87 * 16) * 8) / 1024
+        ws2 = ((sw.get(r2, {}).get("control", 0) + 25 * 12 + 87 * 2) * 8) / 1024
         add(f"The work is linear: the step's instructions grow {a:.2f} × from r = 2 to 16 "
             f"(≤ 9, met), {_ir(res, f'gen_step_{r16}') / 16:,.0f} Ir per arm at r = 16 against "
             f"{ir2 / 2:,.0f} at r = 2. What the time adds to that is the memory hierarchy"
@@ -1246,20 +1174,16 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
                f"≈ {miss_us * 1e3 / s2:.1f} to t(16) / t(2) when the caches are otherwise warm"
                if c2 and c16 and a and s2 else "")
             + ". The working set of one step at r = 16 no longer fits the L1 data cache: the "
-            "CasADi work vector of `control`, in which the outputs of every per-arm call "
-            "(J_bi, D_i, P_i, b_i, …) are alive at once because the coupling needs all arms "
-            f"(about 150 doubles per arm: {sw16} doubles at r = 16), plus the controller's "
+            "step terms (87 doubles per PUMA 560 arm), the CasADi work vector of `control` "
+            f"({sw16} doubles at r = 16), plus the controller's "
             "inputs, outputs, gains, limits and state (about 25 doubles per joint), together "
             f"≈ {ws16:.0f} kB at r = 16 against ≈ {ws2:.0f} kB at r = 2, beside a fresh input "
             "state every step (as a controller gets one every period). How much of this shows "
             "depends on how warm the caches are: see the batch-length table of section 3.")
         add("")
-        add("Improvement: the per-arm factorisation of the r = 2 section also fixes this "
-            "one: with the per-arm law in the per-arm kernel, each arm's large intermediates "
-            "die inside its kernel and only a few 6-vectors per arm stay alive, so the working "
-            "set of the MX level is O(r · 6) doubles instead of O(r · 150); a second pass over "
-            "the arms (object quantities first, then the per-arm torques) is all the coupling "
-            "needs. The instruction count already meets the target.")
+        add("The instruction count meets the target; what is left is the memory traffic of "
+            "a working set that grows with r (the step terms, the work vector and the "
+            "controller), which no restructuring of the arithmetic removes.")
         add("")
     notes = [k_ for k_, v_ in ra.items() if v_.get("met")]
     if notes:
@@ -1285,6 +1209,63 @@ def _verdict(est: dict, target: float) -> str:
         return (f"inside the {target} target in instructions; the time estimate, a "
                 "difference of medians, carries this run's noise")
     return f"still above the {target} target"
+
+
+def _step_analysis(add, res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bool) -> None:
+    """Section 8's account of the r = 2 step: where its instructions go and what made it
+    fast (or, if the target is missed, what limits it)."""
+    k = ops.get("arm_type_kernels", {})
+    pb2 = _best(res, "step", f"_bundles_{r2}")
+    ig, ip = _ir(res, "gen"), _ir(res, pb2[0]) if pb2 else None
+    v = ra["step2_vs_pin_bundles"]["value"]
+    add(f"### The r = 2 step ({v:.2f} × Pinocchio's two bundles, target 0.5: "
+        f"{'missed' if missed else 'met'})")
+    add("")
+    text = ("The target compares the whole control step (measure z, R_a, u, h, "
+            "manipulability; errors, Ψ, force integral; τ_p = H x_p, τ_f = Jᵀ J_e x_f, "
+            "τ_m = L) with only the per-arm bundles Pinocchio would need as its input.")
+    if ig and ip and ir2:
+        text += (f" In instructions (noise-free): a generated bundle is {ig:,.0f} Ir and "
+                 f"Pinocchio's two bundles {ip:,.0f}; the step takes {ir2:,.0f} Ir "
+                 f"({ir2 / ip:.2f} × theirs), {ir2 / ig:.1f} generated bundles, of which two "
+                 "are the arms' own kinematics and dynamics, which no structure avoids.")
+    add(text + " Profile of the step (callgrind, self instructions per step):")
+    add("")
+    add("| function | Ir / step | share |")
+    add("|---|---|---|")
+    for p in res.get("profile", {}).get(f"gen_step_{r2}", [])[:12]:
+        add(f"| `{p['function']}` | {p['Ir']:,.0f} | {p['share']:.1%} |")
+    add("")
+    add("How the step is built (`symbolic_system.py`: `ArmType._step_kernels`, "
+        "`SymbolicSystem._step_functions`); the first version took 0.79 × (28.5k Ir), and "
+        "each point below removed one of its costs:")
+    add("")
+    add("1. **Each arm is visited once per step.** `measure` calls every arm's `step_measure` "
+        f"({k.get('step_measure', '-')} operations: the arm's pose, Jacobian, D_i, E_i and tip "
+        "bias, its tip twist and wrench and its manipulability), which also returns the arm's "
+        "*step terms*; `control` reads them back in `step_torque` instead of evaluating the "
+        "arm again (before, `measure` and `control` each called their own per-arm kernels, "
+        "so the kinematics ran twice per arm).")
+    add("2. **The coupling is straight-line code.** The means and differences through U, the "
+        "Karcher mean of the orientations, the object's M_a, N_a and the contact stick are two "
+        "SX functions (`measure_coupling`, `control_coupling`) instead of MX graphs, whose "
+        "every node was a loop over CasADi's work vector (about 7 instructions per operation "
+        "against about 2 in SX code).")
+    add("3. **P_i is never formed.** τ_p,i and τ_m,i need J_i⁺ D_biᵀ only applied to w_p,i and "
+        "to b_i: one solve with two right-hand sides. For an arm with a spherical wrist (the "
+        "PUMA 560; `symbolic_arm.wrist_centre` finds the point where the last three axes "
+        "meet, from the Jacobian) the step terms hold the Jacobian at the wrist centre, "
+        "[[A, 0], [B, C]] with 3 × 3 blocks, so the solve is two 3 × 3 ones and the "
+        f"manipulability |det A| |det C|: `step_torque` takes {k.get('step_torque', '-')} "
+        f"operations, against {k.get('inverse', '-')} for the 6 × 6 symbolic solve "
+        "`inverse` alone. The damped inverse (near singularities) uses a Cholesky "
+        f"factorisation of J_i J_iᵀ + λ² I ({k.get('step_torque_dls', '-')} operations).")
+    add("")
+    add("What is left is mostly the arms' own work (`step_measure`, and `sincos` of the joint "
+        "angles) and the runtime's law between the two calls (`ctrl_step`, the rotation "
+        "errors and Ψ); section 7 measures the remaining cost of the structure (calls and "
+        "copies) against one fused straight-line function.")
+    add("")
 
 
 def _structure_estimate(res: dict, name: str) -> dict | None:

@@ -205,17 +205,23 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
     return np.eye(3) + np.sin(t) * k + (1 - np.cos(t)) * k @ k
 
 
-def sample_inputs(system, rng: np.random.Generator, spread: float = 0.3) -> dict:
+def sample_inputs(system, rng: np.random.Generator, spread: float = 0.3, model=None) -> dict:
     """One random state: θ = home + U(±spread), θ̇, σ ~ N(0, 1), damping U(0.01, 0.1), wrist
     wrenches N(0, 10²), object acceleration N(0, 1), random rotations R_e, R_a, control-law
-    terms x_p ~ N(0, 1), x_f ~ N(0, 10²). Inputs of other names get N(0, 1) in agreement()."""
+    terms x_p ~ N(0, 1), x_f ~ N(0, 10²), and with ``model`` (a SymbolicSystem) the step
+    terms of the state (``measure``'s output, ``control``'s input). agreement() gives inputs of
+    other names N(0, 1)."""
     n, r = system.n, system.r
-    return {"theta": system.home + rng.uniform(-spread, spread, n),
+    x = {"theta": system.home + rng.uniform(-spread, spread, n),
             "dtheta": rng.normal(size=n), "sigma": rng.normal(size=n),
             "damping": np.array([rng.uniform(0.01, 0.1)]),
             "f_h": 10 * rng.normal(size=6 * r), "sdot_a": rng.normal(size=6),
             "R_e": random_rotation(rng), "R_a": random_rotation(rng),
             "x_p": rng.normal(size=6 * r), "x_f": 10 * rng.normal(size=6 * r)}
+    if model is not None:
+        x["terms"] = np.array(model.measure(x["theta"], x["dtheta"], x["f_h"],
+                                            x["sdot_a"])[5]).ravel()
+    return x
 
 
 def _model_function(model, name: str):
@@ -246,7 +252,7 @@ def agreement(lib: GeneratedModel, model, samples: int = 200, seed: int = 0,
     system = model.system
     worst: dict[str, float] = {}
     for _ in range(samples):
-        x = sample_inputs(system, rng, spread)
+        x = sample_inputs(system, rng, spread, model)
         for name, fn in lib.functions.items():
             f, arm = _model_function(model, name)
             if arm is not None:

@@ -63,6 +63,8 @@ _Z = ("z = [p_a; log(R_a); p_b1 - p_a; log(R_b1 R_a^T); ...] over the first r-1 
 _R_A = "object orientation R_a (one Karcher-mean step over the arms' estimates)"
 _H = ("h = [f_e; f_r]: f_e = D_e^-1 (f_a - M_a sdot_a - N_a), the wrench of the object on "
       "the environment at O_e; f_r,i = f_bi - f_br (i < r)")
+_TERMS_IN = ("the step terms output by measure at this step's theta and dtheta (their "
+             "dynamics: the wrenches and sdot_a given to measure do not enter them)")
 _X_P = "motion-loop acceleration x_p (6r), e.g. Psi [K_p e_z + K_d e_u + du_d]"
 _X_F = "force-loop term x_f (6r), e.g. Psi_bar [K_f e_h + K_i int e_h + K_v e_u + h_d]"
 
@@ -117,19 +119,22 @@ SYSTEM_DOCS: dict[str, tuple[str, dict[str, str]]] = {
                    "Jdqd_h": "[Jdot_i dtheta_i], world-aligned, stacked",
                    "D": "D = blockdiag(D_i)", "E": "E = [E_1; ...; E_r]"}),
     "control": ("the three torques of the control law (7) as products (H and J never formed): "
-                "tau_p = H x_p, tau_f = J^T J_e x_f, tau_m = L",
-                {"theta": _THETA, "dtheta": _DTHETA, "sigma": _SIGMA, "x_p": _X_P,
-                 "x_f": _X_F, "tau_p": "H x_p", "tau_f": "J^T J_e x_f",
-                 "tau_m": "L(theta, dtheta, sigma)"}),
+                "tau_p = H x_p, tau_f = J^T J_e x_f, tau_m = L, from the step terms of measure "
+                "(each arm's kinematics and dynamics are computed once per step, in measure)",
+                {"terms": _TERMS_IN, "sigma": _SIGMA, "x_p": _X_P, "x_f": _X_F,
+                 "tau_p": "H x_p", "tau_f": "J^T J_e x_f", "tau_m": "L(theta, dtheta, sigma)"}),
     "control_dls": ("control with the damped least-squares inverse in place of J^+",
-                    {"theta": _THETA, "dtheta": _DTHETA, "sigma": _SIGMA, "x_p": _X_P,
-                     "x_f": _X_F, "damping": _DAMPING, "tau_p": "H x_p (damped inverse)",
+                    {"terms": _TERMS_IN, "sigma": _SIGMA, "x_p": _X_P, "x_f": _X_F,
+                     "damping": _DAMPING, "tau_p": "H x_p (damped inverse)",
                      "tau_f": "J^T J_e x_f", "tau_m": "L (damped inverse)"}),
     "measure": ("what a controller measures in one pass: z, R_a, u, h and each arm's "
-                "manipulability", {"theta": _THETA, "dtheta": _DTHETA, "f_h": _F_H,
-                                   "sdot_a": _SDOT_A, "z": _Z, "R_a": _R_A,
-                                   "u": "u = J dtheta", "h": _H,
-                                   "w": "manipulability sqrt(det(J_i J_i^T)) of each arm"}),
+                "manipulability, and the step terms for control",
+                {"theta": _THETA, "dtheta": _DTHETA, "f_h": _F_H, "sdot_a": _SDOT_A, "z": _Z,
+                 "R_a": _R_A, "u": "u = J dtheta", "h": _H,
+                 "w": "manipulability sqrt(det(J_i J_i^T)) of each arm",
+                 "terms": "the step terms at (theta, dtheta): each arm's Jacobian, sticks, D_i, "
+                          "E_i and tip bias, then the object's inertia, bias and contact "
+                          "stick; an opaque input of control and control_dls"}),
 }
 
 ARM_KERNELS = ("fk", "jacobian", "jdot_qdot", "mass_matrix", "bias", "bundle")

@@ -160,6 +160,7 @@ typedef double {p}_real;
 {arm_macros}
 {off_macros}
 #define {P}_NU {6 * ctx['r']} /* size of z, u, h: 6 r */
+#define {P}_NTERMS {ctx['terms']} /* size of the step terms measure passes to control */
 /* Joint limits of the arm descriptions (rad or m; +-1e9 where unlimited), as initialisers:
  *   static const {p}_real lo[{P}_N] = {P}_JOINT_LOWER; */
 #define {P}_JOINT_LOWER {_initializer(ctx['lower'], P + '_C')}
@@ -277,6 +278,19 @@ static {prefix}_work work;            /* caller-owned scratch, one per concurren
 {prefix}_L(theta, dtheta, sigma, L, &work);
 ```
 
+The control step (what `runtime_c/` does every period) visits each arm once: `measure` returns
+the measured z, R_a, u, h and manipulabilities *and* the step terms, from which `control` (or
+`control_dls`) computes the law's torques once x_p and x_f are formed:
+
+```c
+{prefix}_real f_h[{P}_NU], sdot_a[6], z[{P}_NU], R_a[9], u[{P}_NU], h[{P}_NU], w[{P}_R];
+{prefix}_real terms[{P}_NTERMS], x_p[{P}_NU], x_f[{P}_NU];
+{prefix}_real tau_p[{P}_N], tau_f[{P}_N], tau_m[{P}_N];
+{prefix}_measure(theta, dtheta, f_h, sdot_a, z, R_a, u, h, w, terms, &work);
+/* ... x_p, x_f from the errors (law (7)) ... */
+{prefix}_control(terms, sigma, x_p, x_f, tau_p, tau_f, tau_m, &work);
+```
+
 Every function has the form `int {prefix}_<name>(inputs..., outputs..., {prefix}_work *work)`,
 returns 0, reads and writes plain `{prefix}_real` arrays, matrices column-major. Outputs may
 be NULL (not written), inputs NULL read as zeros; inputs and outputs must not overlap.
@@ -325,6 +339,7 @@ def render_manifest(ctx: dict) -> str:
         "prefix": p,
         "r": ctx["r"],
         "n": ctx["n"],
+        "terms": ctx["terms"],
         "joints_per_arm": list(ctx["joints"]),
         "arm_types": list(ctx["arm_types"]),
         "precision": ctx["precision"],

@@ -152,6 +152,7 @@ def generate_system(system, out_dir: str | Path | None, prefix: str | None = Non
         s.sizes = clean.sizes[f"{prefix}_{s.kernel}_casadi"]
     work = {k: max(s.sizes[k] for s in specs) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
     ctx = {"prefix": prefix, "system": system.name, "r": system.r, "n": system.n,
+           "terms": model.terms_size,
            "joints": system.joint_counts, "arm_types": [at.name for at in model.arm_type],
            "lower": np.concatenate([m.arm.lower for m in system.arms]),
            "upper": np.concatenate([m.arm.upper for m in system.arms]),

@@ -157,7 +157,8 @@ def _structs(manifest: dict, real):
                     ("q_max", real * n), ("qd_max", real * n), ("f_max", real),
                     ("ref_max", real), ("hold_damping", real), ("integral", real * nu),
                     ("saturated_last", ctypes.c_int), ("fault", ctypes.c_int),
-                    ("status", ctypes.c_uint), ("work", Work)]
+                    ("status", ctypes.c_uint), ("terms", real * manifest["terms"]),
+                    ("work", Work)]
 
     class InputStruct(ctypes.Structure):
         _fields_ = [("theta", real * n), ("dtheta", real * n), ("f_h", real * nu),

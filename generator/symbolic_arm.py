@@ -278,3 +278,42 @@ def operation_count(f: ca.Function) -> int:
     constants (which cost no arithmetic)."""
     skip = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_PARAMETER}
     return sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) not in skip)
+
+
+WRIST_TOLERANCE = 1e-9
+"""How far (m) the last three joint axes may pass from one common point for the arm to count as
+having a spherical wrist (at three configurations)."""
+
+
+def wrist_centre(arm_model: SymbolicArm) -> np.ndarray | None:
+    """The point where the last three joint axes of a six-joint arm meet, in hand-frame
+    coordinates (fixed in the hand), or None when they do not meet (or the arm is not 6R at
+    the wrist). At that point the hand Jacobian is block lower-triangular, J_c = [[A, 0],
+    [B, C]] with 3 x 3 blocks, so J_c⁻¹ y takes two 3 x 3 solves instead of a 6 x 6 one.
+
+    Found from the Jacobian itself: a point c = p_h + d lies on the axis of revolute joint k
+    iff the velocity of c due to joint k, J_v,k + z_k × d, vanishes; d solves those nine
+    equations for k = 4, 5, 6 by least squares, and must satisfy them to WRIST_TOLERANCE."""
+    arm = arm_model.arm
+    if arm.n != 6 or any(j.kind != "revolute" for j in arm.joints[3:]):
+        return None
+    rng = np.random.default_rng(0)
+    found = []
+    for _ in range(3):
+        q = rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi))
+        jac = np.array(arm_model.jacobian(q))
+        rot = np.array(arm_model.fk(q))[:3, :3]
+        a = np.vstack([-_skew_np(jac[3:, k]) for k in range(3, 6)])     # −z_k × d = J_v,k
+        rhs = np.concatenate([jac[:3, k] for k in range(3, 6)])
+        d = np.linalg.lstsq(a, rhs, rcond=None)[0]
+        if np.abs(a @ d - rhs).max() > WRIST_TOLERANCE:
+            return None
+        found.append(rot.T @ d)
+    if max(np.abs(c - found[0]).max() for c in found) > WRIST_TOLERANCE:
+        return None
+    c = found[0]
+    return np.where(np.abs(c) < WRIST_TOLERANCE, 0.0, c)
+
+
+def _skew_np(v: np.ndarray) -> np.ndarray:
+    return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])

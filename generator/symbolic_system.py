@@ -25,11 +25,14 @@ import casadi as ca
 import numpy as np
 
 from .rotation import exp_so3, log_so3, skew
-from .symbolic_arm import ArmModelOptions, SymbolicArm
+from .symbolic_arm import ArmModelOptions, SymbolicArm, wrist_centre
 from .system import SystemDescription
 
 GEOMETRY_SIZE = 24
 """Per-arm geometry input: vec(R_base) (9, column-major), p_base (3), l_hand (3), vec(R_grasp) (9)."""
+
+OBJECT_TERMS = 18
+"""The object's part of the step terms: vec(R_a I_body R_aᵀ) (9), N_a (6), l_e (3)."""
 
 
 @dataclass(frozen=True)
@@ -138,6 +141,144 @@ class ArmType:
         null_dls = ca.DM.eye(n) - ca.mtimes(jh.T, ca.solve(jjt_d, jh))
         self.inverse_dls = ca.Function(f"{name}_inverse_dls", [jh, ls, lam], [p_dls, null_dls],
                                        ["J_h", "l", "damping"], ["P", "N"], opts)
+        self._step_kernels(q, qd, geom, r_h, l, p_b, r_b, s_b, j_h, b, ex, opts)
+
+    def _step_kernels(self, q, qd, geom, r_h, l, p_b, r_b, s_b, j_h, b, ex, opts):
+        """The control step's two per-arm kernels (one pass over the arm per step):
+
+        ``step_measure(q, qd, geometry, f_h)``: what the object-level measurement needs (p_bi,
+        R_bi, s_bi, the hand's wrench at the stick tip f_bi = D(l_i) R_hi f_hi, world axes,
+        and the manipulability w_i), and the arm's *step terms* (its Jacobian, sticks, D_i,
+        E_i, b_i), which ``step_torque`` reads back so that nothing of the arm is computed
+        twice;
+        ``step_torque(terms, sigma, w_p, y_f, m_x, n_r)``: the arm's rows of law (7),
+        τ_p,i = D_i P_i w_p,i + J_biᵀ m_x, τ_f,i = J_biᵀ y_f,i and
+        τ_m,i = E_i − D_i P_i b_i + D_i (I − J_i⁺ J_i) σ_i + J_biᵀ n_r, with P_i y = J_i⁺ D_biᵀ y
+        as one solve with the right-hand sides [D_biᵀ w_p,i, D_biᵀ b_i] (P_i is never formed)
+        and J_biᵀ y = J_iᵀ D_bi⁻¹ y (J_bi is not stored either); ``step_torque_dls`` with the
+        damped inverse J_iᵀ (J_i J_iᵀ + λ² I)⁻¹ at the hand origin in place of J_i⁺.
+
+        A six-joint arm with a spherical wrist (``wrist_centre``) keeps its Jacobian at the
+        wrist centre c instead, J_c = [[A, 0], [B, C]]: the exact solve is then two 3 x 3 ones
+        (J_i⁻¹ D_biᵀ = J_c⁻¹ D(l_c)ᵀ with l_c = l_i − d from c to the tip, d from O_hi to c,
+        since sticks compose, D(a) D(b) = D(a + b)), and w_i = |det A| |det C|."""
+        n, name = self.n, self.name
+        centre = wrist_centre(self.model)
+        self.spherical_wrist = centre is not None
+        offset = self.spherical_wrist and bool(np.any(centre))
+        f_loc = ca.SX.sym("f_h", 6)
+        f_b = ca.mtimes(_stick_matrix(l), ca.vertcat(ca.mtimes(r_h, f_loc[:3]),
+                                                     ca.mtimes(r_h, f_loc[3:])))
+        dyn = [ca.vec(ex["D"]), ex["E"], b]
+        if self.spherical_wrist:
+            d = ca.mtimes(r_h, ca.DM(centre)) if offset else ca.SX.zeros(3)
+            jv_c = j_h[:3, :] - ca.mtimes(skew(d), j_h[3:, :])      # v_c = v_h + ω × d
+            blocks = (jv_c[:, :3], j_h[3:, :3], j_h[3:, 3:])
+            w = ca.fabs(_det3(blocks[0]) * _det3(blocks[2]))
+            kin = [ca.vec(m) for m in blocks] + [l - d] + ([d] if offset else [])
+        else:
+            w = _manipulability(j_h)
+            kin = [ca.vec(j_h), l]
+        terms = ca.vertcat(*kin, *dyn)
+        self.step_terms_size = terms.numel()
+        self.step_measure = ca.Function(
+            f"{name}_step_measure", [q, qd, geom, f_loc], [p_b, r_b, s_b, f_b, w, terms],
+            ["q", "qd", "geometry", "f_h"], ["p_b", "R_b", "s_b", "f_b", "w", "terms"], opts)
+        # -- read the terms back
+        t = ca.SX.sym("terms", self.step_terms_size)
+        take = iter(ca.vertsplit(t, np.cumsum([0] + [k.numel() for k in kin + dyn]).tolist()))
+        if self.spherical_wrist:
+            a, bb, c = (ca.reshape(next(take), 3, 3) for _ in range(3))
+            l_c = next(take)
+            d = next(take) if offset else ca.SX.zeros(3)
+            j_c = ca.blockcat([[a, ca.SX(3, 3)], [bb, c]])            # structural zeros
+            j_hand = ca.blockcat([[a + ca.mtimes(skew(d), bb), ca.mtimes(skew(d), c)],
+                                  [bb, c]]) if offset else j_c
+        else:
+            j_c = j_hand = ca.reshape(next(take), 6, n)
+            l_c = next(take)
+        dm, em, bm = ca.reshape(next(take), n, n), next(take), next(take)
+        l_h = l_c + d if self.spherical_wrist else l_c
+        sig, lam = ca.SX.sym("sigma", n), ca.SX.sym("damping")
+        w_p, y_f, m_x, n_r = (ca.SX.sym(nm, 6) for nm in ("w_p", "y_f", "m_x", "n_r"))
+
+        def stick_t(lv, y):      # D(l)ᵀ y
+            return ca.vertcat(y[:3] + ca.cross(lv, y[3:]), y[3:])
+
+        def jbt(y):              # J_bᵀ y = J_cᵀ D(l_c)⁻¹ y
+            return ca.mtimes(j_c.T, ca.vertcat(y[:3], y[3:] + ca.cross(l_c, y[:3])))
+
+        def rhs(lv, jac):
+            cols = [stick_t(lv, w_p), stick_t(lv, bm)]
+            return ca.horzcat(*cols, ca.mtimes(jac, sig)) if n > 6 else ca.horzcat(*cols)
+
+        def torques(x):
+            tau_p = ca.mtimes(dm, x[:, 0]) + jbt(m_x)
+            tau_m = em - ca.mtimes(dm, x[:, 1]) + jbt(n_r)
+            if n > 6:
+                tau_m = tau_m + ca.mtimes(dm, sig - x[:, 2])
+            return [tau_p, jbt(y_f), tau_m]
+
+        if self.spherical_wrist:
+            y = rhs(l_c, j_c)
+            x1 = _solve3(a, y[:3, :])
+            x_exact = ca.vertcat(x1, _solve3(c, y[3:, :] - ca.mtimes(bb, x1)))
+        elif n == 6:
+            x_exact = ca.solve(j_c, rhs(l_c, j_c))
+        else:
+            x_exact = ca.mtimes(j_c.T, _cholesky_solve(ca.mtimes(j_c, j_c.T), rhs(l_c, j_c)))
+        jjt_d = ca.mtimes(j_hand, j_hand.T) + lam ** 2 * ca.DM.eye(6)
+        x_dls = ca.mtimes(j_hand.T, _cholesky_solve(jjt_d, rhs(l_h, j_hand)))
+        names_in = ["terms", "sigma", "w_p", "y_f", "m_x", "n_r"]
+        names_out = ["tau_p", "tau_f", "tau_m"]
+        self.step_torque = ca.Function(
+            f"{name}_step_torque", [t, sig, w_p, y_f, m_x, n_r], torques(x_exact), names_in,
+            names_out, opts)
+        self.step_torque_dls = ca.Function(
+            f"{name}_step_torque_dls", [t, sig, w_p, y_f, m_x, n_r, lam], torques(x_dls),
+            names_in + ["damping"], names_out, opts)
+
+
+def _det3(m):
+    return (m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
+            - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
+            + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
+
+
+def _solve3(m, y):
+    """m⁻¹ y for a 3 x 3 m by its adjugate (Cramer): pivot-free, and exact in the sense that
+    matters here, since the runtime leaves this path for the damped one near a singularity."""
+    adj = ca.vertcat(
+        ca.horzcat(m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1], m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2],
+                   m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]),
+        ca.horzcat(m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2], m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0],
+                   m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]),
+        ca.horzcat(m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0], m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1],
+                   m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]))
+    det = m[0, 0] * adj[0, 0] + m[0, 1] * adj[1, 0] + m[0, 2] * adj[2, 0]
+    return ca.mtimes(adj, y) * (1 / det)
+
+
+def _cholesky_solve(a, y):
+    """a⁻¹ y for a symmetric positive-definite a (J Jᵀ + λ² I, or J Jᵀ of a redundant arm
+    away from singularity) by Cholesky: no pivoting needed, as well conditioned as any solve
+    with J Jᵀ, and cheaper than the symbolic QR of ``ca.solve``."""
+    k = a.shape[0]
+    low = [[None] * k for _ in range(k)]
+    for j in range(k):
+        low[j][j] = ca.sqrt(a[j, j] - sum((low[j][m] ** 2 for m in range(j)), 0))
+        for i in range(j + 1, k):
+            low[i][j] = (a[i, j] - sum((low[i][m] * low[j][m] for m in range(j)), 0)) / low[j][j]
+    cols = []
+    for c in range(y.shape[1]):
+        z = []
+        for i in range(k):            # L z = y
+            z.append((y[i, c] - sum((low[i][m] * z[m] for m in range(i)), 0)) / low[i][i])
+        x = [None] * k
+        for i in reversed(range(k)):  # Lᵀ x = z
+            x[i] = (z[i] - sum((low[m][i] * x[m] for m in range(i + 1, k)), 0)) / low[i][i]
+        cols.append(ca.vertcat(*x))
+    return ca.horzcat(*cols)
 
 
 def _type_key(mount, gravity, options) -> tuple:
@@ -195,8 +336,8 @@ class SymbolicSystem:
         m_a_pos = self._object_inertia(pose[1])
         m_a = self._object_inertia(r_a)
         n_a = self._object_bias(m_a, u[3:6])
-        # The same object terms from `arms`, for the dynamics Functions (L, control), so that
-        # they call only `terms` per arm and not `motion` as well.
+        # The same object terms from `arms`, for L, so that it calls only `terms` per arm and
+        # not `motion` as well.
         r_a_dyn = self._pose(arms)[1]
         m_a_dyn = self._object_inertia(r_a_dyn)
         w_a_dyn = sum(ca.mtimes(a["J_b"][3:, :], dth[s]) for a, s in zip(arms, self.slices)) / r
@@ -263,45 +404,107 @@ class SymbolicSystem:
                             ca.diagcat(*[a["D"] for a in arms]),
                             ca.vertcat(*[a["E"] for a in arms])],
                            ["theta", "dtheta"], ["p_h", "J_h", "Jdqd_h", "D", "E"])
-        # ---- the control step (7), as products: nothing of size n x 6r is formed
-        x_p, x_f = ca.MX.sym("x_p", 6 * r), ca.MX.sym("x_f", 6 * r)
-        ctrl_in = ["theta", "dtheta", "sigma", "x_p", "x_f"]
-        ctrl_out = ["tau_p", "tau_f", "tau_m"]
-        d_e_dyn = _stick_matrix(-ca.mtimes(r_a_dyn, point))
-        self.control = f("control", [th, dth, sig, x_p, x_f],
-                         list(self._control(arms, inv, m_a_dyn, d_e_dyn, l_vec, x_p, x_f)),
-                         ctrl_in, ctrl_out)
-        self.control_dls = f("control_dls", [th, dth, sig, x_p, x_f, lam],
-                             list(self._control(arms, inv_dls, m_a_dyn, d_e_dyn, l_vec_dls, x_p,
-                                                x_f)),
-                             ctrl_in + ["damping"], ctrl_out)
-        manip = ca.vertcat(*[_manipulability(a["J_h"]) for a in mot])
-        self.measure = f("measure", [th, dth, f_h, acc_a], [vel_pose[0], r_a, u, h_vec, manip],
-                         ["theta", "dtheta", "f_h", "sdot_a"], ["z", "R_a", "u", "h", "w"])
+        self._step_functions(f_h, acc_a, lam)
 
-    def _control(self, arms, inverses, m_a, d_e, l_vec, x_p, x_f):
-        """τ_p = H x_p = D J⁺ x_p + Jᵀ M'_a x_p, τ_f = Jᵀ J_e x_f, τ_m = L, arm by arm:
-        J⁺ y → P_i (U⁻ᵀ y)_i and Jᵀ y → J_biᵀ (U y)_i."""
-        w_p = self._apply_Uinv_t(x_p)
-        m_x = ca.mtimes(m_a, x_p[:6]) / self.r
-        y_f = self._apply_U(ca.vertcat(ca.mtimes(d_e, x_f[:6]), x_f[6:]))
-        tau_p, tau_f = [], []
-        for a, (p, _), wp, yf in zip(arms, inverses, w_p, y_f):
-            tau_p.append(ca.mtimes(a["D"], ca.mtimes(p, wp)) + ca.mtimes(a["J_b"].T, m_x))
-            tau_f.append(ca.mtimes(a["J_b"].T, yf))
-        return ca.vertcat(*tau_p), ca.vertcat(*tau_f), l_vec
+    # -- the control step: measure, then control from the step terms ------------------------
+    def _step_functions(self, f_h, acc_a, lam):
+        """``measure`` and ``control`` / ``control_dls`` (law (7) as products: nothing of size
+        n x 6r is formed), split so that each arm is visited once per step for its kinematics
+        and dynamics: ``measure`` calls every arm's ``step_measure`` and returns, beside z,
+        R_a, u, h and w, the *step terms* (each arm's, then the object's OBJECT_TERMS), which
+        ``control`` takes instead of θ, θ̇. Between the two the runtime forms x_p and x_f.
+
+        The coupling through U (means, differences, the object) is one SX Function per
+        direction (``measure_coupling``, ``control_coupling``): a handful of 6-vectors per arm,
+        emitted as straight-line code."""
+        r, th, dth, sig = self.r, self.theta, self.dtheta, self.sigma
+        sizes = [at.step_terms_size for at in self.arm_type]
+        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+        self.terms_size = int(offsets[-1]) + OBJECT_TERMS
+        # -- measure
+        calls = [self.arm_type[i].step_measure(th[s], dth[s], self.geometry[i],
+                                              f_h[6 * i:6 * i + 6])
+                 for i, s in enumerate(self.slices)]
+        couple_m = self._measure_coupling()
+        z, r_a, u, h_vec, obj = couple_m(ca.vertcat(*[c[0] for c in calls]),
+                                         ca.horzcat(*[c[1] for c in calls]),
+                                         ca.vertcat(*[c[2] for c in calls]),
+                                         ca.vertcat(*[c[3] for c in calls]), acc_a)
+        terms = ca.vertcat(*[c[5] for c in calls], obj)
+        self.measure = ca.Function(
+            "measure", [th, dth, f_h, acc_a], [z, r_a, u, h_vec,
+                                               ca.vertcat(*[c[4] for c in calls]), terms],
+            ["theta", "dtheta", "f_h", "sdot_a"], ["z", "R_a", "u", "h", "w", "terms"])
+        # -- control
+        t = ca.MX.sym("terms", self.terms_size)
+        x_p, x_f = ca.MX.sym("x_p", 6 * r), ca.MX.sym("x_f", 6 * r)
+        w_p, y_f, m_x, n_r = self._control_coupling()(t[int(offsets[-1]):], x_p, x_f)
+        ins, names = [t, sig, x_p, x_f], ["terms", "sigma", "x_p", "x_f"]
+        outs = ["tau_p", "tau_f", "tau_m"]
+        for attr, extra in (("control", []), ("control_dls", [lam])):
+            taus = [getattr(self.arm_type[i], "step_torque" + attr[7:])(
+                t[int(offsets[i]):int(offsets[i + 1])], sig[s], w_p[6 * i:6 * i + 6],
+                y_f[6 * i:6 * i + 6], m_x, n_r, *extra) for i, s in enumerate(self.slices)]
+            setattr(self, attr, ca.Function(
+                attr, ins + extra, [ca.vertcat(*[tau[k] for tau in taus]) for k in range(3)],
+                names + ["damping"] * len(extra), outs))
+        # -- the same law from the state, for callers without a measurement (not emitted)
+        zero = ca.MX.zeros(6 * r)
+        tm = self.measure(th, dth, zero, ca.MX.zeros(6))[5]
+        self.control_at = ca.Function(
+            "control_at", [th, dth, sig, x_p, x_f], self.control(tm, sig, x_p, x_f),
+            ["theta", "dtheta", "sigma", "x_p", "x_f"], outs)
+        self.control_dls_at = ca.Function(
+            "control_dls_at", [th, dth, sig, x_p, x_f, lam],
+            self.control_dls(tm, sig, x_p, x_f, lam),
+            ["theta", "dtheta", "sigma", "x_p", "x_f", "damping"], outs)
+
+    def _measure_coupling(self) -> ca.Function:
+        """SX: the arms' p_bi, R_bi, s_bi, f_bi (and ṡ_a) to z, R_a, u = Uᵀ s_b, h and the
+        object's step terms [vec(I_a) (world); N_a; l_e]."""
+        r = self.r
+        p_b, s_b, f_b = (ca.SX.sym(nm, k * r) for nm, k in (("p_b", 3), ("s_b", 6), ("f_b", 6)))
+        r_b = ca.SX.sym("R_b", 3, 3 * r)
+        acc = ca.SX.sym("sdot_a", 6)
+        arms = [{"p_b": p_b[3 * i:3 * i + 3], "R_b": r_b[:, 3 * i:3 * i + 3]} for i in range(r)]
+        z, r_a, _ = self._pose(arms)
+        u = self._apply_Ut([s_b[6 * i:6 * i + 6] for i in range(r)])
+        m_a = self._object_inertia(r_a)
+        n_a = self._object_bias(m_a, u[3:6])
+        l_e = -ca.mtimes(r_a, ca.DM(self.system.contact.point))
+        q_b = [f_b[6 * i:6 * i + 6] for i in range(r)]
+        f_e = ca.mtimes(_stick_matrix(-l_e), sum(q_b) - ca.mtimes(m_a, acc) - n_a)
+        h_vec = ca.vertcat(f_e, *[qb - q_b[-1] for qb in q_b[:-1]])
+        obj = ca.vertcat(ca.vec(m_a[3:, 3:]), n_a, l_e)
+        return ca.Function("measure_coupling", [p_b, r_b, s_b, f_b, acc],
+                           [z, r_a, u, h_vec, obj], ["p_b", "R_b", "s_b", "f_b", "sdot_a"],
+                           ["z", "R_a", "u", "h", "object"], {"cse": True})
+
+    def _control_coupling(self) -> ca.Function:
+        """SX: the object's step terms and x_p, x_f to each arm's w_p,i = (U⁻ᵀ x_p)_i and
+        y_f,i = (U J_e x_f)_i, and the shared m_x = M_a x_p,a / r and n_r = N_a / r."""
+        r = self.r
+        obj = ca.SX.sym("object", OBJECT_TERMS)
+        x_p, x_f = ca.SX.sym("x_p", 6 * r), ca.SX.sym("x_f", 6 * r)
+        i_a, n_a, l_e = ca.reshape(obj[:9], 3, 3), obj[9:15], obj[15:18]
+        m_x = ca.vertcat(self.system.object.mass * x_p[:3], ca.mtimes(i_a, x_p[3:6])) / r
+        y_f = self._apply_U(ca.vertcat(ca.mtimes(_stick_matrix(l_e), x_f[:6]), x_f[6:]))
+        return ca.Function("control_coupling", [obj, x_p, x_f],
+                           [ca.vertcat(*self._apply_Uinv_t(x_p)), ca.vertcat(*y_f), m_x,
+                            n_a / r], ["object", "x_p", "x_f"], ["w_p", "y_f", "m_x", "n_r"],
+                           {"cse": True})
 
     def _apply_Uinv_t(self, y):
         """U⁻ᵀ [y_a; y_r] per arm: y_a + y_r,i (i < r), y_a − Σ_j y_r,j (i = r)."""
         r = self.r
         y_a, y_r = y[:6], [y[6 * (j + 1):6 * (j + 2)] for j in range(r - 1)]
-        return [y_a + yr for yr in y_r] + [y_a - sum(y_r, ca.MX.zeros(6))]
+        return [y_a + yr for yr in y_r] + [y_a - sum(y_r[1:], y_r[0]) if y_r else y_a]
 
     def _apply_U(self, y):
         """U [y_a; y_r] per arm: y_a / r + y_r,i − S / r (i < r), y_a / r − S / r, S = Σ y_r,j."""
         r = self.r
         y_a, y_r = y[:6], [y[6 * (j + 1):6 * (j + 2)] for j in range(r - 1)]
-        common = (y_a - sum(y_r, ca.MX.zeros(6))) / r
+        common = (y_a - sum(y_r[1:], y_r[0])) / r if y_r else y_a / r
         return [common + yr for yr in y_r] + [common]
 
     def _object_bias(self, m_a, w_a):

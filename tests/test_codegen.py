@@ -156,7 +156,7 @@ def test_null_outputs_are_skipped_null_inputs_read_as_zeros(generated, models):
     an input pointer NULL reads as zeros; wrong sizes are refused by the binding."""
     lib = binding.load(generated["dual_puma560_rod"])
     system = models["dual_puma560_rod"].system
-    x = binding.sample_inputs(system, np.random.default_rng(5))
+    x = binding.sample_inputs(system, np.random.default_rng(5), model=models["dual_puma560_rod"])
     for name, fn in lib.functions.items():
         if fn.name.startswith("arm") and fn.name[3].isdigit():
             s = models["dual_puma560_rod"].slices[int(fn.name[3])]

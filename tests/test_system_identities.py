@@ -160,8 +160,8 @@ def test_control_products_equal_the_matrices(name):
         th, dth = state.q, state.qd
         sig = rng.normal(size=system.n)
         x_p, x_f = rng.normal(size=6 * system.r), rng.normal(size=6 * system.r)
-        for lam, (tp, tf, tm) in ((None, model.control(th, dth, sig, x_p, x_f)),
-                                  (0.05, model.control_dls(th, dth, sig, x_p, x_f, 0.05))):
+        for lam, (tp, tf, tm) in ((None, model.control_at(th, dth, sig, x_p, x_f)),
+                                  (0.05, model.control_dls_at(th, dth, sig, x_p, x_f, 0.05))):
             jt = np.array(model.J(th)).T
             if lam is None:
                 h = np.array(model.H(th))

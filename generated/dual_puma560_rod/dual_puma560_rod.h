@@ -47,13 +47,14 @@ typedef double dual_puma560_rod_real;
 #define DUAL_PUMA560_ROD_OFFSET_ARM0 0
 #define DUAL_PUMA560_ROD_OFFSET_ARM1 6
 #define DUAL_PUMA560_ROD_NU 12 /* size of z, u, h: 6 r */
+#define DUAL_PUMA560_ROD_NTERMS 174 /* size of the step terms measure passes to control */
 /* Joint limits of the arm descriptions (rad or m; +-1e9 where unlimited), as initialisers:
  *   static const dual_puma560_rod_real lo[DUAL_PUMA560_ROD_N] = DUAL_PUMA560_ROD_JOINT_LOWER; */
 #define DUAL_PUMA560_ROD_JOINT_LOWER {DUAL_PUMA560_ROD_C(-2.792526803190927), DUAL_PUMA560_ROD_C(-0.7853981633974483), DUAL_PUMA560_ROD_C(-3.9269908169872414), DUAL_PUMA560_ROD_C(-1.9198621771937625), DUAL_PUMA560_ROD_C(-1.7453292519943295), DUAL_PUMA560_ROD_C(-4.642575810304916), DUAL_PUMA560_ROD_C(-2.792526803190927), DUAL_PUMA560_ROD_C(-0.7853981633974483), DUAL_PUMA560_ROD_C(-3.9269908169872414), DUAL_PUMA560_ROD_C(-1.9198621771937625), DUAL_PUMA560_ROD_C(-1.7453292519943295), DUAL_PUMA560_ROD_C(-4.642575810304916)}
 #define DUAL_PUMA560_ROD_JOINT_UPPER {DUAL_PUMA560_ROD_C(2.792526803190927), DUAL_PUMA560_ROD_C(3.9269908169872414), DUAL_PUMA560_ROD_C(0.7853981633974483), DUAL_PUMA560_ROD_C(2.9670597283903604), DUAL_PUMA560_ROD_C(1.7453292519943295), DUAL_PUMA560_ROD_C(4.642575810304916), DUAL_PUMA560_ROD_C(2.792526803190927), DUAL_PUMA560_ROD_C(3.9269908169872414), DUAL_PUMA560_ROD_C(0.7853981633974483), DUAL_PUMA560_ROD_C(2.9670597283903604), DUAL_PUMA560_ROD_C(1.7453292519943295), DUAL_PUMA560_ROD_C(4.642575810304916)}
 
 /* ---- work sizes (maxima over all functions below) -------------------------------------- */
-#define DUAL_PUMA560_ROD_SZ_ARG 10
+#define DUAL_PUMA560_ROD_SZ_ARG 12
 #define DUAL_PUMA560_ROD_SZ_RES 16
 #define DUAL_PUMA560_ROD_SZ_IW 7
 #define DUAL_PUMA560_ROD_SZ_W 883
@@ -283,9 +284,10 @@ int dual_puma560_rod_arm_terms(const dual_puma560_rod_real theta[12],
 
 /**
  * dual_puma560_rod_control: the three torques of the control law (7) as products (H and J never
- *   formed): tau_p = H x_p, tau_f = J^T J_e x_f, tau_m = L.
- * in  theta [12]: joint positions theta of all arms, arm 0 first (rad or m); vector of 12.
- * in  dtheta [12]: joint velocities dtheta/dt, same order as theta; vector of 12.
+ *   formed): tau_p = H x_p, tau_f = J^T J_e x_f, tau_m = L, from the step terms of measure (each
+ *   arm's kinematics and dynamics are computed once per step, in measure).
+ * in  terms [174]: the step terms output by measure at this step's theta and dtheta (their
+ *       dynamics: the wrenches and sdot_a given to measure do not enter them); vector of 174.
  * in  sigma [12]: arbitrary joint acceleration projected into the null space of J (ignored for
  *       six-joint arms); vector of 12.
  * in  x_p [12]: motion-loop acceleration x_p (6r), e.g. Psi [K_p e_z + K_d e_u + du_d]; vector of
@@ -297,8 +299,7 @@ int dual_puma560_rod_arm_terms(const dual_puma560_rod_real theta[12],
  * out tau_m [12]: L(theta, dtheta, sigma); vector of 12.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
-int dual_puma560_rod_control(const dual_puma560_rod_real theta[12],
-                             const dual_puma560_rod_real dtheta[12],
+int dual_puma560_rod_control(const dual_puma560_rod_real terms[174],
                              const dual_puma560_rod_real sigma[12],
                              const dual_puma560_rod_real x_p[12],
                              const dual_puma560_rod_real x_f[12], dual_puma560_rod_real tau_p[12],
@@ -307,8 +308,8 @@ int dual_puma560_rod_control(const dual_puma560_rod_real theta[12],
 
 /**
  * dual_puma560_rod_control_dls: control with the damped least-squares inverse in place of J^+.
- * in  theta [12]: joint positions theta of all arms, arm 0 first (rad or m); vector of 12.
- * in  dtheta [12]: joint velocities dtheta/dt, same order as theta; vector of 12.
+ * in  terms [174]: the step terms output by measure at this step's theta and dtheta (their
+ *       dynamics: the wrenches and sdot_a given to measure do not enter them); vector of 174.
  * in  sigma [12]: arbitrary joint acceleration projected into the null space of J (ignored for
  *       six-joint arms); vector of 12.
  * in  x_p [12]: motion-loop acceleration x_p (6r), e.g. Psi [K_p e_z + K_d e_u + du_d]; vector of
@@ -322,8 +323,7 @@ int dual_puma560_rod_control(const dual_puma560_rod_real theta[12],
  * out tau_m [12]: L (damped inverse); vector of 12.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
-int dual_puma560_rod_control_dls(const dual_puma560_rod_real theta[12],
-                                 const dual_puma560_rod_real dtheta[12],
+int dual_puma560_rod_control_dls(const dual_puma560_rod_real terms[174],
                                  const dual_puma560_rod_real sigma[12],
                                  const dual_puma560_rod_real x_p[12],
                                  const dual_puma560_rod_real x_f[12],
@@ -333,7 +333,7 @@ int dual_puma560_rod_control_dls(const dual_puma560_rod_real theta[12],
 
 /**
  * dual_puma560_rod_measure: what a controller measures in one pass: z, R_a, u, h and each arm's
- *   manipulability.
+ *   manipulability, and the step terms for control.
  * in  theta [12]: joint positions theta of all arms, arm 0 first (rad or m); vector of 12.
  * in  dtheta [12]: joint velocities dtheta/dt, same order as theta; vector of 12.
  * in  f_h [12]: wrist wrenches [force; moment] of each hand on the object, hand-frame axes, at the
@@ -347,6 +347,9 @@ int dual_puma560_rod_control_dls(const dual_puma560_rod_real theta[12],
  * out h [12]: h = [f_e; f_r]: f_e = D_e^-1 (f_a - M_a sdot_a - N_a), the wrench of the object on
  *       the environment at O_e; f_r,i = f_bi - f_br (i < r); vector of 12.
  * out w [2]: manipulability sqrt(det(J_i J_i^T)) of each arm; vector of 2.
+ * out terms [174]: the step terms at (theta, dtheta): each arm's Jacobian, sticks, D_i, E_i and tip
+ *       bias, then the object's inertia, bias and contact stick; an opaque input of control and
+ *       control_dls; vector of 174.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
 int dual_puma560_rod_measure(const dual_puma560_rod_real theta[12],
@@ -355,7 +358,7 @@ int dual_puma560_rod_measure(const dual_puma560_rod_real theta[12],
                              const dual_puma560_rod_real sdot_a[6], dual_puma560_rod_real z[12],
                              dual_puma560_rod_real R_a[9], dual_puma560_rod_real u[12],
                              dual_puma560_rod_real h[12], dual_puma560_rod_real w[2],
-                             dual_puma560_rod_work *work);
+                             dual_puma560_rod_real terms[174], dual_puma560_rod_work *work);
 
 /* ---- arm 0 (type puma560, 6 joints) ---------------------------------- */
 /**

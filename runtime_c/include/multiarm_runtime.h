@@ -107,7 +107,8 @@ typedef struct MA(controller) {
   int saturated_last;        /* last step saturated: freeze the integral (anti-windup) */
   int fault;                 /* MA_CTRL_FAULT_*, latched until ctrl_reset */
   unsigned status;           /* MA_CTRL_* flags of the last step */
-  /* ---- scratch for the generated functions ---- */
+  /* ---- scratch for the generated functions (nothing carried between steps) ---- */
+  MA(real) terms[MA_DIM(NTERMS)]; /* the step terms, from measure to control */
   MA(work) work;
 } MA(controller);
 

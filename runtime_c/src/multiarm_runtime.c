@@ -2,6 +2,7 @@
 #include "multiarm_runtime.h"
 
 #include <math.h>
+#include <stddef.h>
 
 typedef MA(real) real;
 #define C_(x) MA_DIM(C)(x)
@@ -224,7 +225,9 @@ static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_o
     /* The damped inverse: at dtheta = 0 and sigma = 0 the inverse only meets zero vectors, so
      * L is the same, but it stays finite at an exactly singular J, where the exact inverse
      * gives 0 * Inf = NaN (and so zero torque instead of the hold). */
-    MA(control_dls)(in->theta, zeros, zeros, zeros, zeros, &c->damping, out->tau_p, out->tau_f,
+    MA(measure)(in->theta, zeros, zeros, zeros, NULL, NULL, NULL, NULL, NULL, c->terms,
+                &c->work);
+    MA(control_dls)(c->terms, zeros, zeros, zeros, &c->damping, out->tau_p, out->tau_f,
                     out->tau_m, &c->work);
     for (i = 0; i < MA_N; ++i) {
       real t = out->tau_m[i] - c->hold_damping * in->dtheta[i];
@@ -273,7 +276,7 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
   if (c->fault == MA_CTRL_FAULT_NONE) {
     /* measured z, R_a, u, h, manipulability (the sensor map uses the desired acceleration) */
     MA(measure)(in->theta, in->dtheta, in->f_h, in->du_d, out->z_c, out->R_a, out->u_c,
-                out->h_c, out->manipulability, &c->work);
+                out->h_c, out->manipulability, c->terms, &c->work);
     measured = 1;
     for (i = 0; i < MA_R; ++i) damped |= !(out->manipulability[i] >= c->manipulability_min);
     /* errors: positions and rotation-error vectors (B_a = I) */
@@ -302,12 +305,12 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
     apply_psi(c, out->R_a, x, x_f);
     for (i = 0; i < MA_NU; ++i) x_f[i] = x[i] - x_f[i];
     if (damped) {
-      MA(control_dls)(in->theta, in->dtheta, zero_sigma, x_p, x_f, &c->damping, out->tau_p,
-                      out->tau_f, out->tau_m, &c->work);
+      MA(control_dls)(c->terms, zero_sigma, x_p, x_f, &c->damping, out->tau_p, out->tau_f,
+                      out->tau_m, &c->work);
       c->status |= MA_CTRL_DAMPED;
     } else {
-      MA(control)(in->theta, in->dtheta, zero_sigma, x_p, x_f, out->tau_p, out->tau_f,
-                  out->tau_m, &c->work);
+      MA(control)(c->terms, zero_sigma, x_p, x_f, out->tau_p, out->tau_f, out->tau_m,
+                  &c->work);
     }
     for (i = 0; i < MA_N; ++i) {
       real t = out->tau_p[i] + out->tau_f[i] + out->tau_m[i];
