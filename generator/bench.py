@@ -365,6 +365,7 @@ def callgrind_run(harness: Path, build: Path, rs, variant: str, group: str, call
     events = re.search(r"^events:\s+(.+)$", text, re.M).group(1).split()
     m = re.search(r"^totals:\s+(.+)$", text, re.M) or re.search(r"^summary:\s+(.+)$", text, re.M)
     values = [int(x) for x in m.group(1).split()]
+    values += [0] * (len(events) - len(values))     # callgrind drops trailing zero counts
     return {e: v / calls for e, v in zip(events, values)}
 
 
@@ -453,6 +454,7 @@ def operation_counts(rs) -> dict:
                        if isinstance(getattr(at, k, None), ca.Function)}
             calls = {fn: kernel_calls(getattr(model, fn)) for fn in ("measure", "control")}
     return {"puma560": per_arm, "ring": system, "arm_type_kernels": kernels,
+            "step_terms": SymbolicSystem(ring_system(min(rs))).arm_type[0].step_terms_size,
             "step_kernel_calls": {"r": min(rs), **calls}}
 
 
@@ -1097,7 +1099,8 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
         add("## 7. Structure experiment: the step's two kernels, as generated and restructured")
         add("")
         add("The step calls two generated MX functions: `measure` (every arm's "
-            "`step_measure`, then the SX `measure_coupling`) and `control` (the SX "
+            "`step_measure`, the per-arm `relative_log` and the fixed-size `object_measure`) "
+            "and `control` (the SX "
             "`control_coupling`, then every arm's `step_torque`); " + _calls_text(ops) + ". "
             "`bench.py` builds the same two functions expanded to SX with CSE (`x_separate`), "
             "and both in one SX function (`x_fused`: the whole step's model as one "
@@ -1108,6 +1111,7 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
             + " relative). What separates them is what the structure costs: the calls, the "
             "copies of the arms' slices into the kernels' arguments, and the step terms written "
             "by `measure` and read back by `control`.")
+        add("")
         add("| r | measure + control as generated µs (Ir) | expanded separately µs (Ir) | fused "
             "µs (Ir) | fused ÷ generated | step with the fused kernel, estimated µs | ÷ "
             "Pinocchio r bundles | expanded code text (B) |")
@@ -1136,6 +1140,7 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
     add("")
     if not missed:
         add("Every target is met.")
+        add("")
     if ra.get("step2_vs_pin_bundles", {}).get("value") is not None:
         _step_analysis(add, res, ops, ra, r2, ir2, "step2_vs_pin_bundles" in missed)
     bs_vals = [d.get(f"gen_step_{r16}", 0) / d.get(f"gen_step_{r2}", 1)
@@ -1159,31 +1164,34 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
             add("")
         c2 = cache.get(f"gen_step_{r2}")
         c16 = cache.get(f"gen_step_{r16}")
-        mhz = m.get("cpu_mhz") or 2600.0
-        miss_us = ((c16["D1mr"] + c16["D1mw"]) * 14 / mhz) if c16 else 0.0
         sw = res.get("work", {})
-        sw16 = sw.get(r16, {}).get("control", "?")
-        ws16 = ((sw.get(r16, {}).get("control", 0) + 25 * 96 + 87 * 16) * 8) / 1024
-        ws2 = ((sw.get(r2, {}).get("control", 0) + 25 * 12 + 87 * 2) * 8) / 1024
+        nt = ops.get("step_terms", 78)
+        ws16 = ((sw.get(r16, {}).get("control", 0) + 25 * 96 + nt * 16) * 8) / 1024
+        ws2 = ((sw.get(r2, {}).get("control", 0) + 25 * 12 + nt * 2) * 8) / 1024
+        s16 = _med_or_none(res, f"gen_step_{r16}")
+        excess = (s16 - max(rs) / min(rs) * s2) / 1e3 if s16 and s2 else None
         add(f"The work is linear: the step's instructions grow {a:.2f} × from r = 2 to 16 "
             f"(≤ 9, met), {_ir(res, f'gen_step_{r16}') / 16:,.0f} Ir per arm at r = 16 against "
             f"{ir2 / 2:,.0f} at r = 2. What the time adds to that is the memory hierarchy"
-            + (f": L1 data misses per step go from {c2['D1mr'] + c2['D1mw']:.0f} (r = 2) to "
-               f"{c16['D1mr'] + c16['D1mw']:.0f} (r = 16); at an L2 latency of about 14 cycles "
-               f"that is ≈ {miss_us:.1f} µs per step at {mhz / 1e3:.1f} GHz, enough to add "
-               f"≈ {miss_us * 1e3 / s2:.1f} to t(16) / t(2) when the caches are otherwise warm"
-               if c2 and c16 and a and s2 else "")
-            + ". The working set of one step at r = 16 no longer fits the L1 data cache: the "
-            "step terms (87 doubles per PUMA 560 arm), the CasADi work vector of `control` "
-            f"({sw16} doubles at r = 16), plus the controller's "
-            "inputs, outputs, gains, limits and state (about 25 doubles per joint), together "
-            f"≈ {ws16:.0f} kB at r = 16 against ≈ {ws2:.0f} kB at r = 2, beside a fresh input "
-            "state every step (as a controller gets one every period). How much of this shows "
-            "depends on how warm the caches are: see the batch-length table of section 3.")
+            + (f": the step at r = 16 takes {excess:.2f} µs more than {max(rs) // min(rs)} "
+               "steps' worth of r = 2, "
+               f"and per step it misses the L1 instruction cache {c16.get('I1mr', 0):,.0f} "
+               f"times (r = 2: {c2.get('I1mr', 0):,.0f}) and the L1 data cache "
+               f"{c16.get('D1mr', 0) + c16.get('D1mw', 0):,.0f} times (r = 2: "
+               f"{c2.get('D1mr', 0) + c2.get('D1mw', 0):,.0f}; callgrind's cache model)"
+               if c2 and c16 and excess is not None else "")
+            + ". The code one step runs at r = 16 (the per-arm kernels once, but the MX graphs "
+            "of `measure` and `control` and `control_coupling` grow with r) and its data (the "
+            f"step terms, {nt} doubles per PUMA 560 arm, the CasADi work vector, the "
+            "controller's inputs, outputs, gains, limits and state: about 25 doubles per joint, "
+            f"together ≈ {ws16:.0f} kB at r = 16 against ≈ {ws2:.0f} kB at r = 2, beside a "
+            "fresh input state every step, as a controller gets one every period) no longer "
+            "fit the L1 caches. How much of this shows depends on how warm the caches are: see "
+            "the batch-length table of section 3.")
         add("")
-        add("The instruction count meets the target; what is left is the memory traffic of "
-            "a working set that grows with r (the step terms, the work vector and the "
-            "controller), which no restructuring of the arithmetic removes.")
+        add("The instruction count meets the target; what is left is the cache traffic of "
+            "code and data that grow with r (the MX graphs, the step terms, the work vector "
+            "and the controller), which no restructuring of the arithmetic removes.")
         add("")
     notes = [k_ for k_, v_ in ra.items() if v_.get("met")]
     if notes:
@@ -1246,11 +1254,16 @@ def _step_analysis(add, res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bo
         "*step terms*; `control` reads them back in `step_torque` instead of evaluating the "
         "arm again (before, `measure` and `control` each called their own per-arm kernels, "
         "so the kinematics ran twice per arm).")
-    add("2. **The coupling is straight-line code.** The means and differences through U, the "
-        "Karcher mean of the orientations, the object's M_a, N_a and the contact stick are two "
-        "SX functions (`measure_coupling`, `control_coupling`) instead of MX graphs, whose "
-        "every node was a loop over CasADi's work vector (about 7 instructions per operation "
-        "against about 2 in SX code).")
+    add("2. **The coupling costs little and does not grow as code.** The means and "
+        "differences through U are vector sums in the MX graph; the rotation logarithms of "
+        "the Karcher mean and of the internal differences are one small SX function "
+        "(`relative_log`) called per arm; the object's R_a, M_a, N_a, contact stick and f_e "
+        "one SX function of fixed size (`object_measure`); `control_coupling` forms the arms' "
+        "w_p,i and y_f,i. Before, the coupling was MX graphs with block products, every node a "
+        "loop over CasADi's work vector (about 7 instructions per operation against about 2 "
+        "in SX code); a single straight-line SX coupling was tried on the way and was fast at "
+        "r = 2 but grew to 51 kB of code at r = 16, enough to push t(16) / t(2) to 8.97 "
+        "through instruction-cache misses.")
     add("3. **P_i is never formed.** τ_p,i and τ_m,i need J_i⁺ D_biᵀ only applied to w_p,i and "
         "to b_i: one solve with two right-hand sides. For an arm with a spherical wrist (the "
         "PUMA 560; `symbolic_arm.wrist_centre` finds the point where the last three axes "

@@ -414,9 +414,11 @@ class SymbolicSystem:
         R_a, u, h and w, the *step terms* (each arm's, then the object's OBJECT_TERMS), which
         ``control`` takes instead of θ, θ̇. Between the two the runtime forms x_p and x_f.
 
-        The coupling through U (means, differences, the object) is one SX Function per
-        direction (``measure_coupling``, ``control_coupling``): a handful of 6-vectors per arm,
-        emitted as straight-line code."""
+        The coupling through U: in ``measure`` per-arm sums and differences of 3- and
+        6-vectors in the MX graph, the rotation logarithms by one small SX Function called per
+        arm (``relative_log``) and the object's terms by one of fixed size (``object_measure``),
+        so that the code does not grow with r beyond the graph; in ``control`` one SX Function
+        (``control_coupling``) of a handful of 6-vectors per arm."""
         r, th, dth, sig = self.r, self.theta, self.dtheta, self.sigma
         sizes = [at.step_terms_size for at in self.arm_type]
         offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
@@ -425,11 +427,16 @@ class SymbolicSystem:
         calls = [self.arm_type[i].step_measure(th[s], dth[s], self.geometry[i],
                                               f_h[6 * i:6 * i + 6])
                  for i, s in enumerate(self.slices)]
-        couple_m = self._measure_coupling()
-        z, r_a, u, h_vec, obj = couple_m(ca.vertcat(*[c[0] for c in calls]),
-                                         ca.horzcat(*[c[1] for c in calls]),
-                                         ca.vertcat(*[c[2] for c in calls]),
-                                         ca.vertcat(*[c[3] for c in calls]), acc_a)
+        p_b, r_b, s_b, f_b = ([c[k] for c in calls] for k in range(4))
+        rel_log = self._relative_log()
+        mean_log = (sum((rel_log(rb, r_b[0]) for rb in r_b[1:]), ca.MX.zeros(3)) / r)
+        p_a = sum(p_b) / r
+        s_a = sum(s_b) / r
+        r_a, phi_a, f_e, obj = self._object_measure()(mean_log, r_b[0], s_a, sum(f_b), acc_a)
+        z = ca.vertcat(p_a, phi_a, *[ca.vertcat(p_b[i] - p_a, rel_log(r_b[i], r_a))
+                                     for i in range(r - 1)])
+        u = ca.vertcat(s_a, *[s_b[i] - s_a for i in range(r - 1)])
+        h_vec = ca.vertcat(f_e, *[f_b[i] - f_b[-1] for i in range(r - 1)])
         terms = ca.vertcat(*[c[5] for c in calls], obj)
         self.measure = ca.Function(
             "measure", [th, dth, f_h, acc_a], [z, r_a, u, h_vec,
@@ -459,26 +466,33 @@ class SymbolicSystem:
             self.control_dls(tm, sig, x_p, x_f, lam),
             ["theta", "dtheta", "sigma", "x_p", "x_f", "damping"], outs)
 
-    def _measure_coupling(self) -> ca.Function:
-        """SX: the arms' p_bi, R_bi, s_bi, f_bi (and ṡ_a) to z, R_a, u = Uᵀ s_b, h and the
-        object's step terms [vec(I_a) (world); N_a; l_e]."""
-        r = self.r
-        p_b, s_b, f_b = (ca.SX.sym(nm, k * r) for nm, k in (("p_b", 3), ("s_b", 6), ("f_b", 6)))
-        r_b = ca.SX.sym("R_b", 3, 3 * r)
-        acc = ca.SX.sym("sdot_a", 6)
-        arms = [{"p_b": p_b[3 * i:3 * i + 3], "R_b": r_b[:, 3 * i:3 * i + 3]} for i in range(r)]
-        z, r_a, _ = self._pose(arms)
-        u = self._apply_Ut([s_b[6 * i:6 * i + 6] for i in range(r)])
+    @staticmethod
+    def _relative_log() -> ca.Function:
+        """SX, called once per arm and pair: log(R R_refᵀ), the rotation vector (world axes)
+        from R_ref to R; used for the Karcher step and the internal orientation differences
+        (see ``_pose``, whose expressions these calls reproduce)."""
+        rot, ref = ca.SX.sym("R", 3, 3), ca.SX.sym("R_ref", 3, 3)
+        return ca.Function("relative_log", [rot, ref], [log_so3(ca.mtimes(rot, ref.T))],
+                           ["R", "R_ref"], ["phi"], {"cse": True})
+
+    def _object_measure(self) -> ca.Function:
+        """SX, of fixed size: from the mean relative log, arm 1's R_b1, the mean tip twist s_a,
+        the resultant f_a and ṡ_a to R_a = exp(mean) R_b1, φ_a = log(R_a), f_e =
+        D(l_e)⁻¹ (f_a − M_a ṡ_a − N_a) and the object's step terms [vec(I_a) (world); N_a;
+        l_e]. The per-arm sums and differences stay in the MX graph, so the straight-line code
+        does not grow with r."""
+        mean, r_b1 = ca.SX.sym("mean_log", 3), ca.SX.sym("R_b1", 3, 3)
+        s_a, f_a, acc = (ca.SX.sym(nm, 6) for nm in ("s_a", "f_a", "sdot_a"))
+        r_a = ca.mtimes(exp_so3(mean), r_b1)
         m_a = self._object_inertia(r_a)
-        n_a = self._object_bias(m_a, u[3:6])
+        n_a = self._object_bias(m_a, s_a[3:6])
         l_e = -ca.mtimes(r_a, ca.DM(self.system.contact.point))
-        q_b = [f_b[6 * i:6 * i + 6] for i in range(r)]
-        f_e = ca.mtimes(_stick_matrix(-l_e), sum(q_b) - ca.mtimes(m_a, acc) - n_a)
-        h_vec = ca.vertcat(f_e, *[qb - q_b[-1] for qb in q_b[:-1]])
+        f_e = ca.mtimes(_stick_matrix(-l_e), f_a - ca.mtimes(m_a, acc) - n_a)
         obj = ca.vertcat(ca.vec(m_a[3:, 3:]), n_a, l_e)
-        return ca.Function("measure_coupling", [p_b, r_b, s_b, f_b, acc],
-                           [z, r_a, u, h_vec, obj], ["p_b", "R_b", "s_b", "f_b", "sdot_a"],
-                           ["z", "R_a", "u", "h", "object"], {"cse": True})
+        return ca.Function("object_measure", [mean, r_b1, s_a, f_a, acc],
+                           [r_a, log_so3(r_a), f_e, obj],
+                           ["mean_log", "R_b1", "s_a", "f_a", "sdot_a"],
+                           ["R_a", "phi_a", "f_e", "object"], {"cse": True})
 
     def _control_coupling(self) -> ca.Function:
         """SX: the object's step terms and x_p, x_f to each arm's w_p,i = (U⁻ᵀ x_p)_i and
