@@ -427,7 +427,8 @@ int main(int argc, char **argv) {
       const char *names[] = {"gen_H", "gen_L", "gen_J", "gen_Jdqd", "gen_all4", "gen_control",
                              "gen_arm_terms"};
       const char *what[] = {"_H", "_L", "_J", "_Jdot_qdot", "_H + _L + _J + _Jdot_qdot",
-                            "_control (tau_p = H x_p, tau_f, tau_m = L as products)",
+                            "_measure (step terms) + _control (tau_p = H x_p, tau_f, "
+                            "tau_m = L as products)",
                             "_arm_terms (all per-arm terms, world frame)"};
       for (int w = 0; w <= BENCH_TERM_ARM_TERMS; ++w) {
         Variant v;
