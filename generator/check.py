@@ -8,7 +8,10 @@ Three groups of quantities, each as the maximum relative error over the states
 * dynamics (6): solving (6) with s_r ≡ 0 for [ṡ_a; f_r], against Pinocchio's
   ``constraintDynamics`` of the closed chain (object acceleration, and f_r from the hand
   wrenches of each arm's own dynamics), without and with a contact wrench f_e; for redundant
-  arms σ is Pinocchio's θ̈ (its null-space part is what (6) leaves free).
+  arms σ is Pinocchio's θ̈ (its null-space part is what (6) leaves free);
+* the control step: ``measure``'s step terms and ``control`` with x_p = [ṡ_a; 0] and
+  x_f = [f_e; f_r] taken from Pinocchio's closed-chain solution must give back the torque
+  that produced it, τ = H u̇ + L + Jᵀ J_e h (what the runtime computes every period).
 """
 from __future__ import annotations
 
@@ -28,7 +31,8 @@ solve with the closed chain's conditioning (~1e3 here) and Pinocchio's proximal 
 
 QUANTITIES = [("p_h", "per-arm"), ("J_h", "per-arm"), ("Jdqd_h", "per-arm"), ("D", "per-arm"),
               ("E", "per-arm"), ("statics J^T f", "statics"), ("sdot_a", "dynamics"),
-              ("f_r", "dynamics"), ("sdot_a with f_e", "dynamics"), ("f_r with f_e", "dynamics")]
+              ("f_r", "dynamics"), ("sdot_a with f_e", "dynamics"), ("f_r with f_e", "dynamics"),
+              ("control tau", "dynamics"), ("control tau with f_e", "dynamics")]
 
 
 def _block_diag(blocks):
@@ -121,6 +125,14 @@ def check_system(system: SystemDescription, samples: int = 20, seed: int = 0,
                                            relative_error(sdot_a, pin_dyn.sdot_a))
             if system.r > 1:
                 worst["f_r" + suffix] = max(worst["f_r" + suffix], relative_error(f_r, f_r_ref))
+            # the control step reproduces τ from Pinocchio's motion and wrenches
+            terms = np.array(model.measure(th, dth, np.zeros(6 * system.r),
+                                           np.zeros(6))[5]).ravel()
+            x_p = np.concatenate([pin_dyn.sdot_a, np.zeros(6 * (system.r - 1))])
+            x_f = np.concatenate([np.zeros(6) if f_e is None else f_e, f_r_ref])
+            tau_law = sum(np.array(t).ravel() for t in model.control(terms, sigma, x_p, x_f))
+            worst["control tau" + suffix] = max(worst["control tau" + suffix],
+                                                relative_error(tau_law, tau))
     return worst
 
 
@@ -133,8 +145,8 @@ def table(system: SystemDescription, errors: dict, samples: int) -> str:
     group = dict(QUANTITIES)
     lines = [f"{system.name}: r = {system.r}, n = {system.n}; maximum relative error against "
              f"Pinocchio over {samples} random consistent states",
-             f"  {'quantity':<18} {'error':>9} {'tolerance':>9}"]
+             f"  {'quantity':<21} {'error':>9} {'tolerance':>9}"]
     for k, e in errors.items():
         tol = TOLERANCE[group[k]]
-        lines.append(f"  {k:<18} {e:>9.1e} {tol:>9.0e} {'ok' if e <= tol else 'FAIL'}")
+        lines.append(f"  {k:<21} {e:>9.1e} {tol:>9.0e} {'ok' if e <= tol else 'FAIL'}")
     return "\n".join(lines)
