@@ -2,10 +2,11 @@
 
 Structure, so that cost grows linearly with r:
 
-* per arm **type** (one arm description with one base-frame gravity) two SX Functions are built
+* per arm **type** (one arm description with one base-frame gravity) SX Functions are built
   once and called by every arm of that type with its own base pose and grasp as inputs:
   ``terms`` (hand and stick-tip kinematics in Σ0, D_i, E_i) and ``inverse`` (P_i = J_i⁺ D_biᵀ and
-  the null-space projector I − J_i⁺ J_i);
+  the null-space projector I − J_i⁺ J_i) for the matrix Functions (H, L, J⁺, ...), and the
+  control step's ``step_measure`` / ``step_torque`` (see ``ArmType._step_kernels``);
 * the system Functions are MX graphs that call those per-arm Functions and couple the arms only
   through U, applied block by block: s_a is the mean of the tip twists, s_r their differences from
   it, f_a the sum of the tip wrenches, f_r their differences from the last one.
@@ -174,7 +175,7 @@ class ArmType:
             d = ca.mtimes(r_h, ca.DM(centre)) if offset else ca.SX.zeros(3)
             jv_c = j_h[:3, :] - ca.mtimes(skew(d), j_h[3:, :])      # v_c = v_h + ω × d
             blocks = (jv_c[:, :3], j_h[3:, :3], j_h[3:, 3:])
-            w = ca.fabs(_det3(blocks[0]) * _det3(blocks[2]))
+            w = ca.fabs(_adjugate3(blocks[0])[1] * _adjugate3(blocks[2])[1])
             kin = [ca.vec(m) for m in blocks] + [l - d] + ([d] if offset else [])
         else:
             w = _manipulability(j_h)
@@ -239,15 +240,8 @@ class ArmType:
             names_in + ["damping"], names_out, opts)
 
 
-def _det3(m):
-    return (m[0, 0] * (m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1])
-            - m[0, 1] * (m[1, 0] * m[2, 2] - m[1, 2] * m[2, 0])
-            + m[0, 2] * (m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]))
-
-
-def _solve3(m, y):
-    """m⁻¹ y for a 3 x 3 m by its adjugate (Cramer): pivot-free, and exact in the sense that
-    matters here, since the runtime leaves this path for the damped one near a singularity."""
+def _adjugate3(m):
+    """(adj(m), det(m)) of a 3 x 3 m."""
     adj = ca.vertcat(
         ca.horzcat(m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1], m[0, 2] * m[2, 1] - m[0, 1] * m[2, 2],
                    m[0, 1] * m[1, 2] - m[0, 2] * m[1, 1]),
@@ -255,7 +249,13 @@ def _solve3(m, y):
                    m[0, 2] * m[1, 0] - m[0, 0] * m[1, 2]),
         ca.horzcat(m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0], m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1],
                    m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]))
-    det = m[0, 0] * adj[0, 0] + m[0, 1] * adj[1, 0] + m[0, 2] * adj[2, 0]
+    return adj, m[0, 0] * adj[0, 0] + m[0, 1] * adj[1, 0] + m[0, 2] * adj[2, 0]
+
+
+def _solve3(m, y):
+    """m⁻¹ y for a 3 x 3 m by its adjugate (Cramer): pivot-free, and exact in the sense that
+    matters here, since the runtime leaves this path for the damped one near a singularity."""
+    adj, det = _adjugate3(m)
     return ca.mtimes(adj, y) * (1 / det)
 
 
