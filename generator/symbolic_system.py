@@ -311,6 +311,16 @@ class SymbolicSystem:
             self.arm_type.append(self.types[key])
         self.geometry = [ca.DM(geometry_vector(m.base, m.grasp)) for m in system.arms]
         self.slices = list(system.slices)
+        # ---- the rotation algebra of the object pose, as small SX Functions called per arm
+        rot, ref = ca.SX.sym("R", 3, 3), ca.SX.sym("R_ref", 3, 3)
+        self._relative_log = ca.Function(      # log(R R_refᵀ), world axes, from R_ref to R
+            "relative_log", [rot, ref], [log_so3(ca.mtimes(rot, ref.T))], ["R", "R_ref"],
+            ["phi"], {"cse": True})
+        mean = ca.SX.sym("mean_log", 3)
+        r_a_sx = ca.mtimes(exp_so3(mean), ref)  # one Karcher step from R_ref = R_b1
+        self._object_pose = ca.Function(
+            "object_pose", [mean, ref], [r_a_sx, log_so3(r_a_sx)], ["mean_log", "R_ref"],
+            ["R_a", "phi_a"], {"cse": True})
         # ---- symbols
         th, dth, sig = ca.MX.sym("theta", n), ca.MX.sym("dtheta", n), ca.MX.sym("sigma", n)
         self.theta, self.dtheta, self.sigma = th, dth, sig
@@ -415,8 +425,8 @@ class SymbolicSystem:
         ``control`` takes instead of θ, θ̇. Between the two the runtime forms x_p and x_f.
 
         The coupling through U: in ``measure`` per-arm sums and differences of 3- and
-        6-vectors in the MX graph, the rotation logarithms by one small SX Function called per
-        arm (``relative_log``) and the object's terms by one of fixed size (``object_measure``),
+        6-vectors in the MX graph, the object pose by ``_pose`` and the object's terms by one
+        SX Function of fixed size (``object_measure``),
         so that the code does not grow with r beyond the graph; in ``control`` one SX Function
         (``control_coupling``) of a handful of 6-vectors per arm."""
         r, th, dth, sig = self.r, self.theta, self.dtheta, self.sigma
@@ -427,14 +437,10 @@ class SymbolicSystem:
         calls = [self.arm_type[i].step_measure(th[s], dth[s], self.geometry[i],
                                               f_h[6 * i:6 * i + 6])
                  for i, s in enumerate(self.slices)]
-        p_b, r_b, s_b, f_b = ([c[k] for c in calls] for k in range(4))
-        rel_log = self._relative_log()
-        mean_log = (sum((rel_log(rb, r_b[0]) for rb in r_b[1:]), ca.MX.zeros(3)) / r)
-        p_a = sum(p_b) / r
+        z, r_a, _ = self._pose([{"p_b": c[0], "R_b": c[1]} for c in calls])
+        s_b, f_b = [c[2] for c in calls], [c[3] for c in calls]
         s_a = sum(s_b) / r
-        r_a, phi_a, f_e, obj = self._object_measure()(mean_log, r_b[0], s_a, sum(f_b), acc_a)
-        z = ca.vertcat(p_a, phi_a, *[ca.vertcat(p_b[i] - p_a, rel_log(r_b[i], r_a))
-                                     for i in range(r - 1)])
+        f_e, obj = self._object_measure()(r_a, s_a, sum(f_b), acc_a)
         u = ca.vertcat(s_a, *[s_b[i] - s_a for i in range(r - 1)])
         h_vec = ca.vertcat(f_e, *[f_b[i] - f_b[-1] for i in range(r - 1)])
         terms = ca.vertcat(*[c[5] for c in calls], obj)
@@ -466,33 +472,20 @@ class SymbolicSystem:
             self.control_dls(tm, sig, x_p, x_f, lam),
             ["theta", "dtheta", "sigma", "x_p", "x_f", "damping"], outs)
 
-    @staticmethod
-    def _relative_log() -> ca.Function:
-        """SX, called once per arm and pair: log(R R_refᵀ), the rotation vector (world axes)
-        from R_ref to R; used for the Karcher step and the internal orientation differences
-        (see ``_pose``, whose expressions these calls reproduce)."""
-        rot, ref = ca.SX.sym("R", 3, 3), ca.SX.sym("R_ref", 3, 3)
-        return ca.Function("relative_log", [rot, ref], [log_so3(ca.mtimes(rot, ref.T))],
-                           ["R", "R_ref"], ["phi"], {"cse": True})
-
     def _object_measure(self) -> ca.Function:
-        """SX, of fixed size: from the mean relative log, arm 1's R_b1, the mean tip twist s_a,
-        the resultant f_a and ṡ_a to R_a = exp(mean) R_b1, φ_a = log(R_a), f_e =
-        D(l_e)⁻¹ (f_a − M_a ṡ_a − N_a) and the object's step terms [vec(I_a) (world); N_a;
-        l_e]. The per-arm sums and differences stay in the MX graph, so the straight-line code
-        does not grow with r."""
-        mean, r_b1 = ca.SX.sym("mean_log", 3), ca.SX.sym("R_b1", 3, 3)
+        """SX, of fixed size: from R_a, the mean tip twist s_a, the resultant f_a and ṡ_a to
+        f_e = D(l_e)⁻¹ (f_a − M_a ṡ_a − N_a) and the object's step terms [vec(I_a) (world);
+        N_a; l_e]. The per-arm sums and differences stay in the MX graph, so the straight-line
+        code does not grow with r."""
+        r_a = ca.SX.sym("R_a", 3, 3)
         s_a, f_a, acc = (ca.SX.sym(nm, 6) for nm in ("s_a", "f_a", "sdot_a"))
-        r_a = ca.mtimes(exp_so3(mean), r_b1)
         m_a = self._object_inertia(r_a)
         n_a = self._object_bias(m_a, s_a[3:6])
         l_e = -ca.mtimes(r_a, ca.DM(self.system.contact.point))
         f_e = ca.mtimes(_stick_matrix(-l_e), f_a - ca.mtimes(m_a, acc) - n_a)
         obj = ca.vertcat(ca.vec(m_a[3:, 3:]), n_a, l_e)
-        return ca.Function("object_measure", [mean, r_b1, s_a, f_a, acc],
-                           [r_a, log_so3(r_a), f_e, obj],
-                           ["mean_log", "R_b1", "s_a", "f_a", "sdot_a"],
-                           ["R_a", "phi_a", "f_e", "object"], {"cse": True})
+        return ca.Function("object_measure", [r_a, s_a, f_a, acc], [f_e, obj],
+                           ["R_a", "s_a", "f_a", "sdot_a"], ["f_e", "object"], {"cse": True})
 
     def _control_coupling(self) -> ca.Function:
         """SX: the object's step terms and x_p, x_f to each arm's w_p,i = (U⁻ᵀ x_p)_i and
@@ -535,14 +528,20 @@ class SymbolicSystem:
 
     def _pose(self, arms):
         """z = [p_a; φ_a; p_r], R_a, p_a: positions averaged, orientations by one Karcher step
-        (see rotation.py), differences as p_bi − p_a and log(R_bi R_aᵀ)."""
-        r_b1 = arms[0]["R_b"]
-        mean_log = sum(log_so3(ca.mtimes(a["R_b"], r_b1.T)) for a in arms) / self.r
-        r_a = ca.mtimes(exp_so3(mean_log), r_b1)
-        p_a = sum(a["p_b"] for a in arms) / self.r
-        z = [p_a, log_so3(r_a)]
-        for a in arms[:-1]:
-            z += [a["p_b"] - p_a, log_so3(ca.mtimes(a["R_b"], r_a.T))]
+        (see rotation.py), differences as p_bi − p_a and log(R_bi R_aᵀ). The logarithms are
+        calls of one small SX Function per arm and the object's orientation one of fixed size,
+        so the code of every Function built on this stays O(r) in calls, not in inlined
+        rotation algebra."""
+        r = self.r
+        r_b = [a["R_b"] for a in arms]
+        p_b = [a["p_b"] for a in arms]
+        mean_log = sum((self._relative_log(rb, r_b[0]) for rb in r_b[1:]),
+                       ca.MX.zeros(3)) / r
+        r_a, phi_a = self._object_pose(mean_log, r_b[0])
+        p_a = sum(p_b) / r
+        z = [p_a, phi_a]
+        for i in range(r - 1):
+            z += [p_b[i] - p_a, self._relative_log(r_b[i], r_a)]
         return ca.vertcat(*z), r_a, p_a
 
     # -- block algebra through U ------------------------------------------------------------

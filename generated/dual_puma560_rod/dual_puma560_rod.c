@@ -21,11 +21,9 @@
 #define casadi_c4 CASADI_PREFIX(c4)
 #define casadi_c5 CASADI_PREFIX(c5)
 #define casadi_c6 CASADI_PREFIX(c6)
-#define casadi_c7 CASADI_PREFIX(c7)
 #define casadi_clear CASADI_PREFIX(clear)
 #define casadi_copy CASADI_PREFIX(copy)
 #define casadi_densify CASADI_PREFIX(densify)
-#define casadi_dot CASADI_PREFIX(dot)
 #define casadi_f0 CASADI_PREFIX(f0)
 #define casadi_f1 CASADI_PREFIX(f1)
 #define casadi_f10 CASADI_PREFIX(f10)
@@ -57,6 +55,7 @@
 #define casadi_f34 CASADI_PREFIX(f34)
 #define casadi_f35 CASADI_PREFIX(f35)
 #define casadi_f36 CASADI_PREFIX(f36)
+#define casadi_f37 CASADI_PREFIX(f37)
 #define casadi_f4 CASADI_PREFIX(f4)
 #define casadi_f5 CASADI_PREFIX(f5)
 #define casadi_f6 CASADI_PREFIX(f6)
@@ -70,7 +69,6 @@
 #define casadi_mtimes CASADI_PREFIX(mtimes)
 #define casadi_mtimes_dense CASADI_PREFIX(mtimes_dense)
 #define casadi_mtimes_dense_sparse CASADI_PREFIX(mtimes_dense_sparse)
-#define casadi_norm_2 CASADI_PREFIX(norm_2)
 #define casadi_project CASADI_PREFIX(project)
 #define casadi_s10 CASADI_PREFIX(s10)
 #define casadi_s12 CASADI_PREFIX(s12)
@@ -91,56 +89,7 @@
 #define casadi_trans CASADI_PREFIX(trans)
 #define casadi_zeros CASADI_PREFIX(zeros)
 
-static void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
-  casadi_int i;
-  if (y) {
-    if (x) {
-      for (i=0; i<n; ++i) *y++ = *x++;
-    } else {
-      for (i=0; i<n; ++i) *y++ = DUAL_PUMA560_ROD_C(0.);
-    }
-  }
-}
-
-static void casadi_clear(casadi_real* x, casadi_int n) {
-  casadi_int i;
-  if (x) {
-    for (i=0; i<n; ++i) *x++ = 0;
-  }
-}
-
-static void casadi_mtimes_dense(const casadi_real* x, casadi_int nrow_x, casadi_int ncol_x,
-    const casadi_real* y, casadi_int ncol_y, casadi_real* z, casadi_int tr) {
-  casadi_int i, j, k;
-  if (tr) {
-    for (i=0; i<ncol_y; ++i) {
-      for (j=0; j<ncol_x; ++j) {
-        for (k=0; k<nrow_x; ++k) {
-          z[j + i*ncol_x] += x[k + j*nrow_x] * y[k + i*nrow_x];
-        }
-      }
-    }
-  } else {
-    for (i=0; i<ncol_y; ++i) {
-      for (j=0; j<nrow_x; ++j) {
-        for (k=0; k<ncol_x; ++k) {
-          z[j + i*nrow_x] += x[j + k*nrow_x] * y[k + i*ncol_x];
-        }
-      }
-    }
-  }
-}
-
-static casadi_real casadi_dot(casadi_int n, const casadi_real* x, const casadi_real* y) {
-  casadi_int i;
-  casadi_real r = 0;
-  for (i=0; i<n; ++i) r += *x++ * *y++;
-  return r;
-}
-
-static casadi_real casadi_norm_2(casadi_int n, const casadi_real* x) {
-  return DUAL_PUMA560_ROD_MATH(sqrt)(casadi_dot(n, x, x));
-}
+static casadi_real casadi_sq(casadi_real x) { return x*x;}
 
 static casadi_real casadi_fmax(casadi_real x, casadi_real y) {
 /* Pre-c99 compatibility */
@@ -160,7 +109,16 @@ static casadi_real casadi_fmin(casadi_real x, casadi_real y) {
 #endif
 }
 
-static casadi_real casadi_sq(casadi_real x) { return x*x;}
+static void casadi_copy(const casadi_real* x, casadi_int n, casadi_real* y) {
+  casadi_int i;
+  if (y) {
+    if (x) {
+      for (i=0; i<n; ++i) *y++ = *x++;
+    } else {
+      for (i=0; i<n; ++i) *y++ = DUAL_PUMA560_ROD_C(0.);
+    }
+  }
+}
 
 static void casadi_trans(const casadi_real* x, const casadi_int* sp_x, casadi_real* y,
     const casadi_int* sp_y, casadi_int* tmp) {
@@ -181,6 +139,13 @@ static void casadi_fill(casadi_real* x, casadi_int n, casadi_real alpha) {
   casadi_int i;
   if (x) {
     for (i=0; i<n; ++i) *x++ = alpha;
+  }
+}
+
+static void casadi_clear(casadi_real* x, casadi_int n) {
+  casadi_int i;
+  if (x) {
+    for (i=0; i<n; ++i) *x++ = 0;
   }
 }
 
@@ -206,6 +171,28 @@ static void casadi_densify(const casadi_real* x, const casadi_int* sp_x, casadi_
         y[row_x[el]] = CASADI_CAST(casadi_real, *x++);
       }
       y += nrow_x;
+    }
+  }
+}
+
+static void casadi_mtimes_dense(const casadi_real* x, casadi_int nrow_x, casadi_int ncol_x,
+    const casadi_real* y, casadi_int ncol_y, casadi_real* z, casadi_int tr) {
+  casadi_int i, j, k;
+  if (tr) {
+    for (i=0; i<ncol_y; ++i) {
+      for (j=0; j<ncol_x; ++j) {
+        for (k=0; k<nrow_x; ++k) {
+          z[j + i*ncol_x] += x[k + j*nrow_x] * y[k + i*nrow_x];
+        }
+      }
+    }
+  } else {
+    for (i=0; i<ncol_y; ++i) {
+      for (j=0; j<nrow_x; ++j) {
+        for (k=0; k<ncol_x; ++k) {
+          z[j + i*nrow_x] += x[j + k*nrow_x] * y[k + i*ncol_x];
+        }
+      }
     }
   }
 }
@@ -400,23 +387,19 @@ static const casadi_real casadi_c1[24] =
   DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(1.1222694536572999e+00), -DUAL_PUMA560_ROD_C(1.5004999999999999e-01), DUAL_PUMA560_ROD_C(1.6819976935410000e-01), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(5.5000000000000004e-01), DUAL_PUMA560_ROD_C(0.),
   DUAL_PUMA560_ROD_C(0.), -DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(0.), -DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(0.), -DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.)};
 
-static const casadi_real casadi_c2[9] = 
-  {DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.),
-  DUAL_PUMA560_ROD_C(1.)};
-
-static const casadi_real casadi_c3[12] = 
+static const casadi_real casadi_c2[12] = 
   {DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.),
   DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.)};
 
-static const casadi_real casadi_c4[3] = {DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), -DUAL_PUMA560_ROD_C(1.0000000000000000e-02)};
+static const casadi_real casadi_c3[3] = {DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), -DUAL_PUMA560_ROD_C(1.0000000000000000e-02)};
 
-static const casadi_real casadi_c5[9] = 
+static const casadi_real casadi_c4[9] = 
   {DUAL_PUMA560_ROD_C(7.4999999999999993e-05), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(1.7999999999999999e-01), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.),
   DUAL_PUMA560_ROD_C(1.7999999999999999e-01)};
 
-static const casadi_real casadi_c6[3] = {DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(1.4715000000000000e+01)};
+static const casadi_real casadi_c5[3] = {DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(0.), DUAL_PUMA560_ROD_C(1.4715000000000000e+01)};
 
-static const casadi_real casadi_c7[3] = {DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(0.)};
+static const casadi_real casadi_c6[3] = {DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(1.), DUAL_PUMA560_ROD_C(0.)};
 
 static const casadi_real casadi_zeros[174] = 
   {DUAL_PUMA560_ROD_C(0.)};
@@ -1465,312 +1448,351 @@ static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   return 0;
 }
 
+/* relative_log:(R[3x3],R_ref[3x3])->(phi[3]) */
+static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25;
+  (void)iw;
+  (void)w;
+  (void)mem;
+  a00=DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
+  a01=arg[0]? arg[0][2] : 0;
+  a02=arg[1]? arg[1][1] : 0;
+  a03=(a01*a02);
+  a04=arg[0]? arg[0][5] : 0;
+  a05=arg[1]? arg[1][4] : 0;
+  a06=(a04*a05);
+  a03=(a03+a06);
+  a06=arg[0]? arg[0][8] : 0;
+  a07=arg[1]? arg[1][7] : 0;
+  a08=(a06*a07);
+  a03=(a03+a08);
+  a08=arg[0]? arg[0][1] : 0;
+  a09=arg[1]? arg[1][2] : 0;
+  a10=(a08*a09);
+  a11=arg[0]? arg[0][4] : 0;
+  a12=arg[1]? arg[1][5] : 0;
+  a13=(a11*a12);
+  a10=(a10+a13);
+  a13=arg[0]? arg[0][7] : 0;
+  a14=arg[1]? arg[1][8] : 0;
+  a15=(a13*a14);
+  a10=(a10+a15);
+  a03=(a03-a10);
+  a03=(a00*a03);
+  a10=casadi_sq(a03);
+  a15=arg[0]? arg[0][0] : 0;
+  a16=(a15*a09);
+  a17=arg[0]? arg[0][3] : 0;
+  a18=(a17*a12);
+  a16=(a16+a18);
+  a18=arg[0]? arg[0][6] : 0;
+  a19=(a18*a14);
+  a16=(a16+a19);
+  a19=arg[1]? arg[1][0] : 0;
+  a20=(a01*a19);
+  a21=arg[1]? arg[1][3] : 0;
+  a22=(a04*a21);
+  a20=(a20+a22);
+  a22=arg[1]? arg[1][6] : 0;
+  a23=(a06*a22);
+  a20=(a20+a23);
+  a16=(a16-a20);
+  a16=(a00*a16);
+  a20=casadi_sq(a16);
+  a10=(a10+a20);
+  a20=(a08*a19);
+  a23=(a11*a21);
+  a20=(a20+a23);
+  a23=(a13*a22);
+  a20=(a20+a23);
+  a23=(a15*a02);
+  a24=(a17*a05);
+  a23=(a23+a24);
+  a24=(a18*a07);
+  a23=(a23+a24);
+  a20=(a20-a23);
+  a20=(a00*a20);
+  a23=casadi_sq(a20);
+  a10=(a10+a23);
+  a10=DUAL_PUMA560_ROD_MATH(sqrt)(a10);
+  a23=DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
+  a24=(a10<a23);
+  a25=DUAL_PUMA560_ROD_C(1.);
+  a15=(a15*a19);
+  a17=(a17*a21);
+  a15=(a15+a17);
+  a18=(a18*a22);
+  a15=(a15+a18);
+  a08=(a08*a02);
+  a11=(a11*a05);
+  a08=(a08+a11);
+  a13=(a13*a07);
+  a08=(a08+a13);
+  a15=(a15+a08);
+  a01=(a01*a09);
+  a04=(a04*a12);
+  a01=(a01+a04);
+  a06=(a06*a14);
+  a01=(a01+a06);
+  a15=(a15+a01);
+  a15=(a15-a25);
+  a00=(a00*a15);
+  a15=-DUAL_PUMA560_ROD_C(1.);
+  a00=casadi_fmax(a00,a15);
+  a00=casadi_fmin(a00,a25);
+  a00=DUAL_PUMA560_ROD_MATH(atan2)(a10,a00);
+  a15=casadi_sq(a00);
+  a01=DUAL_PUMA560_ROD_C(6.);
+  a15=(a15/a01);
+  a25=(a25+a15);
+  a25=(a24?a25:0);
+  a24=(!a24);
+  a10=casadi_fmax(a10,a23);
+  a00=(a00/a10);
+  a24=(a24?a00:0);
+  a25=(a25+a24);
+  a03=(a25*a03);
+  if (res[0]!=0) res[0][0]=a03;
+  a16=(a25*a16);
+  if (res[0]!=0) res[0][1]=a16;
+  a25=(a25*a20);
+  if (res[0]!=0) res[0][2]=a25;
+  return 0;
+}
+
+/* object_pose:(mean_log[3],R_ref[3x3])->(R_a[3x3],phi_a[3]) */
+static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  (void)iw;
+  (void)w;
+  (void)mem;
+  a00=DUAL_PUMA560_ROD_C(1.);
+  a01=arg[0]? arg[0][0] : 0;
+  a02=casadi_sq(a01);
+  a03=arg[0]? arg[0][1] : 0;
+  a04=casadi_sq(a03);
+  a05=(a02+a04);
+  a06=arg[0]? arg[0][2] : 0;
+  a07=casadi_sq(a06);
+  a05=(a05+a07);
+  a08=DUAL_PUMA560_ROD_MATH(sqrt)(a05);
+  a09=DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
+  a10=(a08<a09);
+  a11=DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
+  a12=DUAL_PUMA560_ROD_C(24.);
+  a12=(a05/a12);
+  a12=(a11-a12);
+  a12=(a10?a12:0);
+  a13=(!a10);
+  a14=DUAL_PUMA560_ROD_MATH(cos)(a08);
+  a14=(a00-a14);
+  a15=DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
+  a15=casadi_fmax(a05,a15);
+  a14=(a14/a15);
+  a14=(a13?a14:0);
+  a12=(a12+a14);
+  a14=(a07+a04);
+  a14=(a12*a14);
+  a14=(a00-a14);
+  a15=arg[1]? arg[1][0] : 0;
+  a16=(a14*a15);
+  a17=(a03*a01);
+  a17=(a12*a17);
+  a18=DUAL_PUMA560_ROD_C(6.);
+  a05=(a05/a18);
+  a05=(a00-a05);
+  a10=(a10?a05:0);
+  a05=DUAL_PUMA560_ROD_MATH(sin)(a08);
+  a08=casadi_fmax(a08,a09);
+  a05=(a05/a08);
+  a13=(a13?a05:0);
+  a10=(a10+a13);
+  a13=(a10*a06);
+  a17=(a17-a13);
+  a05=arg[1]? arg[1][1] : 0;
+  a08=(a17*a05);
+  a16=(a16+a08);
+  a08=(a10*a03);
+  a19=(a06*a01);
+  a19=(a12*a19);
+  a19=(a08+a19);
+  a20=arg[1]? arg[1][2] : 0;
+  a21=(a19*a20);
+  a16=(a16+a21);
+  if (res[0]!=0) res[0][0]=a16;
+  a21=(a01*a03);
+  a21=(a12*a21);
+  a13=(a13+a21);
+  a21=(a13*a15);
+  a07=(a07+a02);
+  a07=(a12*a07);
+  a07=(a00-a07);
+  a22=(a07*a05);
+  a21=(a21+a22);
+  a22=(a06*a03);
+  a22=(a12*a22);
+  a10=(a10*a01);
+  a22=(a22-a10);
+  a23=(a22*a20);
+  a21=(a21+a23);
+  if (res[0]!=0) res[0][1]=a21;
+  a01=(a01*a06);
+  a01=(a12*a01);
+  a01=(a01-a08);
+  a15=(a01*a15);
+  a03=(a03*a06);
+  a03=(a12*a03);
+  a10=(a10+a03);
+  a05=(a10*a05);
+  a15=(a15+a05);
+  a04=(a04+a02);
+  a12=(a12*a04);
+  a12=(a00-a12);
+  a20=(a12*a20);
+  a15=(a15+a20);
+  if (res[0]!=0) res[0][2]=a15;
+  a20=arg[1]? arg[1][3] : 0;
+  a04=(a14*a20);
+  a02=arg[1]? arg[1][4] : 0;
+  a05=(a17*a02);
+  a04=(a04+a05);
+  a05=arg[1]? arg[1][5] : 0;
+  a03=(a19*a05);
+  a04=(a04+a03);
+  if (res[0]!=0) res[0][3]=a04;
+  a03=(a13*a20);
+  a06=(a07*a02);
+  a03=(a03+a06);
+  a06=(a22*a05);
+  a03=(a03+a06);
+  if (res[0]!=0) res[0][4]=a03;
+  a20=(a01*a20);
+  a02=(a10*a02);
+  a20=(a20+a02);
+  a05=(a12*a05);
+  a20=(a20+a05);
+  if (res[0]!=0) res[0][5]=a20;
+  a05=arg[1]? arg[1][6] : 0;
+  a14=(a14*a05);
+  a02=arg[1]? arg[1][7] : 0;
+  a17=(a17*a02);
+  a14=(a14+a17);
+  a17=arg[1]? arg[1][8] : 0;
+  a19=(a19*a17);
+  a14=(a14+a19);
+  if (res[0]!=0) res[0][6]=a14;
+  a13=(a13*a05);
+  a07=(a07*a02);
+  a13=(a13+a07);
+  a22=(a22*a17);
+  a13=(a13+a22);
+  if (res[0]!=0) res[0][7]=a13;
+  a01=(a01*a05);
+  a10=(a10*a02);
+  a01=(a01+a10);
+  a12=(a12*a17);
+  a01=(a01+a12);
+  if (res[0]!=0) res[0][8]=a01;
+  a20=(a20-a13);
+  a20=(a11*a20);
+  a13=casadi_sq(a20);
+  a14=(a14-a15);
+  a14=(a11*a14);
+  a15=casadi_sq(a14);
+  a13=(a13+a15);
+  a21=(a21-a04);
+  a21=(a11*a21);
+  a04=casadi_sq(a21);
+  a13=(a13+a04);
+  a13=DUAL_PUMA560_ROD_MATH(sqrt)(a13);
+  a04=(a13<a09);
+  a16=(a16+a03);
+  a16=(a16+a01);
+  a16=(a16-a00);
+  a11=(a11*a16);
+  a16=-DUAL_PUMA560_ROD_C(1.);
+  a11=casadi_fmax(a11,a16);
+  a11=casadi_fmin(a11,a00);
+  a11=DUAL_PUMA560_ROD_MATH(atan2)(a13,a11);
+  a16=casadi_sq(a11);
+  a16=(a16/a18);
+  a00=(a00+a16);
+  a00=(a04?a00:0);
+  a04=(!a04);
+  a13=casadi_fmax(a13,a09);
+  a11=(a11/a13);
+  a04=(a04?a11:0);
+  a00=(a00+a04);
+  a20=(a00*a20);
+  if (res[1]!=0) res[1][0]=a20;
+  a14=(a00*a14);
+  if (res[1]!=0) res[1][1]=a14;
+  a00=(a00*a21);
+  if (res[1]!=0) res[1][2]=a00;
+  return 0;
+}
+
 /* dual_puma560_rod_z_casadi:(theta[12])->(z[12],R_a[3x3],p_a[3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_int i, j;
-  casadi_real **res1=res+3, *rr, *w03=w+56, *w04=w+59, *w05=w+68, *w06=w+71, w07, *w08=w+80, *w09=w+89, w10, *w11=w+98, *w12=w+107;
-  casadi_real w13, w14, w15, w16, *w17=w+116, w18, w19, w20, *w21=w+119, *w22=w+122;
-  const casadi_real **arg1=arg+1, *cr, *cs, *wr00, *wr01, *wr02, *wr09;
+  casadi_int i;
+  casadi_real **res1=res+3, *rr, *w3=w+56, *w4=w+59, *w5=w+68, *w6=w+71, w7, *w8=w+80, *w9=w+83;
+  const casadi_real **arg1=arg+1, *cr, *cs, *wr0, *wr1, *wr2;
   (void)mem;
-  wr00 = arg[0] ? arg[0] : casadi_zeros;
-  wr01 = wr00+0;
-  wr02 = casadi_c0;
-  arg1[0]=wr01;
-  arg1[1]=wr02;
+  wr0 = arg[0] ? arg[0] : casadi_zeros;
+  wr1 = wr0+0;
+  wr2 = casadi_c0;
+  arg1[0]=wr1;
+  arg1[1]=wr2;
   res1[0]=0;
   res1[1]=0;
-  res1[2]=w03;
-  res1[3]=w04;
+  res1[2]=w3;
+  res1[3]=w4;
   res1[4]=0;
   res1[5]=0;
   res1[6]=0;
   res1[7]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  wr01 = wr00+6;
-  wr02 = casadi_c1;
-  arg1[0]=wr01;
-  arg1[1]=wr02;
+  wr1 = wr0+6;
+  wr2 = casadi_c1;
+  arg1[0]=wr1;
+  arg1[1]=wr2;
   res1[0]=0;
   res1[1]=0;
-  res1[2]=w05;
-  res1[3]=w06;
+  res1[2]=w5;
+  res1[3]=w6;
   res1[4]=0;
   res1[5]=0;
   res1[6]=0;
   res1[7]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w05, cr=w03, cs=w05; i<3; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w07 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w05; i<3; ++i) (*rr++) /= w07;
-  casadi_copy(w05, 3, res[0]);
-  w07 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w08, 9);
-  wr09 = casadi_c2;
-  w10 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w11, 9);
-  for (i=0, rr=w12, cs=w04; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w04, 3, 3, w12, 3, w11, 0);
-  w13 = w11[5];
-  w14 = w11[7];
-  w13 -= w14;
-  w14 = w11[6];
-  w15 = w11[2];
-  w14 -= w15;
-  w15 = w11[1];
-  w16 = w11[3];
-  w15 -= w16;
-  rr=w17;
-  *rr++ = w13;
-  *rr++ = w14;
-  *rr++ = w15;
-  for (i=0, rr=w17, cs=w17; i<3; ++i) (*rr++)  = (w10*(*cs++));
-  w10 = casadi_norm_2(3, w17);
-  w13 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w13  = (w10<w13);
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w15 = DUAL_PUMA560_ROD_C(1.);
-  w16 = -DUAL_PUMA560_ROD_C(1.);
-  w18 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w19 = w11[0];
-  w20 = w11[4];
-  w19 += w20;
-  w20 = w11[8];
-  w19 += w20;
-  w20 = DUAL_PUMA560_ROD_C(1.);
-  w19 -= w20;
-  w18 *= w19;
-  w16  = casadi_fmax(w16,w18);
-  w15  = casadi_fmin(w15,w16);
-  w15  = DUAL_PUMA560_ROD_MATH(atan2)(w10,w15);
-  w16 = casadi_sq( w15 );
-  w18 = DUAL_PUMA560_ROD_C(6.);
-  w16 /= w18;
-  w14 += w16;
-  w14  = (w13?w14:0);
-  w13 = (! w13 );
-  w16 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w16  = casadi_fmax(w16,w10);
-  w15 /= w16;
-  w13  = (w13?w15:0);
-  w14 += w13;
-  for (i=0, rr=w17, cs=w17; i<3; ++i) (*rr++)  = (w14*(*cs++));
-  w14 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w11, 9);
-  for (i=0, rr=w12, cs=w04; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w06, 3, 3, w12, 3, w11, 0);
-  w13 = w11[5];
-  w15 = w11[7];
-  w13 -= w15;
-  w15 = w11[6];
-  w16 = w11[2];
-  w15 -= w16;
-  w16 = w11[1];
-  w10 = w11[3];
-  w16 -= w10;
-  rr=w21;
-  *rr++ = w13;
-  *rr++ = w15;
-  *rr++ = w16;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w14*(*cs++));
-  w14 = casadi_norm_2(3, w21);
-  w13 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w13  = (w14<w13);
-  w15 = DUAL_PUMA560_ROD_C(1.);
-  w16 = DUAL_PUMA560_ROD_C(1.);
-  w10 = -DUAL_PUMA560_ROD_C(1.);
-  w18 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w19 = w11[0];
-  w20 = w11[4];
-  w19 += w20;
-  w20 = w11[8];
-  w19 += w20;
-  w20 = DUAL_PUMA560_ROD_C(1.);
-  w19 -= w20;
-  w18 *= w19;
-  w10  = casadi_fmax(w10,w18);
-  w16  = casadi_fmin(w16,w10);
-  w16  = DUAL_PUMA560_ROD_MATH(atan2)(w14,w16);
-  w10 = casadi_sq( w16 );
-  w18 = DUAL_PUMA560_ROD_C(6.);
-  w10 /= w18;
-  w15 += w10;
-  w15  = (w13?w15:0);
-  w13 = (! w13 );
-  w10 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w10  = casadi_fmax(w10,w14);
-  w16 /= w10;
-  w13  = (w13?w16:0);
-  w15 += w13;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w15*(*cs++));
-  for (i=0, rr=w17, cs=w21; i<3; ++i) (*rr++) += (*cs++);
-  w15 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w17; i<3; ++i) (*rr++) /= w15;
-  w15 = casadi_dot(3, w17, w17);
-  w13 = DUAL_PUMA560_ROD_MATH(sqrt)( w15 );
-  w16 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w16  = (w13<w16);
-  w10 = DUAL_PUMA560_ROD_C(1.);
-  w14 = DUAL_PUMA560_ROD_C(6.);
-  w14  = (w15/w14);
-  w10 -= w14;
-  w10  = (w16?w10:0);
-  w16 = (! w16 );
-  w14 = DUAL_PUMA560_ROD_MATH(sin)( w13 );
-  w18 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w18  = casadi_fmax(w18,w13);
-  w14 /= w18;
-  w16  = (w16?w14:0);
-  w10 += w16;
-  w16 = DUAL_PUMA560_ROD_C(0.);
-  w14 = w17[2];
-  w14 = (- w14 );
-  w18 = w17[1];
-  rr=w21;
-  *rr++ = w16;
-  *rr++ = w14;
-  *rr++ = w18;
-  w16 = w17[2];
-  w14 = DUAL_PUMA560_ROD_C(0.);
-  w18 = w17[0];
-  w18 = (- w18 );
-  rr=w22;
-  *rr++ = w16;
-  *rr++ = w14;
-  *rr++ = w18;
-  w16 = w17[1];
-  w16 = (- w16 );
-  w14 = w17[0];
-  w18 = DUAL_PUMA560_ROD_C(0.);
-  rr=w17;
-  *rr++ = w16;
-  *rr++ = w14;
-  *rr++ = w18;
-  rr=w11;
-  for (i=0, cs=w21; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w22; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w06, cs=w11; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w11, cs=w06; i<9; ++i) (*rr++)  = (w10*(*cs++));
-  for (i=0, rr=w09, cr=wr09, cs=w11; i<9; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w10 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w10  = (w13<w10);
-  w16 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w14 = DUAL_PUMA560_ROD_C(24.);
-  w14  = (w15/w14);
-  w16 -= w14;
-  w16  = (w10?w16:0);
-  w10 = (! w10 );
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w13 = DUAL_PUMA560_ROD_MATH(cos)( w13 );
-  w14 -= w13;
-  w13 = DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
-  w13  = casadi_fmax(w13,w15);
-  w14 /= w13;
-  w10  = (w10?w14:0);
-  w16 += w10;
-  casadi_clear(w11, 9);
-  casadi_mtimes_dense(w06, 3, 3, w06, 3, w11, 0);
-  for (i=0, rr=w11, cs=w11; i<9; ++i) (*rr++)  = (w16*(*cs++));
-  for (i=0, rr=w09, cs=w11; i<9; ++i) (*rr++) += (*cs++);
-  casadi_mtimes_dense(w09, 3, 3, w04, 3, w08, 0);
-  w16 = w08[5];
-  w10 = w08[7];
-  w16 -= w10;
-  w10 = w08[6];
-  w14 = w08[2];
-  w10 -= w14;
-  w14 = w08[1];
-  w13 = w08[3];
-  w14 -= w13;
-  rr=w21;
-  *rr++ = w16;
-  *rr++ = w10;
-  *rr++ = w14;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w07*(*cs++));
-  w07 = casadi_norm_2(3, w21);
-  w16 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w16  = (w07<w16);
-  w10 = DUAL_PUMA560_ROD_C(1.);
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w13 = -DUAL_PUMA560_ROD_C(1.);
-  w15 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w18 = w08[0];
-  w19 = w08[4];
-  w18 += w19;
-  w19 = w08[8];
-  w18 += w19;
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w18 -= w19;
-  w15 *= w18;
-  w13  = casadi_fmax(w13,w15);
-  w14  = casadi_fmin(w14,w13);
-  w14  = DUAL_PUMA560_ROD_MATH(atan2)(w07,w14);
-  w13 = casadi_sq( w14 );
-  w15 = DUAL_PUMA560_ROD_C(6.);
-  w13 /= w15;
-  w10 += w13;
-  w10  = (w16?w10:0);
-  w16 = (! w16 );
-  w13 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w13  = casadi_fmax(w13,w07);
-  w14 /= w13;
-  w16  = (w16?w14:0);
-  w10 += w16;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w10*(*cs++));
-  if (res[0]) casadi_copy(w21, 3, res[0]+3);
-  for (i=0, rr=w03, cs=w05; i<3; ++i) (*rr++) -= (*cs++);
-  if (res[0]) casadi_copy(w03, 3, res[0]+6);
-  w10 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w09, 9);
-  for (i=0, rr=w11, cs=w08; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w04, 3, 3, w11, 3, w09, 0);
-  w16 = w09[5];
-  w14 = w09[7];
-  w16 -= w14;
-  w14 = w09[6];
-  w13 = w09[2];
-  w14 -= w13;
-  w13 = w09[1];
-  w07 = w09[3];
-  w13 -= w07;
-  rr=w03;
-  *rr++ = w16;
-  *rr++ = w14;
-  *rr++ = w13;
-  for (i=0, rr=w03, cs=w03; i<3; ++i) (*rr++)  = (w10*(*cs++));
-  w10 = casadi_norm_2(3, w03);
-  w16 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w16  = (w10<w16);
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w13 = DUAL_PUMA560_ROD_C(1.);
-  w07 = -DUAL_PUMA560_ROD_C(1.);
-  w15 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w18 = w09[0];
-  w19 = w09[4];
-  w18 += w19;
-  w19 = w09[8];
-  w18 += w19;
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w18 -= w19;
-  w15 *= w18;
-  w07  = casadi_fmax(w07,w15);
-  w13  = casadi_fmin(w13,w07);
-  w13  = DUAL_PUMA560_ROD_MATH(atan2)(w10,w13);
-  w07 = casadi_sq( w13 );
-  w15 = DUAL_PUMA560_ROD_C(6.);
-  w07 /= w15;
-  w14 += w07;
-  w14  = (w16?w14:0);
-  w16 = (! w16 );
-  w07 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w07  = casadi_fmax(w07,w10);
-  w13 /= w07;
-  w16  = (w16?w13:0);
-  w14 += w16;
-  for (i=0, rr=w03, cs=w03; i<3; ++i) (*rr++)  = (w14*(*cs++));
-  if (res[0]) casadi_copy(w03, 3, res[0]+9);
-  casadi_copy(w08, 9, res[1]);
-  casadi_copy(w05, 3, res[2]);
+  for (i=0, rr=w5, cr=w3, cs=w5; i<3; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  w7 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w5; i<3; ++i) (*rr++) /= w7;
+  casadi_copy(w5, 3, res[0]);
+  arg1[0]=w6;
+  arg1[1]=w4;
+  res1[0]=w8;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+  w7 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w8; i<3; ++i) (*rr++) /= w7;
+  arg1[0]=w8;
+  arg1[1]=w4;
+  res1[0]=w6;
+  res1[1]=w9;
+  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  if (res[0]) casadi_copy(w9, 3, res[0]+3);
+  for (i=0, rr=w3, cs=w5; i<3; ++i) (*rr++) -= (*cs++);
+  if (res[0]) casadi_copy(w3, 3, res[0]+6);
+  arg1[0]=w4;
+  arg1[1]=w6;
+  res1[0]=w3;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+  if (res[0]) casadi_copy(w3, 3, res[0]+9);
+  casadi_copy(w6, 9, res[1]);
+  casadi_copy(w5, 3, res[2]);
   return 0;
 }
 
@@ -1779,7 +1801,7 @@ static int dual_puma560_rod_z_casadi(const casadi_real** arg, casadi_real** res,
 }
 
 /* puma560_motion:(q[6],qd[6],geometry[24])->(p_h[3],R_h[3x3],p_b[3],R_b[3x3],l[3],J_h[6x6],s_b[6]) */
-static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -2382,7 +2404,7 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 /* dual_puma560_rod_u_casadi:(theta[12],dtheta[12])->(u[12]) */
-static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w5=w+45, *w6=w+51, w7;
   const casadi_real **arg1=arg+2, *cr, *cs, *wr0, *wr1, *wr2, *wr3, *wr4;
@@ -2402,7 +2424,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[4]=0;
   res1[5]=0;
   res1[6]=w5;
-  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
   wr1 = wr0+6;
   wr3 = wr2+6;
   wr4 = casadi_c1;
@@ -2416,7 +2438,7 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[4]=0;
   res1[5]=0;
   res1[6]=w6;
-  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w6, cr=w5, cs=w6; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
   w7 = DUAL_PUMA560_ROD_C(2.);
   for (i=0, rr=w6; i<6; ++i) (*rr++) /= w7;
@@ -2427,11 +2449,11 @@ static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 static int dual_puma560_rod_u_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f2(arg, res, iw, w, mem);
+  return casadi_f4(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_J_casadi:(theta[12])->(J[12x12]) */
-static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
   casadi_real **res1=res+1, *rr, *w03=w+56, w04, *w05=w+92, *w06=w+128, *w07=w+164, *w08=w+200, *w09=w+272, *w10=w+344, *w11=w+416, *w12=w+560;
   const casadi_real **arg1=arg+1, *cr, *cs, *wr00, *wr01, *wr02;
@@ -2488,11 +2510,11 @@ static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 static int dual_puma560_rod_J_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f4(arg, res, iw, w, mem);
+  return casadi_f6(arg, res, iw, w, mem);
 }
 
 /* puma560_terms:(q[6],qd[6],geometry[24])->(p_h[3],R_h[3x3],p_b[3],R_b[3x3],l[3],J_h[6x6],Jdqd_h[6],J_b[6x6],b[6],D[6x6],E[6]) */
-static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -4124,7 +4146,7 @@ static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 /* dual_puma560_rod_Jdot_qdot_casadi:(theta[12],dtheta[12])->(Jdot_qdot[12]) */
-static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+1, *rr, *w5=w+105, *w6=w+111, w7;
   const casadi_real **arg1=arg+2, *cr, *cs, *wr0, *wr1, *wr2, *wr3, *wr4;
@@ -4148,7 +4170,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[8]=w5;
   res1[9]=0;
   res1[10]=0;
-  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
   wr1 = wr0+6;
   wr3 = wr2+6;
   wr4 = casadi_c1;
@@ -4166,7 +4188,7 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   res1[8]=w6;
   res1[9]=0;
   res1[10]=0;
-  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w6, cr=w5, cs=w6; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
   w7 = DUAL_PUMA560_ROD_C(2.);
   for (i=0, rr=w6; i<6; ++i) (*rr++) /= w7;
@@ -4177,11 +4199,11 @@ static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 static int dual_puma560_rod_Jdot_qdot_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f5(arg, res, iw, w, mem);
+  return casadi_f7(arg, res, iw, w, mem);
 }
 
 /* puma560_inverse:(J_h[6x6],l[3])->(P[6x6],N[6x6]) */
-static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -5048,7 +5070,7 @@ static int casadi_f8(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 /* dual_puma560_rod_Jpinv_casadi:(theta[12])->(Jpinv[12x12]) */
-static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
   casadi_real **res1=res+1, *rr, *w03=w+64, *w04=w+67, *w05=w+103, *w06=w+139, *w07=w+211, *w08=w+283, *w09=w+355, *w10=w+499;
   const casadi_real **arg1=arg+1, *cs, *wr00, *wr01, *wr02;
@@ -5071,7 +5093,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[1]=w03;
   res1[0]=w05;
   res1[1]=0;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   rr=w06;
   for (i=0, cs=w05; i<36; ++i) *rr++ = *cs++;
   for (i=0, cs=w05; i<36; ++i) *rr++ = *cs++;
@@ -5093,7 +5115,7 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[1]=w03;
   res1[0]=w04;
   res1[1]=0;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w05, cs=w04; i<36; ++i) *rr++ = (- *cs++ );
   rr=w06;
   for (i=0, cs=w04; i<36; ++i) *rr++ = *cs++;
@@ -5108,11 +5130,11 @@ static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 static int dual_puma560_rod_Jpinv_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f7(arg, res, iw, w, mem);
+  return casadi_f9(arg, res, iw, w, mem);
 }
 
 /* puma560_inverse_dls:(J_h[6x6],l[3],damping)->(P[6x6],N[6x6]) */
-static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -7826,7 +7848,7 @@ static int casadi_f10(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* dual_puma560_rod_Jpinv_dls_casadi:(theta[12],damping)->(Jpinv[12x12]) */
-static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
   casadi_real **res1=res+1, *rr, *w03=w+103, *w04=w+106, w05, *w06=w+142, *w07=w+178, *w08=w+250, *w09=w+322, *w10=w+394, *w11=w+538;
   const casadi_real **arg1=arg+2, *cs, *wr00, *wr01, *wr02;
@@ -7851,7 +7873,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[2]=(&w05);
   res1[0]=w06;
   res1[1]=0;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   rr=w07;
   for (i=0, cs=w06; i<36; ++i) *rr++ = *cs++;
   for (i=0, cs=w06; i<36; ++i) *rr++ = *cs++;
@@ -7874,7 +7896,7 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   arg1[2]=(&w05);
   res1[0]=w04;
   res1[1]=0;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w06, cs=w04; i<36; ++i) *rr++ = (- *cs++ );
   rr=w07;
   for (i=0, cs=w04; i<36; ++i) *rr++ = *cs++;
@@ -7889,17 +7911,17 @@ static int casadi_f9(const casadi_real** arg, casadi_real** res, casadi_int* iw,
 }
 
 static int dual_puma560_rod_Jpinv_dls_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f9(arg, res, iw, w, mem);
+  return casadi_f11(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_D_h_casadi:(theta[12])->(D_h[12x12]) */
-static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
   casadi_real **res1=res+1, *rr, *w00=w+56, *w01=w+68, w02, *w04=w+80, *w05=w+104, w06, w07, *w08=w+107, *w09=w+110, *w10=w+113;
   casadi_real *w11=w+122, *w12=w+131, *w13=w+143, *w14=w+155, *w15=w+179, *w16=w+203, *w17=w+251;
   const casadi_real **arg1=arg+1, *cs, *wr00, *wr01, *wr03, *wr04;
   (void)mem;
-  wr00 = casadi_c3;
+  wr00 = casadi_c2;
   casadi_trans(wr00,casadi_s6, w01, casadi_s5, iw);
   w02 = DUAL_PUMA560_ROD_C(0.);
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -7954,7 +7976,7 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
   for (i=0, cs=w01; i<12; ++i) *rr++ = *cs++;
   for (i=0, cs=w13; i<12; ++i) *rr++ = *cs++;
   casadi_trans(w04,casadi_s9, w14, casadi_s9, iw);
-  wr01 = casadi_c3;
+  wr01 = casadi_c2;
   casadi_trans(wr01,casadi_s6, w13, casadi_s5, iw);
   w02 = DUAL_PUMA560_ROD_C(0.);
   wr03 = wr00+6;
@@ -8017,763 +8039,284 @@ static int casadi_f11(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_D_h_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f11(arg, res, iw, w, mem);
+  return casadi_f13(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_D_e_casadi:(theta[12])->(D_e[6x6]) */
-static int casadi_f12(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
-  casadi_real **res1=res+1, *rr, *w00=w+56, *w01=w+68, w02, *w03=w+80, *w04=w+83, *w05=w+92, w06, *w07=w+101, *w09=w+110, *w10=w+134;
-  casadi_real *w11=w+143, w12, w13, w14, w15, *w16=w+152, w17, w18, w19, *w20=w+155, *w21=w+164, *w22=w+167;
-  casadi_real *w23=w+170, *w24=w+182, *w25=w+206;
-  const casadi_real **arg1=arg+1, *cr, *cs, *wr00, *wr05, *wr08, *wr09;
+  casadi_real **res1=res+1, *rr, *w00=w+56, *w01=w+68, w02, *w03=w+80, *w05=w+83, *w06=w+107, *w07=w+116, *w08=w+125, w09, w10;
+  casadi_real *w11=w+128, *w12=w+131, *w13=w+143, *w14=w+167;
+  const casadi_real **arg1=arg+1, *cs, *wr00, *wr04, *wr05;
   (void)mem;
-  wr00 = casadi_c3;
+  wr00 = casadi_c2;
   casadi_trans(wr00,casadi_s6, w01, casadi_s5, iw);
   w02 = DUAL_PUMA560_ROD_C(0.);
   casadi_clear(w03, 3);
-  casadi_clear(w04, 9);
-  wr05 = casadi_c2;
-  w06 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w07, 9);
   wr00 = arg[0] ? arg[0] : casadi_zeros;
-  wr08 = wr00+0;
-  wr09 = casadi_c0;
-  arg1[0]=wr08;
-  arg1[1]=wr09;
+  wr04 = wr00+6;
+  wr05 = casadi_c1;
+  arg1[0]=wr04;
+  arg1[1]=wr05;
   res1[0]=0;
   res1[1]=0;
   res1[2]=0;
-  res1[3]=w10;
+  res1[3]=w06;
   res1[4]=0;
   res1[5]=0;
   res1[6]=0;
   res1[7]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w11, cs=w10; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w10, 3, 3, w11, 3, w07, 0);
-  w12 = w07[5];
-  w13 = w07[7];
-  w12 -= w13;
-  w13 = w07[6];
-  w14 = w07[2];
-  w13 -= w14;
-  w14 = w07[1];
-  w15 = w07[3];
-  w14 -= w15;
-  rr=w16;
-  *rr++ = w12;
-  *rr++ = w13;
-  *rr++ = w14;
-  for (i=0, rr=w16, cs=w16; i<3; ++i) (*rr++)  = (w06*(*cs++));
-  w06 = casadi_norm_2(3, w16);
-  w12 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w12  = (w06<w12);
-  w13 = DUAL_PUMA560_ROD_C(1.);
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w15 = -DUAL_PUMA560_ROD_C(1.);
-  w17 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w18 = w07[0];
-  w19 = w07[4];
-  w18 += w19;
-  w19 = w07[8];
-  w18 += w19;
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w18 -= w19;
-  w17 *= w18;
-  w15  = casadi_fmax(w15,w17);
-  w14  = casadi_fmin(w14,w15);
-  w14  = DUAL_PUMA560_ROD_MATH(atan2)(w06,w14);
-  w15 = casadi_sq( w14 );
-  w17 = DUAL_PUMA560_ROD_C(6.);
-  w15 /= w17;
-  w13 += w15;
-  w13  = (w12?w13:0);
-  w12 = (! w12 );
-  w15 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w15  = casadi_fmax(w15,w06);
-  w14 /= w15;
-  w12  = (w12?w14:0);
-  w13 += w12;
-  for (i=0, rr=w16, cs=w16; i<3; ++i) (*rr++)  = (w13*(*cs++));
-  w13 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w07, 9);
-  wr08 = wr00+6;
-  wr09 = casadi_c1;
-  arg1[0]=wr08;
-  arg1[1]=wr09;
+  wr04 = wr00+0;
+  wr05 = casadi_c0;
+  arg1[0]=wr04;
+  arg1[1]=wr05;
   res1[0]=0;
   res1[1]=0;
   res1[2]=0;
-  res1[3]=w11;
+  res1[3]=w07;
   res1[4]=0;
   res1[5]=0;
   res1[6]=0;
   res1[7]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w20, cs=w10; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w11, 3, 3, w20, 3, w07, 0);
-  w12 = w07[5];
-  w14 = w07[7];
-  w12 -= w14;
-  w14 = w07[6];
-  w15 = w07[2];
-  w14 -= w15;
-  w15 = w07[1];
-  w06 = w07[3];
-  w15 -= w06;
-  rr=w21;
-  *rr++ = w12;
-  *rr++ = w14;
-  *rr++ = w15;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w13*(*cs++));
-  w13 = casadi_norm_2(3, w21);
-  w12 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w12  = (w13<w12);
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w15 = DUAL_PUMA560_ROD_C(1.);
-  w06 = -DUAL_PUMA560_ROD_C(1.);
-  w17 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w18 = w07[0];
-  w19 = w07[4];
-  w18 += w19;
-  w19 = w07[8];
-  w18 += w19;
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w18 -= w19;
-  w17 *= w18;
-  w06  = casadi_fmax(w06,w17);
-  w15  = casadi_fmin(w15,w06);
-  w15  = DUAL_PUMA560_ROD_MATH(atan2)(w13,w15);
-  w06 = casadi_sq( w15 );
-  w17 = DUAL_PUMA560_ROD_C(6.);
-  w06 /= w17;
-  w14 += w06;
-  w14  = (w12?w14:0);
-  w12 = (! w12 );
-  w06 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w06  = casadi_fmax(w06,w13);
-  w15 /= w06;
-  w12  = (w12?w15:0);
-  w14 += w12;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w14*(*cs++));
-  for (i=0, rr=w16, cs=w21; i<3; ++i) (*rr++) += (*cs++);
-  w14 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w16; i<3; ++i) (*rr++) /= w14;
-  w14 = casadi_dot(3, w16, w16);
-  w12 = DUAL_PUMA560_ROD_MATH(sqrt)( w14 );
-  w15 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w15  = (w12<w15);
-  w06 = DUAL_PUMA560_ROD_C(1.);
-  w13 = DUAL_PUMA560_ROD_C(6.);
-  w13  = (w14/w13);
-  w06 -= w13;
-  w06  = (w15?w06:0);
-  w15 = (! w15 );
-  w13 = DUAL_PUMA560_ROD_MATH(sin)( w12 );
-  w17 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w17  = casadi_fmax(w17,w12);
-  w13 /= w17;
-  w15  = (w15?w13:0);
-  w06 += w15;
-  w15 = DUAL_PUMA560_ROD_C(0.);
-  w13 = w16[2];
-  w13 = (- w13 );
-  w17 = w16[1];
-  rr=w21;
-  *rr++ = w15;
-  *rr++ = w13;
-  *rr++ = w17;
-  w15 = w16[2];
-  w13 = DUAL_PUMA560_ROD_C(0.);
-  w17 = w16[0];
-  w17 = (- w17 );
-  rr=w22;
-  *rr++ = w15;
-  *rr++ = w13;
-  *rr++ = w17;
-  w15 = w16[1];
-  w15 = (- w15 );
-  w13 = w16[0];
-  w17 = DUAL_PUMA560_ROD_C(0.);
-  rr=w16;
-  *rr++ = w15;
-  *rr++ = w13;
-  *rr++ = w17;
-  rr=w07;
-  for (i=0, cs=w21; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w22; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w16; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w11, cs=w07; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w07, cs=w11; i<9; ++i) (*rr++)  = (w06*(*cs++));
-  for (i=0, rr=w05, cr=wr05, cs=w07; i<9; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w06 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w06  = (w12<w06);
-  w15 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w13 = DUAL_PUMA560_ROD_C(24.);
-  w13  = (w14/w13);
-  w15 -= w13;
-  w15  = (w06?w15:0);
-  w06 = (! w06 );
-  w13 = DUAL_PUMA560_ROD_C(1.);
-  w12 = DUAL_PUMA560_ROD_MATH(cos)( w12 );
-  w13 -= w12;
-  w12 = DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
-  w12  = casadi_fmax(w12,w14);
-  w13 /= w12;
-  w06  = (w06?w13:0);
-  w15 += w06;
-  casadi_clear(w07, 9);
-  casadi_mtimes_dense(w11, 3, 3, w11, 3, w07, 0);
-  for (i=0, rr=w07, cs=w07; i<9; ++i) (*rr++)  = (w15*(*cs++));
-  for (i=0, rr=w05, cs=w07; i<9; ++i) (*rr++) += (*cs++);
-  casadi_mtimes_dense(w05, 3, 3, w10, 3, w04, 0);
-  casadi_copy(casadi_c4, 3, w21);
-  casadi_mtimes_dense(w04, 3, 3, w21, 1, w03, 0);
+  arg1[0]=w06;
+  arg1[1]=w07;
+  res1[0]=w08;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+  w09 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w08; i<3; ++i) (*rr++) /= w09;
+  arg1[0]=w08;
+  arg1[1]=w07;
+  res1[0]=w06;
+  res1[1]=0;
+  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  casadi_copy(casadi_c3, 3, w08);
+  casadi_mtimes_dense(w06, 3, 3, w08, 1, w03, 0);
   for (i=0, rr=w03, cs=w03; i<3; ++i) *rr++ = (- *cs++ );
-  w15 = w03[2];
-  w15 = (- w15 );
-  w06 = w03[1];
-  rr=w21;
+  w09 = w03[2];
+  w09 = (- w09 );
+  w10 = w03[1];
+  rr=w08;
   *rr++ = w02;
-  *rr++ = w15;
-  *rr++ = w06;
+  *rr++ = w09;
+  *rr++ = w10;
   w02 = w03[2];
-  w15 = DUAL_PUMA560_ROD_C(0.);
-  w06 = w03[0];
-  w06 = (- w06 );
-  rr=w22;
+  w09 = DUAL_PUMA560_ROD_C(0.);
+  w10 = w03[0];
+  w10 = (- w10 );
+  rr=w11;
   *rr++ = w02;
-  *rr++ = w15;
-  *rr++ = w06;
+  *rr++ = w09;
+  *rr++ = w10;
   w02 = w03[1];
   w02 = (- w02 );
-  w15 = w03[0];
-  w06 = DUAL_PUMA560_ROD_C(0.);
+  w09 = w03[0];
+  w10 = DUAL_PUMA560_ROD_C(0.);
   rr=w03;
   *rr++ = w02;
-  *rr++ = w15;
-  *rr++ = w06;
-  rr=w04;
-  for (i=0, cs=w21; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w22; i<3; ++i) *rr++ = *cs++;
+  *rr++ = w09;
+  *rr++ = w10;
+  rr=w06;
+  for (i=0, cs=w08; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=w11; i<3; ++i) *rr++ = *cs++;
   for (i=0, cs=w03; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w05, cs=w04; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w05, cs=w05; i<9; ++i) *rr++ = (- *cs++ );
-  casadi_fill(w21, 3, DUAL_PUMA560_ROD_C(1.));
+  for (i=0, rr=w07, cs=w06; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  for (i=0, rr=w07, cs=w07; i<9; ++i) *rr++ = (- *cs++ );
+  casadi_fill(w08, 3, DUAL_PUMA560_ROD_C(1.));
   rr=w00;
-  for (i=0, cs=w05; i<9; ++i) *rr++ = *cs++;
-  for (i=0, cs=w21; i<3; ++i) *rr++ = *cs++;
-  casadi_trans(w00,casadi_s8, w23, casadi_s7, iw);
-  rr=w09;
+  for (i=0, cs=w07; i<9; ++i) *rr++ = *cs++;
+  for (i=0, cs=w08; i<3; ++i) *rr++ = *cs++;
+  casadi_trans(w00,casadi_s8, w12, casadi_s7, iw);
+  rr=w05;
   for (i=0, cs=w01; i<12; ++i) *rr++ = *cs++;
-  for (i=0, cs=w23; i<12; ++i) *rr++ = *cs++;
-  casadi_trans(w09,casadi_s9, w24, casadi_s9, iw);
-  casadi_densify(w24, casadi_s9, w25, 0);
-  casadi_copy(w25, 36, res[0]);
+  for (i=0, cs=w12; i<12; ++i) *rr++ = *cs++;
+  casadi_trans(w05,casadi_s9, w13, casadi_s9, iw);
+  casadi_densify(w13, casadi_s9, w14, 0);
+  casadi_copy(w14, 36, res[0]);
   return 0;
 }
 
 static int dual_puma560_rod_D_e_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f12(arg, res, iw, w, mem);
+  return casadi_f14(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_J_e_casadi:(theta[12])->(J_e[12x12]) */
-static int casadi_f13(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
-  casadi_real **res1=res+1, *rr, *w00=w+56, *w01=w+68, w02, *w03=w+80, *w04=w+83, *w05=w+92, w06, *w07=w+101, *w08=w+110, *w09=w+116;
-  casadi_real *w10=w+140, *w11=w+149, w12, w13, w14, w15, *w16=w+158, w17, w18, w19, *w20=w+161, *w21=w+170;
-  casadi_real *w22=w+173, *w23=w+176, *w24=w+188, *w25=w+212, *w26=w+242;
-  const casadi_real **arg1=arg+1, *cr, *cs, *wr00, *wr05, *wr08, *wr09;
+  casadi_real **res1=res+1, *rr, *w00=w+56, *w01=w+68, w02, *w03=w+80, *w04=w+83, *w05=w+89, *w06=w+113, *w07=w+122, *w08=w+131, w09;
+  casadi_real w10, *w11=w+134, *w12=w+137, *w13=w+149, *w14=w+173, *w15=w+203;
+  const casadi_real **arg1=arg+1, *cs, *wr00, *wr04, *wr05;
   (void)mem;
-  wr00 = casadi_c3;
+  wr00 = casadi_c2;
   casadi_trans(wr00,casadi_s6, w01, casadi_s5, iw);
   w02 = DUAL_PUMA560_ROD_C(0.);
   casadi_clear(w03, 3);
-  casadi_clear(w04, 9);
-  wr05 = casadi_c2;
-  w06 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w07, 9);
   wr00 = arg[0] ? arg[0] : casadi_zeros;
-  wr08 = wr00+0;
-  wr09 = casadi_c0;
-  arg1[0]=wr08;
-  arg1[1]=wr09;
+  wr04 = wr00+6;
+  wr05 = casadi_c1;
+  arg1[0]=wr04;
+  arg1[1]=wr05;
   res1[0]=0;
   res1[1]=0;
   res1[2]=0;
-  res1[3]=w10;
+  res1[3]=w06;
   res1[4]=0;
   res1[5]=0;
   res1[6]=0;
   res1[7]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w11, cs=w10; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w10, 3, 3, w11, 3, w07, 0);
-  w12 = w07[5];
-  w13 = w07[7];
-  w12 -= w13;
-  w13 = w07[6];
-  w14 = w07[2];
-  w13 -= w14;
-  w14 = w07[1];
-  w15 = w07[3];
-  w14 -= w15;
-  rr=w16;
-  *rr++ = w12;
-  *rr++ = w13;
-  *rr++ = w14;
-  for (i=0, rr=w16, cs=w16; i<3; ++i) (*rr++)  = (w06*(*cs++));
-  w06 = casadi_norm_2(3, w16);
-  w12 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w12  = (w06<w12);
-  w13 = DUAL_PUMA560_ROD_C(1.);
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w15 = -DUAL_PUMA560_ROD_C(1.);
-  w17 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w18 = w07[0];
-  w19 = w07[4];
-  w18 += w19;
-  w19 = w07[8];
-  w18 += w19;
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w18 -= w19;
-  w17 *= w18;
-  w15  = casadi_fmax(w15,w17);
-  w14  = casadi_fmin(w14,w15);
-  w14  = DUAL_PUMA560_ROD_MATH(atan2)(w06,w14);
-  w15 = casadi_sq( w14 );
-  w17 = DUAL_PUMA560_ROD_C(6.);
-  w15 /= w17;
-  w13 += w15;
-  w13  = (w12?w13:0);
-  w12 = (! w12 );
-  w15 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w15  = casadi_fmax(w15,w06);
-  w14 /= w15;
-  w12  = (w12?w14:0);
-  w13 += w12;
-  for (i=0, rr=w16, cs=w16; i<3; ++i) (*rr++)  = (w13*(*cs++));
-  w13 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w07, 9);
-  wr08 = wr00+6;
-  wr09 = casadi_c1;
-  arg1[0]=wr08;
-  arg1[1]=wr09;
+  wr04 = wr00+0;
+  wr05 = casadi_c0;
+  arg1[0]=wr04;
+  arg1[1]=wr05;
   res1[0]=0;
   res1[1]=0;
   res1[2]=0;
-  res1[3]=w11;
+  res1[3]=w07;
   res1[4]=0;
   res1[5]=0;
   res1[6]=0;
   res1[7]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w20, cs=w10; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w11, 3, 3, w20, 3, w07, 0);
-  w12 = w07[5];
-  w14 = w07[7];
-  w12 -= w14;
-  w14 = w07[6];
-  w15 = w07[2];
-  w14 -= w15;
-  w15 = w07[1];
-  w06 = w07[3];
-  w15 -= w06;
-  rr=w21;
-  *rr++ = w12;
-  *rr++ = w14;
-  *rr++ = w15;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w13*(*cs++));
-  w13 = casadi_norm_2(3, w21);
-  w12 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w12  = (w13<w12);
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w15 = DUAL_PUMA560_ROD_C(1.);
-  w06 = -DUAL_PUMA560_ROD_C(1.);
-  w17 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w18 = w07[0];
-  w19 = w07[4];
-  w18 += w19;
-  w19 = w07[8];
-  w18 += w19;
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w18 -= w19;
-  w17 *= w18;
-  w06  = casadi_fmax(w06,w17);
-  w15  = casadi_fmin(w15,w06);
-  w15  = DUAL_PUMA560_ROD_MATH(atan2)(w13,w15);
-  w06 = casadi_sq( w15 );
-  w17 = DUAL_PUMA560_ROD_C(6.);
-  w06 /= w17;
-  w14 += w06;
-  w14  = (w12?w14:0);
-  w12 = (! w12 );
-  w06 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w06  = casadi_fmax(w06,w13);
-  w15 /= w06;
-  w12  = (w12?w15:0);
-  w14 += w12;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w14*(*cs++));
-  for (i=0, rr=w16, cs=w21; i<3; ++i) (*rr++) += (*cs++);
-  w14 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w16; i<3; ++i) (*rr++) /= w14;
-  w14 = casadi_dot(3, w16, w16);
-  w12 = DUAL_PUMA560_ROD_MATH(sqrt)( w14 );
-  w15 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w15  = (w12<w15);
-  w06 = DUAL_PUMA560_ROD_C(1.);
-  w13 = DUAL_PUMA560_ROD_C(6.);
-  w13  = (w14/w13);
-  w06 -= w13;
-  w06  = (w15?w06:0);
-  w15 = (! w15 );
-  w13 = DUAL_PUMA560_ROD_MATH(sin)( w12 );
-  w17 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w17  = casadi_fmax(w17,w12);
-  w13 /= w17;
-  w15  = (w15?w13:0);
-  w06 += w15;
-  w15 = DUAL_PUMA560_ROD_C(0.);
-  w13 = w16[2];
-  w13 = (- w13 );
-  w17 = w16[1];
-  rr=w21;
-  *rr++ = w15;
-  *rr++ = w13;
-  *rr++ = w17;
-  w15 = w16[2];
-  w13 = DUAL_PUMA560_ROD_C(0.);
-  w17 = w16[0];
-  w17 = (- w17 );
-  rr=w22;
-  *rr++ = w15;
-  *rr++ = w13;
-  *rr++ = w17;
-  w15 = w16[1];
-  w15 = (- w15 );
-  w13 = w16[0];
-  w17 = DUAL_PUMA560_ROD_C(0.);
-  rr=w16;
-  *rr++ = w15;
-  *rr++ = w13;
-  *rr++ = w17;
-  rr=w07;
-  for (i=0, cs=w21; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w22; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w16; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w11, cs=w07; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w07, cs=w11; i<9; ++i) (*rr++)  = (w06*(*cs++));
-  for (i=0, rr=w05, cr=wr05, cs=w07; i<9; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w06 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w06  = (w12<w06);
-  w15 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w13 = DUAL_PUMA560_ROD_C(24.);
-  w13  = (w14/w13);
-  w15 -= w13;
-  w15  = (w06?w15:0);
-  w06 = (! w06 );
-  w13 = DUAL_PUMA560_ROD_C(1.);
-  w12 = DUAL_PUMA560_ROD_MATH(cos)( w12 );
-  w13 -= w12;
-  w12 = DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
-  w12  = casadi_fmax(w12,w14);
-  w13 /= w12;
-  w06  = (w06?w13:0);
-  w15 += w06;
-  casadi_clear(w07, 9);
-  casadi_mtimes_dense(w11, 3, 3, w11, 3, w07, 0);
-  for (i=0, rr=w07, cs=w07; i<9; ++i) (*rr++)  = (w15*(*cs++));
-  for (i=0, rr=w05, cs=w07; i<9; ++i) (*rr++) += (*cs++);
-  casadi_mtimes_dense(w05, 3, 3, w10, 3, w04, 0);
-  casadi_copy(casadi_c4, 3, w21);
-  casadi_mtimes_dense(w04, 3, 3, w21, 1, w03, 0);
+  arg1[0]=w06;
+  arg1[1]=w07;
+  res1[0]=w08;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+  w09 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w08; i<3; ++i) (*rr++) /= w09;
+  arg1[0]=w08;
+  arg1[1]=w07;
+  res1[0]=w06;
+  res1[1]=0;
+  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  casadi_copy(casadi_c3, 3, w08);
+  casadi_mtimes_dense(w06, 3, 3, w08, 1, w03, 0);
   for (i=0, rr=w03, cs=w03; i<3; ++i) *rr++ = (- *cs++ );
-  w15 = w03[2];
-  w15 = (- w15 );
-  w06 = w03[1];
-  rr=w21;
+  w09 = w03[2];
+  w09 = (- w09 );
+  w10 = w03[1];
+  rr=w08;
   *rr++ = w02;
-  *rr++ = w15;
-  *rr++ = w06;
+  *rr++ = w09;
+  *rr++ = w10;
   w02 = w03[2];
-  w15 = DUAL_PUMA560_ROD_C(0.);
-  w06 = w03[0];
-  w06 = (- w06 );
-  rr=w22;
+  w09 = DUAL_PUMA560_ROD_C(0.);
+  w10 = w03[0];
+  w10 = (- w10 );
+  rr=w11;
   *rr++ = w02;
-  *rr++ = w15;
-  *rr++ = w06;
+  *rr++ = w09;
+  *rr++ = w10;
   w02 = w03[1];
   w02 = (- w02 );
-  w15 = w03[0];
-  w06 = DUAL_PUMA560_ROD_C(0.);
+  w09 = w03[0];
+  w10 = DUAL_PUMA560_ROD_C(0.);
   rr=w03;
   *rr++ = w02;
-  *rr++ = w15;
-  *rr++ = w06;
-  rr=w04;
-  for (i=0, cs=w21; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w22; i<3; ++i) *rr++ = *cs++;
+  *rr++ = w09;
+  *rr++ = w10;
+  rr=w06;
+  for (i=0, cs=w08; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=w11; i<3; ++i) *rr++ = *cs++;
   for (i=0, cs=w03; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w05, cs=w04; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w05, cs=w05; i<9; ++i) *rr++ = (- *cs++ );
-  casadi_fill(w21, 3, DUAL_PUMA560_ROD_C(1.));
+  for (i=0, rr=w07, cs=w06; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  for (i=0, rr=w07, cs=w07; i<9; ++i) *rr++ = (- *cs++ );
+  casadi_fill(w08, 3, DUAL_PUMA560_ROD_C(1.));
   rr=w00;
-  for (i=0, cs=w05; i<9; ++i) *rr++ = *cs++;
-  for (i=0, cs=w21; i<3; ++i) *rr++ = *cs++;
-  casadi_trans(w00,casadi_s8, w23, casadi_s7, iw);
-  rr=w09;
+  for (i=0, cs=w07; i<9; ++i) *rr++ = *cs++;
+  for (i=0, cs=w08; i<3; ++i) *rr++ = *cs++;
+  casadi_trans(w00,casadi_s8, w12, casadi_s7, iw);
+  rr=w05;
   for (i=0, cs=w01; i<12; ++i) *rr++ = *cs++;
-  for (i=0, cs=w23; i<12; ++i) *rr++ = *cs++;
-  casadi_trans(w09,casadi_s9, w24, casadi_s9, iw);
-  casadi_fill(w08, 6, DUAL_PUMA560_ROD_C(1.));
-  rr=w25;
-  for (i=0, cs=w24; i<24; ++i) *rr++ = *cs++;
-  for (i=0, cs=w08; i<6; ++i) *rr++ = *cs++;
-  casadi_densify(w25, casadi_s12, w26, 0);
-  casadi_copy(w26, 144, res[0]);
+  for (i=0, cs=w12; i<12; ++i) *rr++ = *cs++;
+  casadi_trans(w05,casadi_s9, w13, casadi_s9, iw);
+  casadi_fill(w04, 6, DUAL_PUMA560_ROD_C(1.));
+  rr=w14;
+  for (i=0, cs=w13; i<24; ++i) *rr++ = *cs++;
+  for (i=0, cs=w04; i<6; ++i) *rr++ = *cs++;
+  casadi_densify(w14, casadi_s12, w15, 0);
+  casadi_copy(w15, 144, res[0]);
   return 0;
 }
 
 static int dual_puma560_rod_J_e_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f13(arg, res, iw, w, mem);
+  return casadi_f15(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_M_a_casadi:(theta[12])->(M_a[12x12]) */
-static int casadi_f14(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
-  casadi_real **res1=res+1, *rr, *w00=w+56, *w01=w+59, *w02=w+68, *w03=w+77, *w04=w+86, w05, *w06=w+95, *w07=w+104, *w10=w+116, *w11=w+125;
-  casadi_real w12, w13, w14, w15, *w16=w+134, w17, w18, w19, *w20=w+137, *w21=w+146, *w22=w+149, *w24=w+152;
-  casadi_real *w25=w+164;
-  const casadi_real **arg1=arg+1, *cr, *cs, *wr04, *wr07, *wr08, *wr09;
+  casadi_real **res1=res+1, *rr, *w00=w+56, *w01=w+59, *w02=w+68, *w03=w+77, *w06=w+89, *w07=w+98, *w08=w+107, w09, *w11=w+110, *w12=w+122;
+  const casadi_real **arg1=arg+1, *cs, *wr03, *wr04, *wr05, *wr07;
   (void)mem;
   casadi_fill(w00, 3, DUAL_PUMA560_ROD_C(1.5000000000000000e+00));
   casadi_clear(w01, 9);
   casadi_clear(w02, 9);
-  casadi_clear(w03, 9);
-  wr04 = casadi_c2;
-  w05 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w06, 9);
-  wr07 = arg[0] ? arg[0] : casadi_zeros;
-  wr08 = wr07+0;
-  wr09 = casadi_c0;
-  arg1[0]=wr08;
-  arg1[1]=wr09;
+  wr03 = arg[0] ? arg[0] : casadi_zeros;
+  wr04 = wr03+6;
+  wr05 = casadi_c1;
+  arg1[0]=wr04;
+  arg1[1]=wr05;
   res1[0]=0;
   res1[1]=0;
   res1[2]=0;
-  res1[3]=w10;
+  res1[3]=w06;
   res1[4]=0;
   res1[5]=0;
   res1[6]=0;
   res1[7]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w11, cs=w10; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w10, 3, 3, w11, 3, w06, 0);
-  w12 = w06[5];
-  w13 = w06[7];
-  w12 -= w13;
-  w13 = w06[6];
-  w14 = w06[2];
-  w13 -= w14;
-  w14 = w06[1];
-  w15 = w06[3];
-  w14 -= w15;
-  rr=w16;
-  *rr++ = w12;
-  *rr++ = w13;
-  *rr++ = w14;
-  for (i=0, rr=w16, cs=w16; i<3; ++i) (*rr++)  = (w05*(*cs++));
-  w05 = casadi_norm_2(3, w16);
-  w12 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w12  = (w05<w12);
-  w13 = DUAL_PUMA560_ROD_C(1.);
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w15 = -DUAL_PUMA560_ROD_C(1.);
-  w17 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w18 = w06[0];
-  w19 = w06[4];
-  w18 += w19;
-  w19 = w06[8];
-  w18 += w19;
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w18 -= w19;
-  w17 *= w18;
-  w15  = casadi_fmax(w15,w17);
-  w14  = casadi_fmin(w14,w15);
-  w14  = DUAL_PUMA560_ROD_MATH(atan2)(w05,w14);
-  w15 = casadi_sq( w14 );
-  w17 = DUAL_PUMA560_ROD_C(6.);
-  w15 /= w17;
-  w13 += w15;
-  w13  = (w12?w13:0);
-  w12 = (! w12 );
-  w15 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w15  = casadi_fmax(w15,w05);
-  w14 /= w15;
-  w12  = (w12?w14:0);
-  w13 += w12;
-  for (i=0, rr=w16, cs=w16; i<3; ++i) (*rr++)  = (w13*(*cs++));
-  w13 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w06, 9);
-  wr08 = wr07+6;
-  wr09 = casadi_c1;
-  arg1[0]=wr08;
-  arg1[1]=wr09;
+  wr04 = wr03+0;
+  wr05 = casadi_c0;
+  arg1[0]=wr04;
+  arg1[1]=wr05;
   res1[0]=0;
   res1[1]=0;
   res1[2]=0;
-  res1[3]=w11;
+  res1[3]=w07;
   res1[4]=0;
   res1[5]=0;
   res1[6]=0;
   res1[7]=0;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w20, cs=w10; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w11, 3, 3, w20, 3, w06, 0);
-  w12 = w06[5];
-  w14 = w06[7];
-  w12 -= w14;
-  w14 = w06[6];
-  w15 = w06[2];
-  w14 -= w15;
-  w15 = w06[1];
-  w05 = w06[3];
-  w15 -= w05;
-  rr=w21;
-  *rr++ = w12;
-  *rr++ = w14;
-  *rr++ = w15;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w13*(*cs++));
-  w13 = casadi_norm_2(3, w21);
-  w12 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w12  = (w13<w12);
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w15 = DUAL_PUMA560_ROD_C(1.);
-  w05 = -DUAL_PUMA560_ROD_C(1.);
-  w17 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w18 = w06[0];
-  w19 = w06[4];
-  w18 += w19;
-  w19 = w06[8];
-  w18 += w19;
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w18 -= w19;
-  w17 *= w18;
-  w05  = casadi_fmax(w05,w17);
-  w15  = casadi_fmin(w15,w05);
-  w15  = DUAL_PUMA560_ROD_MATH(atan2)(w13,w15);
-  w05 = casadi_sq( w15 );
-  w17 = DUAL_PUMA560_ROD_C(6.);
-  w05 /= w17;
-  w14 += w05;
-  w14  = (w12?w14:0);
-  w12 = (! w12 );
-  w05 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w05  = casadi_fmax(w05,w13);
-  w15 /= w05;
-  w12  = (w12?w15:0);
-  w14 += w12;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w14*(*cs++));
-  for (i=0, rr=w16, cs=w21; i<3; ++i) (*rr++) += (*cs++);
-  w14 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w16; i<3; ++i) (*rr++) /= w14;
-  w14 = casadi_dot(3, w16, w16);
-  w12 = DUAL_PUMA560_ROD_MATH(sqrt)( w14 );
-  w15 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w15  = (w12<w15);
-  w05 = DUAL_PUMA560_ROD_C(1.);
-  w13 = DUAL_PUMA560_ROD_C(6.);
-  w13  = (w14/w13);
-  w05 -= w13;
-  w05  = (w15?w05:0);
-  w15 = (! w15 );
-  w13 = DUAL_PUMA560_ROD_MATH(sin)( w12 );
-  w17 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w17  = casadi_fmax(w17,w12);
-  w13 /= w17;
-  w15  = (w15?w13:0);
-  w05 += w15;
-  w15 = DUAL_PUMA560_ROD_C(0.);
-  w13 = w16[2];
-  w13 = (- w13 );
-  w17 = w16[1];
-  rr=w21;
-  *rr++ = w15;
-  *rr++ = w13;
-  *rr++ = w17;
-  w15 = w16[2];
-  w13 = DUAL_PUMA560_ROD_C(0.);
-  w17 = w16[0];
-  w17 = (- w17 );
-  rr=w22;
-  *rr++ = w15;
-  *rr++ = w13;
-  *rr++ = w17;
-  w15 = w16[1];
-  w15 = (- w15 );
-  w13 = w16[0];
-  w17 = DUAL_PUMA560_ROD_C(0.);
-  rr=w16;
-  *rr++ = w15;
-  *rr++ = w13;
-  *rr++ = w17;
-  rr=w06;
-  for (i=0, cs=w21; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w22; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w16; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w11, cs=w06; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w06, cs=w11; i<9; ++i) (*rr++)  = (w05*(*cs++));
-  for (i=0, rr=w04, cr=wr04, cs=w06; i<9; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w05 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w05  = (w12<w05);
-  w15 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w13 = DUAL_PUMA560_ROD_C(24.);
-  w13  = (w14/w13);
-  w15 -= w13;
-  w15  = (w05?w15:0);
-  w05 = (! w05 );
-  w13 = DUAL_PUMA560_ROD_C(1.);
-  w12 = DUAL_PUMA560_ROD_MATH(cos)( w12 );
-  w13 -= w12;
-  w12 = DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
-  w12  = casadi_fmax(w12,w14);
-  w13 /= w12;
-  w05  = (w05?w13:0);
-  w15 += w05;
-  casadi_clear(w06, 9);
-  casadi_mtimes_dense(w11, 3, 3, w11, 3, w06, 0);
-  for (i=0, rr=w06, cs=w06; i<9; ++i) (*rr++)  = (w15*(*cs++));
-  for (i=0, rr=w04, cs=w06; i<9; ++i) (*rr++) += (*cs++);
-  casadi_mtimes_dense(w04, 3, 3, w10, 3, w03, 0);
-  wr04 = casadi_c5;
-  casadi_mtimes_dense(w03, 3, 3, wr04, 3, w02, 0);
-  for (i=0, rr=w04, cs=w03; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w02, 3, 3, w04, 3, w01, 0);
-  rr=w07;
+  arg1[0]=w06;
+  arg1[1]=w07;
+  res1[0]=w08;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+  w09 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w08; i<3; ++i) (*rr++) /= w09;
+  arg1[0]=w08;
+  arg1[1]=w07;
+  res1[0]=w06;
+  res1[1]=0;
+  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  wr07 = casadi_c4;
+  casadi_mtimes_dense(w06, 3, 3, wr07, 3, w02, 0);
+  for (i=0, rr=w07, cs=w06; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  casadi_mtimes_dense(w02, 3, 3, w07, 3, w01, 0);
+  rr=w03;
   for (i=0, cs=w00; i<3; ++i) *rr++ = *cs++;
   for (i=0, cs=w01; i<9; ++i) *rr++ = *cs++;
-  rr=w24;
-  for (i=0, cs=w07; i<12; ++i) *rr++ = *cs++;
-  casadi_densify(w24, casadi_s13, w25, 0);
-  casadi_copy(w25, 144, res[0]);
+  rr=w11;
+  for (i=0, cs=w03; i<12; ++i) *rr++ = *cs++;
+  casadi_densify(w11, casadi_s13, w12, 0);
+  casadi_copy(w12, 144, res[0]);
   return 0;
 }
 
 static int dual_puma560_rod_M_a_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f14(arg, res, iw, w, mem);
+  return casadi_f16(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_N_a_casadi:(theta[12],dtheta[12])->(N_a[12]) */
-static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
   casadi_real **res1=res+1, *rr, *w00=w+45, *w03=w+48, *w06=w+60, *w07=w+69, *w08=w+75, *w09=w+84, w10, *w11=w+90, *w12=w+93, *w13=w+102;
-  casadi_real *w14=w+111, *w15=w+120, w16, *w17=w+129, *w18=w+138, w19, w20, w21, w22, *w23=w+147, w24, w25;
-  casadi_real w26, *w27=w+150, *w28=w+153;
-  const casadi_real **arg1=arg+2, *cr, *cs, *wr01, *wr02, *wr03, *wr04, *wr05, *wr15;
+  casadi_real *w14=w+111, w15, w16, w17, w18, w19, w20;
+  const casadi_real **arg1=arg+2, *cs, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06;
   (void)mem;
-  casadi_copy(casadi_c6, 3, w00);
+  casadi_copy(casadi_c5, 3, w00);
   wr01 = arg[0] ? arg[0] : casadi_zeros;
   wr02 = wr01+0;
   wr03 = arg[1] ? arg[1] : casadi_zeros;
@@ -8789,7 +8332,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[4]=0;
   res1[5]=0;
   res1[6]=w07;
-  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
   wr02 = wr01+6;
   wr04 = wr03+6;
   wr05 = casadi_c1;
@@ -8803,7 +8346,7 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[4]=0;
   res1[5]=0;
   res1[6]=w09;
-  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w07, cs=w09; i<6; ++i) (*rr++) += (*cs++);
   w10 = DUAL_PUMA560_ROD_C(2.);
   for (i=0, rr=w07; i<6; ++i) (*rr++) /= w10;
@@ -8811,216 +8354,57 @@ static int casadi_f15(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_clear(w11, 3);
   casadi_clear(w12, 9);
   casadi_clear(w13, 9);
-  casadi_clear(w14, 9);
-  wr15 = casadi_c2;
-  w16 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w17, 9);
-  for (i=0, rr=w18, cs=w06; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w06, 3, 3, w18, 3, w17, 0);
-  w19 = w17[5];
-  w20 = w17[7];
-  w19 -= w20;
-  w20 = w17[6];
-  w21 = w17[2];
-  w20 -= w21;
-  w21 = w17[1];
-  w22 = w17[3];
-  w21 -= w22;
-  rr=w23;
-  *rr++ = w19;
-  *rr++ = w20;
-  *rr++ = w21;
-  for (i=0, rr=w23, cs=w23; i<3; ++i) (*rr++)  = (w16*(*cs++));
-  w16 = casadi_norm_2(3, w23);
-  w19 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w19  = (w16<w19);
-  w20 = DUAL_PUMA560_ROD_C(1.);
-  w21 = DUAL_PUMA560_ROD_C(1.);
-  w22 = -DUAL_PUMA560_ROD_C(1.);
-  w24 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w25 = w17[0];
-  w26 = w17[4];
-  w25 += w26;
-  w26 = w17[8];
-  w25 += w26;
-  w26 = DUAL_PUMA560_ROD_C(1.);
-  w25 -= w26;
-  w24 *= w25;
-  w22  = casadi_fmax(w22,w24);
-  w21  = casadi_fmin(w21,w22);
-  w21  = DUAL_PUMA560_ROD_MATH(atan2)(w16,w21);
-  w22 = casadi_sq( w21 );
-  w24 = DUAL_PUMA560_ROD_C(6.);
-  w22 /= w24;
-  w20 += w22;
-  w20  = (w19?w20:0);
-  w19 = (! w19 );
-  w22 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w22  = casadi_fmax(w22,w16);
-  w21 /= w22;
-  w19  = (w19?w21:0);
-  w20 += w19;
-  for (i=0, rr=w23, cs=w23; i<3; ++i) (*rr++)  = (w20*(*cs++));
-  w20 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w17, 9);
-  for (i=0, rr=w18, cs=w06; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w08, 3, 3, w18, 3, w17, 0);
-  w19 = w17[5];
-  w21 = w17[7];
-  w19 -= w21;
-  w21 = w17[6];
-  w22 = w17[2];
-  w21 -= w22;
-  w22 = w17[1];
-  w16 = w17[3];
-  w22 -= w16;
-  rr=w27;
-  *rr++ = w19;
-  *rr++ = w21;
-  *rr++ = w22;
-  for (i=0, rr=w27, cs=w27; i<3; ++i) (*rr++)  = (w20*(*cs++));
-  w20 = casadi_norm_2(3, w27);
-  w19 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w19  = (w20<w19);
-  w21 = DUAL_PUMA560_ROD_C(1.);
-  w22 = DUAL_PUMA560_ROD_C(1.);
-  w16 = -DUAL_PUMA560_ROD_C(1.);
-  w24 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w25 = w17[0];
-  w26 = w17[4];
-  w25 += w26;
-  w26 = w17[8];
-  w25 += w26;
-  w26 = DUAL_PUMA560_ROD_C(1.);
-  w25 -= w26;
-  w24 *= w25;
-  w16  = casadi_fmax(w16,w24);
-  w22  = casadi_fmin(w22,w16);
-  w22  = DUAL_PUMA560_ROD_MATH(atan2)(w20,w22);
-  w16 = casadi_sq( w22 );
-  w24 = DUAL_PUMA560_ROD_C(6.);
-  w16 /= w24;
-  w21 += w16;
-  w21  = (w19?w21:0);
-  w19 = (! w19 );
-  w16 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w16  = casadi_fmax(w16,w20);
-  w22 /= w16;
-  w19  = (w19?w22:0);
-  w21 += w19;
-  for (i=0, rr=w27, cs=w27; i<3; ++i) (*rr++)  = (w21*(*cs++));
-  for (i=0, rr=w23, cs=w27; i<3; ++i) (*rr++) += (*cs++);
-  w21 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w23; i<3; ++i) (*rr++) /= w21;
-  w21 = casadi_dot(3, w23, w23);
-  w19 = DUAL_PUMA560_ROD_MATH(sqrt)( w21 );
-  w22 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w22  = (w19<w22);
-  w16 = DUAL_PUMA560_ROD_C(1.);
-  w20 = DUAL_PUMA560_ROD_C(6.);
-  w20  = (w21/w20);
-  w16 -= w20;
-  w16  = (w22?w16:0);
-  w22 = (! w22 );
-  w20 = DUAL_PUMA560_ROD_MATH(sin)( w19 );
-  w24 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w24  = casadi_fmax(w24,w19);
-  w20 /= w24;
-  w22  = (w22?w20:0);
-  w16 += w22;
-  w22 = DUAL_PUMA560_ROD_C(0.);
-  w20 = w23[2];
-  w20 = (- w20 );
-  w24 = w23[1];
-  rr=w27;
-  *rr++ = w22;
-  *rr++ = w20;
-  *rr++ = w24;
-  w22 = w23[2];
-  w20 = DUAL_PUMA560_ROD_C(0.);
-  w24 = w23[0];
-  w24 = (- w24 );
-  rr=w28;
-  *rr++ = w22;
-  *rr++ = w20;
-  *rr++ = w24;
-  w22 = w23[1];
-  w22 = (- w22 );
-  w20 = w23[0];
-  w24 = DUAL_PUMA560_ROD_C(0.);
-  rr=w23;
-  *rr++ = w22;
-  *rr++ = w20;
-  *rr++ = w24;
-  rr=w17;
-  for (i=0, cs=w27; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w28; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w23; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w08, cs=w17; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w17, cs=w08; i<9; ++i) (*rr++)  = (w16*(*cs++));
-  for (i=0, rr=w15, cr=wr15, cs=w17; i<9; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w16 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w16  = (w19<w16);
-  w22 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w20 = DUAL_PUMA560_ROD_C(24.);
-  w20  = (w21/w20);
-  w22 -= w20;
-  w22  = (w16?w22:0);
-  w16 = (! w16 );
-  w20 = DUAL_PUMA560_ROD_C(1.);
-  w19 = DUAL_PUMA560_ROD_MATH(cos)( w19 );
-  w20 -= w19;
-  w19 = DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
-  w19  = casadi_fmax(w19,w21);
-  w20 /= w19;
-  w16  = (w16?w20:0);
-  w22 += w16;
-  casadi_clear(w17, 9);
-  casadi_mtimes_dense(w08, 3, 3, w08, 3, w17, 0);
-  for (i=0, rr=w17, cs=w17; i<9; ++i) (*rr++)  = (w22*(*cs++));
-  for (i=0, rr=w15, cs=w17; i<9; ++i) (*rr++) += (*cs++);
-  casadi_mtimes_dense(w15, 3, 3, w06, 3, w14, 0);
-  wr15 = casadi_c5;
-  casadi_mtimes_dense(w14, 3, 3, wr15, 3, w13, 0);
-  for (i=0, rr=w15, cs=w14; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w13, 3, 3, w15, 3, w12, 0);
-  for (rr=w27, cs=w07+3; cs!=w07+6; cs+=1) *rr++ = *cs;
-  casadi_mtimes_dense(w12, 3, 3, w27, 1, w11, 0);
-  w22 = w11[2];
-  w16  = (w10*w22);
-  w20 = w07[5];
-  w19 = w11[1];
-  w21  = (w20*w19);
-  w16 -= w21;
-  w21 = w11[0];
-  w20 *= w21;
-  w24 = w07[3];
-  w22  = (w24*w22);
-  w20 -= w22;
-  w24 *= w19;
-  w10 *= w21;
-  w24 -= w10;
+  arg1[0]=w08;
+  arg1[1]=w06;
+  res1[0]=w14;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+  w15 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w14; i<3; ++i) (*rr++) /= w15;
+  arg1[0]=w14;
+  arg1[1]=w06;
+  res1[0]=w08;
+  res1[1]=0;
+  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  wr06 = casadi_c4;
+  casadi_mtimes_dense(w08, 3, 3, wr06, 3, w13, 0);
+  for (i=0, rr=w06, cs=w08; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  casadi_mtimes_dense(w13, 3, 3, w06, 3, w12, 0);
+  for (rr=w14, cs=w07+3; cs!=w07+6; cs+=1) *rr++ = *cs;
+  casadi_mtimes_dense(w12, 3, 3, w14, 1, w11, 0);
+  w15 = w11[2];
+  w16  = (w10*w15);
+  w17 = w07[5];
+  w18 = w11[1];
+  w19  = (w17*w18);
+  w16 -= w19;
+  w19 = w11[0];
+  w17 *= w19;
+  w20 = w07[3];
+  w15  = (w20*w15);
+  w17 -= w15;
+  w20 *= w18;
+  w10 *= w19;
+  w20 -= w10;
   rr=w07;
   for (i=0, cs=w00; i<3; ++i) *rr++ = *cs++;
   *rr++ = w16;
+  *rr++ = w17;
   *rr++ = w20;
-  *rr++ = w24;
   casadi_densify(w07, casadi_s14, w03, 0);
   casadi_copy(w03, 12, res[0]);
   return 0;
 }
 
 static int dual_puma560_rod_N_a_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f15(arg, res, iw, w, mem);
+  return casadi_f17(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_H_casadi:(theta[12])->(H[12x12]) */
-static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
   casadi_real **res1=res+1, *rr, *w00=w+64, *w01=w+100, *w04=w+112, *w05=w+121, *w06=w+124, *w07=w+160, *w08=w+196, *w09=w+232, *w10=w+268, *w11=w+277;
-  casadi_real *w12=w+286, *w13=w+295, w14, *w15=w+304, *w16=w+313, w17, w18, w19, w20, *w21=w+322, w22, w23;
-  casadi_real w24, *w25=w+325, *w26=w+328, *w27=w+364, *w28=w+373, *w29=w+376, *w30=w+379, *w31=w+451, *w32=w+523, *w33=w+595, *w34=w+739;
-  const casadi_real **arg1=arg+1, *cr, *cs, *wr01, *wr02, *wr03, *wr13;
+  casadi_real *w12=w+286, *w13=w+295, *w14=w+298, *w15=w+334, w16, *w17=w+337, *w18=w+409, *w19=w+481, *w20=w+553, *w21=w+697;
+  const casadi_real **arg1=arg+1, *cr, *cs, *wr01, *wr02, *wr03, *wr04;
   (void)mem;
   casadi_clear(w00, 36);
   wr01 = arg[0] ? arg[0] : casadi_zeros;
@@ -9041,65 +8425,13 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=w05;
   res1[0]=w09;
   res1[1]=0;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   casadi_mtimes_dense(w08, 6, 6, w09, 6, w00, 0);
   casadi_clear(w08, 36);
   for (i=0, rr=w09, cs=w07; i<6; ++i) for (j=0; j<6; ++j) rr[i+j*6] = *cs++;
   casadi_fill(w05, 3, DUAL_PUMA560_ROD_C(1.5000000000000000e+00));
   casadi_clear(w10, 9);
   casadi_clear(w11, 9);
-  casadi_clear(w12, 9);
-  wr13 = casadi_c2;
-  w14 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w15, 9);
-  for (i=0, rr=w16, cs=w04; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w04, 3, 3, w16, 3, w15, 0);
-  w17 = w15[5];
-  w18 = w15[7];
-  w17 -= w18;
-  w18 = w15[6];
-  w19 = w15[2];
-  w18 -= w19;
-  w19 = w15[1];
-  w20 = w15[3];
-  w19 -= w20;
-  rr=w21;
-  *rr++ = w17;
-  *rr++ = w18;
-  *rr++ = w19;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w14*(*cs++));
-  w14 = casadi_norm_2(3, w21);
-  w17 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w17  = (w14<w17);
-  w18 = DUAL_PUMA560_ROD_C(1.);
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w20 = -DUAL_PUMA560_ROD_C(1.);
-  w22 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w23 = w15[0];
-  w24 = w15[4];
-  w23 += w24;
-  w24 = w15[8];
-  w23 += w24;
-  w24 = DUAL_PUMA560_ROD_C(1.);
-  w23 -= w24;
-  w22 *= w23;
-  w20  = casadi_fmax(w20,w22);
-  w19  = casadi_fmin(w19,w20);
-  w19  = DUAL_PUMA560_ROD_MATH(atan2)(w14,w19);
-  w20 = casadi_sq( w19 );
-  w22 = DUAL_PUMA560_ROD_C(6.);
-  w20 /= w22;
-  w18 += w20;
-  w18  = (w17?w18:0);
-  w17 = (! w17 );
-  w20 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w20  = casadi_fmax(w20,w14);
-  w19 /= w20;
-  w17  = (w17?w19:0);
-  w18 += w17;
-  for (i=0, rr=w21, cs=w21; i<3; ++i) (*rr++)  = (w18*(*cs++));
-  w18 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w15, 9);
   wr02 = wr01+6;
   wr03 = casadi_c1;
   arg1[0]=wr02;
@@ -9107,182 +8439,75 @@ static int casadi_f16(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=0;
   res1[1]=0;
   res1[2]=0;
-  res1[3]=w16;
-  res1[4]=w25;
+  res1[3]=w12;
+  res1[4]=w13;
   res1[5]=w07;
   res1[6]=w06;
-  res1[7]=w26;
+  res1[7]=w14;
   if (casadi_f1(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w27, cs=w04; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w16, 3, 3, w27, 3, w15, 0);
-  w17 = w15[5];
-  w19 = w15[7];
-  w17 -= w19;
-  w19 = w15[6];
-  w20 = w15[2];
-  w19 -= w20;
-  w20 = w15[1];
-  w14 = w15[3];
-  w20 -= w14;
-  rr=w28;
-  *rr++ = w17;
-  *rr++ = w19;
-  *rr++ = w20;
-  for (i=0, rr=w28, cs=w28; i<3; ++i) (*rr++)  = (w18*(*cs++));
-  w18 = casadi_norm_2(3, w28);
-  w17 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w17  = (w18<w17);
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w20 = DUAL_PUMA560_ROD_C(1.);
-  w14 = -DUAL_PUMA560_ROD_C(1.);
-  w22 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w23 = w15[0];
-  w24 = w15[4];
-  w23 += w24;
-  w24 = w15[8];
-  w23 += w24;
-  w24 = DUAL_PUMA560_ROD_C(1.);
-  w23 -= w24;
-  w22 *= w23;
-  w14  = casadi_fmax(w14,w22);
-  w20  = casadi_fmin(w20,w14);
-  w20  = DUAL_PUMA560_ROD_MATH(atan2)(w18,w20);
-  w14 = casadi_sq( w20 );
-  w22 = DUAL_PUMA560_ROD_C(6.);
-  w14 /= w22;
-  w19 += w14;
-  w19  = (w17?w19:0);
-  w17 = (! w17 );
-  w14 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w14  = casadi_fmax(w14,w18);
-  w20 /= w14;
-  w17  = (w17?w20:0);
-  w19 += w17;
-  for (i=0, rr=w28, cs=w28; i<3; ++i) (*rr++)  = (w19*(*cs++));
-  for (i=0, rr=w21, cs=w28; i<3; ++i) (*rr++) += (*cs++);
-  w19 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w21; i<3; ++i) (*rr++) /= w19;
-  w19 = casadi_dot(3, w21, w21);
-  w17 = DUAL_PUMA560_ROD_MATH(sqrt)( w19 );
-  w20 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w20  = (w17<w20);
-  w14 = DUAL_PUMA560_ROD_C(1.);
-  w18 = DUAL_PUMA560_ROD_C(6.);
-  w18  = (w19/w18);
-  w14 -= w18;
-  w14  = (w20?w14:0);
-  w20 = (! w20 );
-  w18 = DUAL_PUMA560_ROD_MATH(sin)( w17 );
-  w22 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w22  = casadi_fmax(w22,w17);
-  w18 /= w22;
-  w20  = (w20?w18:0);
-  w14 += w20;
-  w20 = DUAL_PUMA560_ROD_C(0.);
-  w18 = w21[2];
-  w18 = (- w18 );
-  w22 = w21[1];
-  rr=w28;
-  *rr++ = w20;
-  *rr++ = w18;
-  *rr++ = w22;
-  w20 = w21[2];
-  w18 = DUAL_PUMA560_ROD_C(0.);
-  w22 = w21[0];
-  w22 = (- w22 );
-  rr=w29;
-  *rr++ = w20;
-  *rr++ = w18;
-  *rr++ = w22;
-  w20 = w21[1];
-  w20 = (- w20 );
-  w18 = w21[0];
-  w22 = DUAL_PUMA560_ROD_C(0.);
-  rr=w21;
-  *rr++ = w20;
-  *rr++ = w18;
-  *rr++ = w22;
-  rr=w15;
-  for (i=0, cs=w28; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w29; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w21; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w16, cs=w15; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w15, cs=w16; i<9; ++i) (*rr++)  = (w14*(*cs++));
-  for (i=0, rr=w13, cr=wr13, cs=w15; i<9; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w14 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w14  = (w17<w14);
-  w20 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w18 = DUAL_PUMA560_ROD_C(24.);
-  w18  = (w19/w18);
-  w20 -= w18;
-  w20  = (w14?w20:0);
-  w14 = (! w14 );
-  w18 = DUAL_PUMA560_ROD_C(1.);
-  w17 = DUAL_PUMA560_ROD_MATH(cos)( w17 );
-  w18 -= w17;
-  w17 = DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
-  w17  = casadi_fmax(w17,w19);
-  w18 /= w17;
-  w14  = (w14?w18:0);
-  w20 += w14;
-  casadi_clear(w15, 9);
-  casadi_mtimes_dense(w16, 3, 3, w16, 3, w15, 0);
-  for (i=0, rr=w15, cs=w15; i<9; ++i) (*rr++)  = (w20*(*cs++));
-  for (i=0, rr=w13, cs=w15; i<9; ++i) (*rr++) += (*cs++);
-  casadi_mtimes_dense(w13, 3, 3, w04, 3, w12, 0);
-  wr13 = casadi_c5;
-  casadi_mtimes_dense(w12, 3, 3, wr13, 3, w11, 0);
-  for (i=0, rr=w13, cs=w12; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w11, 3, 3, w13, 3, w10, 0);
+  arg1[0]=w12;
+  arg1[1]=w04;
+  res1[0]=w15;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+  w16 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w15; i<3; ++i) (*rr++) /= w16;
+  arg1[0]=w15;
+  arg1[1]=w04;
+  res1[0]=w12;
+  res1[1]=0;
+  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  wr04 = casadi_c4;
+  casadi_mtimes_dense(w12, 3, 3, wr04, 3, w11, 0);
+  for (i=0, rr=w04, cs=w12; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  casadi_mtimes_dense(w11, 3, 3, w04, 3, w10, 0);
   rr=w01;
   for (i=0, cs=w05; i<3; ++i) *rr++ = *cs++;
   for (i=0, cs=w10; i<9; ++i) *rr++ = *cs++;
   casadi_mtimes_dense_sparse(w09, 6, w01, casadi_s15, w08);
-  w20 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w08; i<36; ++i) (*rr++) /= w20;
+  w16 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w08; i<36; ++i) (*rr++) /= w16;
   for (i=0, rr=w08, cr=w00, cs=w08; i<36; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  rr=w30;
+  rr=w17;
   for (i=0, cs=w08; i<36; ++i) *rr++ = *cs++;
   for (i=0, cs=w00; i<36; ++i) *rr++ = *cs++;
-  for (i=0, rr=w31, cs=w30; i<12; ++i) for (j=0; j<6; ++j) rr[i+j*12] = *cs++;
+  for (i=0, rr=w18, cs=w17; i<12; ++i) for (j=0; j<6; ++j) rr[i+j*12] = *cs++;
   casadi_clear(w08, 36);
   arg1[0]=w07;
-  arg1[1]=w25;
+  arg1[1]=w13;
   res1[0]=w00;
   res1[1]=0;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
-  casadi_mtimes_dense(w26, 6, 6, w00, 6, w08, 0);
-  casadi_clear(w26, 36);
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  casadi_mtimes_dense(w14, 6, 6, w00, 6, w08, 0);
+  casadi_clear(w14, 36);
   for (i=0, rr=w00, cs=w06; i<6; ++i) for (j=0; j<6; ++j) rr[i+j*6] = *cs++;
-  casadi_mtimes_dense_sparse(w00, 6, w01, casadi_s15, w26);
-  w20 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w26; i<36; ++i) (*rr++) /= w20;
-  for (i=0, rr=w26, cr=w08, cs=w26; i<36; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  casadi_mtimes_dense_sparse(w00, 6, w01, casadi_s15, w14);
+  w16 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w14; i<36; ++i) (*rr++) /= w16;
+  for (i=0, rr=w14, cr=w08, cs=w14; i<36; ++i) (*rr++)  = ((*cr++)+(*cs++));
   for (i=0, rr=w08, cs=w08; i<36; ++i) *rr++ = (- *cs++ );
-  rr=w30;
-  for (i=0, cs=w26; i<36; ++i) *rr++ = *cs++;
+  rr=w17;
+  for (i=0, cs=w14; i<36; ++i) *rr++ = *cs++;
   for (i=0, cs=w08; i<36; ++i) *rr++ = *cs++;
-  for (i=0, rr=w32, cs=w30; i<12; ++i) for (j=0; j<6; ++j) rr[i+j*12] = *cs++;
-  rr=w33;
-  for (i=0, cs=w31; i<72; ++i) *rr++ = *cs++;
-  for (i=0, cs=w32; i<72; ++i) *rr++ = *cs++;
-  for (i=0, rr=w34, cs=w33; i<12; ++i) for (j=0; j<12; ++j) rr[i+j*12] = *cs++;
-  casadi_copy(w34, 144, res[0]);
+  for (i=0, rr=w19, cs=w17; i<12; ++i) for (j=0; j<6; ++j) rr[i+j*12] = *cs++;
+  rr=w20;
+  for (i=0, cs=w18; i<72; ++i) *rr++ = *cs++;
+  for (i=0, cs=w19; i<72; ++i) *rr++ = *cs++;
+  for (i=0, rr=w21, cs=w20; i<12; ++i) for (j=0; j<12; ++j) rr[i+j*12] = *cs++;
+  casadi_copy(w21, 144, res[0]);
   return 0;
 }
 
 static int dual_puma560_rod_H_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f16(arg, res, iw, w, mem);
+  return casadi_f18(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_L_casadi:(theta[12],dtheta[12],sigma[12])->(L[12]) */
-static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
   casadi_real **res1=res+1, *rr, *w01=w+105, *w03=w+111, *w05=w+117, *w06=w+126, *w07=w+129, *w08=w+165, *w09=w+201, *w10=w+207, *w11=w+243, *w12=w+249;
-  casadi_real *w13=w+285, *w14=w+288, *w15=w+306, *w16=w+309, *w17=w+318, *w18=w+321, *w19=w+327, w20, *w21=w+333, *w22=w+342, *w23=w+351, *w24=w+360;
-  casadi_real w25, *w26=w+369, *w27=w+378, w28, w29, w30, w31, *w32=w+387, w33, w34, w35, *w36=w+390;
-  casadi_real *w37=w+393;
-  const casadi_real **arg1=arg+3, *cr, *cs, *ct, *wr00, *wr01, *wr02, *wr03, *wr04, *wr09, *wr24;
+  casadi_real *w13=w+285, *w14=w+288, *w15=w+306, *w16=w+309, *w17=w+318, *w18=w+321, *w19=w+327, w20, *w21=w+333, *w22=w+342, *w23=w+351, w24;
+  casadi_real w25, w26, w27, w28, w29;
+  const casadi_real **arg1=arg+3, *cs, *ct, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr09;
   (void)mem;
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   wr01 = wr00+0;
@@ -9303,20 +8528,20 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[8]=w09;
   res1[9]=w10;
   res1[10]=w11;
-  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
   casadi_clear(w01, 6);
   casadi_clear(w03, 6);
   arg1[0]=w07;
   arg1[1]=w06;
   res1[0]=w12;
   res1[1]=0;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   casadi_mtimes_dense(w12, 6, 6, w09, 1, w03, 0);
   casadi_mtimes_dense(w10, 6, 6, w03, 1, w01, 0);
   for (i=0, rr=w11, cs=w01; i<6; ++i) (*rr++) -= (*cs++);
   casadi_clear(w01, 6);
   for (i=0, rr=w10, cs=w08; i<6; ++i) for (j=0; j<6; ++j) rr[i+j*6] = *cs++;
-  casadi_copy(casadi_c6, 3, w06);
+  casadi_copy(casadi_c5, 3, w06);
   casadi_clear(w13, 3);
   for (rr=w14, cs=w08+0; cs!=w08+36; cs+=6) for (ct=cs+3; ct!=cs+6; ct+=1) *rr++ = *ct;
   wr03 = wr02+0;
@@ -9339,7 +8564,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[8]=w18;
   res1[9]=w07;
   res1[10]=w19;
-  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
   for (rr=w14, cs=w12+0; cs!=w12+36; cs+=6) for (ct=cs+3; ct!=cs+6; ct+=1) *rr++ = *ct;
   wr03 = wr02+6;
   casadi_mtimes_dense(w14, 3, 6, wr03, 1, w15, 0);
@@ -9350,199 +8575,41 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_clear(w15, 3);
   casadi_clear(w21, 9);
   casadi_clear(w22, 9);
-  casadi_clear(w23, 9);
-  wr24 = casadi_c2;
-  w25 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w26, 9);
-  for (i=0, rr=w27, cs=w05; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w05, 3, 3, w27, 3, w26, 0);
-  w28 = w26[5];
-  w29 = w26[7];
-  w28 -= w29;
-  w29 = w26[6];
-  w30 = w26[2];
-  w29 -= w30;
-  w30 = w26[1];
-  w31 = w26[3];
-  w30 -= w31;
-  rr=w32;
-  *rr++ = w28;
-  *rr++ = w29;
-  *rr++ = w30;
-  for (i=0, rr=w32, cs=w32; i<3; ++i) (*rr++)  = (w25*(*cs++));
-  w25 = casadi_norm_2(3, w32);
-  w28 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w28  = (w25<w28);
-  w29 = DUAL_PUMA560_ROD_C(1.);
-  w30 = DUAL_PUMA560_ROD_C(1.);
-  w31 = -DUAL_PUMA560_ROD_C(1.);
-  w33 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w34 = w26[0];
-  w35 = w26[4];
-  w34 += w35;
-  w35 = w26[8];
-  w34 += w35;
-  w35 = DUAL_PUMA560_ROD_C(1.);
-  w34 -= w35;
-  w33 *= w34;
-  w31  = casadi_fmax(w31,w33);
-  w30  = casadi_fmin(w30,w31);
-  w30  = DUAL_PUMA560_ROD_MATH(atan2)(w25,w30);
-  w31 = casadi_sq( w30 );
-  w33 = DUAL_PUMA560_ROD_C(6.);
-  w31 /= w33;
-  w29 += w31;
-  w29  = (w28?w29:0);
-  w28 = (! w28 );
-  w31 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w31  = casadi_fmax(w31,w25);
-  w30 /= w31;
-  w28  = (w28?w30:0);
-  w29 += w28;
-  for (i=0, rr=w32, cs=w32; i<3; ++i) (*rr++)  = (w29*(*cs++));
-  w29 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w26, 9);
-  for (i=0, rr=w27, cs=w05; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w16, 3, 3, w27, 3, w26, 0);
-  w28 = w26[5];
-  w30 = w26[7];
-  w28 -= w30;
-  w30 = w26[6];
-  w31 = w26[2];
-  w30 -= w31;
-  w31 = w26[1];
-  w25 = w26[3];
-  w31 -= w25;
-  rr=w36;
-  *rr++ = w28;
-  *rr++ = w30;
-  *rr++ = w31;
-  for (i=0, rr=w36, cs=w36; i<3; ++i) (*rr++)  = (w29*(*cs++));
-  w29 = casadi_norm_2(3, w36);
-  w28 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w28  = (w29<w28);
-  w30 = DUAL_PUMA560_ROD_C(1.);
-  w31 = DUAL_PUMA560_ROD_C(1.);
-  w25 = -DUAL_PUMA560_ROD_C(1.);
-  w33 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w34 = w26[0];
-  w35 = w26[4];
-  w34 += w35;
-  w35 = w26[8];
-  w34 += w35;
-  w35 = DUAL_PUMA560_ROD_C(1.);
-  w34 -= w35;
-  w33 *= w34;
-  w25  = casadi_fmax(w25,w33);
-  w31  = casadi_fmin(w31,w25);
-  w31  = DUAL_PUMA560_ROD_MATH(atan2)(w29,w31);
-  w25 = casadi_sq( w31 );
-  w33 = DUAL_PUMA560_ROD_C(6.);
-  w25 /= w33;
-  w30 += w25;
-  w30  = (w28?w30:0);
-  w28 = (! w28 );
-  w25 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w25  = casadi_fmax(w25,w29);
-  w31 /= w25;
-  w28  = (w28?w31:0);
-  w30 += w28;
-  for (i=0, rr=w36, cs=w36; i<3; ++i) (*rr++)  = (w30*(*cs++));
-  for (i=0, rr=w32, cs=w36; i<3; ++i) (*rr++) += (*cs++);
-  w30 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w32; i<3; ++i) (*rr++) /= w30;
-  w30 = casadi_dot(3, w32, w32);
-  w28 = DUAL_PUMA560_ROD_MATH(sqrt)( w30 );
-  w31 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w31  = (w28<w31);
-  w25 = DUAL_PUMA560_ROD_C(1.);
-  w29 = DUAL_PUMA560_ROD_C(6.);
-  w29  = (w30/w29);
-  w25 -= w29;
-  w25  = (w31?w25:0);
-  w31 = (! w31 );
-  w29 = DUAL_PUMA560_ROD_MATH(sin)( w28 );
-  w33 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w33  = casadi_fmax(w33,w28);
-  w29 /= w33;
-  w31  = (w31?w29:0);
-  w25 += w31;
-  w31 = DUAL_PUMA560_ROD_C(0.);
-  w29 = w32[2];
-  w29 = (- w29 );
-  w33 = w32[1];
-  rr=w36;
-  *rr++ = w31;
-  *rr++ = w29;
-  *rr++ = w33;
-  w31 = w32[2];
-  w29 = DUAL_PUMA560_ROD_C(0.);
-  w33 = w32[0];
-  w33 = (- w33 );
-  rr=w37;
-  *rr++ = w31;
-  *rr++ = w29;
-  *rr++ = w33;
-  w31 = w32[1];
-  w31 = (- w31 );
-  w29 = w32[0];
-  w33 = DUAL_PUMA560_ROD_C(0.);
-  rr=w32;
-  *rr++ = w31;
-  *rr++ = w29;
-  *rr++ = w33;
-  rr=w26;
-  for (i=0, cs=w36; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w37; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w32; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w16, cs=w26; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w26, cs=w16; i<9; ++i) (*rr++)  = (w25*(*cs++));
-  for (i=0, rr=w24, cr=wr24, cs=w26; i<9; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w25 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w25  = (w28<w25);
-  w31 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w29 = DUAL_PUMA560_ROD_C(24.);
-  w29  = (w30/w29);
-  w31 -= w29;
-  w31  = (w25?w31:0);
-  w25 = (! w25 );
-  w29 = DUAL_PUMA560_ROD_C(1.);
-  w28 = DUAL_PUMA560_ROD_MATH(cos)( w28 );
-  w29 -= w28;
-  w28 = DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
-  w28  = casadi_fmax(w28,w30);
-  w29 /= w28;
-  w25  = (w25?w29:0);
-  w31 += w25;
-  casadi_clear(w26, 9);
-  casadi_mtimes_dense(w16, 3, 3, w16, 3, w26, 0);
-  for (i=0, rr=w26, cs=w26; i<9; ++i) (*rr++)  = (w31*(*cs++));
-  for (i=0, rr=w24, cs=w26; i<9; ++i) (*rr++) += (*cs++);
-  casadi_mtimes_dense(w24, 3, 3, w05, 3, w23, 0);
-  wr24 = casadi_c5;
-  casadi_mtimes_dense(w23, 3, 3, wr24, 3, w22, 0);
-  for (i=0, rr=w24, cs=w23; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w22, 3, 3, w24, 3, w21, 0);
+  arg1[0]=w16;
+  arg1[1]=w05;
+  res1[0]=w23;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+  w24 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w23; i<3; ++i) (*rr++) /= w24;
+  arg1[0]=w23;
+  arg1[1]=w05;
+  res1[0]=w16;
+  res1[1]=0;
+  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  wr05 = casadi_c4;
+  casadi_mtimes_dense(w16, 3, 3, wr05, 3, w22, 0);
+  for (i=0, rr=w05, cs=w16; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  casadi_mtimes_dense(w22, 3, 3, w05, 3, w21, 0);
   casadi_mtimes_dense(w21, 3, 3, w13, 1, w15, 0);
-  w31 = w15[2];
-  w25  = (w20*w31);
-  w29 = w13[2];
-  w28 = w15[1];
-  w30  = (w29*w28);
-  w25 -= w30;
-  w30 = w15[0];
-  w29 *= w30;
-  w33 = w13[0];
-  w31  = (w33*w31);
-  w29 -= w31;
-  w33 *= w28;
-  w20 *= w30;
-  w33 -= w20;
+  w24 = w15[2];
+  w25  = (w20*w24);
+  w26 = w13[2];
+  w27 = w15[1];
+  w28  = (w26*w27);
+  w25 -= w28;
+  w28 = w15[0];
+  w26 *= w28;
+  w29 = w13[0];
+  w24  = (w29*w24);
+  w26 -= w24;
+  w29 *= w27;
+  w20 *= w28;
+  w29 -= w20;
   rr=w03;
   for (i=0, cs=w06; i<3; ++i) *rr++ = *cs++;
   *rr++ = w25;
+  *rr++ = w26;
   *rr++ = w29;
-  *rr++ = w33;
   casadi_mtimes_dense(w10, 6, 6, w03, 1, w01, 0);
   w25 = DUAL_PUMA560_ROD_C(2.);
   for (i=0, rr=w01; i<6; ++i) (*rr++) /= w25;
@@ -9554,7 +8621,7 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[1]=w17;
   res1[0]=w10;
   res1[1]=0;
-  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
   casadi_mtimes_dense(w10, 6, 6, w18, 1, w01, 0);
   casadi_mtimes_dense(w07, 6, 6, w01, 1, w11, 0);
   for (i=0, rr=w19, cs=w11; i<6; ++i) (*rr++) -= (*cs++);
@@ -9569,17 +8636,16 @@ static int casadi_f17(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_L_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f17(arg, res, iw, w, mem);
+  return casadi_f19(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_L_dls_casadi:(theta[12],dtheta[12],sigma[12],damping)->(L[12]) */
-static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
   casadi_real **res1=res+1, *rr, *w01=w+105, *w03=w+111, *w05=w+117, *w06=w+126, *w07=w+129, *w08=w+165, *w09=w+201, *w10=w+207, *w11=w+243, w12;
   casadi_real *w13=w+249, *w14=w+285, *w15=w+288, *w16=w+306, *w17=w+309, *w18=w+318, *w19=w+321, *w20=w+327, w21, *w22=w+333, *w23=w+342, *w24=w+351;
-  casadi_real *w25=w+360, w26, *w27=w+369, *w28=w+378, w29, w30, w31, w32, *w33=w+387, w34, w35, w36;
-  casadi_real *w37=w+390, *w38=w+393;
-  const casadi_real **arg1=arg+4, *cr, *cs, *ct, *wr00, *wr01, *wr02, *wr03, *wr04, *wr09, *wr25;
+  casadi_real w25, w26, w27, w28, w29, w30;
+  const casadi_real **arg1=arg+4, *cs, *ct, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr09;
   (void)mem;
   wr00 = arg[0] ? arg[0] : casadi_zeros;
   wr01 = wr00+0;
@@ -9600,7 +8666,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[8]=w09;
   res1[9]=w10;
   res1[10]=w11;
-  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
   casadi_clear(w01, 6);
   casadi_clear(w03, 6);
   w12 = arg[3] ? arg[3][0] : 0;
@@ -9609,13 +8675,13 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[2]=(&w12);
   res1[0]=w13;
   res1[1]=0;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   casadi_mtimes_dense(w13, 6, 6, w09, 1, w03, 0);
   casadi_mtimes_dense(w10, 6, 6, w03, 1, w01, 0);
   for (i=0, rr=w11, cs=w01; i<6; ++i) (*rr++) -= (*cs++);
   casadi_clear(w01, 6);
   for (i=0, rr=w10, cs=w08; i<6; ++i) for (j=0; j<6; ++j) rr[i+j*6] = *cs++;
-  casadi_copy(casadi_c6, 3, w06);
+  casadi_copy(casadi_c5, 3, w06);
   casadi_clear(w14, 3);
   for (rr=w15, cs=w08+0; cs!=w08+36; cs+=6) for (ct=cs+3; ct!=cs+6; ct+=1) *rr++ = *ct;
   wr03 = wr02+0;
@@ -9638,7 +8704,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[8]=w19;
   res1[9]=w07;
   res1[10]=w20;
-  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
   for (rr=w15, cs=w13+0; cs!=w13+36; cs+=6) for (ct=cs+3; ct!=cs+6; ct+=1) *rr++ = *ct;
   wr03 = wr02+6;
   casadi_mtimes_dense(w15, 3, 6, wr03, 1, w16, 0);
@@ -9649,199 +8715,41 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_clear(w16, 3);
   casadi_clear(w22, 9);
   casadi_clear(w23, 9);
-  casadi_clear(w24, 9);
-  wr25 = casadi_c2;
-  w26 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w27, 9);
-  for (i=0, rr=w28, cs=w05; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w05, 3, 3, w28, 3, w27, 0);
-  w29 = w27[5];
-  w30 = w27[7];
-  w29 -= w30;
-  w30 = w27[6];
-  w31 = w27[2];
-  w30 -= w31;
-  w31 = w27[1];
-  w32 = w27[3];
-  w31 -= w32;
-  rr=w33;
-  *rr++ = w29;
-  *rr++ = w30;
-  *rr++ = w31;
-  for (i=0, rr=w33, cs=w33; i<3; ++i) (*rr++)  = (w26*(*cs++));
-  w26 = casadi_norm_2(3, w33);
-  w29 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w29  = (w26<w29);
-  w30 = DUAL_PUMA560_ROD_C(1.);
-  w31 = DUAL_PUMA560_ROD_C(1.);
-  w32 = -DUAL_PUMA560_ROD_C(1.);
-  w34 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w35 = w27[0];
-  w36 = w27[4];
-  w35 += w36;
-  w36 = w27[8];
-  w35 += w36;
-  w36 = DUAL_PUMA560_ROD_C(1.);
-  w35 -= w36;
-  w34 *= w35;
-  w32  = casadi_fmax(w32,w34);
-  w31  = casadi_fmin(w31,w32);
-  w31  = DUAL_PUMA560_ROD_MATH(atan2)(w26,w31);
-  w32 = casadi_sq( w31 );
-  w34 = DUAL_PUMA560_ROD_C(6.);
-  w32 /= w34;
-  w30 += w32;
-  w30  = (w29?w30:0);
-  w29 = (! w29 );
-  w32 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w32  = casadi_fmax(w32,w26);
-  w31 /= w32;
-  w29  = (w29?w31:0);
-  w30 += w29;
-  for (i=0, rr=w33, cs=w33; i<3; ++i) (*rr++)  = (w30*(*cs++));
-  w30 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w27, 9);
-  for (i=0, rr=w28, cs=w05; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w17, 3, 3, w28, 3, w27, 0);
-  w29 = w27[5];
-  w31 = w27[7];
-  w29 -= w31;
-  w31 = w27[6];
-  w32 = w27[2];
-  w31 -= w32;
-  w32 = w27[1];
-  w26 = w27[3];
-  w32 -= w26;
-  rr=w37;
-  *rr++ = w29;
-  *rr++ = w31;
-  *rr++ = w32;
-  for (i=0, rr=w37, cs=w37; i<3; ++i) (*rr++)  = (w30*(*cs++));
-  w30 = casadi_norm_2(3, w37);
-  w29 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w29  = (w30<w29);
-  w31 = DUAL_PUMA560_ROD_C(1.);
-  w32 = DUAL_PUMA560_ROD_C(1.);
-  w26 = -DUAL_PUMA560_ROD_C(1.);
-  w34 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w35 = w27[0];
-  w36 = w27[4];
-  w35 += w36;
-  w36 = w27[8];
-  w35 += w36;
-  w36 = DUAL_PUMA560_ROD_C(1.);
-  w35 -= w36;
-  w34 *= w35;
-  w26  = casadi_fmax(w26,w34);
-  w32  = casadi_fmin(w32,w26);
-  w32  = DUAL_PUMA560_ROD_MATH(atan2)(w30,w32);
-  w26 = casadi_sq( w32 );
-  w34 = DUAL_PUMA560_ROD_C(6.);
-  w26 /= w34;
-  w31 += w26;
-  w31  = (w29?w31:0);
-  w29 = (! w29 );
-  w26 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w26  = casadi_fmax(w26,w30);
-  w32 /= w26;
-  w29  = (w29?w32:0);
-  w31 += w29;
-  for (i=0, rr=w37, cs=w37; i<3; ++i) (*rr++)  = (w31*(*cs++));
-  for (i=0, rr=w33, cs=w37; i<3; ++i) (*rr++) += (*cs++);
-  w31 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w33; i<3; ++i) (*rr++) /= w31;
-  w31 = casadi_dot(3, w33, w33);
-  w29 = DUAL_PUMA560_ROD_MATH(sqrt)( w31 );
-  w32 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w32  = (w29<w32);
-  w26 = DUAL_PUMA560_ROD_C(1.);
-  w30 = DUAL_PUMA560_ROD_C(6.);
-  w30  = (w31/w30);
-  w26 -= w30;
-  w26  = (w32?w26:0);
-  w32 = (! w32 );
-  w30 = DUAL_PUMA560_ROD_MATH(sin)( w29 );
-  w34 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w34  = casadi_fmax(w34,w29);
-  w30 /= w34;
-  w32  = (w32?w30:0);
-  w26 += w32;
-  w32 = DUAL_PUMA560_ROD_C(0.);
-  w30 = w33[2];
-  w30 = (- w30 );
-  w34 = w33[1];
-  rr=w37;
-  *rr++ = w32;
-  *rr++ = w30;
-  *rr++ = w34;
-  w32 = w33[2];
-  w30 = DUAL_PUMA560_ROD_C(0.);
-  w34 = w33[0];
-  w34 = (- w34 );
-  rr=w38;
-  *rr++ = w32;
-  *rr++ = w30;
-  *rr++ = w34;
-  w32 = w33[1];
-  w32 = (- w32 );
-  w30 = w33[0];
-  w34 = DUAL_PUMA560_ROD_C(0.);
-  rr=w33;
-  *rr++ = w32;
-  *rr++ = w30;
-  *rr++ = w34;
-  rr=w27;
-  for (i=0, cs=w37; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w38; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w33; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w17, cs=w27; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w27, cs=w17; i<9; ++i) (*rr++)  = (w26*(*cs++));
-  for (i=0, rr=w25, cr=wr25, cs=w27; i<9; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w26 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w26  = (w29<w26);
-  w32 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w30 = DUAL_PUMA560_ROD_C(24.);
-  w30  = (w31/w30);
-  w32 -= w30;
-  w32  = (w26?w32:0);
-  w26 = (! w26 );
-  w30 = DUAL_PUMA560_ROD_C(1.);
-  w29 = DUAL_PUMA560_ROD_MATH(cos)( w29 );
-  w30 -= w29;
-  w29 = DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
-  w29  = casadi_fmax(w29,w31);
-  w30 /= w29;
-  w26  = (w26?w30:0);
-  w32 += w26;
-  casadi_clear(w27, 9);
-  casadi_mtimes_dense(w17, 3, 3, w17, 3, w27, 0);
-  for (i=0, rr=w27, cs=w27; i<9; ++i) (*rr++)  = (w32*(*cs++));
-  for (i=0, rr=w25, cs=w27; i<9; ++i) (*rr++) += (*cs++);
-  casadi_mtimes_dense(w25, 3, 3, w05, 3, w24, 0);
-  wr25 = casadi_c5;
-  casadi_mtimes_dense(w24, 3, 3, wr25, 3, w23, 0);
-  for (i=0, rr=w25, cs=w24; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w23, 3, 3, w25, 3, w22, 0);
+  arg1[0]=w17;
+  arg1[1]=w05;
+  res1[0]=w24;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+  w25 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w24; i<3; ++i) (*rr++) /= w25;
+  arg1[0]=w24;
+  arg1[1]=w05;
+  res1[0]=w17;
+  res1[1]=0;
+  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
+  wr05 = casadi_c4;
+  casadi_mtimes_dense(w17, 3, 3, wr05, 3, w23, 0);
+  for (i=0, rr=w05, cs=w17; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  casadi_mtimes_dense(w23, 3, 3, w05, 3, w22, 0);
   casadi_mtimes_dense(w22, 3, 3, w14, 1, w16, 0);
-  w32 = w16[2];
-  w26  = (w21*w32);
-  w30 = w14[2];
-  w29 = w16[1];
-  w31  = (w30*w29);
-  w26 -= w31;
-  w31 = w16[0];
-  w30 *= w31;
-  w34 = w14[0];
-  w32  = (w34*w32);
-  w30 -= w32;
-  w34 *= w29;
-  w21 *= w31;
-  w34 -= w21;
+  w25 = w16[2];
+  w26  = (w21*w25);
+  w27 = w14[2];
+  w28 = w16[1];
+  w29  = (w27*w28);
+  w26 -= w29;
+  w29 = w16[0];
+  w27 *= w29;
+  w30 = w14[0];
+  w25  = (w30*w25);
+  w27 -= w25;
+  w30 *= w28;
+  w21 *= w29;
+  w30 -= w21;
   rr=w03;
   for (i=0, cs=w06; i<3; ++i) *rr++ = *cs++;
   *rr++ = w26;
+  *rr++ = w27;
   *rr++ = w30;
-  *rr++ = w34;
   casadi_mtimes_dense(w10, 6, 6, w03, 1, w01, 0);
   w26 = DUAL_PUMA560_ROD_C(2.);
   for (i=0, rr=w01; i<6; ++i) (*rr++) /= w26;
@@ -9854,7 +8762,7 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[2]=(&w12);
   res1[0]=w10;
   res1[1]=0;
-  if (casadi_f10(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f12(arg1, res1, iw, w, 0)) return 1;
   casadi_mtimes_dense(w10, 6, 6, w19, 1, w01, 0);
   casadi_mtimes_dense(w07, 6, 6, w01, 1, w11, 0);
   for (i=0, rr=w20, cs=w11; i<6; ++i) (*rr++) -= (*cs++);
@@ -9869,36 +8777,45 @@ static int casadi_f18(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_L_dls_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f18(arg, res, iw, w, mem);
+  return casadi_f20(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_sensor_casadi:(theta[12],dtheta[12],f_h[12],sdot_a[6])->(h[12],f_a[6]) */
-static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
-  casadi_real **res1=res+2, *rr, *w00=w+45, *w01=w+51, *w02=w+63, w03, *w04=w+75, *w05=w+78, *w06=w+87, w07, *w08=w+96, *w09=w+105;
-  casadi_real *w10=w+111, *w11=w+123, *w12=w+129, *w13=w+153, *w14=w+162, *w15=w+171, *w16=w+174, *w17=w+180, w18, w19, w20, w21;
-  casadi_real *w22=w+189, w23, w24, w25, *w26=w+192, *w27=w+201, *w28=w+204, *w29=w+210, *w30=w+219, *w31=w+222, *w32=w+225, *w33=w+249;
-  casadi_real *w34=w+273, *w35=w+285, *w36=w+291, *w37=w+297;
-  const casadi_real **arg1=arg+4, *cr, *cs, *wr01, *wr02, *wr06, *wr09, *wr10, *wr11, *wr12, *wr13, *wr15;
-  const casadi_real *wr27, *wr31;
+  casadi_real **res1=res+2, *rr, *w00=w+45, *w01=w+51, *w02=w+63, w03, *w04=w+75, *w05=w+78, *w06=w+84, *w07=w+96, *w08=w+102, *w09=w+126;
+  casadi_real *w10=w+135, *w11=w+144, *w12=w+147, *w13=w+153, *w14=w+162, *w15=w+171, *w16=w+174, *w17=w+180, w18, w19, *w20=w+183, *w21=w+186;
+  casadi_real *w22=w+195, *w23=w+219, *w24=w+243, *w25=w+255, *w26=w+261, *w27=w+267, w28, w29, w30, w31;
+  const casadi_real **arg1=arg+4, *cr, *cs, *wr01, *wr02, *wr05, *wr06, *wr07, *wr08, *wr11, *wr13, *wr15;
+  const casadi_real *wr20;
   (void)mem;
   casadi_clear(w00, 6);
-  wr01 = casadi_c3;
+  wr01 = casadi_c2;
   casadi_trans(wr01,casadi_s6, w02, casadi_s5, iw);
   w03 = DUAL_PUMA560_ROD_C(0.);
   casadi_clear(w04, 3);
-  casadi_clear(w05, 9);
-  wr06 = casadi_c2;
-  w07 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w08, 9);
   wr01 = arg[0] ? arg[0] : casadi_zeros;
-  wr09 = wr01+0;
-  wr10 = arg[1] ? arg[1] : casadi_zeros;
-  wr11 = wr10+0;
-  wr12 = casadi_c0;
-  arg1[0]=wr09;
-  arg1[1]=wr11;
-  arg1[2]=wr12;
+  wr05 = wr01+6;
+  wr06 = arg[1] ? arg[1] : casadi_zeros;
+  wr07 = wr06+6;
+  wr08 = casadi_c1;
+  arg1[0]=wr05;
+  arg1[1]=wr07;
+  arg1[2]=wr08;
+  res1[0]=0;
+  res1[1]=w09;
+  res1[2]=0;
+  res1[3]=w10;
+  res1[4]=w11;
+  res1[5]=0;
+  res1[6]=w12;
+  if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
+  wr05 = wr01+0;
+  wr07 = wr06+0;
+  wr08 = casadi_c0;
+  arg1[0]=wr05;
+  arg1[1]=wr07;
+  arg1[2]=wr08;
   res1[0]=0;
   res1[1]=w13;
   res1[2]=0;
@@ -9906,388 +8823,220 @@ static int casadi_f19(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[4]=w15;
   res1[5]=0;
   res1[6]=w16;
+  if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
+  arg1[0]=w10;
+  arg1[1]=w14;
+  res1[0]=w17;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
+  w18 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w17; i<3; ++i) (*rr++) /= w18;
+  arg1[0]=w17;
+  arg1[1]=w14;
+  res1[0]=w10;
+  res1[1]=0;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w17, cs=w14; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w14, 3, 3, w17, 3, w08, 0);
-  w18 = w08[5];
-  w19 = w08[7];
-  w18 -= w19;
-  w19 = w08[6];
-  w20 = w08[2];
-  w19 -= w20;
-  w20 = w08[1];
-  w21 = w08[3];
-  w20 -= w21;
-  rr=w22;
-  *rr++ = w18;
-  *rr++ = w19;
-  *rr++ = w20;
-  for (i=0, rr=w22, cs=w22; i<3; ++i) (*rr++)  = (w07*(*cs++));
-  w07 = casadi_norm_2(3, w22);
-  w18 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w18  = (w07<w18);
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w20 = DUAL_PUMA560_ROD_C(1.);
-  w21 = -DUAL_PUMA560_ROD_C(1.);
-  w23 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w24 = w08[0];
-  w25 = w08[4];
-  w24 += w25;
-  w25 = w08[8];
-  w24 += w25;
-  w25 = DUAL_PUMA560_ROD_C(1.);
-  w24 -= w25;
-  w23 *= w24;
-  w21  = casadi_fmax(w21,w23);
-  w20  = casadi_fmin(w20,w21);
-  w20  = DUAL_PUMA560_ROD_MATH(atan2)(w07,w20);
-  w21 = casadi_sq( w20 );
-  w23 = DUAL_PUMA560_ROD_C(6.);
-  w21 /= w23;
-  w19 += w21;
-  w19  = (w18?w19:0);
-  w18 = (! w18 );
-  w21 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w21  = casadi_fmax(w21,w07);
-  w20 /= w21;
-  w18  = (w18?w20:0);
-  w19 += w18;
-  for (i=0, rr=w22, cs=w22; i<3; ++i) (*rr++)  = (w19*(*cs++));
-  w19 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  casadi_clear(w08, 9);
-  wr09 = wr01+6;
-  wr11 = wr10+6;
-  wr12 = casadi_c1;
-  arg1[0]=wr09;
-  arg1[1]=wr11;
-  arg1[2]=wr12;
-  res1[0]=0;
-  res1[1]=w17;
-  res1[2]=0;
-  res1[3]=w26;
-  res1[4]=w27;
-  res1[5]=0;
-  res1[6]=w28;
-  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
-  for (i=0, rr=w29, cs=w14; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w26, 3, 3, w29, 3, w08, 0);
-  w18 = w08[5];
-  w20 = w08[7];
-  w18 -= w20;
-  w20 = w08[6];
-  w21 = w08[2];
-  w20 -= w21;
-  w21 = w08[1];
-  w07 = w08[3];
-  w21 -= w07;
-  rr=w30;
-  *rr++ = w18;
-  *rr++ = w20;
-  *rr++ = w21;
-  for (i=0, rr=w30, cs=w30; i<3; ++i) (*rr++)  = (w19*(*cs++));
-  w19 = casadi_norm_2(3, w30);
-  w18 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w18  = (w19<w18);
-  w20 = DUAL_PUMA560_ROD_C(1.);
-  w21 = DUAL_PUMA560_ROD_C(1.);
-  w07 = -DUAL_PUMA560_ROD_C(1.);
-  w23 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w24 = w08[0];
-  w25 = w08[4];
-  w24 += w25;
-  w25 = w08[8];
-  w24 += w25;
-  w25 = DUAL_PUMA560_ROD_C(1.);
-  w24 -= w25;
-  w23 *= w24;
-  w07  = casadi_fmax(w07,w23);
-  w21  = casadi_fmin(w21,w07);
-  w21  = DUAL_PUMA560_ROD_MATH(atan2)(w19,w21);
-  w07 = casadi_sq( w21 );
-  w23 = DUAL_PUMA560_ROD_C(6.);
-  w07 /= w23;
-  w20 += w07;
-  w20  = (w18?w20:0);
-  w18 = (! w18 );
-  w07 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w07  = casadi_fmax(w07,w19);
-  w21 /= w07;
-  w18  = (w18?w21:0);
-  w20 += w18;
-  for (i=0, rr=w30, cs=w30; i<3; ++i) (*rr++)  = (w20*(*cs++));
-  for (i=0, rr=w22, cs=w30; i<3; ++i) (*rr++) += (*cs++);
-  w20 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w22; i<3; ++i) (*rr++) /= w20;
-  w20 = casadi_dot(3, w22, w22);
-  w18 = DUAL_PUMA560_ROD_MATH(sqrt)( w20 );
-  w21 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w21  = (w18<w21);
-  w07 = DUAL_PUMA560_ROD_C(1.);
-  w19 = DUAL_PUMA560_ROD_C(6.);
-  w19  = (w20/w19);
-  w07 -= w19;
-  w07  = (w21?w07:0);
-  w21 = (! w21 );
-  w19 = DUAL_PUMA560_ROD_MATH(sin)( w18 );
-  w23 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w23  = casadi_fmax(w23,w18);
-  w19 /= w23;
-  w21  = (w21?w19:0);
-  w07 += w21;
-  w21 = DUAL_PUMA560_ROD_C(0.);
-  w19 = w22[2];
-  w19 = (- w19 );
-  w23 = w22[1];
-  rr=w30;
-  *rr++ = w21;
-  *rr++ = w19;
-  *rr++ = w23;
-  w21 = w22[2];
-  w19 = DUAL_PUMA560_ROD_C(0.);
-  w23 = w22[0];
-  w23 = (- w23 );
-  rr=w31;
-  *rr++ = w21;
-  *rr++ = w19;
-  *rr++ = w23;
-  w21 = w22[1];
-  w21 = (- w21 );
-  w19 = w22[0];
-  w23 = DUAL_PUMA560_ROD_C(0.);
-  rr=w22;
-  *rr++ = w21;
-  *rr++ = w19;
-  *rr++ = w23;
-  rr=w08;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w31; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w22; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w26, cs=w08; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w08, cs=w26; i<9; ++i) (*rr++)  = (w07*(*cs++));
-  for (i=0, rr=w06, cr=wr06, cs=w08; i<9; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w07 = DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  w07  = (w18<w07);
-  w21 = DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  w19 = DUAL_PUMA560_ROD_C(24.);
-  w19  = (w20/w19);
-  w21 -= w19;
-  w21  = (w07?w21:0);
-  w07 = (! w07 );
-  w19 = DUAL_PUMA560_ROD_C(1.);
-  w18 = DUAL_PUMA560_ROD_MATH(cos)( w18 );
-  w19 -= w18;
-  w18 = DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
-  w18  = casadi_fmax(w18,w20);
-  w19 /= w18;
-  w07  = (w07?w19:0);
-  w21 += w07;
-  casadi_clear(w08, 9);
-  casadi_mtimes_dense(w26, 3, 3, w26, 3, w08, 0);
-  for (i=0, rr=w08, cs=w08; i<9; ++i) (*rr++)  = (w21*(*cs++));
-  for (i=0, rr=w06, cs=w08; i<9; ++i) (*rr++) += (*cs++);
-  casadi_mtimes_dense(w06, 3, 3, w14, 3, w05, 0);
-  casadi_copy(casadi_c4, 3, w30);
-  casadi_mtimes_dense(w05, 3, 3, w30, 1, w04, 0);
-  w21 = w04[2];
-  w21 = (- w21 );
-  w07 = w04[1];
-  rr=w30;
+  casadi_copy(casadi_c3, 3, w17);
+  casadi_mtimes_dense(w10, 3, 3, w17, 1, w04, 0);
+  w18 = w04[2];
+  w18 = (- w18 );
+  w19 = w04[1];
+  rr=w17;
   *rr++ = w03;
-  *rr++ = w21;
-  *rr++ = w07;
+  *rr++ = w18;
+  *rr++ = w19;
   w03 = w04[2];
-  w21 = DUAL_PUMA560_ROD_C(0.);
-  w07 = w04[0];
-  w07 = (- w07 );
-  rr=w31;
+  w18 = DUAL_PUMA560_ROD_C(0.);
+  w19 = w04[0];
+  w19 = (- w19 );
+  rr=w20;
   *rr++ = w03;
-  *rr++ = w21;
-  *rr++ = w07;
+  *rr++ = w18;
+  *rr++ = w19;
   w03 = w04[1];
   w03 = (- w03 );
-  w21 = w04[0];
-  w07 = DUAL_PUMA560_ROD_C(0.);
+  w18 = w04[0];
+  w19 = DUAL_PUMA560_ROD_C(0.);
   rr=w04;
   *rr++ = w03;
-  *rr++ = w21;
-  *rr++ = w07;
-  rr=w06;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w31; i<3; ++i) *rr++ = *cs++;
+  *rr++ = w18;
+  *rr++ = w19;
+  rr=w14;
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=w20; i<3; ++i) *rr++ = *cs++;
   for (i=0, cs=w04; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w14, cs=w06; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w14, cs=w14; i<9; ++i) *rr++ = (- *cs++ );
-  casadi_fill(w30, 3, DUAL_PUMA560_ROD_C(1.));
-  rr=w10;
-  for (i=0, cs=w14; i<9; ++i) *rr++ = *cs++;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  casadi_trans(w10,casadi_s8, w01, casadi_s7, iw);
-  rr=w12;
+  for (i=0, rr=w21, cs=w14; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  for (i=0, rr=w21, cs=w21; i<9; ++i) *rr++ = (- *cs++ );
+  casadi_fill(w17, 3, DUAL_PUMA560_ROD_C(1.));
+  rr=w06;
+  for (i=0, cs=w21; i<9; ++i) *rr++ = *cs++;
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
+  casadi_trans(w06,casadi_s8, w01, casadi_s7, iw);
+  rr=w08;
   for (i=0, cs=w02; i<12; ++i) *rr++ = *cs++;
   for (i=0, cs=w01; i<12; ++i) *rr++ = *cs++;
-  casadi_trans(w12,casadi_s9, w32, casadi_s9, iw);
-  casadi_clear(w09, 6);
-  wr02 = casadi_c3;
+  casadi_trans(w08,casadi_s9, w22, casadi_s9, iw);
+  casadi_clear(w05, 6);
+  wr02 = casadi_c2;
   casadi_trans(wr02,casadi_s6, w01, casadi_s5, iw);
   w03 = DUAL_PUMA560_ROD_C(0.);
-  w21 = w15[2];
-  w21 = (- w21 );
-  w07 = w15[1];
-  rr=w30;
+  w18 = w15[2];
+  w18 = (- w18 );
+  w19 = w15[1];
+  rr=w17;
   *rr++ = w03;
-  *rr++ = w21;
-  *rr++ = w07;
+  *rr++ = w18;
+  *rr++ = w19;
   w03 = w15[2];
-  w21 = DUAL_PUMA560_ROD_C(0.);
-  w07 = w15[0];
-  w07 = (- w07 );
-  rr=w31;
+  w18 = DUAL_PUMA560_ROD_C(0.);
+  w19 = w15[0];
+  w19 = (- w19 );
+  rr=w20;
   *rr++ = w03;
-  *rr++ = w21;
-  *rr++ = w07;
+  *rr++ = w18;
+  *rr++ = w19;
   w03 = w15[1];
   w03 = (- w03 );
-  w21 = w15[0];
-  w07 = DUAL_PUMA560_ROD_C(0.);
+  w18 = w15[0];
+  w19 = DUAL_PUMA560_ROD_C(0.);
   rr=w15;
   *rr++ = w03;
-  *rr++ = w21;
-  *rr++ = w07;
-  rr=w14;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w31; i<3; ++i) *rr++ = *cs++;
+  *rr++ = w18;
+  *rr++ = w19;
+  rr=w21;
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=w20; i<3; ++i) *rr++ = *cs++;
   for (i=0, cs=w15; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w06, cs=w14; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w06, cs=w06; i<9; ++i) *rr++ = (- *cs++ );
-  casadi_fill(w30, 3, DUAL_PUMA560_ROD_C(1.));
+  for (i=0, rr=w14, cs=w21; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  for (i=0, rr=w14, cs=w14; i<9; ++i) *rr++ = (- *cs++ );
+  casadi_fill(w17, 3, DUAL_PUMA560_ROD_C(1.));
   rr=w02;
-  for (i=0, cs=w06; i<9; ++i) *rr++ = *cs++;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  casadi_trans(w02,casadi_s8, w10, casadi_s7, iw);
-  rr=w12;
+  for (i=0, cs=w14; i<9; ++i) *rr++ = *cs++;
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
+  casadi_trans(w02,casadi_s8, w06, casadi_s7, iw);
+  rr=w08;
   for (i=0, cs=w01; i<12; ++i) *rr++ = *cs++;
-  for (i=0, cs=w10; i<12; ++i) *rr++ = *cs++;
-  casadi_trans(w12,casadi_s9, w33, casadi_s9, iw);
-  casadi_clear(w30, 3);
+  for (i=0, cs=w06; i<12; ++i) *rr++ = *cs++;
+  casadi_trans(w08,casadi_s9, w23, casadi_s9, iw);
+  casadi_clear(w17, 3);
   wr01 = arg[2] ? arg[2] : casadi_zeros;
-  wr31 = wr01+0;
-  casadi_mtimes_dense(w13, 3, 3, wr31, 1, w30, 0);
-  casadi_clear(w31, 3);
+  wr20 = wr01+0;
+  casadi_mtimes_dense(w13, 3, 3, wr20, 1, w17, 0);
+  casadi_clear(w20, 3);
   wr15 = wr01+3;
-  casadi_mtimes_dense(w13, 3, 3, wr15, 1, w31, 0);
-  rr=w11;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w31; i<3; ++i) *rr++ = *cs++;
-  casadi_mtimes(w33, casadi_s9, w11, casadi_s16, w09, casadi_s16, w, 0);
-  casadi_clear(w11, 6);
-  wr10 = casadi_c3;
-  casadi_trans(wr10,casadi_s6, w02, casadi_s5, iw);
+  casadi_mtimes_dense(w13, 3, 3, wr15, 1, w20, 0);
+  rr=w07;
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=w20; i<3; ++i) *rr++ = *cs++;
+  casadi_mtimes(w23, casadi_s9, w07, casadi_s16, w05, casadi_s16, w, 0);
+  casadi_clear(w07, 6);
+  wr06 = casadi_c2;
+  casadi_trans(wr06,casadi_s6, w02, casadi_s5, iw);
   w03 = DUAL_PUMA560_ROD_C(0.);
-  w21 = w27[2];
-  w21 = (- w21 );
-  w07 = w27[1];
-  rr=w30;
+  w18 = w11[2];
+  w18 = (- w18 );
+  w19 = w11[1];
+  rr=w17;
   *rr++ = w03;
-  *rr++ = w21;
-  *rr++ = w07;
-  w03 = w27[2];
-  w21 = DUAL_PUMA560_ROD_C(0.);
-  w07 = w27[0];
-  w07 = (- w07 );
-  rr=w31;
+  *rr++ = w18;
+  *rr++ = w19;
+  w03 = w11[2];
+  w18 = DUAL_PUMA560_ROD_C(0.);
+  w19 = w11[0];
+  w19 = (- w19 );
+  rr=w20;
   *rr++ = w03;
-  *rr++ = w21;
-  *rr++ = w07;
-  w03 = w27[1];
+  *rr++ = w18;
+  *rr++ = w19;
+  w03 = w11[1];
   w03 = (- w03 );
-  w21 = w27[0];
-  w07 = DUAL_PUMA560_ROD_C(0.);
-  rr=w27;
+  w18 = w11[0];
+  w19 = DUAL_PUMA560_ROD_C(0.);
+  rr=w11;
   *rr++ = w03;
-  *rr++ = w21;
-  *rr++ = w07;
+  *rr++ = w18;
+  *rr++ = w19;
   rr=w13;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w31; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w27; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w06, cs=w13; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w06, cs=w06; i<9; ++i) *rr++ = (- *cs++ );
-  casadi_fill(w30, 3, DUAL_PUMA560_ROD_C(1.));
-  rr=w10;
-  for (i=0, cs=w06; i<9; ++i) *rr++ = *cs++;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  casadi_trans(w10,casadi_s8, w34, casadi_s7, iw);
-  rr=w33;
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=w20; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=w11; i<3; ++i) *rr++ = *cs++;
+  for (i=0, rr=w14, cs=w13; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  for (i=0, rr=w14, cs=w14; i<9; ++i) *rr++ = (- *cs++ );
+  casadi_fill(w17, 3, DUAL_PUMA560_ROD_C(1.));
+  rr=w06;
+  for (i=0, cs=w14; i<9; ++i) *rr++ = *cs++;
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
+  casadi_trans(w06,casadi_s8, w24, casadi_s7, iw);
+  rr=w23;
   for (i=0, cs=w02; i<12; ++i) *rr++ = *cs++;
-  for (i=0, cs=w34; i<12; ++i) *rr++ = *cs++;
-  casadi_trans(w33,casadi_s9, w12, casadi_s9, iw);
-  casadi_clear(w30, 3);
-  wr31 = wr01+6;
-  casadi_mtimes_dense(w17, 3, 3, wr31, 1, w30, 0);
-  casadi_clear(w31, 3);
-  wr27 = wr01+9;
-  casadi_mtimes_dense(w17, 3, 3, wr27, 1, w31, 0);
-  rr=w35;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w31; i<3; ++i) *rr++ = *cs++;
-  casadi_mtimes(w12, casadi_s9, w35, casadi_s16, w11, casadi_s16, w, 0);
-  for (i=0, rr=w35, cr=w09, cs=w11; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  casadi_clear(w36, 6);
-  casadi_fill(w30, 3, DUAL_PUMA560_ROD_C(1.5000000000000000e+00));
-  casadi_clear(w17, 9);
-  casadi_clear(w06, 9);
-  wr13 = casadi_c5;
-  casadi_mtimes_dense(w05, 3, 3, wr13, 3, w06, 0);
-  for (i=0, rr=w13, cs=w05; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w06, 3, 3, w13, 3, w17, 0);
+  for (i=0, cs=w24; i<12; ++i) *rr++ = *cs++;
+  casadi_trans(w23,casadi_s9, w08, casadi_s9, iw);
+  casadi_clear(w17, 3);
+  wr20 = wr01+6;
+  casadi_mtimes_dense(w09, 3, 3, wr20, 1, w17, 0);
+  casadi_clear(w20, 3);
+  wr11 = wr01+9;
+  casadi_mtimes_dense(w09, 3, 3, wr11, 1, w20, 0);
+  rr=w25;
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=w20; i<3; ++i) *rr++ = *cs++;
+  casadi_mtimes(w08, casadi_s9, w25, casadi_s16, w07, casadi_s16, w, 0);
+  for (i=0, rr=w25, cr=w05, cs=w07; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  casadi_clear(w26, 6);
+  casadi_fill(w17, 3, DUAL_PUMA560_ROD_C(1.5000000000000000e+00));
+  casadi_clear(w09, 9);
+  casadi_clear(w14, 9);
+  wr13 = casadi_c4;
+  casadi_mtimes_dense(w10, 3, 3, wr13, 3, w14, 0);
+  for (i=0, rr=w13, cs=w10; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  casadi_mtimes_dense(w14, 3, 3, w13, 3, w09, 0);
   rr=w01;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w17; i<9; ++i) *rr++ = *cs++;
-  casadi_copy(arg[3], 6, w37);
-  casadi_mtimes(w01, casadi_s15, w37, casadi_s16, w36, casadi_s16, w, 0);
-  for (i=0, rr=w36, cr=w35, cs=w36; i<6; ++i) (*rr++)  = ((*cr++)-(*cs++));
-  casadi_copy(casadi_c6, 3, w30);
-  for (i=0, rr=w16, cs=w28; i<6; ++i) (*rr++) += (*cs++);
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=w09; i<9; ++i) *rr++ = *cs++;
+  casadi_copy(arg[3], 6, w27);
+  casadi_mtimes(w01, casadi_s15, w27, casadi_s16, w26, casadi_s16, w, 0);
+  for (i=0, rr=w26, cr=w25, cs=w26; i<6; ++i) (*rr++)  = ((*cr++)-(*cs++));
+  casadi_copy(casadi_c5, 3, w17);
+  for (i=0, rr=w16, cs=w12; i<6; ++i) (*rr++) += (*cs++);
   w03 = DUAL_PUMA560_ROD_C(2.);
   for (i=0, rr=w16; i<6; ++i) (*rr++) /= w03;
   w03 = w16[4];
-  casadi_clear(w31, 3);
-  for (rr=w27, cs=w16+3; cs!=w16+6; cs+=1) *rr++ = *cs;
-  casadi_mtimes_dense(w17, 3, 3, w27, 1, w31, 0);
-  w21 = w31[2];
-  w07  = (w03*w21);
-  w19 = w16[5];
-  w18 = w31[1];
-  w20  = (w19*w18);
-  w07 -= w20;
-  w20 = w31[0];
-  w19 *= w20;
-  w23 = w16[3];
-  w21  = (w23*w21);
-  w19 -= w21;
-  w23 *= w18;
-  w03 *= w20;
-  w23 -= w03;
+  casadi_clear(w20, 3);
+  for (rr=w11, cs=w16+3; cs!=w16+6; cs+=1) *rr++ = *cs;
+  casadi_mtimes_dense(w09, 3, 3, w11, 1, w20, 0);
+  w18 = w20[2];
+  w19  = (w03*w18);
+  w28 = w16[5];
+  w29 = w20[1];
+  w30  = (w28*w29);
+  w19 -= w30;
+  w30 = w20[0];
+  w28 *= w30;
+  w31 = w16[3];
+  w18  = (w31*w18);
+  w28 -= w18;
+  w31 *= w29;
+  w03 *= w30;
+  w31 -= w03;
   rr=w16;
-  for (i=0, cs=w30; i<3; ++i) *rr++ = *cs++;
-  *rr++ = w07;
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
   *rr++ = w19;
-  *rr++ = w23;
-  for (i=0, rr=w36, cs=w16; i<6; ++i) (*rr++) -= (*cs++);
-  casadi_mtimes(w32, casadi_s9, w36, casadi_s16, w00, casadi_s16, w, 0);
+  *rr++ = w28;
+  *rr++ = w31;
+  for (i=0, rr=w26, cs=w16; i<6; ++i) (*rr++) -= (*cs++);
+  casadi_mtimes(w22, casadi_s9, w26, casadi_s16, w00, casadi_s16, w, 0);
   casadi_copy(w00, 6, res[0]);
-  for (i=0, rr=w09, cs=w11; i<6; ++i) (*rr++) -= (*cs++);
-  if (res[0]) casadi_copy(w09, 6, res[0]+6);
-  casadi_copy(w35, 6, res[1]);
+  for (i=0, rr=w05, cs=w07; i<6; ++i) (*rr++) -= (*cs++);
+  if (res[0]) casadi_copy(w05, 6, res[0]+6);
+  casadi_copy(w25, 6, res[1]);
   return 0;
 }
 
 static int dual_puma560_rod_sensor_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f19(arg, res, iw, w, mem);
+  return casadi_f21(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_Psi_casadi:(R_e[3x3],R_a[3x3])->(Psi[12x12],Psi_bar[12x12]) */
-static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
   casadi_real *rr, *w0=w+12, *w1=w+21, *w2=w+30, *w3=w+39, *w4=w+42, *w5=w+51, *w6=w+87, *w7=w+231, *w8=w+243;
   const casadi_real *cs, *wr2;
@@ -10296,7 +9045,7 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
   casadi_clear(w0, 9);
   casadi_clear(w1, 9);
   wr2 = arg[0] ? arg[0] : casadi_zeros;
-  casadi_copy(casadi_c7, 3, w3);
+  casadi_copy(casadi_c6, 3, w3);
   casadi_mtimes_dense_sparse(wr2, 3, w3, casadi_s18, w1);
   for (i=0, rr=w4, cs=wr2; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
   casadi_mtimes_dense(w1, 3, 3, w4, 3, w0, 0);
@@ -10321,11 +9070,11 @@ static int casadi_f20(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_Psi_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f20(arg, res, iw, w, mem);
+  return casadi_f22(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_arm_terms_casadi:(theta[12],dtheta[12])->(p_h[6],J_h[12x12],Jdqd_h[12],D[12x12],E[12]) */
-static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+5, *rr, *w05=w+105, *w06=w+108, *w07=w+144, *w08=w+150, *w09=w+186, *w10=w+192, *w11=w+228, *w12=w+234, *w13=w+270, *w14=w+276;
   casadi_real *w15=w+348;
@@ -10350,7 +9099,7 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[8]=0;
   res1[9]=w08;
   res1[10]=w09;
-  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
   casadi_copy(w05, 3, res[0]);
   wr01 = wr00+6;
   wr03 = wr02+6;
@@ -10369,7 +9118,7 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[8]=0;
   res1[9]=w12;
   res1[10]=w13;
-  if (casadi_f6(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f8(arg1, res1, iw, w, 0)) return 1;
   if (res[0]) casadi_copy(w05, 3, res[0]+3);
   rr=w14;
   for (i=0, cs=w06; i<36; ++i) *rr++ = *cs++;
@@ -10389,11 +9138,11 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_arm_terms_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f21(arg, res, iw, w, mem);
+  return casadi_f23(arg, res, iw, w, mem);
 }
 
 /* control_coupling:(object[18],x_p[12],x_f[12])->(w_p[12],y_f[12],m_x[6],n_r[6]) */
-static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
   (void)iw;
@@ -10555,7 +9304,7 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* puma560_step_torque:(terms[78],sigma[6],w_p[6],y_f[6],m_x[6],n_r[6])->(tau_p[6],tau_f[6],tau_m[6]) */
-static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -11217,7 +9966,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* dual_puma560_rod_control_casadi:(terms[174],sigma[12],x_p[12],x_f[12])->(tau_p[12],tau_f[12],tau_m[12]) */
-static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+3, *rr, *w03=w+95, *w07=w+101, *w08=w+113, *w09=w+125, *w10=w+131, *w11=w+137, *w12=w+143, *w13=w+149, *w14=w+155, *w15=w+161;
   casadi_real *w16=w+167, *w17=w+173;
   const casadi_real **arg1=arg+4, *cs, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr13;
@@ -11236,7 +9985,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[1]=w08;
   res1[2]=w09;
   res1[3]=w10;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
   for (rr=w11, cs=w07+0; cs!=w07+6; cs+=1) *rr++ = *cs;
   for (rr=w12, cs=w08+0; cs!=w08+6; cs+=1) *rr++ = *cs;
   arg1[0]=wr01;
@@ -11248,7 +9997,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w13;
   res1[1]=w14;
   res1[2]=w15;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
   casadi_copy(w13, 6, res[0]);
   wr01 = wr00+78;
   wr13 = wr02+6;
@@ -11263,7 +10012,7 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w12;
   res1[1]=w16;
   res1[2]=w17;
-  if (casadi_f24(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
   if (res[0]) casadi_copy(w12, 6, res[0]+6);
   casadi_copy(w14, 6, res[1]);
   if (res[1]) casadi_copy(w16, 6, res[1]+6);
@@ -11273,11 +10022,11 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_control_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f22(arg, res, iw, w, mem);
+  return casadi_f24(arg, res, iw, w, mem);
 }
 
 /* puma560_step_torque_dls:(terms[78],sigma[6],w_p[6],y_f[6],m_x[6],n_r[6],damping)->(tau_p[6],tau_f[6],tau_m[6]) */
-static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -12247,7 +10996,7 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* dual_puma560_rod_control_dls_casadi:(terms[174],sigma[12],x_p[12],x_f[12],damping)->(tau_p[12],tau_f[12],tau_m[12]) */
-static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+3, *rr, *w03=w+96, *w07=w+102, *w08=w+114, *w09=w+126, *w10=w+132, *w11=w+138, *w12=w+144, w13, *w14=w+150, *w15=w+156;
   casadi_real *w16=w+162, *w17=w+168, *w18=w+174;
   const casadi_real **arg1=arg+5, *cs, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr14;
@@ -12266,7 +11015,7 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[1]=w08;
   res1[2]=w09;
   res1[3]=w10;
-  if (casadi_f23(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
   for (rr=w11, cs=w07+0; cs!=w07+6; cs+=1) *rr++ = *cs;
   for (rr=w12, cs=w08+0; cs!=w08+6; cs+=1) *rr++ = *cs;
   w13 = arg[4] ? arg[4][0] : 0;
@@ -12280,7 +11029,7 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w14;
   res1[1]=w15;
   res1[2]=w16;
-  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
   casadi_copy(w14, 6, res[0]);
   wr01 = wr00+78;
   wr14 = wr02+6;
@@ -12296,7 +11045,7 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w12;
   res1[1]=w17;
   res1[2]=w18;
-  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
   if (res[0]) casadi_copy(w12, 6, res[0]+6);
   casadi_copy(w15, 6, res[1]);
   if (res[1]) casadi_copy(w17, 6, res[1]+6);
@@ -12306,11 +11055,11 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_control_dls_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f25(arg, res, iw, w, mem);
+  return casadi_f27(arg, res, iw, w, mem);
 }
 
 /* puma560_step_measure:(q[6],qd[6],geometry[24],f_h[6])->(p_b[3],R_b[3x3],s_b[6],f_b[6],w,terms[78]) */
-static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -13997,468 +12746,200 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* relative_log:(R[3x3],R_ref[3x3])->(phi[3]) */
-static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25;
-  (void)iw;
-  (void)w;
-  (void)mem;
-  a00=DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  a01=arg[0]? arg[0][2] : 0;
-  a02=arg[1]? arg[1][1] : 0;
-  a03=(a01*a02);
-  a04=arg[0]? arg[0][5] : 0;
-  a05=arg[1]? arg[1][4] : 0;
-  a06=(a04*a05);
-  a03=(a03+a06);
-  a06=arg[0]? arg[0][8] : 0;
-  a07=arg[1]? arg[1][7] : 0;
-  a08=(a06*a07);
-  a03=(a03+a08);
-  a08=arg[0]? arg[0][1] : 0;
-  a09=arg[1]? arg[1][2] : 0;
-  a10=(a08*a09);
-  a11=arg[0]? arg[0][4] : 0;
-  a12=arg[1]? arg[1][5] : 0;
-  a13=(a11*a12);
-  a10=(a10+a13);
-  a13=arg[0]? arg[0][7] : 0;
-  a14=arg[1]? arg[1][8] : 0;
-  a15=(a13*a14);
-  a10=(a10+a15);
-  a03=(a03-a10);
-  a03=(a00*a03);
-  a10=casadi_sq(a03);
-  a15=arg[0]? arg[0][0] : 0;
-  a16=(a15*a09);
-  a17=arg[0]? arg[0][3] : 0;
-  a18=(a17*a12);
-  a16=(a16+a18);
-  a18=arg[0]? arg[0][6] : 0;
-  a19=(a18*a14);
-  a16=(a16+a19);
-  a19=arg[1]? arg[1][0] : 0;
-  a20=(a01*a19);
-  a21=arg[1]? arg[1][3] : 0;
-  a22=(a04*a21);
-  a20=(a20+a22);
-  a22=arg[1]? arg[1][6] : 0;
-  a23=(a06*a22);
-  a20=(a20+a23);
-  a16=(a16-a20);
-  a16=(a00*a16);
-  a20=casadi_sq(a16);
-  a10=(a10+a20);
-  a20=(a08*a19);
-  a23=(a11*a21);
-  a20=(a20+a23);
-  a23=(a13*a22);
-  a20=(a20+a23);
-  a23=(a15*a02);
-  a24=(a17*a05);
-  a23=(a23+a24);
-  a24=(a18*a07);
-  a23=(a23+a24);
-  a20=(a20-a23);
-  a20=(a00*a20);
-  a23=casadi_sq(a20);
-  a10=(a10+a23);
-  a10=DUAL_PUMA560_ROD_MATH(sqrt)(a10);
-  a23=DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  a24=(a10<a23);
-  a25=DUAL_PUMA560_ROD_C(1.);
-  a15=(a15*a19);
-  a17=(a17*a21);
-  a15=(a15+a17);
-  a18=(a18*a22);
-  a15=(a15+a18);
-  a08=(a08*a02);
-  a11=(a11*a05);
-  a08=(a08+a11);
-  a13=(a13*a07);
-  a08=(a08+a13);
-  a15=(a15+a08);
-  a01=(a01*a09);
-  a04=(a04*a12);
-  a01=(a01+a04);
-  a06=(a06*a14);
-  a01=(a01+a06);
-  a15=(a15+a01);
-  a15=(a15-a25);
-  a00=(a00*a15);
-  a15=-DUAL_PUMA560_ROD_C(1.);
-  a00=casadi_fmax(a00,a15);
-  a00=casadi_fmin(a00,a25);
-  a00=DUAL_PUMA560_ROD_MATH(atan2)(a10,a00);
-  a15=casadi_sq(a00);
-  a01=DUAL_PUMA560_ROD_C(6.);
-  a15=(a15/a01);
-  a25=(a25+a15);
-  a25=(a24?a25:0);
-  a24=(!a24);
-  a10=casadi_fmax(a10,a23);
-  a00=(a00/a10);
-  a24=(a24?a00:0);
-  a25=(a25+a24);
-  a03=(a25*a03);
-  if (res[0]!=0) res[0][0]=a03;
-  a16=(a25*a16);
-  if (res[0]!=0) res[0][1]=a16;
-  a25=(a25*a20);
-  if (res[0]!=0) res[0][2]=a25;
-  return 0;
-}
-
-/* object_measure:(mean_log[3],R_b1[3x3],s_a[6],f_a[6],sdot_a[6])->(R_a[3x3],phi_a[3],f_e[6],object[18]) */
-static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+/* object_measure:(R_a[3x3],s_a[6],f_a[6],sdot_a[6])->(f_e[6],object[18]) */
+static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34;
   (void)iw;
   (void)w;
   (void)mem;
-  a00=DUAL_PUMA560_ROD_C(1.);
-  a01=arg[0]? arg[0][0] : 0;
-  a02=casadi_sq(a01);
-  a03=arg[0]? arg[0][1] : 0;
-  a04=casadi_sq(a03);
-  a05=(a02+a04);
-  a06=arg[0]? arg[0][2] : 0;
-  a07=casadi_sq(a06);
-  a05=(a05+a07);
-  a08=DUAL_PUMA560_ROD_MATH(sqrt)(a05);
-  a09=DUAL_PUMA560_ROD_C(9.9999999999999995e-07);
-  a10=(a08<a09);
-  a11=DUAL_PUMA560_ROD_C(5.0000000000000000e-01);
-  a12=DUAL_PUMA560_ROD_C(24.);
-  a12=(a05/a12);
-  a12=(a11-a12);
-  a12=(a10?a12:0);
-  a13=(!a10);
-  a14=DUAL_PUMA560_ROD_MATH(cos)(a08);
-  a14=(a00-a14);
-  a15=DUAL_PUMA560_ROD_C(9.9999999999999998e-13);
-  a15=casadi_fmax(a05,a15);
-  a14=(a14/a15);
-  a14=(a13?a14:0);
-  a12=(a12+a14);
-  a14=(a07+a04);
-  a14=(a12*a14);
-  a14=(a00-a14);
-  a15=arg[1]? arg[1][0] : 0;
-  a16=(a14*a15);
-  a17=(a03*a01);
-  a17=(a12*a17);
-  a18=DUAL_PUMA560_ROD_C(6.);
-  a05=(a05/a18);
-  a05=(a00-a05);
-  a10=(a10?a05:0);
-  a05=DUAL_PUMA560_ROD_MATH(sin)(a08);
-  a08=casadi_fmax(a08,a09);
-  a05=(a05/a08);
-  a13=(a13?a05:0);
-  a10=(a10+a13);
-  a13=(a10*a06);
-  a17=(a17-a13);
-  a05=arg[1]? arg[1][1] : 0;
-  a08=(a17*a05);
-  a16=(a16+a08);
-  a08=(a10*a03);
-  a19=(a06*a01);
-  a19=(a12*a19);
-  a19=(a08+a19);
-  a20=arg[1]? arg[1][2] : 0;
-  a21=(a19*a20);
-  a16=(a16+a21);
-  if (res[0]!=0) res[0][0]=a16;
-  a21=(a01*a03);
-  a21=(a12*a21);
-  a13=(a13+a21);
-  a21=(a13*a15);
-  a07=(a07+a02);
-  a07=(a12*a07);
-  a07=(a00-a07);
-  a22=(a07*a05);
-  a21=(a21+a22);
-  a22=(a06*a03);
-  a22=(a12*a22);
-  a10=(a10*a01);
-  a22=(a22-a10);
-  a23=(a22*a20);
-  a21=(a21+a23);
-  if (res[0]!=0) res[0][1]=a21;
-  a01=(a01*a06);
-  a01=(a12*a01);
-  a01=(a01-a08);
-  a15=(a01*a15);
-  a03=(a03*a06);
-  a03=(a12*a03);
-  a10=(a10+a03);
-  a05=(a10*a05);
-  a15=(a15+a05);
-  a04=(a04+a02);
-  a12=(a12*a04);
-  a12=(a00-a12);
-  a20=(a12*a20);
-  a15=(a15+a20);
-  if (res[0]!=0) res[0][2]=a15;
-  a20=arg[1]? arg[1][3] : 0;
-  a04=(a14*a20);
-  a02=arg[1]? arg[1][4] : 0;
-  a05=(a17*a02);
-  a04=(a04+a05);
-  a05=arg[1]? arg[1][5] : 0;
-  a03=(a19*a05);
-  a04=(a04+a03);
-  if (res[0]!=0) res[0][3]=a04;
-  a03=(a13*a20);
-  a06=(a07*a02);
-  a03=(a03+a06);
-  a06=(a22*a05);
-  a03=(a03+a06);
-  if (res[0]!=0) res[0][4]=a03;
-  a20=(a01*a20);
-  a02=(a10*a02);
-  a20=(a20+a02);
-  a05=(a12*a05);
-  a20=(a20+a05);
-  if (res[0]!=0) res[0][5]=a20;
-  a05=arg[1]? arg[1][6] : 0;
-  a14=(a14*a05);
-  a02=arg[1]? arg[1][7] : 0;
-  a17=(a17*a02);
-  a14=(a14+a17);
-  a17=arg[1]? arg[1][8] : 0;
-  a19=(a19*a17);
-  a14=(a14+a19);
-  if (res[0]!=0) res[0][6]=a14;
-  a13=(a13*a05);
-  a07=(a07*a02);
-  a13=(a13+a07);
-  a22=(a22*a17);
-  a13=(a13+a22);
-  if (res[0]!=0) res[0][7]=a13;
-  a01=(a01*a05);
-  a10=(a10*a02);
-  a01=(a01+a10);
-  a12=(a12*a17);
-  a01=(a01+a12);
-  if (res[0]!=0) res[0][8]=a01;
-  a12=(a20-a13);
-  a12=(a11*a12);
-  a17=casadi_sq(a12);
-  a10=(a14-a15);
-  a10=(a11*a10);
-  a02=casadi_sq(a10);
-  a17=(a17+a02);
-  a02=(a21-a04);
-  a02=(a11*a02);
-  a05=casadi_sq(a02);
-  a17=(a17+a05);
-  a17=DUAL_PUMA560_ROD_MATH(sqrt)(a17);
-  a05=(a17<a09);
-  a22=(a16+a03);
-  a22=(a22+a01);
-  a22=(a22-a00);
-  a11=(a11*a22);
-  a22=-DUAL_PUMA560_ROD_C(1.);
-  a11=casadi_fmax(a11,a22);
-  a11=casadi_fmin(a11,a00);
-  a11=DUAL_PUMA560_ROD_MATH(atan2)(a17,a11);
-  a22=casadi_sq(a11);
-  a22=(a22/a18);
-  a00=(a00+a22);
-  a00=(a05?a00:0);
-  a05=(!a05);
-  a17=casadi_fmax(a17,a09);
-  a11=(a11/a17);
-  a05=(a05?a11:0);
-  a00=(a00+a05);
-  a12=(a00*a12);
-  if (res[1]!=0) res[1][0]=a12;
-  a10=(a00*a10);
-  if (res[1]!=0) res[1][1]=a10;
-  a00=(a00*a02);
-  if (res[1]!=0) res[1][2]=a00;
-  a00=arg[3]? arg[3][0] : 0;
-  a02=DUAL_PUMA560_ROD_C(1.5000000000000000e+00);
-  a10=arg[4]? arg[4][0] : 0;
-  a10=(a02*a10);
-  a00=(a00-a10);
-  if (res[2]!=0) res[2][0]=a00;
-  a10=arg[3]? arg[3][1] : 0;
-  a12=arg[4]? arg[4][1] : 0;
-  a12=(a02*a12);
-  a10=(a10-a12);
-  if (res[2]!=0) res[2][1]=a10;
-  a12=arg[3]? arg[3][2] : 0;
-  a05=arg[4]? arg[4][2] : 0;
-  a02=(a02*a05);
-  a12=(a12-a02);
-  a02=DUAL_PUMA560_ROD_C(1.4715000000000000e+01);
-  a12=(a12-a02);
-  if (res[2]!=0) res[2][2]=a12;
-  a05=-DUAL_PUMA560_ROD_C(1.0000000000000000e-02);
-  a11=(a05*a01);
-  a17=(a11*a10);
-  a09=(a05*a13);
-  a22=(a09*a12);
-  a17=(a17-a22);
-  a22=arg[3]? arg[3][3] : 0;
-  a18=DUAL_PUMA560_ROD_C(7.4999999999999993e-05);
-  a07=(a18*a16);
-  a19=(a07*a16);
-  a06=DUAL_PUMA560_ROD_C(1.7999999999999999e-01);
-  a08=(a06*a04);
-  a23=(a08*a04);
-  a19=(a19+a23);
-  a23=(a06*a14);
-  a24=(a23*a14);
-  a19=(a19+a24);
-  a24=arg[4]? arg[4][3] : 0;
-  a25=(a19*a24);
-  a26=(a07*a21);
-  a27=(a08*a03);
-  a26=(a26+a27);
-  a27=(a23*a13);
-  a26=(a26+a27);
-  a27=arg[4]? arg[4][4] : 0;
-  a28=(a26*a27);
-  a25=(a25+a28);
-  a07=(a07*a15);
-  a08=(a08*a20);
-  a07=(a07+a08);
-  a23=(a23*a01);
-  a07=(a07+a23);
-  a23=arg[4]? arg[4][5] : 0;
-  a08=(a07*a23);
-  a25=(a25+a08);
-  a22=(a22-a25);
-  a25=arg[2]? arg[2][4] : 0;
-  a08=(a18*a15);
-  a28=(a08*a16);
-  a29=(a06*a20);
-  a30=(a29*a04);
+  a00=arg[2]? arg[2][0] : 0;
+  a01=DUAL_PUMA560_ROD_C(1.5000000000000000e+00);
+  a02=arg[3]? arg[3][0] : 0;
+  a02=(a01*a02);
+  a00=(a00-a02);
+  if (res[0]!=0) res[0][0]=a00;
+  a02=arg[2]? arg[2][1] : 0;
+  a03=arg[3]? arg[3][1] : 0;
+  a03=(a01*a03);
+  a02=(a02-a03);
+  if (res[0]!=0) res[0][1]=a02;
+  a03=arg[2]? arg[2][2] : 0;
+  a04=arg[3]? arg[3][2] : 0;
+  a01=(a01*a04);
+  a03=(a03-a01);
+  a01=DUAL_PUMA560_ROD_C(1.4715000000000000e+01);
+  a03=(a03-a01);
+  if (res[0]!=0) res[0][2]=a03;
+  a04=-DUAL_PUMA560_ROD_C(1.0000000000000000e-02);
+  a05=arg[0]? arg[0][8] : 0;
+  a06=(a04*a05);
+  a07=(a06*a02);
+  a08=arg[0]? arg[0][7] : 0;
+  a09=(a04*a08);
+  a10=(a09*a03);
+  a07=(a07-a10);
+  a10=arg[2]? arg[2][3] : 0;
+  a11=DUAL_PUMA560_ROD_C(7.4999999999999993e-05);
+  a12=arg[0]? arg[0][0] : 0;
+  a13=(a11*a12);
+  a14=(a13*a12);
+  a15=DUAL_PUMA560_ROD_C(1.7999999999999999e-01);
+  a16=arg[0]? arg[0][3] : 0;
+  a17=(a15*a16);
+  a18=(a17*a16);
+  a14=(a14+a18);
+  a18=arg[0]? arg[0][6] : 0;
+  a19=(a15*a18);
+  a20=(a19*a18);
+  a14=(a14+a20);
+  a20=arg[3]? arg[3][3] : 0;
+  a21=(a14*a20);
+  a22=arg[0]? arg[0][1] : 0;
+  a23=(a13*a22);
+  a24=arg[0]? arg[0][4] : 0;
+  a25=(a17*a24);
+  a23=(a23+a25);
+  a25=(a19*a08);
+  a23=(a23+a25);
+  a25=arg[3]? arg[3][4] : 0;
+  a26=(a23*a25);
+  a21=(a21+a26);
+  a26=arg[0]? arg[0][2] : 0;
+  a13=(a13*a26);
+  a27=arg[0]? arg[0][5] : 0;
+  a17=(a17*a27);
+  a13=(a13+a17);
+  a19=(a19*a05);
+  a13=(a13+a19);
+  a19=arg[3]? arg[3][5] : 0;
+  a17=(a13*a19);
+  a21=(a21+a17);
+  a10=(a10-a21);
+  a21=arg[1]? arg[1][4] : 0;
+  a17=(a11*a26);
+  a28=(a17*a12);
+  a29=(a15*a27);
+  a30=(a29*a16);
   a28=(a28+a30);
-  a30=(a06*a01);
-  a31=(a30*a14);
+  a30=(a15*a05);
+  a31=(a30*a18);
   a28=(a28+a31);
-  a31=arg[2]? arg[2][3] : 0;
+  a31=arg[1]? arg[1][3] : 0;
   a32=(a28*a31);
-  a33=(a08*a21);
-  a34=(a29*a03);
+  a33=(a17*a22);
+  a34=(a29*a24);
   a33=(a33+a34);
-  a34=(a30*a13);
+  a34=(a30*a08);
   a33=(a33+a34);
-  a34=(a33*a25);
+  a34=(a33*a21);
   a32=(a32+a34);
-  a08=(a08*a15);
-  a29=(a29*a20);
-  a08=(a08+a29);
-  a30=(a30*a01);
-  a08=(a08+a30);
-  a30=arg[2]? arg[2][5] : 0;
-  a29=(a08*a30);
+  a17=(a17*a26);
+  a29=(a29*a27);
+  a17=(a17+a29);
+  a30=(a30*a05);
+  a17=(a17+a30);
+  a30=arg[1]? arg[1][5] : 0;
+  a29=(a17*a30);
   a32=(a32+a29);
-  a29=(a25*a32);
-  a18=(a18*a21);
-  a16=(a18*a16);
-  a34=(a06*a03);
-  a04=(a34*a04);
-  a16=(a16+a04);
-  a06=(a06*a13);
-  a04=(a06*a14);
-  a16=(a16+a04);
-  a04=(a16*a31);
-  a21=(a18*a21);
-  a03=(a34*a03);
-  a21=(a21+a03);
-  a13=(a06*a13);
-  a21=(a21+a13);
-  a13=(a21*a25);
-  a04=(a04+a13);
-  a18=(a18*a15);
-  a34=(a34*a20);
-  a18=(a18+a34);
-  a06=(a06*a01);
-  a18=(a18+a06);
-  a06=(a18*a30);
-  a04=(a04+a06);
-  a06=(a30*a04);
-  a29=(a29-a06);
-  a22=(a22-a29);
-  a17=(a17+a22);
-  if (res[2]!=0) res[2][3]=a17;
-  a05=(a05*a14);
-  a12=(a05*a12);
-  a14=(a11*a00);
-  a12=(a12-a14);
-  a14=arg[3]? arg[3][4] : 0;
-  a17=(a16*a24);
-  a22=(a21*a27);
-  a17=(a17+a22);
-  a22=(a18*a23);
-  a17=(a17+a22);
-  a14=(a14-a17);
-  a17=(a19*a31);
-  a22=(a26*a25);
-  a17=(a17+a22);
-  a22=(a07*a30);
-  a17=(a17+a22);
-  a30=(a30*a17);
+  a29=(a21*a32);
+  a11=(a11*a22);
+  a12=(a11*a12);
+  a34=(a15*a24);
+  a16=(a34*a16);
+  a12=(a12+a16);
+  a15=(a15*a08);
+  a16=(a15*a18);
+  a12=(a12+a16);
+  a16=(a12*a31);
+  a22=(a11*a22);
+  a24=(a34*a24);
+  a22=(a22+a24);
+  a08=(a15*a08);
+  a22=(a22+a08);
+  a08=(a22*a21);
+  a16=(a16+a08);
+  a11=(a11*a26);
+  a34=(a34*a27);
+  a11=(a11+a34);
+  a15=(a15*a05);
+  a11=(a11+a15);
+  a15=(a11*a30);
+  a16=(a16+a15);
+  a15=(a30*a16);
+  a29=(a29-a15);
+  a10=(a10-a29);
+  a07=(a07+a10);
+  if (res[0]!=0) res[0][3]=a07;
+  a04=(a04*a18);
+  a03=(a04*a03);
+  a18=(a06*a00);
+  a03=(a03-a18);
+  a18=arg[2]? arg[2][4] : 0;
+  a07=(a12*a20);
+  a10=(a22*a25);
+  a07=(a07+a10);
+  a10=(a11*a19);
+  a07=(a07+a10);
+  a18=(a18-a07);
+  a07=(a14*a31);
+  a10=(a23*a21);
+  a07=(a07+a10);
+  a10=(a13*a30);
+  a07=(a07+a10);
+  a30=(a30*a07);
   a32=(a31*a32);
   a30=(a30-a32);
-  a14=(a14-a30);
-  a12=(a12+a14);
-  if (res[2]!=0) res[2][4]=a12;
+  a18=(a18-a30);
+  a03=(a03+a18);
+  if (res[0]!=0) res[0][4]=a03;
   a00=(a09*a00);
-  a10=(a05*a10);
-  a00=(a00-a10);
-  a10=arg[3]? arg[3][5] : 0;
-  a24=(a28*a24);
-  a27=(a33*a27);
-  a24=(a24+a27);
-  a23=(a08*a23);
-  a24=(a24+a23);
-  a10=(a10-a24);
-  a31=(a31*a04);
-  a25=(a25*a17);
-  a31=(a31-a25);
-  a10=(a10-a31);
-  a00=(a00+a10);
-  if (res[2]!=0) res[2][5]=a00;
-  if (res[3]!=0) res[3][0]=a19;
-  if (res[3]!=0) res[3][1]=a16;
-  if (res[3]!=0) res[3][2]=a28;
-  if (res[3]!=0) res[3][3]=a26;
-  if (res[3]!=0) res[3][4]=a21;
-  if (res[3]!=0) res[3][5]=a33;
-  if (res[3]!=0) res[3][6]=a07;
-  if (res[3]!=0) res[3][7]=a18;
-  if (res[3]!=0) res[3][8]=a08;
-  a08=DUAL_PUMA560_ROD_C(0.);
-  if (res[3]!=0) res[3][9]=a08;
-  if (res[3]!=0) res[3][10]=a08;
-  if (res[3]!=0) res[3][11]=a02;
-  if (res[3]!=0) res[3][12]=a29;
-  if (res[3]!=0) res[3][13]=a30;
-  if (res[3]!=0) res[3][14]=a31;
-  a05=(-a05);
-  if (res[3]!=0) res[3][15]=a05;
+  a02=(a04*a02);
+  a00=(a00-a02);
+  a02=arg[2]? arg[2][5] : 0;
+  a20=(a28*a20);
+  a25=(a33*a25);
+  a20=(a20+a25);
+  a19=(a17*a19);
+  a20=(a20+a19);
+  a02=(a02-a20);
+  a31=(a31*a16);
+  a21=(a21*a07);
+  a31=(a31-a21);
+  a02=(a02-a31);
+  a00=(a00+a02);
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[1]!=0) res[1][0]=a14;
+  if (res[1]!=0) res[1][1]=a12;
+  if (res[1]!=0) res[1][2]=a28;
+  if (res[1]!=0) res[1][3]=a23;
+  if (res[1]!=0) res[1][4]=a22;
+  if (res[1]!=0) res[1][5]=a33;
+  if (res[1]!=0) res[1][6]=a13;
+  if (res[1]!=0) res[1][7]=a11;
+  if (res[1]!=0) res[1][8]=a17;
+  a17=DUAL_PUMA560_ROD_C(0.);
+  if (res[1]!=0) res[1][9]=a17;
+  if (res[1]!=0) res[1][10]=a17;
+  if (res[1]!=0) res[1][11]=a01;
+  if (res[1]!=0) res[1][12]=a29;
+  if (res[1]!=0) res[1][13]=a30;
+  if (res[1]!=0) res[1][14]=a31;
+  a04=(-a04);
+  if (res[1]!=0) res[1][15]=a04;
   a09=(-a09);
-  if (res[3]!=0) res[3][16]=a09;
-  a11=(-a11);
-  if (res[3]!=0) res[3][17]=a11;
+  if (res[1]!=0) res[1][16]=a09;
+  a06=(-a06);
+  if (res[1]!=0) res[1][17]=a06;
   return 0;
 }
 
 /* dual_puma560_rod_measure_casadi:(theta[12],dtheta[12],f_h[12],sdot_a[6])->(z[12],R_a[3x3],u[12],h[12],w[2],terms[174]) */
-static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
-  casadi_real **res1=res+6, *rr, *w01=w+114, *w03=w+120, *w06=w+126, *w07=w+132, *w08=w+135, *w09=w+144, *w10=w+150, w11, *w12=w+156, *w13=w+234;
-  casadi_real *w14=w+237, *w15=w+246, *w16=w+252, w17, *w18=w+258, w19, *w20=w+336, *w21=w+339, *w22=w+342;
+  casadi_real **res1=res+6, *rr, *w01=w+114, *w03=w+120, *w07=w+126, *w08=w+129, *w09=w+138, *w10=w+144, w11, *w12=w+150, *w13=w+228, *w14=w+231;
+  casadi_real *w15=w+240, *w16=w+246, w17, *w18=w+252, w19, *w20=w+330, *w21=w+333, *w22=w+336;
   const casadi_real **arg1=arg+4, *cr, *cs, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06;
   (void)mem;
   wr00 = arg[0] ? arg[0] : casadi_zeros;
@@ -14478,7 +12959,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[3]=w10;
   res1[4]=(&w11);
   res1[5]=w12;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
   wr01 = wr00+6;
   wr03 = wr02+6;
   wr04 = casadi_c1;
@@ -14493,7 +12974,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[3]=w16;
   res1[4]=(&w17);
   res1[5]=w18;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w13, cr=w07, cs=w13; i<3; ++i) (*rr++)  = ((*cr++)+(*cs++));
   w19 = DUAL_PUMA560_ROD_C(2.);
   for (i=0, rr=w13; i<3; ++i) (*rr++) /= w19;
@@ -14501,37 +12982,39 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[0]=w14;
   arg1[1]=w08;
   res1[0]=w20;
-  if (casadi_f29(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   w19 = DUAL_PUMA560_ROD_C(2.);
   for (i=0, rr=w20; i<3; ++i) (*rr++) /= w19;
-  for (i=0, rr=w15, cr=w09, cs=w15; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  w19 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w15; i<6; ++i) (*rr++) /= w19;
-  for (i=0, rr=w01, cr=w10, cs=w16; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  casadi_copy(arg[3], 6, w03);
   arg1[0]=w20;
   arg1[1]=w08;
-  arg1[2]=w15;
-  arg1[3]=w01;
-  arg1[4]=w03;
   res1[0]=w14;
   res1[1]=w21;
-  res1[2]=w06;
-  res1[3]=w22;
-  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
   if (res[0]) casadi_copy(w21, 3, res[0]+3);
   for (i=0, rr=w07, cs=w13; i<3; ++i) (*rr++) -= (*cs++);
   if (res[0]) casadi_copy(w07, 3, res[0]+6);
   arg1[0]=w08;
   arg1[1]=w14;
   res1[0]=w07;
-  if (casadi_f29(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
   if (res[0]) casadi_copy(w07, 3, res[0]+9);
   casadi_copy(w14, 9, res[1]);
+  for (i=0, rr=w15, cr=w09, cs=w15; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  w19 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w15; i<6; ++i) (*rr++) /= w19;
   casadi_copy(w15, 6, res[2]);
   for (i=0, rr=w09, cs=w15; i<6; ++i) (*rr++) -= (*cs++);
   if (res[2]) casadi_copy(w09, 6, res[2]+6);
-  casadi_copy(w06, 6, res[3]);
+  for (i=0, rr=w09, cr=w10, cs=w16; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  casadi_copy(arg[3], 6, w01);
+  arg1[0]=w14;
+  arg1[1]=w15;
+  arg1[2]=w09;
+  arg1[3]=w01;
+  res1[0]=w03;
+  res1[1]=w22;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  casadi_copy(w03, 6, res[3]);
   for (i=0, rr=w10, cs=w16; i<6; ++i) (*rr++) -= (*cs++);
   if (res[3]) casadi_copy(w10, 6, res[3]+6);
   if (res[4]) res[4][0] = w11;
@@ -14543,11 +13026,11 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_measure_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f27(arg, res, iw, w, mem);
+  return casadi_f29(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_fk_casadi:(q[6])->(T[4x4]) */
-static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26;
@@ -14704,11 +13187,11 @@ static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_fk_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f31(arg, res, iw, w, mem);
+  return casadi_f32(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_jacobian_casadi:(q[6])->(J[6x6]) */
-static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22;
   (void)iw;
@@ -14884,11 +13367,11 @@ static int casadi_f32(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_jacobian_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f32(arg, res, iw, w, mem);
+  return casadi_f33(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_jdot_qdot_casadi:(q[6],qd[6])->(Jdqd[6]) */
-static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -15191,11 +13674,11 @@ static int casadi_f33(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_jdot_qdot_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f33(arg, res, iw, w, mem);
+  return casadi_f34(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_mass_matrix_casadi:(q[6])->(D[6x6]) */
-static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -15714,11 +14197,11 @@ static int casadi_f34(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_mass_matrix_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f34(arg, res, iw, w, mem);
+  return casadi_f35(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_bias_casadi:(q[6],qd[6])->(E[6]) */
-static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -16230,11 +14713,11 @@ static int casadi_f35(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_bias_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f35(arg, res, iw, w, mem);
+  return casadi_f36(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_bundle_casadi:(q[6],qd[6])->(T[4x4],J[6x6],Jdqd[6],D[6x6],E[6]) */
-static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f37(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -17425,7 +15908,7 @@ static int casadi_f36(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_bundle_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f36(arg, res, iw, w, mem);
+  return casadi_f37(arg, res, iw, w, mem);
 }
 
 /* ======================== typed wrappers (API) ======================== */

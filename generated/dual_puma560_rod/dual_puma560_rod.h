@@ -57,7 +57,7 @@ typedef double dual_puma560_rod_real;
 #define DUAL_PUMA560_ROD_SZ_ARG 12
 #define DUAL_PUMA560_ROD_SZ_RES 16
 #define DUAL_PUMA560_ROD_SZ_IW 7
-#define DUAL_PUMA560_ROD_SZ_W 883
+#define DUAL_PUMA560_ROD_SZ_W 841
 
 /* Scratch of one call: pointer slots for CasADi's arg/res and its integer and real work. */
 typedef struct dual_puma560_rod_work {
