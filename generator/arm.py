@@ -394,7 +394,8 @@ def _urdf_joints(r: Reader, data: dict, base_dir: Path, tool: np.ndarray):
             raise r.fail("urdf", f"joint {name!r} in {path.name} has limits [{lo}, {hi}] "
                                  "(lower must be below upper); give limits in its [[joints]] "
                                  "entry")
-        drive = ov.get("drive", dict(armature=float(model.armature[jm.idx_v])))
+        drive = _urdf_drive(r, model, jm.idx_v, f"joint {name!r} in {path.name}")
+        drive.update(ov.get("drive", {}))
         joints.append(Joint(name=name, kind=kind,
                             placement=spatial._snap(placement),
                             axis=axis,
@@ -419,7 +420,9 @@ def _urdf_overrides(r: Reader, rows) -> dict:
         name = r.string(row["name"], f"{f}.name")
         if name in out:
             raise r.fail(f"{f}.name", f"duplicate joint name {name!r}")
-        entry = {"drive": _read_drive(r, row, f),
+        drive = _read_drive(r, row, f)
+        # Only what the entry gives replaces the URDF's values (a motor table gives all three).
+        entry = {"drive": drive if "motor" in row else {k: v for k, v in drive.items() if k in row},
                  "non_physical_inertia": r.boolean(row.get("non_physical_inertia", False),
                                                    f"{f}.non_physical_inertia")}
         if "limits" in row:
@@ -429,6 +432,17 @@ def _urdf_overrides(r: Reader, rows) -> dict:
             entry["limits"] = (lo, hi)
         out[name] = entry
     return out
+
+
+def _urdf_drive(r: Reader, model, v: int, what: str) -> dict:
+    """Armature, and <dynamics damping friction> as viscous and symmetric Coulomb friction
+    (joint side), from Pinocchio's parse of the URDF; negative values are refused."""
+    damping, friction = float(model.damping[v]), float(model.friction[v])
+    for key, value in (("damping", damping), ("friction", friction)):
+        if not value >= 0:
+            raise r.fail("urdf", f"{what}: <dynamics {key}> must be >= 0, got {value}")
+    return dict(armature=float(model.armature[v]), viscous=damping,
+                coulomb=(friction, 0.0 - friction))   # 0.0 - 0.0 is +0.0, not -0.0
 
 
 def _check_urdf_inertia(r: Reader, inertia, what: str, triangle: bool) -> None:

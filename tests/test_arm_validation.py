@@ -322,7 +322,7 @@ def _inertial(mass="1.0", ixx="0.01", iyy="0.01", izz="0.01", ixy="0"):
 
 
 def urdf_text(l2_inertial: str | None = None, j2_type: str = "revolute",
-              j2_limit: str | None = None) -> str:
+              j2_limit: str | None = None, j1_dynamics: str = "") -> str:
     """world -(fixed, offset)- base -j1- l1 -j2- l2 -(fixed)- tip, and a branch l1 -side- side_link.
     No joint shares a name with a link."""
     limit = '<limit lower="-2" upper="2" effort="10" velocity="1"/>'
@@ -335,7 +335,7 @@ def urdf_text(l2_inertial: str | None = None, j2_type: str = "revolute",
     <origin xyz="0.5 0 0" rpy="0 0 0"/></joint>
   <link name="base"/>
   <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
-    <origin xyz="0 0 0.1" rpy="0 0 0"/><axis xyz="0 0 1"/>{limit}</joint>
+    <origin xyz="0 0 0.1" rpy="0 0 0"/><axis xyz="0 0 1"/>{limit}{j1_dynamics}</joint>
   <link name="l1">{_inertial()}</link>
   <joint name="j2" type="{j2_type}"><parent link="l1"/><child link="l2"/>
     <origin xyz="0 0 0.3" rpy="0 0 0"/><axis xyz="0 1 0"/>{j2_limit}</joint>
@@ -372,6 +372,28 @@ def test_base_urdf_arm_is_valid(urdf_dir):
     assert [j.name for j in arm.joints] == ["j1", "j2"]      # "side" is locked
     assert arm.joints[0].armature == 0.1 and arm.joints[1].armature == pytest.approx(1.0)
     assert arm.joints[0].upper == pytest.approx(math.pi / 2)
+
+
+def test_urdf_dynamics_give_the_friction_and_entries_override_key_by_key(tmp_path):
+    """<dynamics damping friction> become viscous and symmetric Coulomb friction; a [[joints]]
+    entry replaces only the keys it gives, a motor table all three."""
+    (tmp_path / "mini.urdf").write_text(urdf_text(
+        j1_dynamics='<dynamics damping="0.5" friction="0.2"/>'))
+    arm = load_arm(write(tmp_path, URDF_BASE))
+    j1, j2 = arm.joints
+    assert (j1.armature, j1.viscous, j1.coulomb) == (0.1, 0.5, (0.2, -0.2))
+    assert (j2.viscous, j2.coulomb) == (0.0, (0.0, 0.0))        # motor table: all three
+    arm = load_arm(write(tmp_path, edited(URDF_BASE, ((J, 0, "viscous"), 0.05))))
+    assert (arm.joints[0].viscous, arm.joints[0].coulomb) == (0.05, (0.2, -0.2))
+    plain = load_arm(write(urdf_dir_text(tmp_path, urdf_text()), URDF_BASE))
+    assert plain.joints[0].viscous == 0.0 and not plain.has_friction
+
+
+def urdf_dir_text(tmp_path, text):
+    sub = tmp_path / "plain"
+    sub.mkdir(exist_ok=True)
+    (sub / "mini.urdf").write_text(text)
+    return sub
 
 
 URDF_CASES = {
@@ -448,6 +470,11 @@ URDF_FILE_CASES = {
         urdf_text(j2_type="prismatic",
                   j2_limit='<limit lower="0.2" upper="0.1" effort="10" velocity="1"/>'),
         "urdf", "joint 'j2' in mini.urdf has limits [0.2, 0.1]"),
+    "negative URDF damping": (urdf_text(j1_dynamics='<dynamics damping="-0.1"/>'), "urdf",
+                              "joint 'j1' in mini.urdf: <dynamics damping> must be >= 0"),
+    # Pinocchio's parser refuses this one itself (as a dry-friction range it cannot hold)
+    "negative URDF friction": (urdf_text(j1_dynamics='<dynamics friction="-0.1"/>'), "urdf",
+                               "cannot read mini.urdf: Some components of min_dry_friction"),
     "link inertia violates the triangle inequality": (
         urdf_text(_inertial(ixx="0.01", iyy="0.01", izz="0.05")), "urdf", "triangle inequality"),
 }
