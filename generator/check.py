@@ -115,6 +115,7 @@ def check_system(system: SystemDescription, samples: int = 20, seed: int = 0,
                                      relative_error(np.array(model.J(th)).T @ f, tau_ref))
         # dynamics (6)
         tau = ref["E"] + rng.normal(scale=10.0, size=system.n)
+        terms = np.array(model.measure(th, dth, np.zeros(6 * system.r), np.zeros(6))[5]).ravel()
         for suffix, f_e in (("", None), (" with f_e", rng.normal(scale=5.0, size=6))):
             pin_dyn = chain.forward_dynamics(th, dth, tau, f_e)
             sigma = pin_dyn.qdd if redundant else np.zeros(system.n)
@@ -126,8 +127,6 @@ def check_system(system: SystemDescription, samples: int = 20, seed: int = 0,
             if system.r > 1:
                 worst["f_r" + suffix] = max(worst["f_r" + suffix], relative_error(f_r, f_r_ref))
             # the control step reproduces τ from Pinocchio's motion and wrenches
-            terms = np.array(model.measure(th, dth, np.zeros(6 * system.r),
-                                           np.zeros(6))[5]).ravel()
             x_p = np.concatenate([pin_dyn.sdot_a, np.zeros(6 * (system.r - 1))])
             x_f = np.concatenate([np.zeros(6) if f_e is None else f_e, f_r_ref])
             tau_law = sum(np.array(t).ravel() for t in model.control(terms, sigma, x_p, x_f))

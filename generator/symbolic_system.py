@@ -356,7 +356,6 @@ class SymbolicSystem:
         n_a_prime = ca.vertcat(n_a, ca.MX(6 * (r - 1), 1))
         point = ca.DM(system.contact.point)
         l_e_pos = -ca.mtimes(pose[1], point)                     # from O_e to O_a
-        l_e = -ca.mtimes(r_a, point)
         d_e = _stick_matrix(l_e_pos)
         j_e = ca.diagcat(d_e, ca.MX.eye(6 * (r - 1))) if r > 1 else d_e
         d_h = ca.diagcat(*[_stick_matrix(a["l"]) for a in kin])
@@ -382,7 +381,8 @@ class SymbolicSystem:
             q_b.append(ca.mtimes(_stick_matrix(a["l"]), f_w))
         f_a = sum(q_b)
         f_r = [qb - q_b[-1] for qb in q_b[:-1]]
-        f_e = ca.mtimes(_stick_matrix(-l_e), f_a - ca.mtimes(m_a, acc_a) - n_a)
+        self._object_measure = self._object_measure_function()
+        f_e = self._object_measure(r_a, u[:6], f_a, acc_a)[0]
         h_vec = ca.vertcat(f_e, *f_r)
         # ---- selection matrices in Σ0, from the contact frame R_e and the object frame R_a
         r_e, r_a_in = ca.MX.sym("R_e", 3, 3), ca.MX.sym("R_a", 3, 3)
@@ -440,7 +440,7 @@ class SymbolicSystem:
         z, r_a, _ = self._pose([{"p_b": c[0], "R_b": c[1]} for c in calls])
         s_b, f_b = [c[2] for c in calls], [c[3] for c in calls]
         s_a = sum(s_b) / r
-        f_e, obj = self._object_measure()(r_a, s_a, sum(f_b), acc_a)
+        f_e, obj = self._object_measure(r_a, s_a, sum(f_b), acc_a)
         u = ca.vertcat(s_a, *[s_b[i] - s_a for i in range(r - 1)])
         h_vec = ca.vertcat(f_e, *[f_b[i] - f_b[-1] for i in range(r - 1)])
         terms = ca.vertcat(*[c[5] for c in calls], obj)
@@ -472,11 +472,12 @@ class SymbolicSystem:
             self.control_dls(tm, sig, x_p, x_f, lam),
             ["theta", "dtheta", "sigma", "x_p", "x_f", "damping"], outs)
 
-    def _object_measure(self) -> ca.Function:
+    def _object_measure_function(self) -> ca.Function:
         """SX, of fixed size: from R_a, the mean tip twist s_a, the resultant f_a and ṡ_a to
         f_e = D(l_e)⁻¹ (f_a − M_a ṡ_a − N_a) and the object's step terms [vec(I_a) (world);
-        N_a; l_e]. The per-arm sums and differences stay in the MX graph, so the straight-line
-        code does not grow with r."""
+        N_a; l_e]: the sensor map's object part, for ``sensor`` and ``measure`` alike. The
+        per-arm sums and differences stay in the MX graph, so the straight-line code does not
+        grow with r."""
         r_a = ca.SX.sym("R_a", 3, 3)
         s_a, f_a, acc = (ca.SX.sym(nm, 6) for nm in ("s_a", "f_a", "sdot_a"))
         m_a = self._object_inertia(r_a)

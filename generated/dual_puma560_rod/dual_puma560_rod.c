@@ -8780,28 +8780,225 @@ static int dual_puma560_rod_L_dls_casadi(const casadi_real** arg, casadi_real** 
   return casadi_f20(arg, res, iw, w, mem);
 }
 
+/* object_measure:(R_a[3x3],s_a[6],f_a[6],sdot_a[6])->(f_e[6],object[18]) */
+static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34;
+  (void)iw;
+  (void)w;
+  (void)mem;
+  a00=arg[2]? arg[2][0] : 0;
+  a01=DUAL_PUMA560_ROD_C(1.5000000000000000e+00);
+  a02=arg[3]? arg[3][0] : 0;
+  a02=(a01*a02);
+  a00=(a00-a02);
+  if (res[0]!=0) res[0][0]=a00;
+  a02=arg[2]? arg[2][1] : 0;
+  a03=arg[3]? arg[3][1] : 0;
+  a03=(a01*a03);
+  a02=(a02-a03);
+  if (res[0]!=0) res[0][1]=a02;
+  a03=arg[2]? arg[2][2] : 0;
+  a04=arg[3]? arg[3][2] : 0;
+  a01=(a01*a04);
+  a03=(a03-a01);
+  a01=DUAL_PUMA560_ROD_C(1.4715000000000000e+01);
+  a03=(a03-a01);
+  if (res[0]!=0) res[0][2]=a03;
+  a04=-DUAL_PUMA560_ROD_C(1.0000000000000000e-02);
+  a05=arg[0]? arg[0][8] : 0;
+  a06=(a04*a05);
+  a07=(a06*a02);
+  a08=arg[0]? arg[0][7] : 0;
+  a09=(a04*a08);
+  a10=(a09*a03);
+  a07=(a07-a10);
+  a10=arg[2]? arg[2][3] : 0;
+  a11=DUAL_PUMA560_ROD_C(7.4999999999999993e-05);
+  a12=arg[0]? arg[0][0] : 0;
+  a13=(a11*a12);
+  a14=(a13*a12);
+  a15=DUAL_PUMA560_ROD_C(1.7999999999999999e-01);
+  a16=arg[0]? arg[0][3] : 0;
+  a17=(a15*a16);
+  a18=(a17*a16);
+  a14=(a14+a18);
+  a18=arg[0]? arg[0][6] : 0;
+  a19=(a15*a18);
+  a20=(a19*a18);
+  a14=(a14+a20);
+  a20=arg[3]? arg[3][3] : 0;
+  a21=(a14*a20);
+  a22=arg[0]? arg[0][1] : 0;
+  a23=(a13*a22);
+  a24=arg[0]? arg[0][4] : 0;
+  a25=(a17*a24);
+  a23=(a23+a25);
+  a25=(a19*a08);
+  a23=(a23+a25);
+  a25=arg[3]? arg[3][4] : 0;
+  a26=(a23*a25);
+  a21=(a21+a26);
+  a26=arg[0]? arg[0][2] : 0;
+  a13=(a13*a26);
+  a27=arg[0]? arg[0][5] : 0;
+  a17=(a17*a27);
+  a13=(a13+a17);
+  a19=(a19*a05);
+  a13=(a13+a19);
+  a19=arg[3]? arg[3][5] : 0;
+  a17=(a13*a19);
+  a21=(a21+a17);
+  a10=(a10-a21);
+  a21=arg[1]? arg[1][4] : 0;
+  a17=(a11*a26);
+  a28=(a17*a12);
+  a29=(a15*a27);
+  a30=(a29*a16);
+  a28=(a28+a30);
+  a30=(a15*a05);
+  a31=(a30*a18);
+  a28=(a28+a31);
+  a31=arg[1]? arg[1][3] : 0;
+  a32=(a28*a31);
+  a33=(a17*a22);
+  a34=(a29*a24);
+  a33=(a33+a34);
+  a34=(a30*a08);
+  a33=(a33+a34);
+  a34=(a33*a21);
+  a32=(a32+a34);
+  a17=(a17*a26);
+  a29=(a29*a27);
+  a17=(a17+a29);
+  a30=(a30*a05);
+  a17=(a17+a30);
+  a30=arg[1]? arg[1][5] : 0;
+  a29=(a17*a30);
+  a32=(a32+a29);
+  a29=(a21*a32);
+  a11=(a11*a22);
+  a12=(a11*a12);
+  a34=(a15*a24);
+  a16=(a34*a16);
+  a12=(a12+a16);
+  a15=(a15*a08);
+  a16=(a15*a18);
+  a12=(a12+a16);
+  a16=(a12*a31);
+  a22=(a11*a22);
+  a24=(a34*a24);
+  a22=(a22+a24);
+  a08=(a15*a08);
+  a22=(a22+a08);
+  a08=(a22*a21);
+  a16=(a16+a08);
+  a11=(a11*a26);
+  a34=(a34*a27);
+  a11=(a11+a34);
+  a15=(a15*a05);
+  a11=(a11+a15);
+  a15=(a11*a30);
+  a16=(a16+a15);
+  a15=(a30*a16);
+  a29=(a29-a15);
+  a10=(a10-a29);
+  a07=(a07+a10);
+  if (res[0]!=0) res[0][3]=a07;
+  a04=(a04*a18);
+  a03=(a04*a03);
+  a18=(a06*a00);
+  a03=(a03-a18);
+  a18=arg[2]? arg[2][4] : 0;
+  a07=(a12*a20);
+  a10=(a22*a25);
+  a07=(a07+a10);
+  a10=(a11*a19);
+  a07=(a07+a10);
+  a18=(a18-a07);
+  a07=(a14*a31);
+  a10=(a23*a21);
+  a07=(a07+a10);
+  a10=(a13*a30);
+  a07=(a07+a10);
+  a30=(a30*a07);
+  a32=(a31*a32);
+  a30=(a30-a32);
+  a18=(a18-a30);
+  a03=(a03+a18);
+  if (res[0]!=0) res[0][4]=a03;
+  a00=(a09*a00);
+  a02=(a04*a02);
+  a00=(a00-a02);
+  a02=arg[2]? arg[2][5] : 0;
+  a20=(a28*a20);
+  a25=(a33*a25);
+  a20=(a20+a25);
+  a19=(a17*a19);
+  a20=(a20+a19);
+  a02=(a02-a20);
+  a31=(a31*a16);
+  a21=(a21*a07);
+  a31=(a31-a21);
+  a02=(a02-a31);
+  a00=(a00+a02);
+  if (res[0]!=0) res[0][5]=a00;
+  if (res[1]!=0) res[1][0]=a14;
+  if (res[1]!=0) res[1][1]=a12;
+  if (res[1]!=0) res[1][2]=a28;
+  if (res[1]!=0) res[1][3]=a23;
+  if (res[1]!=0) res[1][4]=a22;
+  if (res[1]!=0) res[1][5]=a33;
+  if (res[1]!=0) res[1][6]=a13;
+  if (res[1]!=0) res[1][7]=a11;
+  if (res[1]!=0) res[1][8]=a17;
+  a17=DUAL_PUMA560_ROD_C(0.);
+  if (res[1]!=0) res[1][9]=a17;
+  if (res[1]!=0) res[1][10]=a17;
+  if (res[1]!=0) res[1][11]=a01;
+  if (res[1]!=0) res[1][12]=a29;
+  if (res[1]!=0) res[1][13]=a30;
+  if (res[1]!=0) res[1][14]=a31;
+  a04=(-a04);
+  if (res[1]!=0) res[1][15]=a04;
+  a09=(-a09);
+  if (res[1]!=0) res[1][16]=a09;
+  a06=(-a06);
+  if (res[1]!=0) res[1][17]=a06;
+  return 0;
+}
+
 /* dual_puma560_rod_sensor_casadi:(theta[12],dtheta[12],f_h[12],sdot_a[6])->(h[12],f_a[6]) */
 static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
-  casadi_real **res1=res+2, *rr, *w00=w+45, *w01=w+51, *w02=w+63, w03, *w04=w+75, *w05=w+78, *w06=w+84, *w07=w+96, *w08=w+102, *w09=w+126;
-  casadi_real *w10=w+135, *w11=w+144, *w12=w+147, *w13=w+153, *w14=w+162, *w15=w+171, *w16=w+174, *w17=w+180, w18, w19, *w20=w+183, *w21=w+186;
-  casadi_real *w22=w+195, *w23=w+219, *w24=w+243, *w25=w+255, *w26=w+261, *w27=w+267, w28, w29, w30, w31;
-  const casadi_real **arg1=arg+4, *cr, *cs, *wr01, *wr02, *wr05, *wr06, *wr07, *wr08, *wr11, *wr13, *wr15;
-  const casadi_real *wr20;
+  casadi_real **res1=res+2, *rr, *w00=w+45, *w01=w+57, *w02=w+63, *w03=w+75, *w04=w+81, *w05=w+105, *w06=w+114, *w07=w+123, *w08=w+126, *w09=w+132;
+  casadi_real *w10=w+141, *w11=w+150, *w12=w+153, *w13=w+159, w14, w15, w16, *w17=w+162, *w18=w+165, *w19=w+174, *w20=w+186, *w21=w+210;
+  casadi_real *w22=w+222, *w23=w+228;
+  const casadi_real **arg1=arg+4, *cr, *cs, *wr00, *wr01, *wr02, *wr03, *wr04, *wr07, *wr11, *wr17, *wr19;
   (void)mem;
-  casadi_clear(w00, 6);
-  wr01 = casadi_c2;
-  casadi_trans(wr01,casadi_s6, w02, casadi_s5, iw);
-  w03 = DUAL_PUMA560_ROD_C(0.);
-  casadi_clear(w04, 3);
-  wr01 = arg[0] ? arg[0] : casadi_zeros;
-  wr05 = wr01+6;
-  wr06 = arg[1] ? arg[1] : casadi_zeros;
-  wr07 = wr06+6;
-  wr08 = casadi_c1;
-  arg1[0]=wr05;
-  arg1[1]=wr07;
-  arg1[2]=wr08;
+  wr00 = arg[0] ? arg[0] : casadi_zeros;
+  wr01 = wr00+6;
+  wr02 = arg[1] ? arg[1] : casadi_zeros;
+  wr03 = wr02+6;
+  wr04 = casadi_c1;
+  arg1[0]=wr01;
+  arg1[1]=wr03;
+  arg1[2]=wr04;
+  res1[0]=0;
+  res1[1]=w05;
+  res1[2]=0;
+  res1[3]=w06;
+  res1[4]=w07;
+  res1[5]=0;
+  res1[6]=w08;
+  if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
+  wr01 = wr00+0;
+  wr03 = wr02+0;
+  wr04 = casadi_c0;
+  arg1[0]=wr01;
+  arg1[1]=wr03;
+  arg1[2]=wr04;
   res1[0]=0;
   res1[1]=w09;
   res1[2]=0;
@@ -8810,224 +9007,138 @@ static int casadi_f21(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[5]=0;
   res1[6]=w12;
   if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
-  wr05 = wr01+0;
-  wr07 = wr06+0;
-  wr08 = casadi_c0;
-  arg1[0]=wr05;
-  arg1[1]=wr07;
-  arg1[2]=wr08;
-  res1[0]=0;
-  res1[1]=w13;
-  res1[2]=0;
-  res1[3]=w14;
-  res1[4]=w15;
-  res1[5]=0;
-  res1[6]=w16;
-  if (casadi_f5(arg1, res1, iw, w, 0)) return 1;
-  arg1[0]=w10;
-  arg1[1]=w14;
-  res1[0]=w17;
+  arg1[0]=w06;
+  arg1[1]=w10;
+  res1[0]=w13;
   if (casadi_f2(arg1, res1, iw, w, 0)) return 1;
-  w18 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w17; i<3; ++i) (*rr++) /= w18;
-  arg1[0]=w17;
-  arg1[1]=w14;
-  res1[0]=w10;
+  w14 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w13; i<3; ++i) (*rr++) /= w14;
+  arg1[0]=w13;
+  arg1[1]=w10;
+  res1[0]=w06;
   res1[1]=0;
   if (casadi_f3(arg1, res1, iw, w, 0)) return 1;
-  casadi_copy(casadi_c3, 3, w17);
-  casadi_mtimes_dense(w10, 3, 3, w17, 1, w04, 0);
-  w18 = w04[2];
-  w18 = (- w18 );
-  w19 = w04[1];
-  rr=w17;
-  *rr++ = w03;
-  *rr++ = w18;
-  *rr++ = w19;
-  w03 = w04[2];
-  w18 = DUAL_PUMA560_ROD_C(0.);
-  w19 = w04[0];
-  w19 = (- w19 );
-  rr=w20;
-  *rr++ = w03;
-  *rr++ = w18;
-  *rr++ = w19;
-  w03 = w04[1];
-  w03 = (- w03 );
-  w18 = w04[0];
-  w19 = DUAL_PUMA560_ROD_C(0.);
-  rr=w04;
-  *rr++ = w03;
-  *rr++ = w18;
-  *rr++ = w19;
-  rr=w14;
-  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w20; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w04; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w21, cs=w14; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w21, cs=w21; i<9; ++i) *rr++ = (- *cs++ );
-  casadi_fill(w17, 3, DUAL_PUMA560_ROD_C(1.));
-  rr=w06;
-  for (i=0, cs=w21; i<9; ++i) *rr++ = *cs++;
-  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  casadi_trans(w06,casadi_s8, w01, casadi_s7, iw);
-  rr=w08;
-  for (i=0, cs=w02; i<12; ++i) *rr++ = *cs++;
-  for (i=0, cs=w01; i<12; ++i) *rr++ = *cs++;
-  casadi_trans(w08,casadi_s9, w22, casadi_s9, iw);
-  casadi_clear(w05, 6);
+  for (i=0, rr=w12, cs=w08; i<6; ++i) (*rr++) += (*cs++);
+  w14 = DUAL_PUMA560_ROD_C(2.);
+  for (i=0, rr=w12; i<6; ++i) (*rr++) /= w14;
+  casadi_clear(w08, 6);
   wr02 = casadi_c2;
-  casadi_trans(wr02,casadi_s6, w01, casadi_s5, iw);
-  w03 = DUAL_PUMA560_ROD_C(0.);
-  w18 = w15[2];
-  w18 = (- w18 );
-  w19 = w15[1];
-  rr=w17;
-  *rr++ = w03;
-  *rr++ = w18;
-  *rr++ = w19;
-  w03 = w15[2];
-  w18 = DUAL_PUMA560_ROD_C(0.);
-  w19 = w15[0];
-  w19 = (- w19 );
-  rr=w20;
-  *rr++ = w03;
-  *rr++ = w18;
-  *rr++ = w19;
-  w03 = w15[1];
-  w03 = (- w03 );
-  w18 = w15[0];
-  w19 = DUAL_PUMA560_ROD_C(0.);
-  rr=w15;
-  *rr++ = w03;
-  *rr++ = w18;
-  *rr++ = w19;
-  rr=w21;
-  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w20; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w15; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w14, cs=w21; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w14, cs=w14; i<9; ++i) *rr++ = (- *cs++ );
-  casadi_fill(w17, 3, DUAL_PUMA560_ROD_C(1.));
-  rr=w02;
-  for (i=0, cs=w14; i<9; ++i) *rr++ = *cs++;
-  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  casadi_trans(w02,casadi_s8, w06, casadi_s7, iw);
-  rr=w08;
-  for (i=0, cs=w01; i<12; ++i) *rr++ = *cs++;
-  for (i=0, cs=w06; i<12; ++i) *rr++ = *cs++;
-  casadi_trans(w08,casadi_s9, w23, casadi_s9, iw);
-  casadi_clear(w17, 3);
-  wr01 = arg[2] ? arg[2] : casadi_zeros;
-  wr20 = wr01+0;
-  casadi_mtimes_dense(w13, 3, 3, wr20, 1, w17, 0);
-  casadi_clear(w20, 3);
-  wr15 = wr01+3;
-  casadi_mtimes_dense(w13, 3, 3, wr15, 1, w20, 0);
-  rr=w07;
-  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w20; i<3; ++i) *rr++ = *cs++;
-  casadi_mtimes(w23, casadi_s9, w07, casadi_s16, w05, casadi_s16, w, 0);
-  casadi_clear(w07, 6);
-  wr06 = casadi_c2;
-  casadi_trans(wr06,casadi_s6, w02, casadi_s5, iw);
-  w03 = DUAL_PUMA560_ROD_C(0.);
-  w18 = w11[2];
-  w18 = (- w18 );
-  w19 = w11[1];
-  rr=w17;
-  *rr++ = w03;
-  *rr++ = w18;
-  *rr++ = w19;
-  w03 = w11[2];
-  w18 = DUAL_PUMA560_ROD_C(0.);
-  w19 = w11[0];
-  w19 = (- w19 );
-  rr=w20;
-  *rr++ = w03;
-  *rr++ = w18;
-  *rr++ = w19;
-  w03 = w11[1];
-  w03 = (- w03 );
-  w18 = w11[0];
-  w19 = DUAL_PUMA560_ROD_C(0.);
-  rr=w11;
-  *rr++ = w03;
-  *rr++ = w18;
-  *rr++ = w19;
+  casadi_trans(wr02,casadi_s6, w00, casadi_s5, iw);
+  w14 = DUAL_PUMA560_ROD_C(0.);
+  w15 = w11[2];
+  w15 = (- w15 );
+  w16 = w11[1];
   rr=w13;
+  *rr++ = w14;
+  *rr++ = w15;
+  *rr++ = w16;
+  w14 = w11[2];
+  w15 = DUAL_PUMA560_ROD_C(0.);
+  w16 = w11[0];
+  w16 = (- w16 );
+  rr=w17;
+  *rr++ = w14;
+  *rr++ = w15;
+  *rr++ = w16;
+  w14 = w11[1];
+  w14 = (- w14 );
+  w15 = w11[0];
+  w16 = DUAL_PUMA560_ROD_C(0.);
+  rr=w11;
+  *rr++ = w14;
+  *rr++ = w15;
+  *rr++ = w16;
+  rr=w10;
+  for (i=0, cs=w13; i<3; ++i) *rr++ = *cs++;
   for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w20; i<3; ++i) *rr++ = *cs++;
   for (i=0, cs=w11; i<3; ++i) *rr++ = *cs++;
-  for (i=0, rr=w14, cs=w13; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  for (i=0, rr=w14, cs=w14; i<9; ++i) *rr++ = (- *cs++ );
-  casadi_fill(w17, 3, DUAL_PUMA560_ROD_C(1.));
-  rr=w06;
-  for (i=0, cs=w14; i<9; ++i) *rr++ = *cs++;
-  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  casadi_trans(w06,casadi_s8, w24, casadi_s7, iw);
-  rr=w23;
-  for (i=0, cs=w02; i<12; ++i) *rr++ = *cs++;
-  for (i=0, cs=w24; i<12; ++i) *rr++ = *cs++;
-  casadi_trans(w23,casadi_s9, w08, casadi_s9, iw);
+  for (i=0, rr=w18, cs=w10; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  for (i=0, rr=w18, cs=w18; i<9; ++i) *rr++ = (- *cs++ );
+  casadi_fill(w13, 3, DUAL_PUMA560_ROD_C(1.));
+  rr=w02;
+  for (i=0, cs=w18; i<9; ++i) *rr++ = *cs++;
+  for (i=0, cs=w13; i<3; ++i) *rr++ = *cs++;
+  casadi_trans(w02,casadi_s8, w19, casadi_s7, iw);
+  rr=w04;
+  for (i=0, cs=w00; i<12; ++i) *rr++ = *cs++;
+  for (i=0, cs=w19; i<12; ++i) *rr++ = *cs++;
+  casadi_trans(w04,casadi_s9, w20, casadi_s9, iw);
+  casadi_clear(w13, 3);
+  wr00 = arg[2] ? arg[2] : casadi_zeros;
+  wr17 = wr00+0;
+  casadi_mtimes_dense(w09, 3, 3, wr17, 1, w13, 0);
   casadi_clear(w17, 3);
-  wr20 = wr01+6;
-  casadi_mtimes_dense(w09, 3, 3, wr20, 1, w17, 0);
-  casadi_clear(w20, 3);
-  wr11 = wr01+9;
-  casadi_mtimes_dense(w09, 3, 3, wr11, 1, w20, 0);
-  rr=w25;
-  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w20; i<3; ++i) *rr++ = *cs++;
-  casadi_mtimes(w08, casadi_s9, w25, casadi_s16, w07, casadi_s16, w, 0);
-  for (i=0, rr=w25, cr=w05, cs=w07; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
-  casadi_clear(w26, 6);
-  casadi_fill(w17, 3, DUAL_PUMA560_ROD_C(1.5000000000000000e+00));
-  casadi_clear(w09, 9);
-  casadi_clear(w14, 9);
-  wr13 = casadi_c4;
-  casadi_mtimes_dense(w10, 3, 3, wr13, 3, w14, 0);
-  for (i=0, rr=w13, cs=w10; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
-  casadi_mtimes_dense(w14, 3, 3, w13, 3, w09, 0);
+  wr11 = wr00+3;
+  casadi_mtimes_dense(w09, 3, 3, wr11, 1, w17, 0);
   rr=w01;
+  for (i=0, cs=w13; i<3; ++i) *rr++ = *cs++;
   for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  for (i=0, cs=w09; i<9; ++i) *rr++ = *cs++;
-  casadi_copy(arg[3], 6, w27);
-  casadi_mtimes(w01, casadi_s15, w27, casadi_s16, w26, casadi_s16, w, 0);
-  for (i=0, rr=w26, cr=w25, cs=w26; i<6; ++i) (*rr++)  = ((*cr++)-(*cs++));
-  casadi_copy(casadi_c5, 3, w17);
-  for (i=0, rr=w16, cs=w12; i<6; ++i) (*rr++) += (*cs++);
-  w03 = DUAL_PUMA560_ROD_C(2.);
-  for (i=0, rr=w16; i<6; ++i) (*rr++) /= w03;
-  w03 = w16[4];
-  casadi_clear(w20, 3);
-  for (rr=w11, cs=w16+3; cs!=w16+6; cs+=1) *rr++ = *cs;
-  casadi_mtimes_dense(w09, 3, 3, w11, 1, w20, 0);
-  w18 = w20[2];
-  w19  = (w03*w18);
-  w28 = w16[5];
-  w29 = w20[1];
-  w30  = (w28*w29);
-  w19 -= w30;
-  w30 = w20[0];
-  w28 *= w30;
-  w31 = w16[3];
-  w18  = (w31*w18);
-  w28 -= w18;
-  w31 *= w29;
-  w03 *= w30;
-  w31 -= w03;
-  rr=w16;
+  casadi_mtimes(w20, casadi_s9, w01, casadi_s16, w08, casadi_s16, w, 0);
+  casadi_clear(w01, 6);
+  wr19 = casadi_c2;
+  casadi_trans(wr19,casadi_s6, w02, casadi_s5, iw);
+  w14 = DUAL_PUMA560_ROD_C(0.);
+  w15 = w07[2];
+  w15 = (- w15 );
+  w16 = w07[1];
+  rr=w13;
+  *rr++ = w14;
+  *rr++ = w15;
+  *rr++ = w16;
+  w14 = w07[2];
+  w15 = DUAL_PUMA560_ROD_C(0.);
+  w16 = w07[0];
+  w16 = (- w16 );
+  rr=w17;
+  *rr++ = w14;
+  *rr++ = w15;
+  *rr++ = w16;
+  w14 = w07[1];
+  w14 = (- w14 );
+  w15 = w07[0];
+  w16 = DUAL_PUMA560_ROD_C(0.);
+  rr=w07;
+  *rr++ = w14;
+  *rr++ = w15;
+  *rr++ = w16;
+  rr=w09;
+  for (i=0, cs=w13; i<3; ++i) *rr++ = *cs++;
   for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
-  *rr++ = w19;
-  *rr++ = w28;
-  *rr++ = w31;
-  for (i=0, rr=w26, cs=w16; i<6; ++i) (*rr++) -= (*cs++);
-  casadi_mtimes(w22, casadi_s9, w26, casadi_s16, w00, casadi_s16, w, 0);
-  casadi_copy(w00, 6, res[0]);
-  for (i=0, rr=w05, cs=w07; i<6; ++i) (*rr++) -= (*cs++);
-  if (res[0]) casadi_copy(w05, 6, res[0]+6);
-  casadi_copy(w25, 6, res[1]);
+  for (i=0, cs=w07; i<3; ++i) *rr++ = *cs++;
+  for (i=0, rr=w18, cs=w09; i<3; ++i) for (j=0; j<3; ++j) rr[i+j*3] = *cs++;
+  for (i=0, rr=w18, cs=w18; i<9; ++i) *rr++ = (- *cs++ );
+  casadi_fill(w13, 3, DUAL_PUMA560_ROD_C(1.));
+  rr=w19;
+  for (i=0, cs=w18; i<9; ++i) *rr++ = *cs++;
+  for (i=0, cs=w13; i<3; ++i) *rr++ = *cs++;
+  casadi_trans(w19,casadi_s8, w21, casadi_s7, iw);
+  rr=w20;
+  for (i=0, cs=w02; i<12; ++i) *rr++ = *cs++;
+  for (i=0, cs=w21; i<12; ++i) *rr++ = *cs++;
+  casadi_trans(w20,casadi_s9, w04, casadi_s9, iw);
+  casadi_clear(w13, 3);
+  wr17 = wr00+6;
+  casadi_mtimes_dense(w05, 3, 3, wr17, 1, w13, 0);
+  casadi_clear(w17, 3);
+  wr07 = wr00+9;
+  casadi_mtimes_dense(w05, 3, 3, wr07, 1, w17, 0);
+  rr=w03;
+  for (i=0, cs=w13; i<3; ++i) *rr++ = *cs++;
+  for (i=0, cs=w17; i<3; ++i) *rr++ = *cs++;
+  casadi_mtimes(w04, casadi_s9, w03, casadi_s16, w01, casadi_s16, w, 0);
+  for (i=0, rr=w03, cr=w08, cs=w01; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  casadi_copy(arg[3], 6, w22);
+  arg1[0]=w06;
+  arg1[1]=w12;
+  arg1[2]=w03;
+  arg1[3]=w22;
+  res1[0]=w23;
+  res1[1]=0;
+  if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
+  casadi_copy(w23, 6, res[0]);
+  for (i=0, rr=w08, cs=w01; i<6; ++i) (*rr++) -= (*cs++);
+  if (res[0]) casadi_copy(w08, 6, res[0]+6);
+  casadi_copy(w03, 6, res[1]);
   return 0;
 }
 
@@ -9036,7 +9147,7 @@ static int dual_puma560_rod_sensor_casadi(const casadi_real** arg, casadi_real**
 }
 
 /* dual_puma560_rod_Psi_casadi:(R_e[3x3],R_a[3x3])->(Psi[12x12],Psi_bar[12x12]) */
-static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i, j;
   casadi_real *rr, *w0=w+12, *w1=w+21, *w2=w+30, *w3=w+39, *w4=w+42, *w5=w+51, *w6=w+87, *w7=w+231, *w8=w+243;
   const casadi_real *cs, *wr2;
@@ -9070,11 +9181,11 @@ static int casadi_f22(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_Psi_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f22(arg, res, iw, w, mem);
+  return casadi_f23(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_arm_terms_casadi:(theta[12],dtheta[12])->(p_h[6],J_h[12x12],Jdqd_h[12],D[12x12],E[12]) */
-static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+5, *rr, *w05=w+105, *w06=w+108, *w07=w+144, *w08=w+150, *w09=w+186, *w10=w+192, *w11=w+228, *w12=w+234, *w13=w+270, *w14=w+276;
   casadi_real *w15=w+348;
@@ -9138,11 +9249,11 @@ static int casadi_f23(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_arm_terms_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f23(arg, res, iw, w, mem);
+  return casadi_f24(arg, res, iw, w, mem);
 }
 
 /* control_coupling:(object[18],x_p[12],x_f[12])->(w_p[12],y_f[12],m_x[6],n_r[6]) */
-static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16;
   (void)iw;
@@ -9304,7 +9415,7 @@ static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* puma560_step_torque:(terms[78],sigma[6],w_p[6],y_f[6],m_x[6],n_r[6])->(tau_p[6],tau_f[6],tau_m[6]) */
-static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -9966,7 +10077,7 @@ static int casadi_f26(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* dual_puma560_rod_control_casadi:(terms[174],sigma[12],x_p[12],x_f[12])->(tau_p[12],tau_f[12],tau_m[12]) */
-static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f25(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+3, *rr, *w03=w+95, *w07=w+101, *w08=w+113, *w09=w+125, *w10=w+131, *w11=w+137, *w12=w+143, *w13=w+149, *w14=w+155, *w15=w+161;
   casadi_real *w16=w+167, *w17=w+173;
   const casadi_real **arg1=arg+4, *cs, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr13;
@@ -9985,7 +10096,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[1]=w08;
   res1[2]=w09;
   res1[3]=w10;
-  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
   for (rr=w11, cs=w07+0; cs!=w07+6; cs+=1) *rr++ = *cs;
   for (rr=w12, cs=w08+0; cs!=w08+6; cs+=1) *rr++ = *cs;
   arg1[0]=wr01;
@@ -9997,7 +10108,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w13;
   res1[1]=w14;
   res1[2]=w15;
-  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
   casadi_copy(w13, 6, res[0]);
   wr01 = wr00+78;
   wr13 = wr02+6;
@@ -10012,7 +10123,7 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w12;
   res1[1]=w16;
   res1[2]=w17;
-  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f27(arg1, res1, iw, w, 0)) return 1;
   if (res[0]) casadi_copy(w12, 6, res[0]+6);
   casadi_copy(w14, 6, res[1]);
   if (res[1]) casadi_copy(w16, 6, res[1]+6);
@@ -10022,11 +10133,11 @@ static int casadi_f24(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_control_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f24(arg, res, iw, w, mem);
+  return casadi_f25(arg, res, iw, w, mem);
 }
 
 /* puma560_step_torque_dls:(terms[78],sigma[6],w_p[6],y_f[6],m_x[6],n_r[6],damping)->(tau_p[6],tau_f[6],tau_m[6]) */
-static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
   casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
@@ -10996,7 +11107,7 @@ static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 /* dual_puma560_rod_control_dls_casadi:(terms[174],sigma[12],x_p[12],x_f[12],damping)->(tau_p[12],tau_f[12],tau_m[12]) */
-static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f28(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+3, *rr, *w03=w+96, *w07=w+102, *w08=w+114, *w09=w+126, *w10=w+132, *w11=w+138, *w12=w+144, w13, *w14=w+150, *w15=w+156;
   casadi_real *w16=w+162, *w17=w+168, *w18=w+174;
   const casadi_real **arg1=arg+5, *cs, *wr00, *wr01, *wr02, *wr03, *wr04, *wr05, *wr06, *wr14;
@@ -11015,7 +11126,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[1]=w08;
   res1[2]=w09;
   res1[3]=w10;
-  if (casadi_f25(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f26(arg1, res1, iw, w, 0)) return 1;
   for (rr=w11, cs=w07+0; cs!=w07+6; cs+=1) *rr++ = *cs;
   for (rr=w12, cs=w08+0; cs!=w08+6; cs+=1) *rr++ = *cs;
   w13 = arg[4] ? arg[4][0] : 0;
@@ -11029,7 +11140,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w14;
   res1[1]=w15;
   res1[2]=w16;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f29(arg1, res1, iw, w, 0)) return 1;
   casadi_copy(w14, 6, res[0]);
   wr01 = wr00+78;
   wr14 = wr02+6;
@@ -11045,7 +11156,7 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[0]=w12;
   res1[1]=w17;
   res1[2]=w18;
-  if (casadi_f28(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f29(arg1, res1, iw, w, 0)) return 1;
   if (res[0]) casadi_copy(w12, 6, res[0]+6);
   casadi_copy(w15, 6, res[1]);
   if (res[1]) casadi_copy(w17, 6, res[1]+6);
@@ -11055,11 +11166,11 @@ static int casadi_f27(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_control_dls_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f27(arg, res, iw, w, mem);
+  return casadi_f28(arg, res, iw, w, mem);
 }
 
 /* puma560_step_measure:(q[6],qd[6],geometry[24],f_h[6])->(p_b[3],R_b[3x3],s_b[6],f_b[6],w,terms[78]) */
-static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
   casadi_real a012, a013, a014, a015, a016, a017, a018, a019, a020, a021, a022, a023;
   casadi_real a024, a025, a026, a027, a028, a029, a030, a031, a032, a033, a034, a035;
@@ -12746,197 +12857,8 @@ static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw
   return 0;
 }
 
-/* object_measure:(R_a[3x3],s_a[6],f_a[6],sdot_a[6])->(f_e[6],object[18]) */
-static int casadi_f31(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
-  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
-  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
-  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34;
-  (void)iw;
-  (void)w;
-  (void)mem;
-  a00=arg[2]? arg[2][0] : 0;
-  a01=DUAL_PUMA560_ROD_C(1.5000000000000000e+00);
-  a02=arg[3]? arg[3][0] : 0;
-  a02=(a01*a02);
-  a00=(a00-a02);
-  if (res[0]!=0) res[0][0]=a00;
-  a02=arg[2]? arg[2][1] : 0;
-  a03=arg[3]? arg[3][1] : 0;
-  a03=(a01*a03);
-  a02=(a02-a03);
-  if (res[0]!=0) res[0][1]=a02;
-  a03=arg[2]? arg[2][2] : 0;
-  a04=arg[3]? arg[3][2] : 0;
-  a01=(a01*a04);
-  a03=(a03-a01);
-  a01=DUAL_PUMA560_ROD_C(1.4715000000000000e+01);
-  a03=(a03-a01);
-  if (res[0]!=0) res[0][2]=a03;
-  a04=-DUAL_PUMA560_ROD_C(1.0000000000000000e-02);
-  a05=arg[0]? arg[0][8] : 0;
-  a06=(a04*a05);
-  a07=(a06*a02);
-  a08=arg[0]? arg[0][7] : 0;
-  a09=(a04*a08);
-  a10=(a09*a03);
-  a07=(a07-a10);
-  a10=arg[2]? arg[2][3] : 0;
-  a11=DUAL_PUMA560_ROD_C(7.4999999999999993e-05);
-  a12=arg[0]? arg[0][0] : 0;
-  a13=(a11*a12);
-  a14=(a13*a12);
-  a15=DUAL_PUMA560_ROD_C(1.7999999999999999e-01);
-  a16=arg[0]? arg[0][3] : 0;
-  a17=(a15*a16);
-  a18=(a17*a16);
-  a14=(a14+a18);
-  a18=arg[0]? arg[0][6] : 0;
-  a19=(a15*a18);
-  a20=(a19*a18);
-  a14=(a14+a20);
-  a20=arg[3]? arg[3][3] : 0;
-  a21=(a14*a20);
-  a22=arg[0]? arg[0][1] : 0;
-  a23=(a13*a22);
-  a24=arg[0]? arg[0][4] : 0;
-  a25=(a17*a24);
-  a23=(a23+a25);
-  a25=(a19*a08);
-  a23=(a23+a25);
-  a25=arg[3]? arg[3][4] : 0;
-  a26=(a23*a25);
-  a21=(a21+a26);
-  a26=arg[0]? arg[0][2] : 0;
-  a13=(a13*a26);
-  a27=arg[0]? arg[0][5] : 0;
-  a17=(a17*a27);
-  a13=(a13+a17);
-  a19=(a19*a05);
-  a13=(a13+a19);
-  a19=arg[3]? arg[3][5] : 0;
-  a17=(a13*a19);
-  a21=(a21+a17);
-  a10=(a10-a21);
-  a21=arg[1]? arg[1][4] : 0;
-  a17=(a11*a26);
-  a28=(a17*a12);
-  a29=(a15*a27);
-  a30=(a29*a16);
-  a28=(a28+a30);
-  a30=(a15*a05);
-  a31=(a30*a18);
-  a28=(a28+a31);
-  a31=arg[1]? arg[1][3] : 0;
-  a32=(a28*a31);
-  a33=(a17*a22);
-  a34=(a29*a24);
-  a33=(a33+a34);
-  a34=(a30*a08);
-  a33=(a33+a34);
-  a34=(a33*a21);
-  a32=(a32+a34);
-  a17=(a17*a26);
-  a29=(a29*a27);
-  a17=(a17+a29);
-  a30=(a30*a05);
-  a17=(a17+a30);
-  a30=arg[1]? arg[1][5] : 0;
-  a29=(a17*a30);
-  a32=(a32+a29);
-  a29=(a21*a32);
-  a11=(a11*a22);
-  a12=(a11*a12);
-  a34=(a15*a24);
-  a16=(a34*a16);
-  a12=(a12+a16);
-  a15=(a15*a08);
-  a16=(a15*a18);
-  a12=(a12+a16);
-  a16=(a12*a31);
-  a22=(a11*a22);
-  a24=(a34*a24);
-  a22=(a22+a24);
-  a08=(a15*a08);
-  a22=(a22+a08);
-  a08=(a22*a21);
-  a16=(a16+a08);
-  a11=(a11*a26);
-  a34=(a34*a27);
-  a11=(a11+a34);
-  a15=(a15*a05);
-  a11=(a11+a15);
-  a15=(a11*a30);
-  a16=(a16+a15);
-  a15=(a30*a16);
-  a29=(a29-a15);
-  a10=(a10-a29);
-  a07=(a07+a10);
-  if (res[0]!=0) res[0][3]=a07;
-  a04=(a04*a18);
-  a03=(a04*a03);
-  a18=(a06*a00);
-  a03=(a03-a18);
-  a18=arg[2]? arg[2][4] : 0;
-  a07=(a12*a20);
-  a10=(a22*a25);
-  a07=(a07+a10);
-  a10=(a11*a19);
-  a07=(a07+a10);
-  a18=(a18-a07);
-  a07=(a14*a31);
-  a10=(a23*a21);
-  a07=(a07+a10);
-  a10=(a13*a30);
-  a07=(a07+a10);
-  a30=(a30*a07);
-  a32=(a31*a32);
-  a30=(a30-a32);
-  a18=(a18-a30);
-  a03=(a03+a18);
-  if (res[0]!=0) res[0][4]=a03;
-  a00=(a09*a00);
-  a02=(a04*a02);
-  a00=(a00-a02);
-  a02=arg[2]? arg[2][5] : 0;
-  a20=(a28*a20);
-  a25=(a33*a25);
-  a20=(a20+a25);
-  a19=(a17*a19);
-  a20=(a20+a19);
-  a02=(a02-a20);
-  a31=(a31*a16);
-  a21=(a21*a07);
-  a31=(a31-a21);
-  a02=(a02-a31);
-  a00=(a00+a02);
-  if (res[0]!=0) res[0][5]=a00;
-  if (res[1]!=0) res[1][0]=a14;
-  if (res[1]!=0) res[1][1]=a12;
-  if (res[1]!=0) res[1][2]=a28;
-  if (res[1]!=0) res[1][3]=a23;
-  if (res[1]!=0) res[1][4]=a22;
-  if (res[1]!=0) res[1][5]=a33;
-  if (res[1]!=0) res[1][6]=a13;
-  if (res[1]!=0) res[1][7]=a11;
-  if (res[1]!=0) res[1][8]=a17;
-  a17=DUAL_PUMA560_ROD_C(0.);
-  if (res[1]!=0) res[1][9]=a17;
-  if (res[1]!=0) res[1][10]=a17;
-  if (res[1]!=0) res[1][11]=a01;
-  if (res[1]!=0) res[1][12]=a29;
-  if (res[1]!=0) res[1][13]=a30;
-  if (res[1]!=0) res[1][14]=a31;
-  a04=(-a04);
-  if (res[1]!=0) res[1][15]=a04;
-  a09=(-a09);
-  if (res[1]!=0) res[1][16]=a09;
-  a06=(-a06);
-  if (res[1]!=0) res[1][17]=a06;
-  return 0;
-}
-
 /* dual_puma560_rod_measure_casadi:(theta[12],dtheta[12],f_h[12],sdot_a[6])->(z[12],R_a[3x3],u[12],h[12],w[2],terms[174]) */
-static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f30(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+6, *rr, *w01=w+114, *w03=w+120, *w07=w+126, *w08=w+129, *w09=w+138, *w10=w+144, w11, *w12=w+150, *w13=w+228, *w14=w+231;
   casadi_real *w15=w+240, *w16=w+246, w17, *w18=w+252, w19, *w20=w+330, *w21=w+333, *w22=w+336;
@@ -12959,7 +12881,7 @@ static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[3]=w10;
   res1[4]=(&w11);
   res1[5]=w12;
-  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
   wr01 = wr00+6;
   wr03 = wr02+6;
   wr04 = casadi_c1;
@@ -12974,7 +12896,7 @@ static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw
   res1[3]=w16;
   res1[4]=(&w17);
   res1[5]=w18;
-  if (casadi_f30(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
   for (i=0, rr=w13, cr=w07, cs=w13; i<3; ++i) (*rr++)  = ((*cr++)+(*cs++));
   w19 = DUAL_PUMA560_ROD_C(2.);
   for (i=0, rr=w13; i<3; ++i) (*rr++) /= w19;
@@ -13013,7 +12935,7 @@ static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw
   arg1[3]=w01;
   res1[0]=w03;
   res1[1]=w22;
-  if (casadi_f31(arg1, res1, iw, w, 0)) return 1;
+  if (casadi_f22(arg1, res1, iw, w, 0)) return 1;
   casadi_copy(w03, 6, res[3]);
   for (i=0, rr=w10, cs=w16; i<6; ++i) (*rr++) -= (*cs++);
   if (res[3]) casadi_copy(w10, 6, res[3]+6);
@@ -13026,7 +12948,7 @@ static int casadi_f29(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_measure_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f29(arg, res, iw, w, mem);
+  return casadi_f30(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_fk_casadi:(q[6])->(T[4x4]) */
