@@ -53,28 +53,59 @@ class ArmModelOptions:
 
 
 def _joint_rotation(joint: Joint, c: ca.SX, s: ca.SX) -> ca.SX:
-    """Rotation of a revolute joint by the angle with cosine c and sine s (Rodrigues)."""
-    k = joint.axis
+    """Rotation of a revolute joint by the angle with cosine c and sine s: c I + s [k]× +
+    (1 − c) k kᵀ, written out exactly for an axis along ±x, ±y or ±z (entries c, ±s, 1 and
+    structural zeros, so no 1 − c is formed)."""
+    k = np.asarray(joint.axis, dtype=float)
+    big = np.flatnonzero(np.abs(k) > 0)
+    if len(big) == 1 and abs(abs(k[big[0]]) - 1.0) == 0.0:
+        i = int(big[0])
+        j, m = (i + 1) % 3, (i + 2) % 3
+        sign = float(np.sign(k[i]))
+        rot = ca.SX(3, 3)
+        rot[i, i] = 1
+        rot[j, j], rot[m, m] = c, c
+        rot[j, m], rot[m, j] = (-s, s) if sign > 0 else (s, -s)
+        return rot
     kx = ca.DM([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-    return ca.DM.eye(3) + s * kx + (1 - c) * ca.mtimes(kx, kx)
+    return c * ca.DM.eye(3) + s * kx + (1 - c) * ca.DM(np.outer(k, k))
+
+
+def trig_size(arm: ArmDescription) -> int:
+    """Length of ``joint_trig``: two per revolute joint, one per prismatic joint."""
+    return sum(2 if j.kind == "revolute" else 1 for j in arm.joints)
+
+
+def joint_trig(arm: ArmDescription, q) -> ca.SX:
+    """What the joint transforms need of q, one sin/cos pair per joint: [cos q_k, sin q_k] for
+    a revolute joint, q_k for a prismatic one, in joint order."""
+    out = []
+    for k, joint in enumerate(arm.joints):
+        out += [ca.cos(q[k]), ca.sin(q[k])] if joint.kind == "revolute" else [q[k]]
+    return ca.vertcat(*out)
 
 
 class _Chain:
-    """Joint transforms of one arm at symbolic q, shared by every algorithm below."""
+    """Joint transforms of one arm at symbolic q (or at given ``joint_trig`` values, so that a
+    kernel fed with stored sines and cosines computes none), shared by every algorithm below."""
 
-    def __init__(self, arm: ArmDescription, q: ca.SX):
+    def __init__(self, arm: ArmDescription, q: ca.SX | None = None, trig: ca.SX | None = None):
         self.arm = arm
+        self.trig = joint_trig(arm, q) if trig is None else trig
         self.rp, self.pp, self.rq, self.pq, self.axis = [], [], [], [], []
-        for k, joint in enumerate(arm.joints):
+        t = 0
+        for joint in arm.joints:
             self.rp.append(ca.DM(joint.placement[:3, :3]))
             self.pp.append(ca.DM(joint.placement[:3, 3]))
             self.axis.append(ca.DM(joint.axis))
             if joint.kind == "revolute":
-                self.rq.append(_joint_rotation(joint, ca.cos(q[k]), ca.sin(q[k])))
+                self.rq.append(_joint_rotation(joint, self.trig[t], self.trig[t + 1]))
                 self.pq.append(ca.DM.zeros(3))
+                t += 2
             else:
                 self.rq.append(ca.DM.eye(3))
-                self.pq.append(ca.DM(joint.axis) * q[k])
+                self.pq.append(ca.DM(joint.axis) * self.trig[t])
+                t += 1
 
     def down(self, k: int, x_parent: ca.SX) -> ca.SX:
         """A vector of the parent frame expressed in joint frame k: Rq_kᵀ R_p,kᵀ x."""
@@ -96,15 +127,24 @@ def _inertia_about_origin(joint: Joint) -> tuple[float, np.ndarray, np.ndarray]:
     return link.mass, link.mass * c, link.inertia - link.mass * cx @ cx
 
 
+def _velocity_wrench(joint: Joint, w):
+    """The velocity part of the link's wrench about its joint-frame origin: [ω × (ω × h);
+    ω × (I_O ω)] (h = m c, I_O the inertia about the origin)."""
+    _, h, io = _inertia_about_origin(joint)
+    h, io = ca.DM(h), ca.DM(io)
+    return ca.cross(w, ca.cross(w, h)), ca.cross(w, ca.mtimes(io, w))
+
+
 def _link_wrench(joint: Joint, w, wd, vd):
-    """Newton–Euler wrench [F; N] of the link about its joint-frame origin."""
+    """Newton–Euler wrench [F; N] of the link about its joint-frame origin (``w`` None: at
+    rest, no velocity part)."""
     m, h, io = _inertia_about_origin(joint)
     h, io = ca.DM(h), ca.DM(io)
     f = m * vd + ca.cross(wd, h)
     n = ca.mtimes(io, wd) + ca.cross(h, vd)
     if w is not None:
-        f = f + ca.cross(w, ca.cross(w, h))
-        n = n + ca.cross(w, ca.mtimes(io, w))
+        fv, nv = _velocity_wrench(joint, w)
+        f, n = f + fv, n + nv
     return f, n
 
 
@@ -166,15 +206,24 @@ def newton_euler_forward(chain: _Chain, qd, qdd, base_acc):
     return out
 
 
-def newton_euler_backward(chain: _Chain, motion, first: int = 0) -> list:
-    """Joint forces from link motions (backward recursion), for joints ``first`` .. n−1."""
+def link_wrenches(chain: _Chain, motion, first: int = 0) -> list:
+    """Each link's Newton–Euler wrench (``_link_wrench``) from its motion, links ``first`` ..
+    n−1."""
+    return [_link_wrench(chain.arm.joints[first + i], *m) for i, m in enumerate(motion)]
+
+
+def newton_euler_backward(chain: _Chain, wrenches, first: int = 0, tip=None) -> list:
+    """Joint forces from link wrenches (backward recursion), for joints ``first`` .. n−1.
+    ``tip``: the wrench [f; m] the last link exerts on what it holds, about its frame's origin
+    in its axes (None: free)."""
     n = chain.arm.n
     f_child = n_child = None
     tau = [None] * n
     for k in range(n - 1, first - 1, -1):
         joint = chain.arm.joints[k]
-        w, wd, vd = motion[k - first]
-        f, m = _link_wrench(joint, w, wd, vd)
+        f, m = wrenches[k - first]
+        if k == n - 1 and tip is not None:
+            f, m = f + tip[0], m + tip[1]
         if f_child is not None:
             f_up = chain.up(k + 1, f_child)
             f = f + f_up
@@ -198,11 +247,55 @@ def mass_matrix_columns(chain: _Chain) -> ca.SX:
             vd = chain.down(k, vd + ca.cross(wd, chain.origin(k)))
             wd = chain.down(k, wd)
             motion.append((None, wd, vd))
-        tau = newton_euler_backward(chain, motion, first=j)
+        tau = newton_euler_backward(chain, link_wrenches(chain, motion, first=j), first=j)
         for k in range(j, n):
             d[k, j] = tau[k]
             d[j, k] = tau[k]
     return d
+
+
+def tool_wrench(arm: ArmDescription, f_hand) -> tuple:
+    """The wrench [f; m] the hand exerts at O_h in hand axes, as the last joint frame's tip
+    wrench of ``newton_euler_backward`` (about that frame's origin, in its axes)."""
+    rt, pt = ca.DM(arm.tool[:3, :3]), ca.DM(arm.tool[:3, 3])
+    f = ca.mtimes(rt, f_hand[:3])
+    return f, ca.mtimes(rt, f_hand[3:]) + ca.cross(pt, f)
+
+
+BIAS_ROWS = 12
+"""Rows per link of ``bias_state``: ω̇⁰ (3), v̇⁰ (3), the velocity wrench (6)."""
+
+
+def bias_state(chain: _Chain, motion) -> ca.SX:
+    """The first half of recursive Newton–Euler split at its linearity in q̈, from the forward
+    pass at q̈ = 0 with gravity (``motion``): per link, as the columns of a 12 x n matrix, the
+    angular and origin accelerations ω̇⁰, v̇⁰ and the velocity wrench (``_velocity_wrench``),
+    all in the link's frame. ``accelerated_torque`` completes it for any q̈."""
+    cols = [
+        ca.vertcat(wd, vd, *_velocity_wrench(joint, w))
+        for joint, (w, wd, vd) in zip(chain.arm.joints, motion, strict=True)
+    ]
+    return ca.horzcat(*cols)
+
+
+def accelerated_torque(chain: _Chain, bias, qdd, options, tip=None) -> ca.SX:
+    """τ = D q̈ + E − friction + J_nᵀ tip: the second half of the split recursion
+    (docs/model.md#arm-dynamics). ``bias`` is ``bias_state`` (12 x n); the forward pass here
+    starts from rest without gravity, so it carries only q̈, its accelerations are added to the
+    stored ones, and one link wrench and one backward pass per link follow. The split costs
+    the separate propagation of q̈ (about a fifth of a fused pass) and buys that the step can
+    solve for q̈ between the halves, with b from the first. Rotor inertia G² J_m q̈ is added
+    when ``options.rotors``; friction (a function of q̇ alone) is not."""
+    motion = newton_euler_forward(chain, None, qdd, ca.DM.zeros(3))
+    wrenches = []
+    for k, (joint, (_, wd, vd)) in enumerate(zip(chain.arm.joints, motion, strict=True)):
+        col = bias[:, k]
+        f, m = _link_wrench(joint, None, col[0:3] + wd, col[3:6] + vd)
+        wrenches.append((f + col[6:9], m + col[9:12]))
+    tau = ca.vertcat(*newton_euler_backward(chain, wrenches, tip=tip))
+    if options.rotors:
+        tau = tau + ca.DM([j.armature for j in chain.arm.joints]) * qdd
+    return tau
 
 
 def friction_bias(arm: ArmDescription, qd: ca.SX, options: ArmModelOptions) -> ca.SX:
@@ -225,7 +318,15 @@ class SymbolicArm:
 
     ``fk(q) -> T`` (4x4 hand pose in the base frame), ``jacobian(q) -> J`` (6 x n),
     ``Jdot_qdot(q, qd) -> J̇θ̇`` (6), ``mass_matrix(q) -> D`` (n x n), ``bias(q, qd) -> E`` (n),
-    ``dynamics(q, qd) -> (D, E)`` and ``bundle(q, qd) -> (T, J, J̇θ̇, D, E)``, all built with CSE.
+    ``dynamics(q, qd) -> (D, E)``, ``bundle(q, qd) -> (T, J, J̇θ̇, D, E)`` and
+    ``inverse_dynamics(q, qd, qdd) -> τ = D q̈ + E`` (n), all built with CSE.
+
+    ``inverse_dynamics`` is one fused recursive Newton–Euler pass. The control step uses the
+    same recursion split at its linearity in q̈ (``bias_state`` then ``accelerated_torque``):
+    ``expressions`` holds ``trig`` (``joint_trig``), ``bias_state`` (12 x n) and ``friction``,
+    and ``rnea(trig, bias_state, qdd, f_h) -> τ`` is the second half as a Function of them
+    (τ = D q̈ + E − friction + J_iᵀ R_h f_h, with f_h the hand's wrench on what it holds, hand
+    axes, at O_hi).
     """
 
     def __init__(
@@ -245,9 +346,8 @@ class SymbolicArm:
         jac = geometric_jacobian(chain, rot, pos)
         g = np.asarray(options.gravity, dtype=float)
         motion = newton_euler_forward(chain, qd, None, -g)
-        bias = ca.vertcat(*newton_euler_backward(chain, motion))
-        if options.friction != "none":
-            bias = bias + friction_bias(arm, qd, options)
+        fric = friction_bias(arm, qd, options) if options.friction != "none" else ca.SX(n, 1)
+        bias = ca.vertcat(*newton_euler_backward(chain, link_wrenches(chain, motion))) + fric
         w, wd, vd = motion[-1]
         pt = ca.DM(arm.tool[:3, 3])
         # Hand acceleration at θ̈ = 0 from the gravity-loaded pass: its base acceleration −g
@@ -258,9 +358,39 @@ class SymbolicArm:
         mass = mass_matrix_columns(chain)
         if options.rotors:
             mass = mass + ca.diag(ca.DM([j.armature for j in arm.joints]))
-        self.expressions = dict(T=pose, J=jac, Jdot_qdot=jdqd, D=mass, E=bias)
+        self.expressions = dict(
+            T=pose,
+            J=jac,
+            Jdot_qdot=jdqd,
+            D=mass,
+            E=bias,
+            trig=chain.trig,
+            bias_state=bias_state(chain, motion),
+            friction=fric,
+        )
         opts = {"cse": True}
         nm = self.name
+        # the second half of the split recursion on its own symbols (what the step stores)
+        trig_s, b_s = ca.SX.sym("trig", trig_size(arm)), ca.SX.sym("bias_state", BIAS_ROWS, n)
+        qdd, f_h = ca.SX.sym("qdd", n), ca.SX.sym("f_h", 6)
+        tau = accelerated_torque(_Chain(arm, trig=trig_s), b_s, qdd, options, tool_wrench(arm, f_h))
+        self.rnea = ca.Function(
+            f"{nm}_rnea",
+            [trig_s, b_s, qdd, f_h],
+            [tau],
+            ["trig", "bias_state", "qdd", "f_h"],
+            ["tau"],
+            opts,
+        )
+        # the whole recursion fused (one forward pass with q̇ and q̈), for users: the cheapest
+        # single inverse dynamics
+        fused = newton_euler_forward(chain, qd, qdd, -g)
+        tau_id = ca.vertcat(*newton_euler_backward(chain, link_wrenches(chain, fused))) + fric
+        if options.rotors:
+            tau_id = tau_id + ca.DM([j.armature for j in arm.joints]) * qdd
+        self.inverse_dynamics = ca.Function(
+            f"{nm}_inverse_dynamics", [q, qd, qdd], [tau_id], ["q", "qd", "qdd"], ["tau"], opts
+        )
         self.fk = ca.Function(f"{nm}_fk", [q], [pose], ["q"], ["T"], opts)
         self.jacobian = ca.Function(f"{nm}_jacobian", [q], [jac], ["q"], ["J"], opts)
         self.Jdot_qdot = ca.Function(
