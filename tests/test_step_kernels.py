@@ -111,7 +111,7 @@ def test_step_kernels_match_pinocchio(name):
             args = (meas[5], sig, w_p, y_f, m_x, n_r)
             got = at.step_torque_dls(*args, lam) if damped else at.step_torque(*args)
             scale = max(1.0, np.abs(tau_m).max(), np.abs(tau_p).max())
-            for g, want in zip(got, (tau_p, tau_f, tau_m), strict=True):
+            for g, want in zip(got, (tau_p + tau_m, tau_f), strict=True):
                 np.testing.assert_allclose(np.array(g).ravel(), want, rtol=0, atol=TOL * scale)
         f_w = np.concatenate([r_h @ f_h[:3], r_h @ f_h[3:]])
         want_meas = (

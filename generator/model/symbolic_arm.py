@@ -417,8 +417,11 @@ def symbolic_arm(arm: ArmDescription, options: ArmModelOptions = ArmModelOptions
 
 
 def operation_count(f: ca.Function) -> int:
-    """Arithmetic operations of an SX Function: its instructions less inputs, outputs and
-    constants (which cost no arithmetic)."""
+    """Arithmetic operations of a Function: the instructions of its SX form (an MX Function is
+    expanded, its calls inlined) less inputs, outputs and constants (which cost no
+    arithmetic)."""
+    if f.is_a("MXFunction"):
+        f = f.expand()
     skip = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_PARAMETER}
     return sum(1 for k in range(f.n_instructions()) if f.instruction_id(k) not in skip)
 

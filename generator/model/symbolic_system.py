@@ -30,11 +30,16 @@ import numpy as np
 from ..description.system import PAYLOAD_LAYOUT, PAYLOAD_SIZE, SystemDescription
 from .forward_dynamics import ChainDynamics, closed_chain_dynamics
 from .rotation import exp_so3, log_so3, skew
-from .symbolic_arm import ArmModelOptions, SymbolicArm, wrist_centre
+from .symbolic_arm import BIAS_ROWS, ArmModelOptions, SymbolicArm, wrist_centre
 
 GEOMETRY_SIZE = 24
 """Per-arm geometry input: vec(R_base) (9, column-major), p_base (3), l_hand (3), vec(R_grasp)
 (9)."""
+
+STEP_TORQUES = ("tau_pm", "tau_f")
+"""The outputs of ``control`` / ``control_dls`` (and per arm of ``step_torque``): τ_pm = τ_p +
+τ_m = H x_p + L (one inverse dynamics per arm at the commanded joint acceleration) and
+τ_f = Jᵀ J_e x_f."""
 
 OBJECT_TERMS = 15
 """The object's part of the step terms: vec(R_a) (9), ω_a (3), l_e (3). They do not depend on
@@ -233,19 +238,27 @@ class ArmType:
         self._step_kernels(q, qd, geom, r_h, l, p_b, r_b, s_b, j_h, b, ex, opts)
 
     def _step_kernels(self, q, qd, geom, r_h, l, p_b, r_b, s_b, j_h, b, ex, opts):
-        """The control step's two per-arm kernels (one pass over the arm per step):
+        """The control step's per-arm kernels (one pass over the arm per step; D_i and E_i are
+        never formed, docs/model.md#control-step-measure-and-control):
 
         ``step_measure(q, qd, geometry, f_h)``: what the object-level measurement needs (p_bi,
         R_bi, s_bi, the hand's wrench at the stick tip f_bi = D(l_i) R_hi f_hi, world axes,
-        and the manipulability w_i), and the arm's *step terms* (its Jacobian, sticks, D_i,
-        E_i, b_i), which ``step_torque`` reads back so that nothing of the arm is computed
-        twice;
-        ``step_torque(terms, sigma, w_p, y_f, m_x, n_r)``: the arm's rows of law (7),
-        τ_p,i = D_i P_i w_p,i + J_biᵀ m_x, τ_f,i = J_biᵀ y_f,i and
-        τ_m,i = E_i − D_i P_i b_i + D_i (I − J_i⁺ J_i) σ_i + J_biᵀ n_r, with P_i y = J_i⁺ D_biᵀ y
-        as one solve with the right-hand sides [D_biᵀ w_p,i, D_biᵀ b_i] (P_i is never formed)
-        and J_biᵀ y = J_iᵀ D_bi⁻¹ y (J_bi is not stored either); ``step_torque_dls`` with the
-        damped inverse J_iᵀ (J_i J_iᵀ + λ² I)⁻¹ at the hand origin in place of J_i⁺.
+        and the manipulability w_i), and the arm's *step terms*: its Jacobian and sticks, R_hi,
+        the tip bias b_i, and the first half of its inverse dynamics (``joint_trig``: one
+        sin/cos pair per joint; ``bias_state``: the forward pass at θ̈ = 0, which b_i also
+        comes from; the friction torques), which the torque side reads back so that nothing
+        of the arm is computed twice;
+        ``step_solve(terms, sigma, w_p, y_f, m_x, n_r)``: the commanded joint acceleration
+        θ̈* = P_i (w_p,i − b_i) + (I − J_i⁺ J_i) σ_i (P_i y = J_i⁺ D_biᵀ y, one solve with one
+        right-hand side; P_i is never formed), the hand's share of the object's wrench in hand
+        axes, f = R_hiᵀ D_bi⁻¹ (m_x + n_r), and τ_f,i = J_biᵀ y_f,i (J_biᵀ y = J_iᵀ D_bi⁻¹ y);
+        ``step_solve_dls`` with the damped inverse J_iᵀ (J_i J_iᵀ + λ² I)⁻¹ at the hand origin
+        in place of J_i⁺;
+        ``step_rnea(terms, qdd, f_h)``: the second half of the inverse dynamics,
+        D_i q̈ + E_i + J_iᵀ R_hi f_h (``SymbolicArm.rnea`` plus the stored friction);
+        ``step_torque`` / ``step_torque_dls`` (MX): the solve, then one inverse dynamics at θ̈*,
+        τ_pm,i = τ_p,i + τ_m,i = D_i θ̈* + E_i + J_biᵀ (m_x + n_r), and τ_f,i. The two share one
+        ``step_rnea``, so its code is emitted once per arm type.
 
         A six-joint arm with a spherical wrist (``wrist_centre``) keeps its Jacobian at the
         wrist centre c instead, J_c = [[A, 0], [B, C]]: the exact solve is then two 3 x 3 ones
@@ -255,11 +268,13 @@ class ArmType:
         centre = wrist_centre(self.model)
         self.spherical_wrist = centre is not None
         offset = self.spherical_wrist and bool(np.any(centre))
+        friction = self.model.options.friction != "none"
         f_loc = ca.SX.sym("f_h", 6)
         f_b = ca.mtimes(
             _stick_matrix(l), ca.vertcat(ca.mtimes(r_h, f_loc[:3]), ca.mtimes(r_h, f_loc[3:]))
         )
-        dyn = [ca.vec(ex["D"]), ex["E"], b]
+        dyn = [ca.vec(r_h), b, ex["trig"], ca.vec(ex["bias_state"])]
+        dyn += [ex["friction"]] if friction else []
         if self.spherical_wrist:
             d = ca.mtimes(r_h, ca.DM(centre)) if offset else ca.SX.zeros(3)
             jv_c = j_h[:3, :] - ca.mtimes(skew(d), j_h[3:, :])  # v_c = v_h + ω × d
@@ -295,7 +310,9 @@ class ArmType:
         else:
             j_c = j_hand = ca.reshape(next(take), 6, n)
             l_c = next(take)
-        dm, em, bm = ca.reshape(next(take), n, n), next(take), next(take)
+        rh_m, bm, trig = ca.reshape(next(take), 3, 3), next(take), next(take)
+        state = ca.reshape(next(take), BIAS_ROWS, n)
+        fric = next(take) if friction else ca.SX(n, 1)
         l_h = l_c + d if self.spherical_wrist else l_c
         sig, lam = ca.SX.sym("sigma", n), ca.SX.sym("damping")
         w_p, y_f, m_x, n_r = (ca.SX.sym(nm, 6) for nm in ("w_p", "y_f", "m_x", "n_r"))
@@ -303,24 +320,23 @@ class ArmType:
         def stick_t(lv, y):  # D(l)ᵀ y
             return ca.vertcat(y[:3] + ca.cross(lv, y[3:]), y[3:])
 
-        def jbt(y):  # J_bᵀ y = J_cᵀ D(l_c)⁻¹ y
-            return ca.mtimes(j_c.T, ca.vertcat(y[:3], y[3:] + ca.cross(l_c, y[:3])))
+        def stick_inv(lv, y):  # D(l)⁻¹ y: a wrench at the tip moved to the other end
+            return ca.vertcat(y[:3], y[3:] + ca.cross(lv, y[:3]))
 
-        def rhs(lv, jac):
-            cols = [stick_t(lv, w_p), stick_t(lv, bm)]
-            return ca.horzcat(*cols, ca.mtimes(jac, sig)) if n > 6 else ca.horzcat(*cols)
+        def rhs(lv, jac):  # D(l)ᵀ (w_p − b), less J σ for a redundant arm
+            y = stick_t(lv, w_p - bm)
+            return y - ca.mtimes(jac, sig) if n > 6 else y
 
-        def torques(x):
-            tau_p = ca.mtimes(dm, x[:, 0]) + jbt(m_x)
-            tau_m = em - ca.mtimes(dm, x[:, 1]) + jbt(n_r)
-            if n > 6:
-                tau_m = tau_m + ca.mtimes(dm, sig - x[:, 2])
-            return [tau_p, jbt(y_f), tau_m]
+        def outputs(x):
+            share = stick_inv(l_h, m_x + n_r)  # at O_hi, world axes
+            f_hand = ca.vertcat(ca.mtimes(rh_m.T, share[:3]), ca.mtimes(rh_m.T, share[3:]))
+            tau_f = ca.mtimes(j_c.T, stick_inv(l_c, y_f))
+            return [x + sig if n > 6 else x, f_hand, tau_f]
 
         if self.spherical_wrist:
             y = rhs(l_c, j_c)
-            x1 = _solve3(a, y[:3, :])
-            x_exact = ca.vertcat(x1, _solve3(c, y[3:, :] - ca.mtimes(bb, x1)))
+            x1 = _solve3(a, y[:3])
+            x_exact = ca.vertcat(x1, _solve3(c, y[3:] - ca.mtimes(bb, x1)))
         elif n == 6:
             x_exact = ca.solve(j_c, rhs(l_c, j_c))
         else:
@@ -328,23 +344,53 @@ class ArmType:
         jjt_d = ca.mtimes(j_hand, j_hand.T) + lam**2 * ca.DM.eye(6)
         x_dls = ca.mtimes(j_hand.T, _cholesky_solve(jjt_d, rhs(l_h, j_hand)))
         names_in = ["terms", "sigma", "w_p", "y_f", "m_x", "n_r"]
-        names_out = ["tau_p", "tau_f", "tau_m"]
-        self.step_torque = ca.Function(
-            f"{name}_step_torque",
+        names_solve = ["qdd", "f_h", "tau_f"]
+        self.step_solve = ca.Function(
+            f"{name}_step_solve",
             [t, sig, w_p, y_f, m_x, n_r],
-            torques(x_exact),
+            outputs(x_exact),
             names_in,
-            names_out,
+            names_solve,
             opts,
         )
-        self.step_torque_dls = ca.Function(
-            f"{name}_step_torque_dls",
+        self.step_solve_dls = ca.Function(
+            f"{name}_step_solve_dls",
             [t, sig, w_p, y_f, m_x, n_r, lam],
-            torques(x_dls),
+            outputs(x_dls),
             names_in + ["damping"],
-            names_out,
+            names_solve,
             opts,
         )
+        qdd, f_hand = ca.SX.sym("qdd", n), ca.SX.sym("f_h", 6)
+        self.step_rnea = ca.Function(
+            f"{name}_step_rnea",
+            [t, qdd, f_hand],
+            [self.model.rnea(trig, state, qdd, f_hand) + fric],
+            ["terms", "qdd", "f_h"],
+            ["tau"],
+            opts,
+        )
+        ins = [
+            ca.MX.sym(nm, k.sparsity())
+            for nm, k in zip(names_in, (t, sig, w_p, y_f, m_x, n_r), strict=True)
+        ]
+        lam_mx = ca.MX.sym("damping")
+        for attr, solve, extra in (
+            ("step_torque", self.step_solve, []),
+            ("step_torque_dls", self.step_solve_dls, [lam_mx]),
+        ):
+            x, f_mx, tau_f = solve(*ins, *extra)
+            setattr(
+                self,
+                attr,
+                ca.Function(
+                    f"{name}_{attr}",
+                    ins + extra,
+                    [self.step_rnea(ins[0], x, f_mx), tau_f],
+                    names_in + ["damping"] * len(extra),
+                    ["tau_pm", "tau_f"],
+                ),
+            )
 
 
 def _adjugate3(m):
@@ -711,7 +757,7 @@ class SymbolicSystem:
         self._coupling = self._control_coupling()
         w_p, y_f, m_x, n_r = self._coupling(t[int(offsets[-1]) :], x_p, x_f, pl)
         ins, names = [t, sig, x_p, x_f], ["terms", "sigma", "x_p", "x_f"]
-        outs = ["tau_p", "tau_f", "tau_m"]
+        outs = list(STEP_TORQUES)
         for attr, extra in (("control", []), ("control_dls", [lam])):
             taus = [
                 getattr(self.arm_type[i], "step_torque" + attr[7:])(
@@ -731,7 +777,7 @@ class SymbolicSystem:
                 ca.Function(
                     attr,
                     ins + extra + [pl],
-                    [ca.vertcat(*[tau[k] for tau in taus]) for k in range(3)],
+                    [ca.vertcat(*[tau[k] for tau in taus]) for k in range(len(outs))],
                     names + ["damping"] * len(extra) + ["payload"],
                     outs,
                 ),
@@ -804,7 +850,8 @@ class SymbolicSystem:
             w_p, y_f, m_x, n_r = (ca.MX.sym(nm, 6) for nm in ("w_p", "y_f", "m_x", "n_r"))
             ins = [t, sig, w_p, y_f, m_x, n_r]
             names = ["terms", "sigma", "w_p", "y_f", "m_x", "n_r"]
-            outs = ["tau_p", "tau_f", "tau_m"]
+            outs = list(STEP_TORQUES)
+            qdd, f_hand = ca.MX.sym("qdd", at.n), ca.MX.sym("f_h", 6)
             self.arm_split.append(
                 {
                     "measure": ca.Function(
@@ -821,6 +868,13 @@ class SymbolicSystem:
                         at.step_torque_dls(*ins, lam),
                         names + ["damping"],
                         outs,
+                    ),
+                    "rnea": ca.Function(
+                        f"arm{i}_rnea",
+                        [t, qdd, f_hand],
+                        [at.step_rnea(t, qdd, f_hand)],
+                        ["terms", "qdd", "f_h"],
+                        ["tau"],
                     ),
                 }
             )
