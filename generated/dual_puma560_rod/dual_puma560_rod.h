@@ -16,8 +16,8 @@
  *   functions carry the paper's symbols (H, L, J, J_e, D_h, D_e, M_a, N_a, Psi, Jdot_qdot for Jdot
  *   theta-dot, Jpinv for J^+), as do their arguments (theta, dtheta, tau, f_h, ...); per-arm
  *   functions are arm<k>_<f>, <f> the per-arm model Function they wrap (fk, jacobian, Jdot_qdot,
- *   mass_matrix, bias, bundle), with outputs named by the paper's symbols (T, J, Jdot_qdot, D, E).
- *   docs/model.md of the multiarm repository has the notation table.
+ *   mass_matrix, bias, bundle, inverse_dynamics), with outputs named by the paper's symbols (T, J,
+ *   Jdot_qdot, D, E, tau). docs/model.md of the multiarm repository has the notation table.
  */
 #ifndef DUAL_PUMA560_ROD_H
 #define DUAL_PUMA560_ROD_H
@@ -48,7 +48,7 @@ typedef double dual_puma560_rod_real;
 #endif
 
 /* ---- API version: changes whenever a prototype below changes ------------------------- */
-#define DUAL_PUMA560_ROD_API_VERSION 5
+#define DUAL_PUMA560_ROD_API_VERSION 6
 /* The multiarm package that generated this folder (its version, a string literal). */
 #define DUAL_PUMA560_ROD_GENERATOR_VERSION "0.3.0"
 
@@ -67,7 +67,7 @@ typedef double dual_puma560_rod_real;
 #define DUAL_PUMA560_ROD_OFFSET_ARM0 0
 #define DUAL_PUMA560_ROD_OFFSET_ARM1 6
 #define DUAL_PUMA560_ROD_NU 12 /* size of z, u, h: 6 r */
-#define DUAL_PUMA560_ROD_NTERMS 171 /* size of the step terms measure passes to control */
+#define DUAL_PUMA560_ROD_NTERMS 273 /* size of the step terms measure passes to control */
 /* The object's inertial parameters, input `payload` of the functions that use them:
  * [m, c_x, c_y, c_z, I_xx, I_yy, I_zz, I_xy, I_xz, I_yz] = mass (kg), centre of mass c from
  * O_a in the object frame (m), inertia about the centre of mass in object-frame axes (kg m^2;
@@ -106,7 +106,7 @@ typedef double dual_puma560_rod_real;
 #define DUAL_PUMA560_ROD_N_ARM_MAX 6
 
 /* ---- work sizes (maxima over all functions below) -------------------------------------- */
-#define DUAL_PUMA560_ROD_SZ_ARG 14
+#define DUAL_PUMA560_ROD_SZ_ARG 21
 #define DUAL_PUMA560_ROD_SZ_RES 16
 #define DUAL_PUMA560_ROD_SZ_IW 7
 #define DUAL_PUMA560_ROD_SZ_W 982
@@ -369,12 +369,13 @@ int dual_puma560_rod_arm_terms(const dual_puma560_rod_real theta[12],
                                dual_puma560_rod_real E[12], dual_puma560_rod_work *work);
 
 /**
- * dual_puma560_rod_control: the three torques of the control law (7) as products (H and J never
- *   formed): tau_p = H x_p, tau_f = J^T J_e x_f, tau_m = L, from the step terms of measure (each
- *   arm's kinematics and dynamics are computed once per step, in measure).
- * in  terms [171]: the step terms output by measure at this step's theta and dtheta (their
+ * dual_puma560_rod_control: the torques of the control law (7) without forming H, J or D: per arm
+ *   one inverse dynamics at the commanded joint acceleration gives tau_pm = tau_p + tau_m = H x_p +
+ *   L, and tau_f = J^T J_e x_f, from the step terms of measure (each arm's kinematics and the
+ *   velocity part of its dynamics are computed once per step, in measure).
+ * in  terms [273]: the step terms output by measure at this step's theta and dtheta (their
  *       dynamics: the wrenches, sdot_a and payload given to measure do not enter them); vector of
- *       171.
+ *       273.
  * in  sigma [12]: arbitrary joint acceleration projected into the null space of J (ignored for
  *       six-joint arms); vector of 12.
  * in  x_p [12]: motion-loop acceleration x_p (6r), e.g. Psi [K_p e_z + K_d e_u + du_d]; vector of
@@ -385,24 +386,23 @@ int dual_puma560_rod_arm_terms(const dual_puma560_rod_real theta[12],
  *       I_yz]: mass (kg), centre of mass c from O_a in the object frame (m), inertia about the
  *       centre of mass in object-frame axes (kg m^2); PAYLOAD_DEFAULT is the description's; vector
  *       of 10.
- * out tau_p [12]: H x_p; vector of 12.
+ * out tau_pm [12]: H x_p + L(theta, dtheta, sigma); vector of 12.
  * out tau_f [12]: J^T J_e x_f; vector of 12.
- * out tau_m [12]: L(theta, dtheta, sigma); vector of 12.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
-int dual_puma560_rod_control(const dual_puma560_rod_real terms[171],
+int dual_puma560_rod_control(const dual_puma560_rod_real terms[273],
                              const dual_puma560_rod_real sigma[12],
                              const dual_puma560_rod_real x_p[12],
                              const dual_puma560_rod_real x_f[12],
                              const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
-                             dual_puma560_rod_real tau_p[12], dual_puma560_rod_real tau_f[12],
-                             dual_puma560_rod_real tau_m[12], dual_puma560_rod_work *work);
+                             dual_puma560_rod_real tau_pm[12], dual_puma560_rod_real tau_f[12],
+                             dual_puma560_rod_work *work);
 
 /**
  * dual_puma560_rod_control_dls: control with the damped least-squares inverse in place of J^+.
- * in  terms [171]: the step terms output by measure at this step's theta and dtheta (their
+ * in  terms [273]: the step terms output by measure at this step's theta and dtheta (their
  *       dynamics: the wrenches, sdot_a and payload given to measure do not enter them); vector of
- *       171.
+ *       273.
  * in  sigma [12]: arbitrary joint acceleration projected into the null space of J (ignored for
  *       six-joint arms); vector of 12.
  * in  x_p [12]: motion-loop acceleration x_p (6r), e.g. Psi [K_p e_z + K_d e_u + du_d]; vector of
@@ -415,19 +415,18 @@ int dual_puma560_rod_control(const dual_puma560_rod_real terms[171],
  *       I_yz]: mass (kg), centre of mass c from O_a in the object frame (m), inertia about the
  *       centre of mass in object-frame axes (kg m^2); PAYLOAD_DEFAULT is the description's; vector
  *       of 10.
- * out tau_p [12]: H x_p (damped inverse); vector of 12.
+ * out tau_pm [12]: H x_p + L (damped inverse); vector of 12.
  * out tau_f [12]: J^T J_e x_f; vector of 12.
- * out tau_m [12]: L (damped inverse); vector of 12.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
-int dual_puma560_rod_control_dls(const dual_puma560_rod_real terms[171],
+int dual_puma560_rod_control_dls(const dual_puma560_rod_real terms[273],
                                  const dual_puma560_rod_real sigma[12],
                                  const dual_puma560_rod_real x_p[12],
                                  const dual_puma560_rod_real x_f[12],
                                  const dual_puma560_rod_real damping[1],
                                  const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
-                                 dual_puma560_rod_real tau_p[12], dual_puma560_rod_real tau_f[12],
-                                 dual_puma560_rod_real tau_m[12], dual_puma560_rod_work *work);
+                                 dual_puma560_rod_real tau_pm[12], dual_puma560_rod_real tau_f[12],
+                                 dual_puma560_rod_work *work);
 
 /**
  * dual_puma560_rod_measure: what a controller measures in one pass: z, R_a, u, h and each arm's
@@ -449,9 +448,10 @@ int dual_puma560_rod_control_dls(const dual_puma560_rod_real terms[171],
  * out h [12]: h = [f_e; f_r]: f_e = D_e^-1 (f_a - M_a sdot_a - N_a), the wrench of the object on
  *       the environment at O_e; f_r,i = f_bi - f_br (i < r); vector of 12.
  * out w [2]: manipulability sqrt(det(J_i J_i^T)) of each arm; vector of 2.
- * out terms [171]: the step terms at (theta, dtheta): each arm's Jacobian, sticks, D_i, E_i and tip
- *       bias, then the object's R_a, angular velocity and contact stick (not the payload); an
- *       opaque input of control and control_dls; vector of 171.
+ * out terms [273]: the step terms at (theta, dtheta): each arm's Jacobian, sticks, hand rotation,
+ *       tip bias, joint sines and cosines and the velocity part of its inverse dynamics, then the
+ *       object's R_a, angular velocity and contact stick (not the payload); an opaque input of
+ *       control and control_dls; vector of 273.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
 int dual_puma560_rod_measure(const dual_puma560_rod_real theta[12],
@@ -461,7 +461,7 @@ int dual_puma560_rod_measure(const dual_puma560_rod_real theta[12],
                              const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                              dual_puma560_rod_real z[12], dual_puma560_rod_real R_a[9],
                              dual_puma560_rod_real u[12], dual_puma560_rod_real h[12],
-                             dual_puma560_rod_real w[2], dual_puma560_rod_real terms[171],
+                             dual_puma560_rod_real w[2], dual_puma560_rod_real terms[273],
                              dual_puma560_rod_work *work);
 
 /**
@@ -607,6 +607,22 @@ int dual_puma560_rod_arm0_bundle(const dual_puma560_rod_real q[6],
                                  dual_puma560_rod_work *work);
 
 /**
+ * dual_puma560_rod_arm0_inverse_dynamics: arm 0: inverse dynamics D_i qdd + E_i by recursive
+ *   Newton-Euler (base frame).
+ * in  q [6]: joint positions of arm 0 (rad or m); vector of 6.
+ * in  qd [6]: joint velocities of arm 0; vector of 6.
+ * in  qdd [6]: joint accelerations of arm 0; vector of 6.
+ * out tau [6]: D_i qdd + E_i: the joint torques that give the arm the acceleration qdd; vector of
+ *       6.
+ * Returns 0. work: scratch (dual_puma560_rod_work).
+ */
+int dual_puma560_rod_arm0_inverse_dynamics(const dual_puma560_rod_real q[6],
+                                           const dual_puma560_rod_real qd[6],
+                                           const dual_puma560_rod_real qdd[6],
+                                           dual_puma560_rod_real tau[6],
+                                           dual_puma560_rod_work *work);
+
+/**
  * dual_puma560_rod_arm0_measure: split step, arm 0: what the object-level couple needs from this
  *   arm, and the arm's step terms.
  * in  q [6]: joint positions of arm 0; vector of 6.
@@ -620,8 +636,8 @@ int dual_puma560_rod_arm0_bundle(const dual_puma560_rod_real q[6],
  * out f_b [6]: the hand's wrench at the stick tip, f_b0 = D(l_h0) R_h0 f_h (world axes); vector of
  *       6.
  * out w [1]: arm 0's manipulability; scalar.
- * out terms [78]: arm 0's step terms (Jacobian, sticks, D, E, tip bias): input of arm0_torque;
- *       vector of 78.
+ * out terms [129]: arm 0's step terms (Jacobian, sticks, hand rotation, tip bias, the first half of
+ *       its inverse dynamics): input of arm0_torque and arm0_rnea; vector of 129.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
 int dual_puma560_rod_arm0_measure(const dual_puma560_rod_real q[6],
@@ -629,34 +645,33 @@ int dual_puma560_rod_arm0_measure(const dual_puma560_rod_real q[6],
                                   const dual_puma560_rod_real f_h[6], dual_puma560_rod_real p_b[3],
                                   dual_puma560_rod_real R_b[9], dual_puma560_rod_real s_b[6],
                                   dual_puma560_rod_real f_b[6], dual_puma560_rod_real w[1],
-                                  dual_puma560_rod_real terms[78], dual_puma560_rod_work *work);
+                                  dual_puma560_rod_real terms[129], dual_puma560_rod_work *work);
 
 /**
  * dual_puma560_rod_arm0_torque: split step, arm 0: its torques of law (7).
- * in  terms [78]: arm 0's step terms, output by arm0_measure at this step; vector of 78.
+ * in  terms [129]: arm 0's step terms, output by arm0_measure at this step; vector of 129.
  * in  sigma [6]: arm 0's null-space joint acceleration (ignored for a six-joint arm); vector of 6.
  * in  w_p [6]: w_p,0 of couple_control (6); vector of 6.
  * in  y_f [6]: y_f,0 of couple_control (6); vector of 6.
  * in  m_x [6]: m_x of couple_control; vector of 6.
  * in  n_r [6]: n_r of couple_control; vector of 6.
- * out tau_p [6]: arm 0's rows of H x_p; vector of 6.
+ * out tau_pm [6]: arm 0's rows of H x_p + L; vector of 6.
  * out tau_f [6]: arm 0's rows of J^T J_e x_f; vector of 6.
- * out tau_m [6]: arm 0's rows of L; vector of 6.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
-int dual_puma560_rod_arm0_torque(const dual_puma560_rod_real terms[78],
+int dual_puma560_rod_arm0_torque(const dual_puma560_rod_real terms[129],
                                  const dual_puma560_rod_real sigma[6],
                                  const dual_puma560_rod_real w_p[6],
                                  const dual_puma560_rod_real y_f[6],
                                  const dual_puma560_rod_real m_x[6],
-                                 const dual_puma560_rod_real n_r[6], dual_puma560_rod_real tau_p[6],
-                                 dual_puma560_rod_real tau_f[6], dual_puma560_rod_real tau_m[6],
+                                 const dual_puma560_rod_real n_r[6],
+                                 dual_puma560_rod_real tau_pm[6], dual_puma560_rod_real tau_f[6],
                                  dual_puma560_rod_work *work);
 
 /**
  * dual_puma560_rod_arm0_torque_dls: split step, arm 0: its torques with the damped least-squares
  *   inverse.
- * in  terms [78]: arm 0's step terms, output by arm0_measure at this step; vector of 78.
+ * in  terms [129]: arm 0's step terms, output by arm0_measure at this step; vector of 129.
  * in  sigma [6]: arm 0's null-space joint acceleration (ignored for a six-joint arm); vector of 6.
  * in  w_p [6]: w_p,0 of couple_control (6); vector of 6.
  * in  y_f [6]: y_f,0 of couple_control (6); vector of 6.
@@ -664,20 +679,35 @@ int dual_puma560_rod_arm0_torque(const dual_puma560_rod_real terms[78],
  * in  n_r [6]: n_r of couple_control; vector of 6.
  * in  damping [1]: damping lambda of the per-arm damped least-squares inverse J_i^T (J_i J_i^T +
  *       lambda^2 I)^-1; scalar.
- * out tau_p [6]: arm 0's rows of H x_p; vector of 6.
+ * out tau_pm [6]: arm 0's rows of H x_p + L; vector of 6.
  * out tau_f [6]: arm 0's rows of J^T J_e x_f; vector of 6.
- * out tau_m [6]: arm 0's rows of L; vector of 6.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
-int dual_puma560_rod_arm0_torque_dls(const dual_puma560_rod_real terms[78],
+int dual_puma560_rod_arm0_torque_dls(const dual_puma560_rod_real terms[129],
                                      const dual_puma560_rod_real sigma[6],
                                      const dual_puma560_rod_real w_p[6],
                                      const dual_puma560_rod_real y_f[6],
                                      const dual_puma560_rod_real m_x[6],
                                      const dual_puma560_rod_real n_r[6],
                                      const dual_puma560_rod_real damping[1],
-                                     dual_puma560_rod_real tau_p[6], dual_puma560_rod_real tau_f[6],
-                                     dual_puma560_rod_real tau_m[6], dual_puma560_rod_work *work);
+                                     dual_puma560_rod_real tau_pm[6],
+                                     dual_puma560_rod_real tau_f[6], dual_puma560_rod_work *work);
+
+/**
+ * dual_puma560_rod_arm0_rnea: arm 0: inverse dynamics from its step terms (the runtime's
+ *   disturbance observer).
+ * in  terms [129]: arm 0's step terms, output by arm0_measure (or measure) at this step; vector of
+ *       129.
+ * in  qdd [6]: joint accelerations of arm 0; vector of 6.
+ * in  f_h [6]: arm 0's hand wrench on what it holds [force; moment], hand-frame axes, at the hand
+ *       origin; vector of 6.
+ * out tau [6]: D_0 qdd + E_0 + J_0^T R_h0 f_h at the state of the terms; vector of 6.
+ * Returns 0. work: scratch (dual_puma560_rod_work).
+ */
+int dual_puma560_rod_arm0_rnea(const dual_puma560_rod_real terms[129],
+                               const dual_puma560_rod_real qdd[6],
+                               const dual_puma560_rod_real f_h[6], dual_puma560_rod_real tau[6],
+                               dual_puma560_rod_work *work);
 
 /* ---- arm 1 (type puma560, 6 joints) ---------------------------------- */
 /**
@@ -758,6 +788,22 @@ int dual_puma560_rod_arm1_bundle(const dual_puma560_rod_real q[6],
                                  dual_puma560_rod_work *work);
 
 /**
+ * dual_puma560_rod_arm1_inverse_dynamics: arm 1: inverse dynamics D_i qdd + E_i by recursive
+ *   Newton-Euler (base frame).
+ * in  q [6]: joint positions of arm 1 (rad or m); vector of 6.
+ * in  qd [6]: joint velocities of arm 1; vector of 6.
+ * in  qdd [6]: joint accelerations of arm 1; vector of 6.
+ * out tau [6]: D_i qdd + E_i: the joint torques that give the arm the acceleration qdd; vector of
+ *       6.
+ * Returns 0. work: scratch (dual_puma560_rod_work).
+ */
+int dual_puma560_rod_arm1_inverse_dynamics(const dual_puma560_rod_real q[6],
+                                           const dual_puma560_rod_real qd[6],
+                                           const dual_puma560_rod_real qdd[6],
+                                           dual_puma560_rod_real tau[6],
+                                           dual_puma560_rod_work *work);
+
+/**
  * dual_puma560_rod_arm1_measure: split step, arm 1: what the object-level couple needs from this
  *   arm, and the arm's step terms.
  * in  q [6]: joint positions of arm 1; vector of 6.
@@ -771,8 +817,8 @@ int dual_puma560_rod_arm1_bundle(const dual_puma560_rod_real q[6],
  * out f_b [6]: the hand's wrench at the stick tip, f_b1 = D(l_h1) R_h1 f_h (world axes); vector of
  *       6.
  * out w [1]: arm 1's manipulability; scalar.
- * out terms [78]: arm 1's step terms (Jacobian, sticks, D, E, tip bias): input of arm1_torque;
- *       vector of 78.
+ * out terms [129]: arm 1's step terms (Jacobian, sticks, hand rotation, tip bias, the first half of
+ *       its inverse dynamics): input of arm1_torque and arm1_rnea; vector of 129.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
 int dual_puma560_rod_arm1_measure(const dual_puma560_rod_real q[6],
@@ -780,34 +826,33 @@ int dual_puma560_rod_arm1_measure(const dual_puma560_rod_real q[6],
                                   const dual_puma560_rod_real f_h[6], dual_puma560_rod_real p_b[3],
                                   dual_puma560_rod_real R_b[9], dual_puma560_rod_real s_b[6],
                                   dual_puma560_rod_real f_b[6], dual_puma560_rod_real w[1],
-                                  dual_puma560_rod_real terms[78], dual_puma560_rod_work *work);
+                                  dual_puma560_rod_real terms[129], dual_puma560_rod_work *work);
 
 /**
  * dual_puma560_rod_arm1_torque: split step, arm 1: its torques of law (7).
- * in  terms [78]: arm 1's step terms, output by arm1_measure at this step; vector of 78.
+ * in  terms [129]: arm 1's step terms, output by arm1_measure at this step; vector of 129.
  * in  sigma [6]: arm 1's null-space joint acceleration (ignored for a six-joint arm); vector of 6.
  * in  w_p [6]: w_p,1 of couple_control (6); vector of 6.
  * in  y_f [6]: y_f,1 of couple_control (6); vector of 6.
  * in  m_x [6]: m_x of couple_control; vector of 6.
  * in  n_r [6]: n_r of couple_control; vector of 6.
- * out tau_p [6]: arm 1's rows of H x_p; vector of 6.
+ * out tau_pm [6]: arm 1's rows of H x_p + L; vector of 6.
  * out tau_f [6]: arm 1's rows of J^T J_e x_f; vector of 6.
- * out tau_m [6]: arm 1's rows of L; vector of 6.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
-int dual_puma560_rod_arm1_torque(const dual_puma560_rod_real terms[78],
+int dual_puma560_rod_arm1_torque(const dual_puma560_rod_real terms[129],
                                  const dual_puma560_rod_real sigma[6],
                                  const dual_puma560_rod_real w_p[6],
                                  const dual_puma560_rod_real y_f[6],
                                  const dual_puma560_rod_real m_x[6],
-                                 const dual_puma560_rod_real n_r[6], dual_puma560_rod_real tau_p[6],
-                                 dual_puma560_rod_real tau_f[6], dual_puma560_rod_real tau_m[6],
+                                 const dual_puma560_rod_real n_r[6],
+                                 dual_puma560_rod_real tau_pm[6], dual_puma560_rod_real tau_f[6],
                                  dual_puma560_rod_work *work);
 
 /**
  * dual_puma560_rod_arm1_torque_dls: split step, arm 1: its torques with the damped least-squares
  *   inverse.
- * in  terms [78]: arm 1's step terms, output by arm1_measure at this step; vector of 78.
+ * in  terms [129]: arm 1's step terms, output by arm1_measure at this step; vector of 129.
  * in  sigma [6]: arm 1's null-space joint acceleration (ignored for a six-joint arm); vector of 6.
  * in  w_p [6]: w_p,1 of couple_control (6); vector of 6.
  * in  y_f [6]: y_f,1 of couple_control (6); vector of 6.
@@ -815,36 +860,49 @@ int dual_puma560_rod_arm1_torque(const dual_puma560_rod_real terms[78],
  * in  n_r [6]: n_r of couple_control; vector of 6.
  * in  damping [1]: damping lambda of the per-arm damped least-squares inverse J_i^T (J_i J_i^T +
  *       lambda^2 I)^-1; scalar.
- * out tau_p [6]: arm 1's rows of H x_p; vector of 6.
+ * out tau_pm [6]: arm 1's rows of H x_p + L; vector of 6.
  * out tau_f [6]: arm 1's rows of J^T J_e x_f; vector of 6.
- * out tau_m [6]: arm 1's rows of L; vector of 6.
  * Returns 0. work: scratch (dual_puma560_rod_work).
  */
-int dual_puma560_rod_arm1_torque_dls(const dual_puma560_rod_real terms[78],
+int dual_puma560_rod_arm1_torque_dls(const dual_puma560_rod_real terms[129],
                                      const dual_puma560_rod_real sigma[6],
                                      const dual_puma560_rod_real w_p[6],
                                      const dual_puma560_rod_real y_f[6],
                                      const dual_puma560_rod_real m_x[6],
                                      const dual_puma560_rod_real n_r[6],
                                      const dual_puma560_rod_real damping[1],
-                                     dual_puma560_rod_real tau_p[6], dual_puma560_rod_real tau_f[6],
-                                     dual_puma560_rod_real tau_m[6], dual_puma560_rod_work *work);
+                                     dual_puma560_rod_real tau_pm[6],
+                                     dual_puma560_rod_real tau_f[6], dual_puma560_rod_work *work);
 
-/* The per-arm bundles in arm order, as the initialiser of a table of pointers to functions
- * int (const real *q, const real *qd, real *T, real *J, real *Jdot_qdot, real *D, real *E,
- * dual_puma560_rod_work *work). */
-#define DUAL_PUMA560_ROD_ARM_BUNDLES {dual_puma560_rod_arm0_bundle, dual_puma560_rod_arm1_bundle}
+/**
+ * dual_puma560_rod_arm1_rnea: arm 1: inverse dynamics from its step terms (the runtime's
+ *   disturbance observer).
+ * in  terms [129]: arm 1's step terms, output by arm1_measure (or measure) at this step; vector of
+ *       129.
+ * in  qdd [6]: joint accelerations of arm 1; vector of 6.
+ * in  f_h [6]: arm 1's hand wrench on what it holds [force; moment], hand-frame axes, at the hand
+ *       origin; vector of 6.
+ * out tau [6]: D_1 qdd + E_1 + J_1^T R_h1 f_h at the state of the terms; vector of 6.
+ * Returns 0. work: scratch (dual_puma560_rod_work).
+ */
+int dual_puma560_rod_arm1_rnea(const dual_puma560_rod_real terms[129],
+                               const dual_puma560_rod_real qdd[6],
+                               const dual_puma560_rod_real f_h[6], dual_puma560_rod_real tau[6],
+                               dual_puma560_rod_work *work);
+
 /* The split step (one board per arm): arm i's step terms (output of arm<i>_measure,
- * input of arm<i>_torque), their largest size, the object's (output of couple), and the
- * per-arm entry points in arm order as initialisers of tables of pointers to functions. */
-#define DUAL_PUMA560_ROD_NTERMS_ARM0 78
-#define DUAL_PUMA560_ROD_NTERMS_ARM1 78
-#define DUAL_PUMA560_ROD_ARM_NTERMS {78, 78}
-#define DUAL_PUMA560_ROD_NTERMS_ARM_MAX 78
+ * input of arm<i>_torque and arm<i>_rnea; arm i's are at the sum of the earlier arms' sizes in
+ * measure's terms), their largest size, the object's (output of couple), and the per-arm entry
+ * points in arm order as initialisers of tables of pointers to functions. */
+#define DUAL_PUMA560_ROD_NTERMS_ARM0 129
+#define DUAL_PUMA560_ROD_NTERMS_ARM1 129
+#define DUAL_PUMA560_ROD_ARM_NTERMS {129, 129}
+#define DUAL_PUMA560_ROD_NTERMS_ARM_MAX 129
 #define DUAL_PUMA560_ROD_NOBJECT 15
 #define DUAL_PUMA560_ROD_ARM_MEASURES {dual_puma560_rod_arm0_measure, dual_puma560_rod_arm1_measure}
 #define DUAL_PUMA560_ROD_ARM_TORQUES {dual_puma560_rod_arm0_torque, dual_puma560_rod_arm1_torque}
 #define DUAL_PUMA560_ROD_ARM_TORQUES_DLS {dual_puma560_rod_arm0_torque_dls, dual_puma560_rod_arm1_torque_dls}
+#define DUAL_PUMA560_ROD_ARM_RNEAS {dual_puma560_rod_arm0_rnea, dual_puma560_rod_arm1_rnea}
 /* The split step's one message per board and step (up: arm i's board to every board; the
  * object-level couple runs redundantly on every board, so there is no message down). C99 has
  * no portable packing, so the layout needs none: an 8-byte header, then DUAL_PUMA560_ROD_MSG_NREAL reals

@@ -215,18 +215,18 @@ SYSTEM_DOCS: dict[str, tuple[str, dict[str, str]]] = {
         },
     ),
     "control": (
-        "the three torques of the control law (7) as products (H and J never formed): "
-        "tau_p = H x_p, tau_f = J^T J_e x_f, tau_m = L, from the step terms of measure "
-        "(each arm's kinematics and dynamics are computed once per step, in measure)",
+        "the torques of the control law (7) without forming H, J or D: per arm one inverse "
+        "dynamics at the commanded joint acceleration gives tau_pm = tau_p + tau_m = H x_p + L, "
+        "and tau_f = J^T J_e x_f, from the step terms of measure (each arm's kinematics and "
+        "the velocity part of its dynamics are computed once per step, in measure)",
         {
             "terms": _TERMS_IN,
             "sigma": _SIGMA,
             "x_p": _X_P,
             "x_f": _X_F,
             "payload": _PAYLOAD,
-            "tau_p": "H x_p",
+            "tau_pm": "H x_p + L(theta, dtheta, sigma)",
             "tau_f": "J^T J_e x_f",
-            "tau_m": "L(theta, dtheta, sigma)",
         },
     ),
     "control_dls": (
@@ -238,9 +238,8 @@ SYSTEM_DOCS: dict[str, tuple[str, dict[str, str]]] = {
             "x_f": _X_F,
             "damping": _DAMPING,
             "payload": _PAYLOAD,
-            "tau_p": "H x_p (damped inverse)",
+            "tau_pm": "H x_p + L (damped inverse)",
             "tau_f": "J^T J_e x_f",
-            "tau_m": "L (damped inverse)",
         },
     ),
     "measure": (
@@ -257,10 +256,10 @@ SYSTEM_DOCS: dict[str, tuple[str, dict[str, str]]] = {
             "u": "u = J dtheta",
             "h": _H,
             "w": "manipulability sqrt(det(J_i J_i^T)) of each arm",
-            "terms": "the step terms at (theta, dtheta): each arm's Jacobian, sticks, D_i, "
-            "E_i and tip bias, then the object's R_a, angular velocity and "
-            "contact stick (not the payload); an opaque input of control and "
-            "control_dls",
+            "terms": "the step terms at (theta, dtheta): each arm's Jacobian, sticks, hand "
+            "rotation, tip bias, joint sines and cosines and the velocity part of its inverse "
+            "dynamics, then the object's R_a, angular velocity and contact stick (not the "
+            "payload); an opaque input of control and control_dls",
         },
     ),
     "couple": (
@@ -297,9 +296,17 @@ SYSTEM_DOCS: dict[str, tuple[str, dict[str, str]]] = {
     ),
 }
 
-ARM_KERNELS = ("fk", "jacobian", "Jdot_qdot", "mass_matrix", "bias", "bundle")
+ARM_KERNELS = (
+    "fk",
+    "jacobian",
+    "Jdot_qdot",
+    "mass_matrix",
+    "bias",
+    "bundle",
+    "inverse_dynamics",
+)
 
-API_VERSION = 5
+API_VERSION = 6
 """Version of the generated C API and of the runtime built on it (``MULTIARM_RUNTIME_API_VERSION``
 of runtime_c/include/multiarm_runtime.h): bumped whenever a prototype, the meaning of an
 argument, the work struct or a struct of the runtime changes. 1: multiarm 0.1.0 (``control``
@@ -314,7 +321,13 @@ it) and the runtime's controller struct has the null-space posture parameters ``
 ``ns_kd`` and ``ns_home`` (the generated prototypes are those of 3);
 5: the split step (one board per arm): ``couple``, ``couple_control`` and per arm
 ``arm<k>_measure``, ``arm<k>_torque``, ``arm<k>_torque_dls``, the header's split tables
-(``<PREFIX>_NTERMS_ARM<k>``, ``_ARM_MEASURES``, ...) and the runtime's ``board`` mode.
+(``<PREFIX>_NTERMS_ARM<k>``, ``_ARM_MEASURES``, ...) and the runtime's ``board`` mode;
+6: the step as per-arm inverse dynamics: ``control``, ``control_dls``, ``arm<k>_torque`` and
+``arm<k>_torque_dls`` return ``tau_pm`` = tau_p + tau_m and ``tau_f`` (no separate tau_p,
+tau_m), the step terms hold no D_i or E_i (``<PREFIX>_NTERMS`` changed), per arm
+``arm<k>_inverse_dynamics`` (q, qd, qdd) and ``arm<k>_rnea`` (from the step terms; the
+runtime's disturbance observer, table ``<PREFIX>_ARM_RNEAS``, in place of ``ARM_BUNDLES``), and
+the runtime's outputs carry ``tau_pm`` in place of ``tau_p`` and ``tau_m``.
 Emitted as ``<PREFIX>_API_VERSION`` and in manifest.json; the C runtime refuses to compile
 against another version and the Python bindings refuse to load one.
 ``tests/test_codegen.py::test_api_version_tracks_the_prototypes`` fails when the prototypes
@@ -356,6 +369,8 @@ def _arm_docs(i: int) -> dict[str, tuple[str, dict[str, str]]]:
         "D": "joint-space inertia D_i (with rotor inertia)",
         "E": "E_i: Coriolis, centrifugal and gravity torques (the system's gravity seen in "
         f"{frame})",
+        "qdd": f"joint accelerations of arm {i}",
+        "tau": "D_i qdd + E_i: the joint torques that give the arm the acceleration qdd",
     }
     summaries = {
         "fk": "hand pose",
@@ -364,11 +379,12 @@ def _arm_docs(i: int) -> dict[str, tuple[str, dict[str, str]]]:
         "mass_matrix": "inertia D_i",
         "bias": "bias torques E_i",
         "bundle": "hand pose, J_i, Jdot_i qd, D_i and E_i in one pass",
+        "inverse_dynamics": "inverse dynamics D_i qdd + E_i by recursive Newton-Euler",
     }
     return {k: (f"arm {i}: {summaries[k]} (base frame)", m) for k in ARM_KERNELS}
 
 
-SPLIT_KERNELS = ("measure", "torque", "torque_dls")
+SPLIT_KERNELS = ("measure", "torque", "torque_dls", "rnea")
 """The per-arm entry points of the split step (one board per arm), ``arm<i>_<kernel>``."""
 
 
@@ -381,9 +397,15 @@ def _split_docs(i: int) -> dict[str, tuple[str, dict[str, str]]]:
         "m_x": "m_x of couple_control",
         "n_r": "n_r of couple_control",
         "damping": _DAMPING,
-        "tau_p": f"arm {i}'s rows of H x_p",
+        "tau_pm": f"arm {i}'s rows of H x_p + L",
         "tau_f": f"arm {i}'s rows of J^T J_e x_f",
-        "tau_m": f"arm {i}'s rows of L",
+    }
+    rnea = {
+        "terms": f"arm {i}'s step terms, output by arm{i}_measure (or measure) at this step",
+        "qdd": f"joint accelerations of arm {i}",
+        "f_h": f"arm {i}'s hand wrench on what it holds [force; moment], hand-frame axes, at the "
+        "hand origin",
+        "tau": f"D_{i} qdd + E_{i} + J_{i}^T R_h{i} f_h at the state of the terms",
     }
     measure = {
         "q": f"joint positions of arm {i}",
@@ -394,7 +416,8 @@ def _split_docs(i: int) -> dict[str, tuple[str, dict[str, str]]]:
         "s_b": f"tip twist s_b{i}",
         "f_b": f"the hand's wrench at the stick tip, f_b{i} = D(l_h{i}) R_h{i} f_h (world axes)",
         "w": f"arm {i}'s manipulability",
-        "terms": f"arm {i}'s step terms (Jacobian, sticks, D, E, tip bias): input of arm{i}_torque",
+        "terms": f"arm {i}'s step terms (Jacobian, sticks, hand rotation, tip bias, the first "
+        f"half of its inverse dynamics): input of arm{i}_torque and arm{i}_rnea",
     }
     return {
         "measure": (
@@ -406,6 +429,10 @@ def _split_docs(i: int) -> dict[str, tuple[str, dict[str, str]]]:
         "torque_dls": (
             f"split step, arm {i}: its torques with the damped least-squares inverse",
             torque,
+        ),
+        "rnea": (
+            f"arm {i}: inverse dynamics from its step terms (the runtime's disturbance observer)",
+            rnea,
         ),
     }
 

@@ -146,8 +146,8 @@ def render_header(ctx: dict) -> str:
         "paper's symbols (H, L, J, J_e, D_h, D_e, M_a, N_a, Psi, Jdot_qdot for Jdot theta-dot, "
         "Jpinv for J^+), as do their arguments (theta, dtheta, tau, f_h, ...); per-arm functions "
         "are arm<k>_<f>, <f> the per-arm model Function they wrap (fk, jacobian, Jdot_qdot, "
-        "mass_matrix, bias, bundle), with outputs named by the paper's symbols (T, J, Jdot_qdot, "
-        "D, E). docs/model.md of the multiarm repository has the notation table.",
+        "mass_matrix, bias, bundle, inverse_dynamics), with outputs named by the paper's symbols "
+        "(T, J, Jdot_qdot, D, E, tau). docs/model.md of the multiarm repository has the notation table.",
     ]
     top = _comment_lines(intro[0], "/* ", " * ") + [" *", " * Conventions"]
     for c in conventions:
@@ -270,10 +270,6 @@ typedef struct {p}_work {{
 }} {p}_work;
 
 {api}
-/* The per-arm bundles in arm order, as the initialiser of a table of pointers to functions
- * int (const real *q, const real *qd, real *T, real *J, real *Jdot_qdot, real *D, real *E,
- * {p}_work *work). */
-#define {P}_ARM_BUNDLES {{{", ".join(f"{p}_arm{i}_bundle" for i in range(len(ctx["joints"])))}}}
 {_split_tables(ctx)}
 
 #ifdef __cplusplus
@@ -294,8 +290,9 @@ def _split_tables(ctx: dict) -> str:
         return "{" + ", ".join(f"{p}_arm{i}_{k}" for i in range(r)) + "}"
 
     return f"""/* The split step (one board per arm): arm i's step terms (output of arm<i>_measure,
- * input of arm<i>_torque), their largest size, the object's (output of couple), and the
- * per-arm entry points in arm order as initialisers of tables of pointers to functions. */
+ * input of arm<i>_torque and arm<i>_rnea; arm i's are at the sum of the earlier arms' sizes in
+ * measure's terms), their largest size, the object's (output of couple), and the per-arm entry
+ * points in arm order as initialisers of tables of pointers to functions. */
 {sizes}
 #define {P}_ARM_NTERMS {{{", ".join(str(n) for n in ctx["arm_terms"])}}}
 #define {P}_NTERMS_ARM_MAX {max(ctx["arm_terms"])}
@@ -303,6 +300,7 @@ def _split_tables(ctx: dict) -> str:
 #define {P}_ARM_MEASURES {table("measure")}
 #define {P}_ARM_TORQUES {table("torque")}
 #define {P}_ARM_TORQUES_DLS {table("torque_dls")}
+#define {P}_ARM_RNEAS {table("rnea")}
 /* The split step's one message per board and step (up: arm i's board to every board; the
  * object-level couple runs redundantly on every board, so there is no message down). C99 has
  * no portable packing, so the layout needs none: an 8-byte header, then {P}_MSG_NREAL reals
@@ -438,12 +436,16 @@ the measured z, R_a, u, h and manipulabilities *and* the step terms, from which 
 ```c
 {prefix}_real f_h[{P}_NU] = {{0}}, sdot_a[6] = {{0}}, z[{P}_NU], R_a[9], u[{P}_NU], h[{P}_NU];
 {prefix}_real w[{P}_R], terms[{P}_NTERMS], x_p[{P}_NU] = {{0}}, x_f[{P}_NU] = {{0}};
-{prefix}_real tau_p[{P}_N], tau_f[{P}_N], tau_m[{P}_N];
+{prefix}_real tau_pm[{P}_N], tau_f[{P}_N];
 /* payload: the one above, or an identified one (the runtime's ctrl_payload_*) */
 {prefix}_measure(theta, dtheta, f_h, sdot_a, payload, z, R_a, u, h, w, terms, &work);
 /* ... x_p, x_f from the errors (law (7)) ... */
-{prefix}_control(terms, sigma, x_p, x_f, payload, tau_p, tau_f, tau_m, &work);
+{prefix}_control(terms, sigma, x_p, x_f, payload, tau_pm, tau_f, &work);
 ```
+
+`control` never forms D_i: per arm it solves for the commanded joint acceleration and runs one
+recursive Newton-Euler inverse dynamics there, so it returns tau_pm = tau_p + tau_m = H x_p + L
+and tau_f = J^T J_e x_f (the torque is tau_pm + tau_f).
 
 The object's inertial parameters are a run-time input, `payload[{P}_NPAYLOAD]` =
 [m, c_x, c_y, c_z, I_xx, I_yy, I_zz, I_xy, I_xz, I_yz] (mass, centre of mass from O_a in the

@@ -16,10 +16,10 @@ corrupting memory.
     ctrl.dt = 0.007
     assert ctrl.validate() == OK                         # or ctrl.check() (raises)
     out = ctrl.step(theta, dtheta, f_h, z_d, u_d, du_d, h_d)
-    out["tau"], out["tau_p"], out["h_c"], out["status"], flag_names(out["status"])
+    out["tau"], out["tau_pm"], out["h_c"], out["status"], flag_names(out["status"])
 
-``step`` returns a dict of copies: tau, tau_p, tau_f, tau_m (n), z_c, u_c, h_c, f_h (6r: the
-wrist wrenches the sensor map used, raw - bias, low-pass filtered), R_a (3x3), manipulability
+``step`` returns a dict of copies: tau, tau_pm (= tau_p + tau_m = H x_p + L), tau_f (n), z_c,
+u_c, h_c, f_h (6r: the wrist wrenches the sensor map used, raw - bias, low-pass filtered), R_a (3x3), manipulability
 (r), status, fault, rc and flags (the names of the status bits). The state (integral,
 saturated_last, fault, status, f_h_filtered, filter_primed, tare_mean, tare_count, tare_active)
 is visible and writable the same way. The wrist-sensor parameters f_h_bias and f_h_cutoff (Hz,
@@ -338,9 +338,8 @@ def _structs(manifest: dict, real):
     class OutputStruct(ctypes.Structure):
         _fields_ = [
             ("tau", real * n),
-            ("tau_p", real * n),
+            ("tau_pm", real * n),
             ("tau_f", real * n),
-            ("tau_m", real * n),
             ("z_c", real * nu),
             ("u_c", real * nu),
             ("h_c", real * nu),
@@ -435,7 +434,7 @@ _REAL_SCALARS = (
     "dob_cutoff",
 )
 _INPUTS = ("theta", "dtheta", "f_h", "z_d", "u_d", "du_d", "h_d")
-_OUTPUTS = ("tau", "tau_p", "tau_f", "tau_m", "z_c", "u_c", "h_c", "f_h", "tau_d", "manipulability")
+_OUTPUTS = ("tau", "tau_pm", "tau_f", "z_c", "u_c", "h_c", "f_h", "tau_d", "manipulability")
 PARAMETERS = (
     "kp",
     "kd",

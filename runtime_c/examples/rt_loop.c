@@ -9,7 +9,8 @@
  * permitted; the output says which it got.
  *
  * Plant: the arms' own joint inertia with the bias exactly cancelled, theta_ddot =
- * D(theta)^-1 (tau - tau_m) (D from the generated arm_terms), integrated by semi-implicit Euler;
+ * D(theta)^-1 (tau - L) (D from the generated arm_terms, L from the generated L: the model
+ * compensation of the law), integrated by semi-implicit Euler;
  * no contact, so the law runs with S_e = S_i = I (everything position controlled: tau_f is
  * still computed, and is zero; the unused force integral runs into its clamp, so the final
  * status shows INTEGRAL_CLAMPED) and the object centre tracks a 2 cm circle at 0.5 Hz.
@@ -97,7 +98,7 @@ int main(int argc, char **argv) {
   struct timespec deadline, wake, t0, t1;
   struct sched_param sp;
   char policy[160];
-  real z0[MA_NU], Dm[MA_N * MA_N], theta[MA_N], dtheta[MA_N];
+  real z0[MA_NU], Dm[MA_N * MA_N], Lm[MA_N], theta[MA_N], dtheta[MA_N];
   double A[MA_N * MA_N], acc[MA_N], max_pos_err = 0.0, med, p99, mx;
   const double amp = 0.02, omega = 2.0 * 3.14159265358979 * 0.5;
   int i, locked = 0;
@@ -167,10 +168,11 @@ int main(int argc, char **argv) {
       if (k > cycles / 2 && e > max_pos_err) max_pos_err = e;
     }
 
-    /* the plant: theta_ddot = D^-1 (tau - tau_m), semi-implicit Euler over one period */
+    /* the plant: theta_ddot = D^-1 (tau - L), semi-implicit Euler over one period */
     MA(arm_terms)(theta, dtheta, NULL, NULL, NULL, Dm, NULL, &plant_work);
+    MA(L)(theta, dtheta, NULL, ctrl.payload, Lm, &plant_work);
     for (i = 0; i < MA_N * MA_N; ++i) A[i] = (double)Dm[i];
-    for (i = 0; i < MA_N; ++i) acc[i] = (double)(out.tau[i] - out.tau_m[i]);
+    for (i = 0; i < MA_N; ++i) acc[i] = (double)(out.tau[i] - Lm[i]);
     if (rc != MA_CTRL_OK || solve(A, acc, MA_N) != 0)
       for (i = 0; i < MA_N; ++i) acc[i] = 0.0;
     for (i = 0; i < MA_N; ++i) {

@@ -573,13 +573,13 @@ static void clear(real *x, int n) {
   for (i = 0; i < n; ++i) x[i] = C_(0.0);
 }
 
-/* tau = sat(tau_p + tau_f + tau_m - tau_d) for n joints with limits tau_max (*saturated set
- * when one is clipped). 0 at the first sum that is not finite (tau written up to it). */
-static int saturate_torque(const real *tau_max, int n, const real *tau_p, const real *tau_f,
-                           const real *tau_m, const real *tau_d, real *tau, int *saturated) {
+/* tau = sat(tau_pm + tau_f - tau_d) for n joints with limits tau_max (*saturated set when one
+ * is clipped). 0 at the first sum that is not finite (tau written up to it). */
+static int saturate_torque(const real *tau_max, int n, const real *tau_pm, const real *tau_f,
+                           const real *tau_d, real *tau, int *saturated) {
   int i;
   for (i = 0; i < n; ++i) {
-    real t = tau_p[i] + tau_f[i] + tau_m[i] - tau_d[i];
+    real t = tau_pm[i] + tau_f[i] - tau_d[i];
     if (!isfinite(t)) return 0;
     if (t > tau_max[i]) { t = tau_max[i]; *saturated = 1; }
     if (t < -tau_max[i]) { t = -tau_max[i]; *saturated = 1; }
@@ -618,19 +618,18 @@ static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_o
     const real floor_ = MA(ctrl_damping_min)();
     if (damping < floor_) damping = floor_;
   }
-  clear(out->tau_p, MA_N);
+  clear(out->tau_pm, MA_N);
   clear(out->tau_f, MA_N);
-  clear(out->tau_m, MA_N);
   if (ok) {
     /* The damped inverse: at dtheta = 0 and sigma = 0 the inverse only meets zero vectors, so
      * L is the same, but it stays finite at an exactly singular J, where the exact inverse
      * gives 0 * Inf = NaN (and so zero torque instead of the hold). */
     MA(measure)(in->theta, zeros, zeros, zeros, payload, NULL, NULL, NULL, NULL, NULL,
                 c->terms, &c->work);
-    MA(control_dls)(c->terms, zeros, zeros, zeros, &damping, payload, out->tau_p,
-                    out->tau_f, out->tau_m, &c->work);
+    MA(control_dls)(c->terms, zeros, zeros, zeros, &damping, payload, out->tau_pm, NULL,
+                    &c->work);
     for (i = 0; i < MA_N; ++i) {
-      real t = out->tau_m[i] - hold * in->dtheta[i];
+      real t = out->tau_pm[i] - hold * in->dtheta[i];
       real lim = trusted ? c->tau_max[i]
                          : (tau_limit[i] < LIMIT_NONE ? tau_limit[i] : TAU_MAX_FALLBACK);
       if (!isfinite(t)) { ok = 0; break; }
@@ -641,13 +640,11 @@ static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_o
   }
   if (!ok) {
     clear(out->tau, MA_N);
-    clear(out->tau_m, MA_N);
+    clear(out->tau_pm, MA_N);
     c->status |= MA_CTRL_ZERO;
   } else {
     c->status |= MA_CTRL_HOLD;
   }
-  clear(out->tau_p, MA_N);
-  clear(out->tau_f, MA_N);
 }
 
 /* theta within [q_min, q_max] and |dtheta| <= qd_max, all finite, for the count joints from
@@ -669,19 +666,18 @@ static int state_usable(const MA(controller) *c, int first, int count, const rea
 
 /* ---- disturbance observer -------------------------------------------------------------------- */
 
-typedef int (*arm_bundle_fn)(const real *, const real *, real *, real *, real *, real *, real *,
-                             MA(work) *);
+typedef int (*arm_rnea_fn)(const real *, const real *, const real *, real *, MA(work) *);
 
 /* Arm k's new observer estimate dob_new (its joints only) from its raw disturbance tau_d,raw (see
- * the header), with theta, dtheta the arm's; the estimate unchanged until the observer has the
- * history it needs. 0 when a value is not finite (the caller then faults). */
-static int observe_arm(MA(controller) *c, int k, const real *theta, const real *dtheta,
+ * the header), with terms the arm's step terms of this step and dtheta its velocities; the
+ * estimate unchanged until the observer has the history it needs. 0 when a value is not finite
+ * (the caller then faults). */
+static int observe_arm(MA(controller) *c, int k, const real *terms, const real *dtheta,
                        real *dob_new) {
-  static const arm_bundle_fn bundle[MA_R] = MA_DIM(ARM_BUNDLES);
+  static const arm_rnea_fn rnea[MA_R] = MA_DIM(ARM_RNEAS);
   static const int offset[MA_R] = MA_DIM(ARM_OFFSETS);
   static const int joints[MA_R] = MA_DIM(ARM_JOINTS);
-  real T[16], J[6 * MA_DIM(N_ARM_MAX)], Jd[6], D[MA_DIM(N_ARM_MAX) * MA_DIM(N_ARM_MAX)];
-  real E[MA_DIM(N_ARM_MAX)], a[MA_DIM(N_ARM_MAX)], w[6], raw[MA_DIM(N_ARM_MAX)], b;
+  real a[MA_DIM(N_ARM_MAX)], tau[MA_DIM(N_ARM_MAX)], raw[MA_DIM(N_ARM_MAX)], b;
   /* every quantity at t_{k-1}: a centred there, the wrench sampled there, the torque the mean
    * of the two intervals around it */
   const real *tau_before = c->dob_tau_sent[c->dob_delay + 1];
@@ -691,17 +687,12 @@ static int observe_arm(MA(controller) *c, int k, const real *theta, const real *
   int i, j;
   for (i = 0; i < n; ++i) dob_new[i] = c->dob_estimate[o + i];
   if (!(c->dob_cutoff > C_(0.0) && c->dob_steps > c->dob_delay + 1)) return 1;
-  bundle[k](theta, dtheta, T, J, Jd, D, E, &c->work);
-  /* the hand's wrench on the object in the arm's base axes: R_h f, R_h m (T column-major) */
-  for (i = 0; i < 3; ++i) {
-    w[i] = T[i] * fk[0] + T[i + 4] * fk[1] + T[i + 8] * fk[2];
-    w[i + 3] = T[i] * fk[3] + T[i + 4] * fk[4] + T[i + 8] * fk[5];
-  }
-  for (j = 0; j < n; ++j) a[j] = (dtheta[j] - c->dob_dtheta_prev[o + j]) / c->dt;
+  for (j = 0; j < MA_DIM(N_ARM_MAX); ++j)
+    a[j] = j < n ? (dtheta[j] - c->dob_dtheta_prev[o + j]) / c->dt : C_(0.0);
+  /* D a + E + J^T R_h f: one inverse dynamics at a against the hand's wrench */
+  rnea[k](terms, a, fk, tau, &c->work);
   for (i = 0; i < n; ++i) {
-    real v = E[i] - C_(0.5) * (tau_before[o + i] + tau_after[o + i]);
-    for (j = 0; j < n; ++j) v += D[i + n * j] * a[j];
-    for (j = 0; j < 6; ++j) v += J[j + 6 * i] * w[j];
+    real v = tau[i] - C_(0.5) * (tau_before[o + i] + tau_after[o + i]);
     if (!isfinite(v)) return 0;
     raw[i] = v;
   }
@@ -764,10 +755,11 @@ static void object_law(MA(controller) *c, const real *z_d, const real *u_d, cons
 
 int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *out) {
   static const int offset[MA_R] = MA_DIM(ARM_OFFSETS);
+  static const int nterms[MA_R] = MA_DIM(ARM_NTERMS);
   real sigma[MA_N];
   real x_p[MA_NU], x_f[MA_NU];
   real integral_new[MA_NU], dob_new[MA_N];
-  int i, k, state_ok, trusted, damped = 0, saturated = 0, measured = 0;
+  int i, k, t, state_ok, trusted, damped = 0, saturated = 0, measured = 0;
   if (!c || !in || !out) return MA_CTRL_ERR_NULL;
   c->status = 0u;
   /* parameters changed since (or never passed) ctrl_validate never reach the law */
@@ -794,26 +786,25 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
                c->saturated_last, integral_new, x_p, x_f);
     posture_sigma(c, 0, MA_N, in->theta, in->dtheta, sigma);
     if (damped) {
-      MA(control_dls)(c->terms, sigma, x_p, x_f, &c->damping, c->payload, out->tau_p,
-                      out->tau_f, out->tau_m, &c->work);
+      MA(control_dls)(c->terms, sigma, x_p, x_f, &c->damping, c->payload, out->tau_pm,
+                      out->tau_f, &c->work);
       c->status |= MA_CTRL_DAMPED;
     } else {
-      MA(control)(c->terms, sigma, x_p, x_f, c->payload, out->tau_p, out->tau_f, out->tau_m,
-                  &c->work);
+      MA(control)(c->terms, sigma, x_p, x_f, c->payload, out->tau_pm, out->tau_f, &c->work);
     }
     /* the disturbance observer: estimate from the previous interval, then compensate (no
      * arm's estimate moves when one is not finite) */
-    for (k = 0; k < MA_R && c->fault == MA_CTRL_FAULT_NONE; ++k) {
+    for (k = 0, t = 0; k < MA_R && c->fault == MA_CTRL_FAULT_NONE; t += nterms[k], ++k) {
       const int o = offset[k];
-      if (!observe_arm(c, k, in->theta + o, in->dtheta + o, dob_new + o))
+      if (!observe_arm(c, k, c->terms + t, in->dtheta + o, dob_new + o))
         c->fault = MA_CTRL_FAULT_NUMERIC;
     }
     if (c->fault != MA_CTRL_FAULT_NONE)
       for (i = 0; i < MA_N; ++i) dob_new[i] = c->dob_estimate[i];
     for (i = 0; i < MA_N; ++i) out->tau_d[i] = c->dob_cutoff > C_(0.0) ? dob_new[i] : C_(0.0);
     if (c->fault == MA_CTRL_FAULT_NONE &&
-        !saturate_torque(c->tau_max, MA_N, out->tau_p, out->tau_f, out->tau_m, out->tau_d,
-                         out->tau, &saturated))
+        !saturate_torque(c->tau_max, MA_N, out->tau_pm, out->tau_f, out->tau_d, out->tau,
+                         &saturated))
       c->fault = MA_CTRL_FAULT_NUMERIC;
     if (c->fault == MA_CTRL_FAULT_NONE) {
       for (i = 0; i < MA_NU; ++i) {
@@ -850,10 +841,10 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
 typedef int (*arm_measure_fn)(const real *, const real *, const real *, real *, real *, real *,
                               real *, real *, real *, MA(work) *);
 typedef int (*arm_torque_fn)(const real *, const real *, const real *, const real *,
-                             const real *, const real *, real *, real *, real *, MA(work) *);
+                             const real *, const real *, real *, real *, MA(work) *);
 typedef int (*arm_torque_dls_fn)(const real *, const real *, const real *, const real *,
                                  const real *, const real *, const real *, real *, real *,
-                                 real *, MA(work) *);
+                                 MA(work) *);
 
 static const arm_measure_fn arm_measure[MA_R] = MA_DIM(ARM_MEASURES);
 static const arm_torque_fn arm_torque[MA_R] = MA_DIM(ARM_TORQUES);
@@ -935,9 +926,8 @@ static void board_safe_output(MA(board) *b, const MA(board_input) *in, MA(board_
     const real floor_ = MA(ctrl_damping_min)();
     if (damping < floor_) damping = floor_;
   }
-  clear(out->tau_p, MA_DIM(N_ARM_MAX));
+  clear(out->tau_pm, MA_DIM(N_ARM_MAX));
   clear(out->tau_f, MA_DIM(N_ARM_MAX));
-  clear(out->tau_m, MA_DIM(N_ARM_MAX));
   clear(out->tau, MA_DIM(N_ARM_MAX));
   if (ok) {
     /* object terms [vec(R_b); w_a = 0; l_e = 0] (l_e meets only x_f = 0); the damped inverse
@@ -946,10 +936,10 @@ static void board_safe_output(MA(board) *b, const MA(board_input) *in, MA(board_
     arm_measure[b->arm](in->theta, zeros, zeros, NULL, obj, NULL, NULL, NULL, b->terms,
                         &c->work);
     MA(couple_control)(obj, zeros, zeros, payload, NULL, NULL, NULL, n_r, &c->work);
-    arm_torque_dls[b->arm](b->terms, zeros, zeros, zeros, zeros, n_r, &damping, out->tau_p,
-                           out->tau_f, out->tau_m, &c->work);
+    arm_torque_dls[b->arm](b->terms, zeros, zeros, zeros, zeros, n_r, &damping, out->tau_pm,
+                           NULL, &c->work);
     for (i = 0; i < n; ++i) {
-      real t = out->tau_m[i] - hold * in->dtheta[i];
+      real t = out->tau_pm[i] - hold * in->dtheta[i];
       real lim = trusted ? c->tau_max[o + i]
                          : (tau_limit[o + i] < LIMIT_NONE ? tau_limit[o + i] : TAU_MAX_FALLBACK);
       if (!isfinite(t)) { ok = 0; break; }
@@ -960,13 +950,11 @@ static void board_safe_output(MA(board) *b, const MA(board_input) *in, MA(board_
   }
   if (!ok) {
     clear(out->tau, MA_DIM(N_ARM_MAX));
-    clear(out->tau_m, MA_DIM(N_ARM_MAX));
+    clear(out->tau_pm, MA_DIM(N_ARM_MAX));
     c->status |= MA_CTRL_ZERO;
   } else {
     c->status |= MA_CTRL_HOLD;
   }
-  clear(out->tau_p, MA_DIM(N_ARM_MAX));
-  clear(out->tau_f, MA_DIM(N_ARM_MAX));
 }
 
 int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
@@ -1012,20 +1000,20 @@ int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
     posture_sigma(c, o, n, in->theta, in->dtheta, sigma);
     if (damped) {
       arm_torque_dls[arm](b->terms, sigma, w_p + 6 * arm, y_f + 6 * arm, m_x, n_r, &c->damping,
-                          out->tau_p, out->tau_f, out->tau_m, &c->work);
+                          out->tau_pm, out->tau_f, &c->work);
       c->status |= MA_CTRL_DAMPED;
     } else {
-      arm_torque[arm](b->terms, sigma, w_p + 6 * arm, y_f + 6 * arm, m_x, n_r, out->tau_p,
-                      out->tau_f, out->tau_m, &c->work);
+      arm_torque[arm](b->terms, sigma, w_p + 6 * arm, y_f + 6 * arm, m_x, n_r, out->tau_pm,
+                      out->tau_f, &c->work);
     }
-    if (!observe_arm(c, arm, in->theta, in->dtheta, dob_new)) {
+    if (!observe_arm(c, arm, b->terms, in->dtheta, dob_new)) {
       c->fault = MA_CTRL_FAULT_NUMERIC;
       for (i = 0; i < n; ++i) dob_new[i] = c->dob_estimate[o + i];
     }
     for (i = 0; i < n; ++i) out->tau_d[i] = c->dob_cutoff > C_(0.0) ? dob_new[i] : C_(0.0);
     if (c->fault == MA_CTRL_FAULT_NONE &&
-        !saturate_torque(c->tau_max + o, n, out->tau_p, out->tau_f, out->tau_m, out->tau_d,
-                         out->tau, &saturated))
+        !saturate_torque(c->tau_max + o, n, out->tau_pm, out->tau_f, out->tau_d, out->tau,
+                         &saturated))
       c->fault = MA_CTRL_FAULT_NUMERIC;
     if (c->fault == MA_CTRL_FAULT_NONE) {
       for (i = 0; i < MA_NU; ++i) c->integral[i] = integral_new[i];

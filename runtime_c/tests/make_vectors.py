@@ -14,6 +14,9 @@ runtime and of the generated product kernels (docs/model.md#hybrid-control-law-7
     tau_m = L(theta, dtheta, 0)
     tau   = clamp(tau_p + tau_f + tau_m, +-tau_max)
 
+(the runtime reports tau_pm = tau_p + tau_m, which the generated control computes as one
+inverse dynamics per arm, and tau_f)
+
 with H = D J^+ + J^T M'_a (J^+ replaced by the damped inverse when an arm's manipulability
 sqrt(det(J_i J_i^T)) is below the threshold), Psi = diag(R_e S_e R_e^T (twice), R_a S_i R_a^T
 (2(r-1) times)) built in numpy and checked against the model's Psi.
@@ -162,6 +165,7 @@ def reference(model, case: dict) -> dict:
         "e_u": e_u,
         "e_h": e_h,
         "Psi": p,
+        "tau_pm": tau_p + tau_m,
         "tau_p": tau_p,
         "tau_f": tau_f,
         "tau_m": tau_m,
@@ -336,9 +340,8 @@ EXPECTED = (
     "u_c",
     "h_c",
     "manipulability",
-    "tau_p",
+    "tau_pm",
     "tau_f",
-    "tau_m",
     "tau",
     "integral",
 )
@@ -375,7 +378,7 @@ def write_header(model, manifest: dict, path: Path) -> None:
         " h_d[MV_NU];",
         "  /* expected */",
         "  double z_c[MV_NU], R_a[9], u_c[MV_NU], h_c[MV_NU], manipulability[MV_R];",
-        "  double tau_p[MV_N], tau_f[MV_N], tau_m[MV_N], tau[MV_N], integral[MV_NU];",
+        "  double tau_pm[MV_N], tau_f[MV_N], tau[MV_N], integral[MV_NU];",
         "  unsigned status;",
         "} mv_case;",
         "static const mv_case mv_cases[MV_NCASES] = {",

@@ -1,7 +1,7 @@
 /* test_law.c: each term of the hybrid law (7) as computed by ctrl_step against reference values
  * computed through the Python model (tests/make_vectors.py writes MULTIARM_VECTORS_HEADER):
- * z_c, R_a, u_c, h_c, manipulability, tau_p, tau_f, tau_m, tau, the force integral after the
- * step, and the SATURATED / DAMPED / INTEGRAL_CLAMPED flags. */
+ * z_c, R_a, u_c, h_c, manipulability, tau_pm (= tau_p + tau_m), tau_f, tau, the force integral
+ * after the step, and the SATURATED / DAMPED / INTEGRAL_CLAMPED flags. */
 #include "test_util.h"
 
 #include MULTIARM_VECTORS_HEADER
@@ -36,7 +36,7 @@ int main(void) {
     const mv_case *v = &mv_cases[k];
     int rc;
     unsigned mask = MA_CTRL_SATURATED | MA_CTRL_DAMPED | MA_CTRL_INTEGRAL_CLAMPED;
-    double e[10];
+    double e[9];
     MA(ctrl_init)(&c);
     load(c.kp, v->kp, MA_NU);
     load(c.kd, v->kd, MA_NU);
@@ -70,15 +70,13 @@ int main(void) {
     e[2] = compare(v->name, "u_c", out.u_c, v->u_c, MA_NU, 1.0);
     e[3] = compare(v->name, "h_c", out.h_c, v->h_c, MA_NU, 1.0);
     e[4] = compare(v->name, "manipulability", out.manipulability, v->manipulability, MA_R, 1e-3);
-    e[5] = compare(v->name, "tau_p", out.tau_p, v->tau_p, MA_N, 1.0);
+    e[5] = compare(v->name, "tau_pm", out.tau_pm, v->tau_pm, MA_N, 1.0);
     e[6] = compare(v->name, "tau_f", out.tau_f, v->tau_f, MA_N, 1.0);
-    e[7] = compare(v->name, "tau_m", out.tau_m, v->tau_m, MA_N, 1.0);
-    e[8] = compare(v->name, "tau", out.tau, v->tau, MA_N, 1.0);
-    e[9] = compare(v->name, "integral", c.integral, v->integral, MA_NU, 1e-3);
-    printf("%-30s z_c %.1e R_a %.1e u_c %.1e h_c %.1e w %.1e tau_p %.1e tau_f %.1e tau_m %.1e "
-           "tau %.1e int %.1e\n", v->name, e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7], e[8],
-           e[9]);
-    for (i = 0; i < 10; ++i) worst = e[i] > worst ? e[i] : worst;
+    e[7] = compare(v->name, "tau", out.tau, v->tau, MA_N, 1.0);
+    e[8] = compare(v->name, "integral", c.integral, v->integral, MA_NU, 1e-3);
+    printf("%-30s z_c %.1e R_a %.1e u_c %.1e h_c %.1e w %.1e tau_pm %.1e tau_f %.1e "
+           "tau %.1e int %.1e\n", v->name, e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7], e[8]);
+    for (i = 0; i < 9; ++i) worst = e[i] > worst ? e[i] : worst;
   }
   printf("worst relative error %.2e (tolerance %.0e)\n", worst, T_TOL);
   return t_report("test_law");

@@ -1,10 +1,11 @@
 /* test_nullspace.c: the null-space posture term (ns_kp, ns_kd, ns_home; see the header).
  *   - defaults: off, ns_home inside the joint range, valid;
- *   - gain 0 is the law with sigma = 0 bit for bit: tau_m equals the generated control's with
- *     sigma = 0 on the same step terms (tau_m does not depend on x_p, x_f), tau_p and tau_f
- *     those of the step;
- *   - gains on: tau_p and tau_f unchanged bit for bit, tau_m the generated control's with
- *     sigma = -K (theta - home) - D dtheta (control_dls's on a damped step); a change of tau_m
+ *   - gain 0 is the law with sigma = 0 bit for bit: tau_pm and tau_f equal those of a controller
+ *     with the defaults (ns_home moved makes no difference), tau = tau_pm + tau_f;
+ *   - gains on: tau_f unchanged bit for bit; tau_pm changes by the generated control's (or
+ *     control_dls's on a damped step) response to sigma = -K (theta - home) - D dtheta alone,
+ *     control(terms, sigma, 0, 0) - control(terms, 0, 0, 0) (linear in sigma, so up to the
+ *     rounding of the one inverse dynamics both share: T_TOL of the torque scale); a change
  *     exactly when an arm has more than six joints (six-joint arms have no null space);
  *   - validation: negative or non-finite gains, a non-finite ns_home, ns_home outside
  *     [q_min, q_max] where the gains are on. */
@@ -18,6 +19,14 @@ static int bits_equal(const real *a, const real *b, int n) {
   return memcmp(a, b, (size_t)n * sizeof *a) == 0;
 }
 
+static double max_abs(const real *x, int n) {
+  double m = 0.0;
+  int i;
+  for (i = 0; i < n; ++i)
+    if (fabs((double)x[i]) > m) m = fabs((double)x[i]);
+  return m;
+}
+
 static int redundant_arm(void) {
   static const int joints[MA_R] = MA_DIM(ARM_JOINTS);
   int k;
@@ -26,15 +35,15 @@ static int redundant_arm(void) {
   return 0;
 }
 
-/* tau_m of the generated control (damped or not) on the step terms left by the last step. */
-static void control_tau_m(controller *ctrl, const real *sigma, int damped, real *tau_m) {
+/* tau_pm of the generated control (damped or not) at x_p = x_f = 0 on the step terms left by
+ * the last step. */
+static void control_tau_pm(controller *ctrl, const real *sigma, int damped, real *tau_pm) {
   static const real zeros[MA_NU] = {0};
-  real tp[MA_N], tf[MA_N];
   if (damped)
-    MA(control_dls)(ctrl->terms, sigma, zeros, zeros, &ctrl->damping, ctrl->payload, tp, tf,
-                    tau_m, &ctrl->work);
+    MA(control_dls)(ctrl->terms, sigma, zeros, zeros, &ctrl->damping, ctrl->payload, tau_pm,
+                    NULL, &ctrl->work);
   else
-    MA(control)(ctrl->terms, sigma, zeros, zeros, ctrl->payload, tp, tf, tau_m, &ctrl->work);
+    MA(control)(ctrl->terms, sigma, zeros, zeros, ctrl->payload, tau_pm, NULL, &ctrl->work);
 }
 
 static void init_pair(void) {
@@ -56,24 +65,24 @@ static void test_defaults(void) {
 }
 
 static void test_gain_zero_is_sigma_zero(int damped) {
-  static const real zeros[MA_N] = {0};
-  real tau_m[MA_N];
   int i, rc;
   init_pair();
-  if (damped) c.manipulability_min = (real)1e9;
+  if (damped) c.manipulability_min = c0.manipulability_min = (real)1e9;
   for (i = 0; i < MA_N; ++i) c.ns_home[i] = in.theta[i] + (real)0.2; /* irrelevant at gain 0 */
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "step rc %d", rc);
   CHECK(((out.status & MA_CTRL_DAMPED) != 0) == damped, "damped flag %u", out.status);
-  control_tau_m(&c, zeros, damped, tau_m);
-  CHECK(bits_equal(out.tau_m, tau_m, MA_N), "gain 0: tau_m is control's with sigma = 0 bit for "
-        "bit (damped %d)", damped);
+  rc = MA(ctrl_step)(&c0, &in, &out0);
+  CHECK(rc == MA_CTRL_OK, "default step rc %d", rc);
+  CHECK(bits_equal(out.tau_pm, out0.tau_pm, MA_N) && bits_equal(out.tau_f, out0.tau_f, MA_N),
+        "gain 0: the torques of sigma = 0 bit for bit (damped %d)", damped);
   for (i = 0; i < MA_N; ++i)
-    CHECK(out.tau[i] == out.tau_p[i] + out.tau_f[i] + out.tau_m[i], "tau = sum, joint %d", i);
+    CHECK(out.tau[i] == out.tau_pm[i] + out.tau_f[i], "tau = sum, joint %d", i);
 }
 
 static void test_gain_on(int damped) {
-  real sigma[MA_N], tau_m[MA_N];
+  static const real zeros[MA_N] = {0};
+  real sigma[MA_N], with[MA_N], without[MA_N], change[MA_N], want[MA_N];
   int i, rc;
   init_pair();
   if (damped) c.manipulability_min = c0.manipulability_min = (real)1e9;
@@ -88,15 +97,21 @@ static void test_gain_on(int damped) {
   CHECK(rc == MA_CTRL_OK, "step rc %d", rc);
   rc = MA(ctrl_step)(&c0, &in, &out0);
   CHECK(rc == MA_CTRL_OK, "gain-0 step rc %d", rc);
-  CHECK(bits_equal(out.tau_p, out0.tau_p, MA_N) && bits_equal(out.tau_f, out0.tau_f, MA_N),
-        "the term leaves tau_p and tau_f alone (damped %d)", damped);
-  control_tau_m(&c, sigma, damped, tau_m);
-  CHECK(bits_equal(out.tau_m, tau_m, MA_N), "tau_m is control's with the posture sigma "
-        "(damped %d)", damped);
+  CHECK(bits_equal(out.tau_f, out0.tau_f, MA_N), "the term leaves tau_f alone (damped %d)",
+        damped);
+  control_tau_pm(&c, sigma, damped, with);
+  control_tau_pm(&c, zeros, damped, without);
+  for (i = 0; i < MA_N; ++i) {
+    change[i] = out.tau_pm[i] - out0.tau_pm[i];
+    want[i] = with[i] - without[i];
+  }
+  CHECK(t_rel_err(change, want, MA_N, max_abs(out.tau_pm, MA_N)) < T_TOL,
+        "tau_pm moves by control's response to the posture sigma (damped %d, err %g)", damped,
+        t_rel_err(change, want, MA_N, max_abs(out.tau_pm, MA_N)));
   if (redundant_arm())
-    CHECK(!bits_equal(out.tau_m, out0.tau_m, MA_N), "a redundant arm's tau_m changes");
+    CHECK(!bits_equal(out.tau_pm, out0.tau_pm, MA_N), "a redundant arm's tau_pm changes");
   else
-    CHECK(bits_equal(out.tau_m, out0.tau_m, MA_N), "six-joint arms: no null space, no change");
+    CHECK(bits_equal(out.tau_pm, out0.tau_pm, MA_N), "six-joint arms: no null space, no change");
 }
 
 static void test_validation(void) {

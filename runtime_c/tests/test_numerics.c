@@ -6,9 +6,9 @@
  *  - parameters changed after ctrl_validate (tau_max = -INF, a NaN gain, a bad rotation) or a
  *    controller never validated: the step faults with MA_CTRL_FAULT_PARAMS and outputs a
  *    finite gravity hold within the model's own torque limits;
- *  - the orientation error near pi: the position term tau_p is linear in the rotation error, so
- *    an object rotation error of pi - d about z gives tau_p(d) = (pi - d) / (pi - d_ref) *
- *    tau_p(d_ref); checked for d down to 1e-9 (double) / 1e-5 (float, where the sign of a
+ *  - the orientation error near pi: the position term tau_p (tau_pm less L) is linear in the
+ *    rotation error, so an object rotation error of pi - d about z gives
+ *    tau_p(d) = (pi - d) / (pi - d_ref) * tau_p(d_ref); checked for d down to 1e-9 (double) / 1e-5 (float, where the sign of a
  *    rotation within ~1e-6 of pi is below rounding), and |tau_p| at d = 0 exactly. */
 #include "test_util.h"
 
@@ -122,7 +122,7 @@ static void test_unvalidated(void) {
 
 /* tau_p for an object rotation error of angle pi - d about world z (everything else zero) */
 static void tau_p_at(double d, real *tau_p) {
-  real z[MA_NU], R_a[9], u[MA_NU], h[MA_NU], w[MA_R], Rc[9], Rz[9], phi_z[3];
+  real z[MA_NU], R_a[9], u[MA_NU], h[MA_NU], w[MA_R], Rc[9], Rz[9], phi_z[3], tau_m[MA_N];
   double Rd[9], phi_d[3];
   int i, j, m, rc;
   fresh();
@@ -148,7 +148,9 @@ static void tau_p_at(double d, real *tau_p) {
   for (i = 0; i < 3; ++i) in.z_d[3 + i] = (real)phi_d[i];
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "near-pi step (d = %g): rc %d fault %d", d, rc, out.fault);
-  for (i = 0; i < MA_N; ++i) tau_p[i] = out.tau_p[i];
+  /* tau_p = tau_pm - tau_m, tau_m = L: control at x_p = x_f = 0 on the same step terms */
+  MA(control)(c.terms, NULL, NULL, NULL, c.payload, tau_m, NULL, &c.work);
+  for (i = 0; i < MA_N; ++i) tau_p[i] = out.tau_pm[i] - tau_m[i];
 }
 
 static void test_near_pi(void) {

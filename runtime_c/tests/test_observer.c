@@ -4,8 +4,8 @@
  *    observer was never configured, step for step, also when dob_delay / dob_max are changed;
  *  - validation (ERR_OBSERVER): cutoff negative, NaN or above 1 / (2 dt); delay negative or
  *    beyond MA_DOB_HISTORY - 2; dob_max not positive and finite;
- *  - on: no estimate before enough history (dob_delay + 2 steps), then tau = sat(tau_p + tau_f +
- *    tau_m - tau_d) exactly, |tau_d| <= dob_max, finite; ctrl_reset clears the state. */
+ *  - on: no estimate before enough history (dob_delay + 2 steps), then tau = sat(tau_pm + tau_f -
+ *    tau_d) exactly, |tau_d| <= dob_max, finite; ctrl_reset clears the state. */
 #include "test_util.h"
 
 static controller c, c_ref;
@@ -65,7 +65,7 @@ static void test_on(void) {
     for (i = 0; i < MA_N; ++i) in.dtheta[i] = (real)0.05 * (real)((k + i) % 4) - (real)0.05;
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step %d OK", k);
     for (i = 0; i < MA_N; ++i) {
-      real want = out.tau_p[i] + out.tau_f[i] + out.tau_m[i] - out.tau_d[i];
+      real want = out.tau_pm[i] + out.tau_f[i] - out.tau_d[i];
       if (want > c.tau_max[i]) want = c.tau_max[i];
       if (want < -c.tau_max[i]) want = -c.tau_max[i];
       exact &= out.tau[i] == want;
@@ -74,7 +74,7 @@ static void test_on(void) {
     }
   }
   CHECK(late, "no estimate before dob_delay + 2 steps of history");
-  CHECK(exact, "tau = sat(tau_p + tau_f + tau_m - tau_d)");
+  CHECK(exact, "tau = sat(tau_pm + tau_f - tau_d)");
   CHECK(bounded, "|tau_d| <= dob_max, finite");
   MA(ctrl_reset)(&c);
   for (i = 0; i < MA_N; ++i) CHECK(c.dob_estimate[i] == (real)0, "reset clears the estimate");

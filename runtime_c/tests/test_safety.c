@@ -21,11 +21,11 @@ static real terms2[MA_DIM(NTERMS)];
 /* The gravity hold the header documents: L(theta, 0, 0) - hold_damping dtheta, saturated. */
 static void expected_hold(const controller *cc, const ctrl_input *x, real *tau) {
   static const real zero[MA_NU > MA_N ? MA_NU : MA_N];
-  real tp[MA_N], tf[MA_N], tm[MA_N];
+  real tf[MA_N], tm[MA_N];
   int i;
   MA(measure)(x->theta, zero, zero, zero, cc->payload, NULL, NULL, NULL, NULL, NULL, terms2,
               &w2);
-  MA(control_dls)(terms2, zero, zero, zero, &cc->damping, cc->payload, tp, tf, tm, &w2);
+  MA(control_dls)(terms2, zero, zero, zero, &cc->damping, cc->payload, tm, tf, &w2);
   for (i = 0; i < MA_N; ++i) tau[i] = t_clamp(tm[i] - cc->hold_damping * x->dtheta[i],
                                                cc->tau_max[i]);
 }
@@ -43,7 +43,7 @@ static void check_hold(const char *what) {
         what, out.status);
   CHECK(t_rel_err(out.tau, tau, MA_N, 1.0) < T_TOL, "%s: tau is the gravity hold (err %g)", what,
         t_rel_err(out.tau, tau, MA_N, 1.0));
-  CHECK(t_all_zero(out.tau_p, MA_N) && t_all_zero(out.tau_f, MA_N), "%s: no tau_p, tau_f", what);
+  CHECK(t_all_zero(out.tau_f, MA_N), "%s: no tau_f", what);
 }
 
 static void check_zero(const char *what) {
@@ -195,7 +195,7 @@ static void test_saturation(void) {
   CHECK(out.status & MA_CTRL_SATURATED, "SATURATED flag");
   CHECK(c.saturated_last == 1, "saturation remembered for anti-windup");
   for (i = 0; i < MA_N; ++i) {
-    real raw = out.tau_p[i] + out.tau_f[i] + out.tau_m[i];
+    real raw = out.tau_pm[i] + out.tau_f[i];
     CHECK(out.tau[i] == t_clamp(raw, c.tau_max[i]), "tau[%d] = clamp(sum)", i);
     CHECK(fabs((double)out.tau[i]) <= (double)c.tau_max[i], "|tau[%d]| <= tau_max", i);
     clipped += fabs((double)raw) > (double)c.tau_max[i];
@@ -206,7 +206,7 @@ static void test_saturation(void) {
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && !(out.status & MA_CTRL_SATURATED), "no flag when within limits");
   for (i = 0; i < MA_N; ++i)
-    CHECK(out.tau[i] == out.tau_p[i] + out.tau_f[i] + out.tau_m[i], "tau = sum of the terms");
+    CHECK(out.tau[i] == out.tau_pm[i] + out.tau_f[i], "tau = sum of the terms");
 }
 
 static void test_integral(void) {
@@ -273,7 +273,7 @@ static void setup_direct(int position) {
 
 static void check_direct(int damped, const char *what) {
   static const real zero[MA_NU > MA_N ? MA_NU : MA_N];
-  real tp[MA_N], tf[MA_N], tm[MA_N], tp2[MA_N], tf2[MA_N], tm2[MA_N];
+  real tpm[MA_N], tf[MA_N], tpm2[MA_N], tf2[MA_N];
   int rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "%s: rc %d fault %d", what, rc, out.fault);
   CHECK(!!(out.status & MA_CTRL_DAMPED) == damped, "%s: DAMPED flag %d (status %u)", what,
@@ -281,24 +281,24 @@ static void check_direct(int damped, const char *what) {
   MA(measure)(in.theta, in.dtheta, NULL, NULL, c.payload, NULL, NULL, NULL, NULL, NULL, terms2,
               &w2);
   if (damped) {
-    MA(control_dls)(terms2, zero, in.du_d, zero, &c.damping, c.payload, tp, tf, tm, &w2);
-    MA(control_dls)(terms2, zero, zero, in.h_d, &c.damping, c.payload, tp2, tf2, tm2, &w2);
+    MA(control_dls)(terms2, zero, in.du_d, zero, &c.damping, c.payload, tpm, tf, &w2);
+    MA(control_dls)(terms2, zero, zero, in.h_d, &c.damping, c.payload, tpm2, tf2, &w2);
   } else {
-    MA(control)(terms2, zero, in.du_d, zero, c.payload, tp, tf, tm, &w2);
-    MA(control)(terms2, zero, zero, in.h_d, c.payload, tp2, tf2, tm2, &w2);
+    MA(control)(terms2, zero, in.du_d, zero, c.payload, tpm, tf, &w2);
+    MA(control)(terms2, zero, zero, in.h_d, c.payload, tpm2, tf2, &w2);
   }
   if (c.s_e[0]) {
-    CHECK(t_rel_err(out.tau_p, tp, MA_N, 1e-9) < T_TOL, "%s: tau_p (err %g)", what,
-          t_rel_err(out.tau_p, tp, MA_N, 1e-9));
+    CHECK(t_rel_err(out.tau_pm, tpm, MA_N, 1e-9) < T_TOL, "%s: tau_pm (err %g)", what,
+          t_rel_err(out.tau_pm, tpm, MA_N, 1e-9));
     /* Psi_bar = I - R_a S_i R_a^T: zero up to round-off */
     CHECK(t_rel_err(out.tau_f, zero, MA_N, 1.0) < T_TOL, "%s: tau_f = 0", what);
   } else {
-    CHECK(t_all_zero(out.tau_p, MA_N), "%s: tau_p = 0", what);
+    /* x_p = 0: tau_pm is L alone */
+    CHECK(t_rel_err(out.tau_pm, tpm2, MA_N, 1e-9) < T_TOL, "%s: tau_pm = L (err %g)", what,
+          t_rel_err(out.tau_pm, tpm2, MA_N, 1e-9));
     CHECK(t_rel_err(out.tau_f, tf2, MA_N, 1e-9) < T_TOL, "%s: tau_f (err %g)", what,
           t_rel_err(out.tau_f, tf2, MA_N, 1e-9));
   }
-  CHECK(t_rel_err(out.tau_m, tm, MA_N, 1e-9) < T_TOL, "%s: tau_m (err %g)", what,
-        t_rel_err(out.tau_m, tm, MA_N, 1e-9));
 }
 
 static void test_damped(void) {
