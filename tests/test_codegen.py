@@ -37,6 +37,7 @@ import numpy as np
 import pytest
 
 from generator import __version__
+from generator.codegen import api as c_api
 from generator.codegen import binding
 from generator.codegen import cleanup as c_cleanup
 from generator.codegen import emit as codegen
@@ -423,8 +424,9 @@ def test_cleaned_source_has_no_casadi_boilerplate_and_float_safe_calls(generated
 
 def test_identical_arms_share_code():
     """r = 2 and r = 4 rings of PUMA 560 emit the same set of CasADi functions (one per-type
-    kernel each): only the MX glue grows with r, here the split step's three thin per-arm entry
-    points (arm<i>_measure, _torque, _torque_dls: one graph each, calling the shared kernels)."""
+    kernel each): only the MX glue grows with r, here the split step's four thin per-arm entry
+    points (arm<i>_measure, _torque, _torque_dls, _rnea: one graph each, calling the shared
+    kernels)."""
 
     def census(r):
         res = codegen.generate_system(ring_system(r), None)
@@ -434,7 +436,7 @@ def test_identical_arms_share_code():
     n2, t2, size2 = census(2)
     n4, t4, size4 = census(4)
     assert (t2, t4) == (1, 1)
-    assert n4 - n2 == 3 * (4 - 2)
+    assert n4 - n2 == len(c_api.SPLIT_KERNELS) * (4 - 2) == 8
     assert size4 - size2 < 0.5 * size2
 
 

@@ -239,7 +239,6 @@ def test_posture_term_has_no_task_space_effect(systems, generated, name):
             c.step(state.q, state.qd, zeros, z, zeros, zeros, zeros) for c in (on, off)
         )
         assert out_on["rc"] == 0 and out_off["rc"] == 0, (out_on["fault"], out_off["fault"])
-        np.testing.assert_array_equal(out_on["tau_p"], out_off["tau_p"])
         np.testing.assert_array_equal(out_on["tau_f"], out_off["tau_f"])
         tau_ns = out_on["tau"] - out_off["tau"]
         sigma = -NS_KP * (state.q - home) - NS_KD * state.qd

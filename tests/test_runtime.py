@@ -179,7 +179,7 @@ def _rel(got, ref):
 
 @needs_gcc
 def test_binding_matches_python_model_term_by_term(controller, model, mv):
-    terms = ("z_c", "R_a", "u_c", "h_c", "manipulability", "tau_p", "tau_f", "tau_m", "tau")
+    terms = ("z_c", "R_a", "u_c", "h_c", "manipulability", "tau_pm", "tau_f", "tau")
     for case in mv.cases(model, seed=11):
         ref = mv.reference(model, case)
         _load_case(controller, case)
@@ -211,7 +211,7 @@ def test_binding_safety_and_validation(controller, model):
     controller.init()
     out = controller.step(th, np.zeros(n), zeros, z, zeros, zeros, zeros)
     assert out["rc"] == rb.OK and out["flags"] == []
-    hold = out["tau_m"]
+    hold = out["tau_pm"]
     # a NaN wrist wrench: sensor fault, gravity hold, latched until reset
     bad = zeros.copy()
     bad[2] = np.nan
