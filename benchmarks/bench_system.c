@@ -39,7 +39,7 @@ typedef struct {
   MA(ctrl_output) out;
   real sigma[MA_N], x_p[MA_NU], x_f[MA_NU];
   real H[MA_N * MA_NU], L[MA_N], J[MA_NU * MA_N], Jdqd[MA_NU];
-  real tau_p[MA_N], tau_f[MA_N], tau_m[MA_N];
+  real tau_pm[MA_N], tau_f[MA_N];
   real p_h[3 * MA_R], J_h[6 * MA_R * MA_N], Jdqd_h[6 * MA_R], D[MA_N * MA_N], E[MA_N];
   long steps, faults, damped, saturated;
   /* measure outputs (structure experiment) */
@@ -154,14 +154,14 @@ static void x_measure(ctx_t *c, const MA(ctrl_input) *in) {
 static void x_control(ctx_t *c) {
   c->xarg[0] = c->terms; c->xarg[1] = c->sigma; c->xarg[2] = c->x_p; c->xarg[3] = c->x_f;
   c->xarg[4] = bench_payload;
-  c->xres[0] = c->tau_p; c->xres[1] = c->tau_f; c->xres[2] = c->tau_m;
+  c->xres[0] = c->tau_pm; c->xres[1] = c->tau_f;
   X_FN(control)(c->xarg, c->xres, c->xiw, c->xw, 0);
 }
 static void x_fused(ctx_t *c, const MA(ctrl_input) *in) {
   c->xarg[0] = in->theta; c->xarg[1] = in->dtheta; c->xarg[2] = c->sigma; c->xarg[3] = in->f_h;
   c->xarg[4] = in->du_d; c->xarg[5] = c->x_p; c->xarg[6] = c->x_f;
   c->xres[0] = c->z; c->xres[1] = c->R_a; c->xres[2] = c->u; c->xres[3] = c->h; c->xres[4] = c->w;
-  c->xres[5] = c->tau_p; c->xres[6] = c->tau_f; c->xres[7] = c->tau_m;
+  c->xres[5] = c->tau_pm; c->xres[6] = c->tau_f;
   X_FN(fused)(c->xarg, c->xres, c->xiw, c->xw, 0);
 }
 #endif
@@ -171,8 +171,8 @@ static void one_term(ctx_t *c, int which, const MA(ctrl_input) *in) {
     case BENCH_TERM_MEASURE_CONTROL:
       MA(measure)(in->theta, in->dtheta, in->f_h, in->du_d, bench_payload, c->z, c->R_a, c->u,
                   c->h, c->w, c->terms, &c->work);
-      MA(control)(c->terms, c->sigma, c->x_p, c->x_f, bench_payload, c->tau_p, c->tau_f,
-                  c->tau_m, &c->work);
+      MA(control)(c->terms, c->sigma, c->x_p, c->x_f, bench_payload, c->tau_pm, c->tau_f,
+                  &c->work);
       break;
 #ifdef BENCH_EXPANDED
     case BENCH_TERM_X_SEPARATE:
@@ -194,8 +194,8 @@ static void one_term(ctx_t *c, int which, const MA(ctrl_input) *in) {
     case BENCH_TERM_CONTROL: /* the law's torques from the state: the step terms, then control */
       MA(measure)(in->theta, in->dtheta, NULL, NULL, bench_payload, NULL, NULL, NULL, NULL, NULL,
                   c->terms, &c->work);
-      MA(control)(c->terms, c->sigma, c->x_p, c->x_f, bench_payload, c->tau_p, c->tau_f,
-                  c->tau_m, &c->work);
+      MA(control)(c->terms, c->sigma, c->x_p, c->x_f, bench_payload, c->tau_pm, c->tau_f,
+                  &c->work);
       break;
     case BENCH_TERM_ARM_TERMS:
       MA(arm_terms)(in->theta, in->dtheta, c->p_h, c->J_h, c->Jdqd_h, c->D, c->E, &c->work);
@@ -256,7 +256,7 @@ static void step_stats(void *vc, long *steps, long *faults, long *damped, long *
 static double expanded_check(void *vc) {
 #ifdef BENCH_EXPANDED
   ctx_t *c = (ctx_t *)vc;
-  enum { M = 2 * MA_NU + 9 + MA_NU + MA_R + 3 * MA_N };
+  enum { M = 2 * MA_NU + 9 + MA_NU + MA_R + 2 * MA_N };
   static real ref[M], got[M];
   double worst = 0, scale = 0;
   int k, v, i;
@@ -272,9 +272,8 @@ static double expanded_check(void *vc) {
       for (i = 0; i < MA_NU; ++i) dst[o++] = c->u[i];
       for (i = 0; i < MA_NU; ++i) dst[o++] = c->h[i];
       for (i = 0; i < MA_R; ++i) dst[o++] = c->w[i];
-      for (i = 0; i < MA_N; ++i) dst[o++] = c->tau_p[i];
+      for (i = 0; i < MA_N; ++i) dst[o++] = c->tau_pm[i];
       for (i = 0; i < MA_N; ++i) dst[o++] = c->tau_f[i];
-      for (i = 0; i < MA_N; ++i) dst[o++] = c->tau_m[i];
       if (v == 0) continue;
       for (i = 0; i < M; ++i) {
         double d = (double)ref[i] - (double)got[i];

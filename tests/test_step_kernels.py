@@ -18,9 +18,16 @@ import numpy as np
 import pytest
 
 from generator.description.arm import load_arm
+from generator.description.system import load_system
 from generator.model.symbolic_arm import ArmModelOptions, SymbolicArm, wrist_centre
-from generator.model.symbolic_system import ArmType, geometry_vector
+from generator.model.symbolic_system import (
+    ArmType,
+    SymbolicSystem,
+    SystemModelOptions,
+    geometry_vector,
+)
 from generator.reference import ArmReference
+from generator.reference.closed_chain import random_state
 
 TOL = 1e-10
 GRAVITY = np.array([0.3, -0.2, -9.81])
@@ -66,6 +73,54 @@ def test_wrist_centre_detection():
     assert centres["puma560_offset_wrist"] is None and centres["panda"] is None
 
 
+def _world_terms(ref, q, qd, base, grasp):
+    """Pinocchio's hand pose, Jacobian, tip bias and stick in Σ0 for an arm at ``base``."""
+    rb = base[:3, :3]
+    t_h = ref.fk(q)
+    r_h, p_h = rb @ t_h[:3, :3], rb @ t_h[:3, 3] + base[:3, 3]
+    blk = np.kron(np.eye(2), rb)
+    j_h = blk @ ref.jacobian(q)
+    acc = blk @ ref.Jdot_qdot(q, qd)
+    l = r_h @ grasp[:3, 3]
+    w = j_h[3:] @ qd
+    b = np.concatenate([acc[:3] + np.cross(acc[3:], l) + np.cross(w, np.cross(w, l)), acc[3:]])
+    return r_h, p_h, j_h, l, b
+
+
+def _old_formula(d_m, e_m, j_h, l, b, w_p, y_f, m_x, n_r, sig, lam, damped):
+    """Law (7)'s per-arm rows as products of the matrices (the step before issue 15):
+    (τ_p, τ_f, τ_m) = (D P w_p + J_bᵀ m_x, J_bᵀ y_f, E − D P b + D (I − J⁺J) σ + J_bᵀ n_r)."""
+    n = j_h.shape[1]
+    j_b = np.linalg.inv(_stick(l)).T @ j_h
+    if damped:
+        jp = j_h.T @ np.linalg.inv(j_h @ j_h.T + lam**2 * np.eye(6))
+    else:
+        jp = np.linalg.pinv(j_h)
+    p = jp @ _stick(l).T
+    tau_p = d_m @ p @ w_p + j_b.T @ m_x
+    tau_m = e_m - d_m @ p @ b + j_b.T @ n_r
+    if n > 6:
+        tau_m = tau_m + d_m @ (np.eye(n) - jp @ j_h) @ sig
+    return tau_p, j_b.T @ y_f, tau_m
+
+
+def _check_torques(at, meas_terms, d_m, e_m, j_h, l, b, rng):
+    """``step_torque`` and ``step_torque_dls`` at random object-level inputs give τ_pm =
+    τ_p + τ_m and τ_f of the old formula."""
+    n = j_h.shape[1]
+    w_p, y_f, m_x, n_r = (rng.normal(size=6) for _ in range(4))
+    sig, lam = rng.normal(size=n), 0.05
+    for damped in (False, True):
+        tau_p, tau_f, tau_m = _old_formula(
+            d_m, e_m, j_h, l, b, w_p, y_f, m_x, n_r, sig, lam, damped
+        )
+        args = (meas_terms, sig, w_p, y_f, m_x, n_r)
+        got = at.step_torque_dls(*args, lam) if damped else at.step_torque(*args)
+        scale = max(1.0, np.abs(tau_m).max(), np.abs(tau_p).max())
+        for g, want in zip(got, (tau_p + tau_m, tau_f), strict=True):
+            np.testing.assert_allclose(np.array(g).ravel(), want, rtol=0, atol=TOL * scale)
+
+
 @pytest.mark.parametrize("name", list(VARIANTS))
 def test_step_kernels_match_pinocchio(name):
     arm = VARIANTS[name]
@@ -81,38 +136,12 @@ def test_step_kernels_match_pinocchio(name):
         base[:3, :3], base[:3, 3] = _rotation(rng), rng.normal(size=3)
         grasp = np.eye(4)
         grasp[:3, :3], grasp[:3, 3] = _rotation(rng), rng.normal(scale=0.3, size=3)
-        f_h, w_p, y_f, m_x, n_r = (rng.normal(size=6) for _ in range(5))
-        sig, lam = rng.normal(size=n), 0.05
+        f_h = rng.normal(size=6)
         geom = geometry_vector(base, grasp)
-        # ---- reference, world frame
-        rb = base[:3, :3]
-        t_h = ref.fk(q)
-        r_h, p_h = rb @ t_h[:3, :3], rb @ t_h[:3, 3] + base[:3, 3]
-        blk = np.kron(np.eye(2), rb)
-        j_h = blk @ ref.jacobian(q)
-        acc = blk @ ref.Jdot_qdot(q, qd)
-        d_m, e_m = ref.mass_matrix(q), ref.bias(q, qd)
-        l = r_h @ grasp[:3, 3]
+        r_h, p_h, j_h, l, b = _world_terms(ref, q, qd, base, grasp)
         j_b = np.linalg.inv(_stick(l)).T @ j_h
-        w = j_h[3:] @ qd
-        b = np.concatenate([acc[:3] + np.cross(acc[3:], l) + np.cross(w, np.cross(w, l)), acc[3:]])
-        jp = np.linalg.pinv(j_h)
-        for damped in (False, True):
-            if damped:
-                jp = j_h.T @ np.linalg.inv(j_h @ j_h.T + lam**2 * np.eye(6))
-            p = jp @ _stick(l).T
-            tau_p = d_m @ p @ w_p + j_b.T @ m_x
-            tau_f = j_b.T @ y_f
-            tau_m = e_m - d_m @ p @ b + j_b.T @ n_r
-            if n > 6:
-                tau_m = tau_m + d_m @ (np.eye(n) - jp @ j_h) @ sig
-            # ---- kernels
-            meas = at.step_measure(q, qd, geom, f_h)
-            args = (meas[5], sig, w_p, y_f, m_x, n_r)
-            got = at.step_torque_dls(*args, lam) if damped else at.step_torque(*args)
-            scale = max(1.0, np.abs(tau_m).max(), np.abs(tau_p).max())
-            for g, want in zip(got, (tau_p + tau_m, tau_f), strict=True):
-                np.testing.assert_allclose(np.array(g).ravel(), want, rtol=0, atol=TOL * scale)
+        meas = at.step_measure(q, qd, geom, f_h)
+        _check_torques(at, meas[5], ref.mass_matrix(q), ref.bias(q, qd), j_h, l, b, rng)
         f_w = np.concatenate([r_h @ f_h[:3], r_h @ f_h[3:]])
         want_meas = (
             p_h + l,
@@ -128,3 +157,23 @@ def test_step_kernels_match_pinocchio(name):
                 rtol=TOL,
                 atol=TOL * max(1.0, np.abs(want).max()),
             )
+
+
+@pytest.mark.parametrize("name", ["dual_puma560_rod", "dual_panda_rod"])
+def test_step_torques_at_closed_chain_states(name):
+    """Every arm's step at closed-chain consistent states (Pinocchio's inverse kinematics of a
+    displaced, moving object) with exact friction: τ_pm and τ_f of the per-arm inverse dynamics
+    equal the old formula from Pinocchio's crba, nonLinearEffects (+ the description's
+    friction) and frame Jacobians."""
+    system = load_system(name)
+    model = SymbolicSystem(system, SystemModelOptions(friction="exact"))
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        state = random_state(system, rng, null_speed=0.3)
+        for i, (mount, s) in enumerate(zip(system.arms, system.slices, strict=True)):
+            at, q, qd = model.arm_type[i], state.q[s], state.qd[s]
+            ref = ArmReference(mount.arm, system.base_gravity(i))
+            _, _, j_h, l, b = _world_terms(ref, q, qd, mount.base, mount.grasp)
+            meas = at.step_measure(q, qd, geometry_vector(mount.base, mount.grasp), np.zeros(6))
+            e_m = ref.bias(q, qd, "exact")
+            _check_torques(at, meas[5], ref.mass_matrix(q), e_m, j_h, l, b, rng)
