@@ -146,8 +146,9 @@ def render_header(ctx: dict) -> str:
         "paper's symbols (H, L, J, J_e, D_h, D_e, M_a, N_a, Psi, Jdot_qdot for Jdot theta-dot, "
         "Jpinv for J^+), as do their arguments (theta, dtheta, tau, f_h, ...); per-arm functions "
         "are arm<k>_<f>, <f> the per-arm model Function they wrap (fk, jacobian, Jdot_qdot, "
-        "mass_matrix, bias, bundle, inverse_dynamics), with outputs named by the paper's symbols "
-        "(T, J, Jdot_qdot, D, E, tau). docs/model.md of the multiarm repository has the notation table.",
+        "mass_matrix, bias, bundle, inverse_dynamics), with outputs named by the paper's "
+        "symbols (T, J, Jdot_qdot, D, E, tau). docs/model.md of the multiarm repository has the "
+        "notation table.",
     ]
     top = _comment_lines(intro[0], "/* ", " * ") + [" *", " * Conventions"]
     for c in conventions:
