@@ -20,13 +20,13 @@ corrupting memory.
 
 ``step`` returns a dict of copies: tau, tau_pm (= tau_p + tau_m = H x_p + L), tau_f (n), z_c,
 u_c, h_c, f_h (6r: the wrist wrenches the sensor map used, raw - bias, low-pass filtered), R_a
-(3x3), manipulability (r), status, fault, rc and flags (the names of the status bits). The
-state (integral, saturated_last, fault, status, f_h_filtered, filter_primed, tare_mean,
-tare_count, tare_active) is visible and writable the same way. The wrist-sensor parameters f_h_bias and f_h_cutoff (Hz,
-0 = unfiltered) are fields like the gains; ``tare_begin / tare_add / tare_end`` (or ``tare``
-over an array of samples) measure f_h_bias. The object's inertial parameters are the field
-``payload`` (10: m, c in the object frame, I_xx, I_yy, I_zz, I_xy, I_xz, I_yz about the centre
-of mass; init: the description's); ``payload_begin / payload_add / payload_end`` (or
+(3x3), manipulability (r), status, fault, rc and flags (the names of the status bits). The state
+(integral, saturated_last, fault, status, f_h_filtered, filter_primed, tare_mean, tare_count,
+tare_active) is visible and writable the same way. The wrist-sensor parameters f_h_bias and
+f_h_cutoff (Hz, 0 = unfiltered) are fields like the gains; ``tare_begin / tare_add / tare_end``
+(or ``tare`` over an array of samples) measure f_h_bias. The object's inertial parameters are
+the field ``payload`` (10: m, c in the object frame, I_xx, I_yy, I_zz, I_xy, I_xz, I_yz about
+the centre of mass; init: the description's); ``payload_begin / payload_add / payload_end`` (or
 ``identify_payload`` over (theta, f_h) samples at rest) estimate m and c and write them into it:
 
     ctrl.tare(f_h_free)                                  # hands free: the sensors' bias
