@@ -4,6 +4,7 @@ on the ring systems of ``generator.description.ring``."""
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -14,6 +15,7 @@ from pathlib import Path
 from ..codegen.emit import generate_system
 from ..description.ring import ring_system
 from ..model.symbolic_system import SymbolicSystem
+from ..resources import runtime_dir
 
 
 def model_cost(r: int) -> dict:
@@ -99,6 +101,65 @@ def code_size(
             print(row, file=sys.stderr, flush=True)
         rows.append(row)
     return rows
+
+
+_STEP_MAIN = """#include "multiarm_runtime.h"
+static MA(controller) c;
+static MA(ctrl_input) in;
+static MA(ctrl_output) out;
+int main(int argc, char **argv) {
+  (void)argv;
+  %s
+  return 0;
+}
+"""
+
+
+def step_text_size(
+    folder: str | Path, runtime: str | Path | None = None, cc: str = "gcc"
+) -> dict[str, int]:
+    """The x86-64 text reachable from ``<prefix>_ctrl_step``: the generated folder and the
+    runtime built with ``-O2 -ffunction-sections -fdata-sections`` and linked with
+    ``--gc-sections`` into a main that calls ctrl_step, less the same main without the call
+    (libc start-up cancels; libm is shared, so sin, cos, ... are not counted). Returns
+    {"step": bytes, "with": ..., "without": ...} (``size``'s text, read-only data included)."""
+    folder = Path(folder)
+    runtime = Path(runtime) if runtime else runtime_dir()
+    manifest = json.loads((folder / "manifest.json").read_text())
+    prefix = manifest["prefix"]
+    sources = [str(folder / s) for s in manifest["files"]["sources"]]
+    sources.append(str(runtime / "src" / "multiarm_runtime.c"))
+    sizes = {}
+    with tempfile.TemporaryDirectory(prefix="multiarm-step-text-") as tmp:
+        for key, body in (
+            ("without", ""),
+            ("with", "if (argc > 99) return MA(ctrl_step)(&c, &in, &out);"),
+        ):
+            main, exe = Path(tmp) / f"{key}.c", Path(tmp) / key
+            main.write_text(_STEP_MAIN % body)
+            subprocess.run(
+                [
+                    cc,
+                    "-std=c99",
+                    "-O2",
+                    "-ffunction-sections",
+                    "-fdata-sections",
+                    f"-I{folder}",
+                    f"-I{runtime / 'include'}",
+                    f"-DMULTIARM_PREFIX={prefix}",
+                    f"-DMULTIARM_PREFIX_UPPER={prefix.upper()}",
+                    f'-DMULTIARM_MODEL_HEADER="{manifest["files"]["header"]}"',
+                    str(main),
+                    *sources,
+                    "-Wl,--gc-sections",
+                    "-lm",
+                    "-o",
+                    str(exe),
+                ],
+                check=True,
+            )
+            sizes[key] = text_size(["size", str(exe)])
+    return {"step": sizes["with"] - sizes["without"], **sizes}
 
 
 def text_size(cmd: list[str]) -> int:
