@@ -90,8 +90,8 @@ def test_payload_default_and_dependence():
         terms, np.array(model.measure(th, dth, f_h, acc, other)[5]).ravel()
     )
     x_p, x_f = rng.normal(size=12), rng.normal(size=12)
-    t0 = np.array(model.control(terms, sig, x_p, x_f)[2])
-    t1 = np.array(model.control(terms, sig, x_p, x_f, other)[2])
+    t0 = np.array(model.control(terms, sig, x_p, x_f)[0])  # tau_pm: M_a and N_a enter it
+    t1 = np.array(model.control(terms, sig, x_p, x_f, other)[0])
     assert np.abs(t0 - t1).max() > 1e-3
     # the Functions without the object's inertia have no payload input
     for name in ("z", "u", "J", "Jdot_qdot", "Jpinv", "D_h", "D_e", "J_e", "Psi", "arm_terms"):

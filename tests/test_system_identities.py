@@ -151,8 +151,8 @@ def test_r1_reduces_to_the_single_arm_carrying_the_object():
 
 @pytest.mark.parametrize("name", ["dual_puma560_rod", "triple_puma560_plate", "dual_panda_rod"])
 def test_control_products_equal_the_matrices(name):
-    """The structured products of the control step equal H x_p, Jᵀ J_e x_f and L formed from
-    the matrix Functions (which test_system_dynamics proves against Pinocchio), and the
+    """The control step's τ_pm and τ_f (one inverse dynamics per arm) equal H x_p + L and
+    Jᵀ J_e x_f formed from the matrix Functions (which test_system_dynamics proves against Pinocchio), and the
     manipulability equals sqrt(det(J_i J_iᵀ)) from Pinocchio's Jacobian."""
     system = load_system(name)
     model = SymbolicSystem(system)
@@ -162,7 +162,7 @@ def test_control_products_equal_the_matrices(name):
         th, dth = state.q, state.qd
         sig = rng.normal(size=system.n)
         x_p, x_f = rng.normal(size=6 * system.r), rng.normal(size=6 * system.r)
-        for lam, (tp, tf, tm) in (
+        for lam, (tpm, tf) in (
             (None, model.control_at(th, dth, sig, x_p, x_f)),
             (0.05, model.control_dls_at(th, dth, sig, x_p, x_f, 0.05)),
         ):
@@ -176,9 +176,8 @@ def test_control_products_equal_the_matrices(name):
                 lv = np.array(model.L_dls(th, dth, sig, lam)).ravel()
             jt_je = jt @ np.array(model.J_e(th))
             scale = max(1.0, np.abs(lv).max())
-            np.testing.assert_allclose(np.array(tp).ravel(), h @ x_p, atol=TOL * scale)
+            np.testing.assert_allclose(np.array(tpm).ravel(), h @ x_p + lv, atol=TOL * scale)
             np.testing.assert_allclose(np.array(tf).ravel(), jt_je @ x_f, atol=TOL * scale)
-            np.testing.assert_allclose(np.array(tm).ravel(), lv, atol=TOL * scale)
         w = np.array(model.measure(th, dth, np.zeros(6 * system.r), np.zeros(6))[4]).ravel()
         for i, (mount, q) in enumerate(zip(system.arms, system.split(th), strict=True)):
             j = ArmReference(mount.arm, system.base_gravity(i)).jacobian(q)
