@@ -84,12 +84,13 @@ def test_icount_instruction_count_agrees_with_the_execution_log(runs, tmp_path):
 
 @needs_qemu
 def test_a_stack_too_small_for_the_step_is_reported(runs, tmp_path):
-    """The step needs about 1.8 KB of stack in float (the painted high-water mark above); with
-    a 1 KB stack the paint is all gone and the run is refused, not reported as a success."""
+    """With a stack of half the painted high-water mark of the run above (the step needs about
+    1.2 KB in float) the paint is all gone and the run is refused, not reported as a success."""
     ex = runs["m4f"]
     header = ex.elf.parent / "fw_states.h"
+    size = ex.fw.stack["used"] // 2 // 8 * 8
     elf = firmware.build(
-        ex.generated, ex.target, header, tmp_path, ldflags=("-Wl,--defsym=FW_STACK_SIZE=1024",)
+        ex.generated, ex.target, header, tmp_path, ldflags=(f"-Wl,--defsym=FW_STACK_SIZE={size}",)
     )
     with pytest.raises(firmware.FirmwareError, match="stack"):
         firmware.run(elf, ex.target)

@@ -152,8 +152,8 @@ def test_r1_reduces_to_the_single_arm_carrying_the_object():
 @pytest.mark.parametrize("name", ["dual_puma560_rod", "triple_puma560_plate", "dual_panda_rod"])
 def test_control_products_equal_the_matrices(name):
     """The control step's τ_pm and τ_f (one inverse dynamics per arm) equal H x_p + L and
-    Jᵀ J_e x_f formed from the matrix Functions (which test_system_dynamics proves against Pinocchio), and the
-    manipulability equals sqrt(det(J_i J_iᵀ)) from Pinocchio's Jacobian."""
+    Jᵀ J_e x_f formed from the matrix Functions (which test_system_dynamics proves against
+    Pinocchio), and the manipulability equals sqrt(det(J_i J_iᵀ)) from Pinocchio's Jacobian."""
     system = load_system(name)
     model = SymbolicSystem(system)
     rng = np.random.default_rng(8)
