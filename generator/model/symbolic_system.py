@@ -327,12 +327,6 @@ class ArmType:
             y = stick_t(lv, w_p - bm)
             return y - ca.mtimes(jac, sig) if n > 6 else y
 
-        def outputs(x):
-            share = stick_inv(l_h, m_x + n_r)  # at O_hi, world axes
-            f_hand = ca.vertcat(ca.mtimes(rh_m.T, share[:3]), ca.mtimes(rh_m.T, share[3:]))
-            tau_f = ca.mtimes(j_c.T, stick_inv(l_c, y_f))
-            return [x + sig if n > 6 else x, f_hand, tau_f]
-
         if self.spherical_wrist:
             y = rhs(l_c, j_c)
             x1 = _solve3(a, y[:3])
@@ -344,21 +338,34 @@ class ArmType:
         jjt_d = ca.mtimes(j_hand, j_hand.T) + lam**2 * ca.DM.eye(6)
         x_dls = ca.mtimes(j_hand.T, _cholesky_solve(jjt_d, rhs(l_h, j_hand)))
         names_in = ["terms", "sigma", "w_p", "y_f", "m_x", "n_r"]
-        names_solve = ["qdd", "f_h", "tau_f"]
+        # Three SX kernels, so that the exact and damped steps share the code of everything but
+        # the solve: the commanded acceleration (exact, damped) and the hand's share with τ_f.
         self.step_solve = ca.Function(
             f"{name}_step_solve",
-            [t, sig, w_p, y_f, m_x, n_r],
-            outputs(x_exact),
-            names_in,
-            names_solve,
+            [t, sig, w_p],
+            [x_exact + sig if n > 6 else x_exact],
+            names_in[:3],
+            ["qdd"],
             opts,
         )
         self.step_solve_dls = ca.Function(
             f"{name}_step_solve_dls",
-            [t, sig, w_p, y_f, m_x, n_r, lam],
-            outputs(x_dls),
-            names_in + ["damping"],
-            names_solve,
+            [t, sig, w_p, lam],
+            [x_dls + sig if n > 6 else x_dls],
+            names_in[:3] + ["damping"],
+            ["qdd"],
+            opts,
+        )
+        share = stick_inv(l_h, m_x + n_r)  # at O_hi, world axes
+        self.step_outputs = ca.Function(
+            f"{name}_step_outputs",
+            [t, y_f, m_x, n_r],
+            [
+                ca.vertcat(ca.mtimes(rh_m.T, share[:3]), ca.mtimes(rh_m.T, share[3:])),
+                ca.mtimes(j_c.T, stick_inv(l_c, y_f)),
+            ],
+            ["terms", "y_f", "m_x", "n_r"],
+            ["f_h", "tau_f"],
             opts,
         )
         qdd, f_hand = ca.SX.sym("qdd", n), ca.SX.sym("f_h", 6)
@@ -375,11 +382,12 @@ class ArmType:
             for nm, k in zip(names_in, (t, sig, w_p, y_f, m_x, n_r), strict=True)
         ]
         lam_mx = ca.MX.sym("damping")
-        for attr, solve, extra in (
-            ("step_torque", self.step_solve, []),
-            ("step_torque_dls", self.step_solve_dls, [lam_mx]),
+        f_mx, tau_f = self.step_outputs(ins[0], *ins[3:])
+        for attr, x in (
+            ("step_torque", self.step_solve(*ins[:3])),
+            ("step_torque_dls", self.step_solve_dls(*ins[:3], lam_mx)),
         ):
-            x, f_mx, tau_f = solve(*ins, *extra)
+            extra = [lam_mx] if attr.endswith("dls") else []
             setattr(
                 self,
                 attr,
