@@ -106,7 +106,7 @@ typedef double dual_puma560_rod_real;
 #define DUAL_PUMA560_ROD_N_ARM_MAX 6
 
 /* ---- work sizes (maxima over all functions below) -------------------------------------- */
-#define DUAL_PUMA560_ROD_SZ_ARG 21
+#define DUAL_PUMA560_ROD_SZ_ARG 18
 #define DUAL_PUMA560_ROD_SZ_RES 16
 #define DUAL_PUMA560_ROD_SZ_IW 7
 #define DUAL_PUMA560_ROD_SZ_W 982

@@ -8,6 +8,8 @@
 * parameters a function does not use get a ``(void)`` cast (``-Wextra``);
 * CasADi's one-trip loops that copy one nonzero into a scalar become plain assignments (gcc's
   ``-Wmaybe-uninitialized`` cannot see through them at -O1 and above);
+* an SX kernel's reads ``arg[k]? arg[k][i] : 0`` (a null test per element) read one pointer
+  tested once per call (``_hoisted_inputs``): about an eighth of the code of the step;
 * a real used as a truth value (``if_else``, logical not) becomes a comparison with zero
   (``-Wconversion``);
 * libm calls become ``P_MATH(f)(...)`` and floating literals ``P_C(lit)``, so one source file
@@ -243,6 +245,45 @@ def _scalar_copies(code: str) -> str:
     return _SCALAR_COPY.sub(repl, code)
 
 
+_SX_READ = re.compile(r"arg\[(\d+)\]\? arg\[\1\]\[(\d+)\] : 0")
+_ZEROS = re.compile(r"static const casadi_real casadi_zeros\[(\d+)\]")
+
+
+def _hoisted_inputs(kept: list[_Chunk], shorthand: dict) -> list[_Chunk]:
+    """CasADi's SX code reads each input element as ``arg[k]? arg[k][i] : 0`` (a null input
+    is zeros), a test and a branch per read, which gcc does not merge. Test once per input at
+    the top of the function, ``const casadi_real *in_k = arg[k] ? arg[k] : casadi_zeros;``,
+    and read ``in_k[i]``: the same values, with ``casadi_zeros`` (CasADi's own fallback of its
+    MX code) at least as long as every element read."""
+    need = 0
+    for c in kept:
+        if c.kind != "func":
+            continue
+        reads = _SX_READ.findall(c.text)
+        if not reads:
+            continue
+        need = max(need, max(int(i) for _, i in reads) + 1)
+        head, body = c.text.split("\n", 1)
+        decl = "".join(
+            f"  const casadi_real *in_{k} = arg[{k}] ? arg[{k}] : casadi_zeros;\n"
+            for k in sorted({int(k) for k, _ in reads})
+        )
+        c.text = head + "\n" + decl + _SX_READ.sub(r"in_\1[\2]", body)
+    if not need:
+        return kept
+    zeros = [c for c in kept if c.kind == "data" and c.name == "casadi_zeros"]
+    if zeros:
+        size = int(_ZEROS.search(zeros[0].text).group(1))
+        zeros[0].text = _ZEROS.sub(
+            f"static const casadi_real casadi_zeros[{max(size, need)}]", zeros[0].text
+        )
+        return kept
+    shorthand.setdefault("casadi_zeros", "#define casadi_zeros CASADI_PREFIX(zeros)")
+    first = next(k for k, c in enumerate(kept) if c.kind == "func")
+    text = f"static const casadi_real casadi_zeros[{need}] = {{0.}};"
+    return kept[:first] + [_Chunk("data", text, "casadi_zeros")] + kept[first:]
+
+
 _REAL_CONDITION = re.compile(r"\((a\d+)\?")
 _REAL_NOT = re.compile(r"=\(!(a\d+)\);")
 
@@ -322,6 +363,7 @@ def clean_casadi_source(src: str, prefix: str, entries: list[str]) -> CleanSourc
         kept.extend(pending_comment)
         pending_comment = []
         kept.append(c)
+    kept = _hoisted_inputs(kept, shorthand)
     # dead-code elimination from the entries
     names = {c.name: c for c in kept if c.kind in ("func", "data")}
     refs = {n: _identifiers(c.text) - {n} for n, c in names.items()}
