@@ -418,6 +418,8 @@ def test_cleaned_source_has_no_casadi_boilerplate_and_float_safe_calls(generated
     bare = re.sub(r"DUAL_PUMA560_ROD_MATH\(\w+\)", "FN", bare)
     assert c_cleanup._FLOAT_LIT.search(bare) is None
     assert c_cleanup._MATH_CALL.search(bare) is None
+    # inputs are tested for NULL once per call, not once per element read
+    assert c_cleanup._SX_READ.search(code) is None and "? arg[0] : casadi_zeros;" in code
     # every CasADi function is internal
     assert not re.search(r"^int dual_puma560_rod_\w+_casadi\(", src, re.M)
 
