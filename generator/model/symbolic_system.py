@@ -248,12 +248,13 @@ class ArmType:
         sin/cos pair per joint; ``bias_state``: the forward pass at θ̈ = 0, which b_i also
         comes from; the friction torques), which the torque side reads back so that nothing
         of the arm is computed twice;
-        ``step_solve(terms, sigma, w_p, y_f, m_x, n_r)``: the commanded joint acceleration
+        ``step_solve(terms, sigma, w_p)``: the commanded joint acceleration
         θ̈* = P_i (w_p,i − b_i) + (I − J_i⁺ J_i) σ_i (P_i y = J_i⁺ D_biᵀ y, one solve with one
-        right-hand side; P_i is never formed), the hand's share of the object's wrench in hand
-        axes, f = R_hiᵀ D_bi⁻¹ (m_x + n_r), and τ_f,i = J_biᵀ y_f,i (J_biᵀ y = J_iᵀ D_bi⁻¹ y);
-        ``step_solve_dls`` with the damped inverse J_iᵀ (J_i J_iᵀ + λ² I)⁻¹ at the hand origin
-        in place of J_i⁺;
+        right-hand side; P_i is never formed); ``step_solve_dls`` the same with the damped
+        inverse J_iᵀ (J_i J_iᵀ + λ² I)⁻¹ at the hand origin in place of J_i⁺;
+        ``step_outputs(terms, y_f, m_x, n_r)``, shared by both: the hand's share of the
+        object's wrench in hand axes, f = R_hiᵀ D_bi⁻¹ (m_x + n_r), and τ_f,i = J_biᵀ y_f,i
+        (J_biᵀ y = J_iᵀ D_bi⁻¹ y);
         ``step_rnea(terms, qdd, f_h)``: the second half of the inverse dynamics,
         D_i q̈ + E_i + J_iᵀ R_hi f_h (``SymbolicArm.rnea`` plus the stored friction);
         ``step_torque`` / ``step_torque_dls`` (MX): the solve, then one inverse dynamics at θ̈*,
