@@ -66,7 +66,8 @@ void bench_register(const bench_system *s);
 
 /* ---- Pinocchio side (pin_terms.cpp), two builds: pinlib_* and pinhdr_* -------------------- */
 
-enum { PIN_SEPARATE = 0, PIN_ALL_TERMS = 1 };
+enum { PIN_SEPARATE = 0, PIN_ALL_TERMS = 1, PIN_TWO_PASS = 2, PIN_VARIANTS = 3 };
+enum { PIN_DYN_DE = 0, PIN_DYN_ID = 1 }; /* crba + nonLinearEffects; rnea */
 
 #define BENCH_PIN_DECLARE(P)                                                                    \
   void *P##_load(const char *path, char *err, int errlen);                                     \
@@ -83,6 +84,12 @@ enum { PIN_SEPARATE = 0, PIN_ALL_TERMS = 1 };
   /* K times the bundles of all r arms at system states [theta dtheta] (S of them). */         \
   void P##_bundles_batch(void *sys, int variant, const double *th, const double *dth, int S,   \
                          int k0, int K);                                                       \
+  /* Arm `arm`'s dynamics: PIN_DYN_DE -> D (symmetric), E; PIN_DYN_ID -> tau = rnea(q, qd,     \
+   * qdd). The batch runs K of them over packed states [q qd] and accelerations qdd. */        \
+  void P##_dynamics(void *sys, int arm, int kind, const double *q, const double *qd,           \
+                    const double *qdd, double *D, double *E, double *tau);                     \
+  void P##_dynamics_batch(void *sys, int arm, int kind, const double *qqd, const double *qdd,  \
+                          int S, int k0, int K);                                               \
   /* H, L (sigma = 0), J, Jdot qd of the system: per-arm Pinocchio + Eigen composition. */      \
   void P##_terms(void *sys, int variant, const double *theta, const double *dtheta, double *H, \
                  double *L, double *J, double *Jdqd);                                          \

@@ -5,12 +5,18 @@
 // link inertias, armature, the hand frame, gravity in the arm's base frame), so both sides use
 // the identical model; the harness checks the outputs against the generated C at every run.
 //
-// Per-arm bundle (hand pose, J_i, Jdot_i qd_i, D_i, E_i), two variants:
+// Per-arm bundle (hand pose, J_i, Jdot_i qd_i, D_i, E_i), three variants:
 //   PIN_SEPARATE   crba + nonLinearEffects + forwardKinematics(q, v, 0) + updateFramePlacement
 //                  + computeFrameJacobian + getFrameClassicalAcceleration (the per-quantity API)
 //   PIN_ALL_TERMS  computeAllTerms (M, nle, joint Jacobians, kinematics with a = 0 in one pass)
 //                  + updateFramePlacement + getFrameJacobian + getFrameClassicalAcceleration
-// Both copy the upper triangle of data.M to the lower one (crba fills only the upper).
+//   PIN_TWO_PASS   crba in the WORLD convention + nonLinearEffects, the hand's placement,
+//                  Jacobian and classical acceleration read from what they leave
+//                  (bench_model::two_pass_bundle in pin_model.hpp: the fastest sequence)
+// All copy the upper triangle of data.M to the lower one (crba fills only the upper).
+//
+// Per-arm dynamics alone (the "dynamics" group): crba + nonLinearEffects (D, E), and rnea
+// (inverse dynamics at a given acceleration).
 //
 // System terms H, L, J, Jdot qd: the per-arm bundles above, then docs/model.md's block formulas in
 // Eigen (symbolic_system.py's docstring states the same forms):
@@ -34,14 +40,9 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Dense>
+#include "pin_model.hpp"
 
-#include "pinocchio/multibody.hpp"
-#include "pinocchio/spatial.hpp"
-#include "pinocchio/algorithm/crba.hpp"
-#include "pinocchio/algorithm/rnea.hpp"
 #include "pinocchio/algorithm/kinematics.hpp"
-#include "pinocchio/algorithm/frames.hpp"
 #include "pinocchio/algorithm/jacobian.hpp"
 #include "pinocchio/algorithm/compute-all-terms.hpp"
 
@@ -64,59 +65,6 @@ typedef Eigen::Matrix<double, 6, 6> Matrix6d;
 typedef Eigen::Matrix<double, 6, Eigen::Dynamic> Matrix6x;
 typedef Eigen::Matrix<double, 3, Eigen::Dynamic> Matrix3x;
 typedef Eigen::Ref<const VectorXd> CRef;
-
-struct Reader {
-  std::istringstream in;
-  std::string path;
-  explicit Reader(const std::string &p) : path(p) {
-    std::ifstream f(p);
-    if (!f) throw std::runtime_error("cannot read " + p);
-    std::stringstream ss;
-    ss << f.rdbuf();
-    in.str(ss.str());
-  }
-  std::string word() {
-    std::string w;
-    if (!(in >> w)) throw std::runtime_error(path + ": unexpected end of file");
-    return w;
-  }
-  void expect(const std::string &w) {
-    std::string got = word();
-    if (got != w) throw std::runtime_error(path + ": expected '" + w + "', got '" + got + "'");
-  }
-  double num() {
-    std::string w = word();
-    char *end = nullptr;
-    double v = std::strtod(w.c_str(), &end);
-    if (end == w.c_str() || *end) throw std::runtime_error(path + ": not a number: " + w);
-    return v;
-  }
-  int integer() { return static_cast<int>(num()); }
-  template <int R, int C>
-  Eigen::Matrix<double, R, C> mat() {  // column-major
-    Eigen::Matrix<double, R, C> m;
-    for (int j = 0; j < C; ++j)
-      for (int i = 0; i < R; ++i) m(i, j) = num();
-    return m;
-  }
-};
-
-pinocchio::SE3 se3(const Eigen::Matrix4d &T) {
-  return pinocchio::SE3(Matrix3d(T.topLeftCorner<3, 3>()), Vector3d(T.topRightCorner<3, 1>()));
-}
-
-pinocchio::JointModel joint_model(const std::string &type, const Vector3d &axis) {
-  using namespace pinocchio;
-  if (type == "RX") return JointModelRX();
-  if (type == "RY") return JointModelRY();
-  if (type == "RZ") return JointModelRZ();
-  if (type == "PX") return JointModelPX();
-  if (type == "PY") return JointModelPY();
-  if (type == "PZ") return JointModelPZ();
-  if (type == "RU") return JointModelRevoluteUnaligned(axis);
-  if (type == "PU") return JointModelPrismaticUnaligned(axis);
-  throw std::runtime_error("unknown joint type " + type);
-}
 
 struct Arm {
   pinocchio::Model model;
@@ -156,49 +104,15 @@ struct System {
   double T[16], Jo[6 * 64], Jd[6], D[64 * 64], E[64];
 };
 
-void load_arm(Reader &rd, Arm &a) {
-  using namespace pinocchio;
-  rd.expect("base");
-  Eigen::Matrix4d base = rd.mat<4, 4>();
-  a.Rb = base.topLeftCorner<3, 3>();
-  a.pb = base.topRightCorner<3, 1>();
-  rd.expect("grasp");
-  Eigen::Matrix4d grasp = rd.mat<4, 4>();
-  a.Rg = grasp.topLeftCorner<3, 3>();
-  a.l_hand = grasp.topRightCorner<3, 1>();
-  rd.expect("gravity_base");
-  Vector3d g = rd.mat<3, 1>();
-  rd.expect("joints");
-  int nj = rd.integer();
-  JointIndex parent = 0;
-  std::vector<double> armature;
-  for (int k = 0; k < nj; ++k) {
-    rd.expect("joint");
-    std::string type = rd.word();
-    rd.expect("axis");
-    Vector3d axis = rd.mat<3, 1>();
-    rd.expect("placement");
-    Eigen::Matrix4d pl = rd.mat<4, 4>();
-    rd.expect("mass");
-    double m = rd.num();
-    rd.expect("lever");
-    Vector3d c = rd.mat<3, 1>();
-    rd.expect("inertia");
-    Matrix3d I = rd.mat<3, 3>();
-    rd.expect("armature");
-    armature.push_back(rd.num());
-    parent =
-        a.model.addJoint(parent, joint_model(type, axis), se3(pl), "joint" + std::to_string(k));
-    a.model.appendBodyToJoint(parent, Inertia(m, c, I), SE3::Identity());
-  }
-  for (int k = 0; k < nj; ++k) a.model.armature[k] = armature[k];
-  rd.expect("hand");
-  Eigen::Matrix4d hand = rd.mat<4, 4>();
-  rd.expect("parent_joint");
-  int pj = rd.integer();
-  a.hand = a.model.addFrame(Frame("hand", static_cast<JointIndex>(pj), se3(hand), OP_FRAME));
-  a.model.gravity.linear(g);
-  a.data.reset(new Data(a.model));
+void init_arm(bench_model::ArmModel &&m, Arm &a) {
+  const Matrix3d Rb = m.base.topLeftCorner<3, 3>(), Rg = m.grasp.topLeftCorner<3, 3>();
+  a.Rb = Rb;
+  a.pb = m.base.topRightCorner<3, 1>();
+  a.Rg = Rg;
+  a.l_hand = m.grasp.topRightCorner<3, 1>();
+  a.model = std::move(m.model);
+  a.hand = m.hand;
+  a.data.reset(new pinocchio::Data(a.model));
   a.n = a.model.nv;
   a.J = Matrix6x::Zero(6, a.n);
   a.zero = VectorXd::Zero(a.n);
@@ -209,34 +123,22 @@ void load_arm(Reader &rd, Arm &a) {
 }
 
 System *load_system(const std::string &path) {
-  Reader rd(path);
+  bench_model::SystemModel m = bench_model::read_system(path);
   std::unique_ptr<System> s(new System);
-  rd.expect("multiarm-bench-system");
-  rd.expect("1");
-  rd.expect("name");
-  s->name = rd.word();
-  rd.expect("r");
-  s->r = rd.integer();
-  rd.expect("n");
-  s->n = rd.integer();
-  rd.expect("gravity");
-  s->gravity = rd.mat<3, 1>();
-  rd.expect("object_mass");
-  s->mass = rd.num();
-  rd.expect("object_inertia");
-  s->inertia = rd.mat<3, 3>();
+  s->name = m.name;
+  s->r = m.r;
+  s->n = m.n;
+  s->gravity = m.gravity;
+  s->mass = m.mass;
+  s->inertia = m.inertia;
   s->arms.resize(s->r);
   int off = 0;
   for (int i = 0; i < s->r; ++i) {
-    rd.expect("arm");
-    if (rd.integer() != i) throw std::runtime_error(path + ": arms out of order");
-    load_arm(rd, s->arms[i]);
+    init_arm(std::move(m.arms[i]), s->arms[i]);
     s->offset.push_back(off);
     off += s->arms[i].n;
     if (s->arms[i].n > 64) throw std::runtime_error("arm with more than 64 joints");
   }
-  rd.expect("end");
-  if (off != s->n) throw std::runtime_error(path + ": joint count mismatch");
   s->H = MatrixXd::Zero(s->n, 6 * s->r);
   s->J = MatrixXd::Zero(6 * s->r, s->n);
   s->L = VectorXd::Zero(s->n);
@@ -246,9 +148,7 @@ System *load_system(const std::string &path) {
 
 // ---- the per-arm bundle --------------------------------------------------------------------
 
-inline void symmetrise(MatrixXd &M) {
-  M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
-}
+using bench_model::symmetrise;
 
 // Computes into a.T, a.J, a.acc, a.D, a.E.
 void bundle(Arm &a, int variant, const double *qp, const double *qdp) {
@@ -256,6 +156,12 @@ void bundle(Arm &a, int variant, const double *qp, const double *qdp) {
   Eigen::Map<const VectorXd> qm(qp, a.n), vm(qdp, a.n);
   const CRef q(qm), v(vm), zero(a.zero);
   Data &d = *a.data;
+  if (variant == PIN_TWO_PASS) {
+    bench_model::two_pass_bundle(a.model, d, a.hand, q, v, a.T, a.J, a.acc);
+    a.D = d.M;
+    a.E = d.nle;
+    return;
+  }
   if (variant == PIN_SEPARATE) {
     crba(a.model, d, q);
     symmetrise(d.M);
@@ -273,6 +179,18 @@ void bundle(Arm &a, int variant, const double *qp, const double *qdp) {
   a.T = d.oMf[a.hand].toHomogeneousMatrix();
   a.D = d.M;
   a.E = d.nle;
+}
+
+// D (symmetrised) and E by crba + nonLinearEffects, or tau by rnea, into a.data.
+void dynamics(Arm &a, int kind, const double *qp, const double *qdp, const double *qddp) {
+  Eigen::Map<const VectorXd> q(qp, a.n), v(qdp, a.n);
+  if (kind == PIN_DYN_ID) {
+    pinocchio::rnea(a.model, *a.data, q, v, Eigen::Map<const VectorXd>(qddp, a.n));
+    return;
+  }
+  pinocchio::crba(a.model, *a.data, q);
+  symmetrise(a.data->M);
+  pinocchio::nonLinearEffects(a.model, *a.data, q, v);
 }
 
 void copy_out(const Arm &a, double *T, double *J, double *Jdqd, double *D, double *E) {
@@ -401,6 +319,37 @@ PIN_EXPORT void PINAPI(bundles_batch)(void *sys, int variant, const double *th,
       Arm &a = s.arms[i];
       bundle(a, variant, t + s.offset[i], dt + s.offset[i]);
       copy_out(a, s.T, s.Jo, s.Jd, s.D, s.E);
+    }
+    if (++st == S) st = 0;
+  }
+}
+
+PIN_EXPORT void PINAPI(dynamics)(void *sys, int arm, int kind, const double *q,
+                                 const double *qd, const double *qdd, double *D, double *E,
+                                 double *tau) {
+  Arm &a = static_cast<System *>(sys)->arms[arm];
+  dynamics(a, kind, q, qd, qdd);
+  if (kind == PIN_DYN_ID) {
+    Eigen::Map<VectorXd>(tau, a.n) = a.data->tau;
+  } else {
+    Eigen::Map<MatrixXd>(D, a.n, a.n) = a.data->M;
+    Eigen::Map<VectorXd>(E, a.n) = a.data->nle;
+  }
+}
+
+PIN_EXPORT void PINAPI(dynamics_batch)(void *sys, int arm, int kind, const double *qqd,
+                                       const double *qdd, int S, int k0, int K) {
+  System &s = *static_cast<System *>(sys);
+  Arm &a = s.arms[arm];
+  int st = k0 % S;
+  for (int k = 0; k < K; ++k) {
+    const double *x = qqd + static_cast<size_t>(st) * 2 * a.n;
+    dynamics(a, kind, x, x + a.n, qdd + static_cast<size_t>(st) * a.n);
+    if (kind == PIN_DYN_ID) {
+      Eigen::Map<VectorXd>(s.E, a.n) = a.data->tau;
+    } else {
+      Eigen::Map<MatrixXd>(s.D, a.n, a.n) = a.data->M;
+      Eigen::Map<VectorXd>(s.E, a.n) = a.data->nle;
     }
     if (++st == S) st = 0;
   }
