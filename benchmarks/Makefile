@@ -21,6 +21,12 @@
 #   CONFIG      suffix of the harness binary, bench_harness_$(CONFIG)
 #   XSYSTEMS    systems of SYSTEMS that also have the expanded kernels of the structure
 #               experiment ($(GEN)/<prefix>/<prefix>_x.c, written by bench.py)
+#   KSETS       per-arm kernel sets $(GEN)/kernels/<set>.c (CasADi's C: pcg_* from
+#               pin_codegen, gen_* from generator/bench/pin_codegen.py), linked in
+#   CASADI_DIR  the casadi wheel's folder (include/, libcasadi.so), for pin_codegen
+#
+# Target pin-codegen: $(BUILD)/pin_codegen, Pinocchio's templates on casadi::SX (a few minutes
+# to compile, then cached; it depends on its sources only, not on OPT).
 
 BUILD ?= $(CURDIR)/build
 GEN ?= $(BUILD)/gen
@@ -32,6 +38,8 @@ EIGEN_INC ?= /usr/include/eigen3
 OPT ?= -O3 -DNDEBUG
 CONFIG ?= default
 XSYSTEMS ?=
+KSETS ?=
+CASADI_DIR ?=
 CC ?= cc
 CXX ?= c++
 
@@ -55,8 +63,16 @@ $(shell mkdir -p $(OBJ); echo '$(FLAGS_TEXT)' | cmp -s - $(FLAGS_STAMP) || \
 
 HARNESS := $(BUILD)/bench_harness_$(CONFIG)
 
-.PHONY: all clean
+.PHONY: all clean pin-codegen
 all: $(HARNESS)
+
+# ---- Pinocchio's own code generation: the generator program ----------------------------------
+PIN_CODEGEN := $(BUILD)/pin_codegen
+pin-codegen: $(PIN_CODEGEN)
+$(PIN_CODEGEN): $(SRC)/pin_codegen.cpp $(SRC)/pin_model.hpp
+	$(CXX) -std=c++17 -O1 $(PIN_DEFS) -I$(PIN_PREFIX)/include -isystem $(EIGEN_INC) \
+	  -isystem $(CASADI_DIR)/include $< -o $@ -L$(CASADI_DIR) -lcasadi \
+	  -Wl,-rpath,$(CASADI_DIR)
 
 define SYSTEM_RULES
 $(OBJ)/$(1).o: $(GEN)/$(1)/$(1).c $(GEN)/$(1)/$(1).h $(FLAGS_STAMP)
@@ -82,14 +98,27 @@ endef
 
 $(foreach s,$(SYSTEMS),$(eval $(call SYSTEM_RULES,$(s))))
 
+# ---- per-arm kernel sets emitted by CasADi ---------------------------------------------------
+define KSET_RULES
+$(OBJ)/kset_$(1).o: $(GEN)/kernels/$(1).c $(FLAGS_STAMP)
+	$(CC) $(CSTD) $(OPT) -c $$< -o $$@
+
+$(OBJ)/kset_$(1)_glue.o: $(SRC)/bench_kernels.c $(SRC)/bench.h $(GEN)/kernels/$(1).h $(FLAGS_STAMP)
+	$(CC) -std=gnu99 $(WARN) $(OPT) -DBENCH_KSET=$(1) '-DBENCH_KSET_HEADER="$(1).h"' \
+	  -I$(GEN)/kernels -I$(SRC) -c $(SRC)/bench_kernels.c -o $$@
+endef
+
+$(foreach k,$(KSETS),$(eval $(call KSET_RULES,$(k))))
+
 SYSTEM_OBJS := $(foreach s,$(SYSTEMS),$(OBJ)/$(s).o $(OBJ)/$(s)_runtime.o $(call glue_obj,$(s))) \
-               $(foreach s,$(XSYSTEMS),$(OBJ)/$(s)_x.o)
+               $(foreach s,$(XSYSTEMS),$(OBJ)/$(s)_x.o) \
+               $(foreach k,$(KSETS),$(OBJ)/kset_$(k).o $(OBJ)/kset_$(k)_glue.o)
 
 # ---- Pinocchio C++ ---------------------------------------------------------------------------
-$(OBJ)/pin_lib.o: $(SRC)/pin_terms.cpp $(SRC)/bench.h $(FLAGS_STAMP)
+$(OBJ)/pin_lib.o: $(SRC)/pin_terms.cpp $(SRC)/pin_model.hpp $(SRC)/bench.h $(FLAGS_STAMP)
 	$(CXX) $(PIN_CXXFLAGS) -DPINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION -c $< -o $@
 
-$(OBJ)/pin_hdr.o: $(SRC)/pin_terms.cpp $(SRC)/bench.h $(FLAGS_STAMP)
+$(OBJ)/pin_hdr.o: $(SRC)/pin_terms.cpp $(SRC)/pin_model.hpp $(SRC)/bench.h $(FLAGS_STAMP)
 	$(CXX) $(PIN_CXXFLAGS) -DPIN_HDR -fPIC -fvisibility=hidden -fvisibility-inlines-hidden \
 	  -c $< -o $@
 

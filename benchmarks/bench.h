@@ -3,6 +3,9 @@
  *   harness.cpp       main: reads the data files, runs the interleaved timing groups, prints JSON
  *   bench_system.c    per generated system (compiled once per prefix): the generated model and
  *                     the C runtime behind a uniform table of function pointers, self-registered
+ *                     (also the step composed from Pinocchio-codegen kernels, <prefix>_pcg)
+ *   bench_kernels.c   per set of per-arm kernels emitted by CasADi (Pinocchio-codegen pcg_*,
+ *                     the generator's gen_*), self-registered likewise
  *   pin_terms.cpp     Pinocchio C++ side: the same per-arm quantities and the system terms from
  *                     Pinocchio's algorithms plus an Eigen composition of docs/model.md's block
  *                     formulas.
@@ -63,6 +66,21 @@ typedef struct bench_system {
 } bench_system;
 
 void bench_register(const bench_system *s);
+
+/* ---- one set of per-arm kernels emitted by CasADi (bench_kernels.c) ----------------------- */
+
+typedef struct bench_kernels {
+  const char *name; /* pcg_<type> (Pinocchio's templates on casadi::SX) or gen_<type> */
+  int n;            /* joints */
+  void *(*create)(void);
+  void (*bundle)(void *ctx, const double *q, const double *qd, double *T, double *J,
+                 double *Jdqd, double *D, double *E);
+  void (*de)(void *ctx, const double *q, const double *qd, double *D, double *E);
+  void (*d_then_e)(void *ctx, const double *q, const double *qd, double *D, double *E);
+  void (*id)(void *ctx, const double *q, const double *qd, const double *qdd, double *tau);
+} bench_kernels;
+
+void bench_register_kernels(const bench_kernels *k);
 
 /* ---- Pinocchio side (pin_terms.cpp), two builds: pinlib_* and pinhdr_* -------------------- */
 

@@ -1,8 +1,9 @@
 // harness.cpp: interleaved timing of the generated C against Pinocchio C++ (issue 7).
 //
 //   bench_harness --data DIR --bundle SYS --terms SYS --step SYS,SYS,... [--structure SYS,...]
-//                 [--reps R] [--target-us T] [--min-batch K | --batch K] [--cpu C]
-//                 [--groups bundle,terms,step,structure]
+//                 [--kernels SET,...] [--reps R] [--target-us T] [--min-batch K | --batch K]
+//                 [--cpu C] [--evict-mb M]
+//                 [--groups bundle,dynamics,terms,step,step_cold,structure]
 //   bench_harness ... --callgrind VARIANT --calls N     (one variant, for valgrind)
 //   bench_harness ... --list                            (the variant names)
 //
@@ -13,8 +14,16 @@
 // frequency changes hit all variants alike. Reported: the median over R repetitions of the
 // per-call time of a batch (plus quartiles and the minimum). Everything is printed as JSON.
 //
+// Cold (group step_cold): every step variant again, one call per repetition after evicting
+// the caches as a controller's 7 ms period of other work would (a write to every 64-byte line
+// of an M MB buffer, default 16, and 128 kB of straight-line code for the instruction cache);
+// only the call is timed. A step system named P has a twin P_pcg when the step composed from
+// Pinocchio-codegen kernels is linked in (generator/bench/composed_step.py): its variants are
+// pcg_step_P, checked against gen_step_P torque for torque at every state.
+//
 // Callgrind: bench_measured() (never inlined) runs N calls of one variant after a warm-up
-// call, so valgrind --tool=callgrind --toggle-collect=bench_measured counts exactly those.
+// call, so valgrind --tool=callgrind --toggle-collect=bench_measured counts exactly those (for
+// a cold variant: N times eviction, then one call).
 #include <sched.h>
 
 #include <algorithm>
@@ -48,6 +57,21 @@ static const bench_system *find_system(const std::string &name) {
   return nullptr;
 }
 
+// ---- registry of per-arm kernel sets (bench_kernels.c objects) ------------------------------
+
+static const bench_kernels *g_kernels[16];
+static int g_nkernels;
+
+extern "C" void bench_register_kernels(const bench_kernels *k) {
+  if (g_nkernels < 16) g_kernels[g_nkernels++] = k;
+}
+
+static const bench_kernels *find_kernels(const std::string &name) {
+  for (int i = 0; i < g_nkernels; ++i)
+    if (name == g_kernels[i]->name) return g_kernels[i];
+  return nullptr;
+}
+
 // ---- Pinocchio builds that are linked in ---------------------------------------------------
 
 struct PinApi {
@@ -60,10 +84,16 @@ struct PinApi {
   void (*terms)(void *, int, const double *, const double *, double *, double *, double *,
                 double *);
   void (*terms_batch)(void *, int, const double *, const double *, int, int, int);
+  void (*dynamics)(void *, int, int, const double *, const double *, const double *, double *,
+                   double *, double *);
+  void (*dynamics_batch)(void *, int, int, const double *, const double *, int, int, int);
 };
 
-#define PIN_API(P) \
-  { #P, P##_load, P##_bundle, P##_bundle_batch, P##_bundles_batch, P##_terms, P##_terms_batch }
+#define PIN_API(P)                                                                           \
+  {                                                                                          \
+    #P, P##_load, P##_bundle, P##_bundle_batch, P##_bundles_batch, P##_terms, P##_terms_batch, \
+        P##_dynamics, P##_dynamics_batch                                                     \
+  }
 
 static std::vector<PinApi> pin_apis() {
   std::vector<PinApi> v;
@@ -76,7 +106,14 @@ static std::vector<PinApi> pin_apis() {
   return v;
 }
 
-static const char *VARIANT_TAG[2] = {"sep", "all"};
+static const char *VARIANT_TAG[PIN_VARIANTS] = {"sep", "all", "2p"};
+static const char *VARIANT_WHAT[PIN_VARIANTS] = {
+    "crba + nonLinearEffects + forwardKinematics + updateFramePlacement + computeFrameJacobian + "
+    "getFrameClassicalAcceleration",
+    "computeAllTerms + updateFramePlacement + getFrameJacobian + getFrameClassicalAcceleration",
+    "two passes: crba (WORLD convention) + updateFramePlacement + getFrameJacobian, then "
+    "nonLinearEffects + the hand's classical acceleration from its joint's v and a_gf, gravity "
+    "added back"};
 
 // ---- data files ----------------------------------------------------------------------------
 
@@ -206,6 +243,51 @@ extern "C" __attribute__((noinline)) void bench_measured(Variant *v, int calls) 
   v->run(0, calls);
 }
 
+// One call at state k (a cold call under callgrind); the same toggle name as bench_measured.
+extern "C" __attribute__((noinline)) void bench_measured_at(Variant *v, int k) { v->run(k, 1); }
+
+// ---- cache eviction (the cold variants) ----------------------------------------------------
+
+static std::vector<unsigned> g_evict_buf;  // --evict-mb MB, one write per 64-byte line
+
+// 128 kB of straight-line code (one-byte nops): executed once, it pushes the step's code out of
+// the L1 instruction cache (and the decoded-instruction cache) as other code would.
+static __attribute__((noinline)) void evict_code() {
+#if defined(__x86_64__) || defined(__i386__)
+  __asm__ volatile(".rept 131072\n\tnop\n\t.endr");
+#endif
+}
+
+static __attribute__((noinline)) void evict_caches() {
+  for (size_t i = 0; i < g_evict_buf.size(); i += 16) g_evict_buf[i] += 1u;
+  evict_code();
+}
+
+// One call per repetition after the eviction; only the call is timed.
+static void run_group_cold(std::vector<Variant *> &vs, int reps) {
+  for (Variant *v : vs) {
+    for (int i = 0; i < 3; ++i) v->run(0, 1);
+    v->K = 1;
+  }
+  unsigned long long seed = 0x2545F4914F6CDD1Dull;
+  std::vector<size_t> order(vs.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  for (int rep = 0; rep < reps; ++rep) {
+    for (size_t i = order.size(); i > 1; --i) {
+      seed = seed * 6364136223846793005ull + 1442695040888963407ull;
+      std::swap(order[i - 1], order[(seed >> 33) % i]);
+    }
+    for (size_t idx : order) {
+      Variant &v = *vs[idx];
+      evict_caches();
+      double t0 = now_ns();
+      v.run(rep, 1);
+      double t1 = now_ns();
+      v.ns.push_back(t1 - t0);
+    }
+  }
+}
+
 // ---- JSON ----------------------------------------------------------------------------------
 
 struct Json {
@@ -274,9 +356,10 @@ struct SysRun {
 
 int main(int argc, char **argv) {
   std::string data = ".", bundle_sys, terms_sys, callgrind;
-  std::vector<std::string> step_sys, structure_sys;
-  std::vector<std::string> groups = {"bundle", "terms", "step", "structure"};
-  int reps = 1000, calls = 1000, cpu = -1;
+  std::vector<std::string> step_sys, structure_sys, kernel_sets;
+  std::vector<std::string> groups = {"bundle", "dynamics", "terms", "step", "step_cold",
+                                     "structure"};
+  int reps = 1000, calls = 1000, cpu = -1, evict_mb = 16;
   double target_us = 200;
   bool list = false;
   for (int i = 1; i < argc; ++i) {
@@ -290,6 +373,8 @@ int main(int argc, char **argv) {
     else if (a == "--terms") terms_sys = val();
     else if (a == "--step") step_sys = split(val());
     else if (a == "--structure") structure_sys = split(val());
+    else if (a == "--kernels") kernel_sets = split(val());
+    else if (a == "--evict-mb") evict_mb = std::atoi(val().c_str());
     else if (a == "--groups") groups = split(val());
     else if (a == "--reps") reps = std::atoi(val().c_str());
     else if (a == "--target-us") target_us = std::atof(val().c_str());
@@ -310,22 +395,27 @@ int main(int argc, char **argv) {
     CPU_SET(cpu, &set);
     if (sched_setaffinity(0, sizeof set, &set) != 0) std::fprintf(stderr, "affinity failed\n");
   }
+  g_evict_buf.assign(static_cast<size_t>(evict_mb) << 18, 0u);  // MB of 4-byte words
   const std::vector<PinApi> apis = pin_apis();
   char err[512] = {0};
   std::map<std::string, SysRun> sys;
-  auto need = [&](const std::string &name) -> SysRun & {
+  // A system and its states; a twin (the composed step, name <data_name>_pcg) reads the data
+  // files of data_name and has no Pinocchio side of its own.
+  auto need = [&](const std::string &name, const std::string &data_name = "") -> SysRun & {
     auto it = sys.find(name);
     if (it != sys.end()) return it->second;
     SysRun &s = sys[name];
     s.gen = find_system(name);
     if (!s.gen) throw std::runtime_error("system not linked into the harness: " + name);
-    s.st = read_states(data + "/" + name + ".states");
+    const std::string dn = data_name.empty() ? name : data_name;
+    s.st = read_states(data + "/" + dn + ".states");
     if (s.st.n != s.gen->n || s.st.r != s.gen->r)
       throw std::runtime_error(name + ": states do not match the generated system");
     s.ctx = s.gen->create(s.st.S, s.st.theta.data(), s.st.dtheta.data(), s.st.f_h.data(), err,
                           sizeof err);
     if (!s.ctx) throw std::runtime_error(name + ": " + err);
     for (const PinApi &api : apis) {
+      if (!data_name.empty()) break;
       void *p = api.load((data + "/" + name + ".sys").c_str(), err, sizeof err);
       if (!p) throw std::runtime_error(std::string(api.tag) + ": " + err);
       s.pin.emplace_back(&api, p);
@@ -342,6 +432,7 @@ int main(int argc, char **argv) {
   js.num("target_us", target_us);
   js.num("min_batch", g_min_batch);
   js.num("fixed_batch", g_fixed_batch);
+  js.num("evict_mb", evict_mb);
   js.str("pinocchio_builds", [&] {
     std::string t;
     for (auto &a : apis) t += std::string(t.empty() ? "" : ",") + a.tag;
@@ -351,11 +442,28 @@ int main(int argc, char **argv) {
   js.open("checks");
 
   ArmStates arm;
-  bool want_bundle = std::find(groups.begin(), groups.end(), "bundle") != groups.end();
-  bool want_terms = std::find(groups.begin(), groups.end(), "terms") != groups.end();
-  bool want_step = std::find(groups.begin(), groups.end(), "step") != groups.end();
-  bool want_structure = std::find(groups.begin(), groups.end(), "structure") != groups.end();
-  static double o_T[16], o_J[6 * 64], o_Jd[6], o_D[64 * 64], o_E[64];
+  auto want = [&](const char *g) {
+    return std::find(groups.begin(), groups.end(), g) != groups.end();
+  };
+  const bool want_bundle = want("bundle"), want_dynamics = want("dynamics"),
+             want_terms = want("terms"), want_step = want("step"), want_cold = want("step_cold"),
+             want_structure = want("structure");
+  static double o_T[16], o_J[6 * 64], o_Jd[6], o_D[64 * 64], o_E[64], o_tau[64];
+  // the kernel sets (pcg_* first are Pinocchio's code generation, gen_* the generator's)
+  std::vector<std::pair<const bench_kernels *, void *>> ksets;
+  for (const std::string &k : kernel_sets) {
+    const bench_kernels *t = find_kernels(k);
+    if (!t) {
+      std::fprintf(stderr, "bench_harness: kernel set not linked in: %s\n", k.c_str());
+      return 1;
+    }
+    void *c = t->create();
+    if (!c) {
+      std::fprintf(stderr, "bench_harness: out of memory\n");
+      return 1;
+    }
+    ksets.emplace_back(t, c);
+  }
 
   try {
     // ---- group "bundle": the per-arm bundle of arm 0 of one system
@@ -379,44 +487,168 @@ int main(int argc, char **argv) {
         }
       };
       all.push_back(v);
+      // cross-check of a bundle against the generated one at every state
+      auto check = [&](const std::string &name,
+                       const std::function<void(const double *, const double *, double *,
+                                                double *, double *, double *, double *)> &f) {
+        Diff dT, dJ, dA, dD, dE;
+        static double T[16], J[6 * 64], Jd[6], D[64 * 64], E[64];
+        for (int k = 0; k < arm.S; ++k) {
+          const double *x = &arm.qqd[static_cast<size_t>(k) * 2 * n0];
+          g->arm0_bundle(ctx, x, x + n0, o_T, o_J, o_Jd, o_D, o_E);
+          f(x, x + n0, T, J, Jd, D, E);
+          dT.add(o_T, T, 16);
+          dJ.add(o_J, J, 6 * n0);
+          dA.add(o_Jd, Jd, 6);
+          dD.add(o_D, D, n0 * n0);
+          dE.add(o_E, E, n0);
+        }
+        js.open("bundle_" + name);
+        js.num("states", arm.S);
+        js.num("T", dT.rel());
+        js.num("J", dJ.rel());
+        js.num("Jdqd", dA.rel());
+        js.num("D", dD.rel());
+        js.num("E", dE.rel());
+        js.close();
+      };
       for (auto &pp : s.pin) {
-        for (int var = 0; var < 2; ++var) {
+        for (int var = 0; var < PIN_VARIANTS; ++var) {
           const PinApi *api = pp.first;
           void *p = pp.second;
           Variant w;
           w.group = "bundle";
           w.name = std::string(api->tag) + "_" + VARIANT_TAG[var];
-          w.what = var == PIN_SEPARATE ? "crba + nonLinearEffects + forwardKinematics + "
-                                         "updateFramePlacement + computeFrameJacobian + "
-                                         "getFrameClassicalAcceleration"
-                                       : "computeAllTerms + updateFramePlacement + "
-                                         "getFrameJacobian + getFrameClassicalAcceleration";
+          w.what = VARIANT_WHAT[var];
           w.run = [api, p, var, A](int k0, int K) {
             api->bundle_batch(p, 0, var, A->qqd.data(), A->S, k0, K);
           };
           all.push_back(w);
-          // cross-check against the generated bundle at every state
-          Diff dT, dJ, dA, dD, dE;
-          static double T[16], J[6 * 64], Jd[6], D[64 * 64], E[64];
-          for (int k = 0; k < arm.S; ++k) {
-            const double *x = &arm.qqd[static_cast<size_t>(k) * 2 * n0];
-            g->arm0_bundle(ctx, x, x + n0, o_T, o_J, o_Jd, o_D, o_E);
-            api->bundle(p, 0, var, x, x + n0, T, J, Jd, D, E);
-            dT.add(o_T, T, 16);
-            dJ.add(o_J, J, 6 * n0);
-            dA.add(o_Jd, Jd, 6);
-            dD.add(o_D, D, n0 * n0);
-            dE.add(o_E, E, n0);
+          check(w.name, [api, p, var](const double *q, const double *qd, double *T, double *J,
+                                      double *Jd, double *D, double *E) {
+            api->bundle(p, 0, var, q, qd, T, J, Jd, D, E);
+          });
+        }
+      }
+      for (auto &kk : ksets) {
+        const bench_kernels *t = kk.first;
+        void *c = kk.second;
+        if (std::strncmp(t->name, "pcg_", 4) != 0 || t->n != n0) continue;
+        Variant w;
+        w.group = "bundle";
+        w.name = "pcg_bundle";
+        w.what = std::string(t->name) + "_bundle: Pinocchio's two passes on casadi::SX, emitted "
+                 "by CasADi (CSE)";
+        w.run = [t, c, A](int k0, int K) {
+          int st = k0 % A->S;
+          for (int k = 0; k < K; ++k) {
+            const double *x = &A->qqd[static_cast<size_t>(st) * 2 * A->n];
+            t->bundle(c, x, x + A->n, o_T, o_J, o_Jd, o_D, o_E);
+            if (++st == A->S) st = 0;
           }
-          js.open("bundle_" + w.name);
-          js.num("states", arm.S);
-          js.num("T", dT.rel());
-          js.num("J", dJ.rel());
-          js.num("Jdqd", dA.rel());
+        };
+        all.push_back(w);
+        check(w.name, [t, c](const double *q, const double *qd, double *T, double *J,
+                             double *Jd, double *D, double *E) {
+          t->bundle(c, q, qd, T, J, Jd, D, E);
+        });
+      }
+    }
+    // ---- group "dynamics": per-arm D + E and inverse dynamics (arm 0 of the bundle system)
+    if (want_dynamics && !bundle_sys.empty() && !ksets.empty()) {
+      SysRun &s = need(bundle_sys);
+      if (arm.S == 0) arm = read_arm_states(data + "/arm_states.txt");
+      ArmStates *A = &arm;
+      const int n0 = arm.n;
+      // the accelerations: state k's are state k + 1's velocities (within +-2 rad/s^2)
+      static std::vector<double> qdd;
+      qdd.resize(static_cast<size_t>(arm.S) * n0);
+      for (int k = 0; k < arm.S; ++k)
+        for (int j = 0; j < n0; ++j)
+          qdd[static_cast<size_t>(k) * n0 + j] =
+              arm.qqd[static_cast<size_t>((k + 1) % arm.S) * 2 * n0 + n0 + j];
+      typedef std::function<void(const double *, const double *, const double *, double *,
+                                 double *, double *)>
+          DynFn;  // (q, qd, qdd) -> D, E, tau
+      struct Dyn {
+        std::string name, what;
+        int kind;  // PIN_DYN_DE or PIN_DYN_ID
+        DynFn f;
+      };
+      std::vector<Dyn> dyn;
+      for (auto &kk : ksets) {
+        const bench_kernels *t = kk.first;
+        void *c = kk.second;
+        if (t->n != n0) continue;
+        const std::string tag = std::strncmp(t->name, "pcg_", 4) == 0 ? "pcg" : "gen";
+        dyn.push_back({tag + "_DE", std::string(t->name) + "_DE (one function)", PIN_DYN_DE,
+                       [t, c](const double *q, const double *qd, const double *, double *D,
+                              double *E, double *) { t->de(c, q, qd, D, E); }});
+        dyn.push_back({tag + "_D_E", std::string(t->name) + "_D then _E (two functions)",
+                       PIN_DYN_DE,
+                       [t, c](const double *q, const double *qd, const double *, double *D,
+                              double *E, double *) { t->d_then_e(c, q, qd, D, E); }});
+        dyn.push_back({tag + "_ID", std::string(t->name) + "_ID (inverse dynamics)", PIN_DYN_ID,
+                       [t, c](const double *q, const double *qd, const double *a, double *,
+                              double *, double *tau) { t->id(c, q, qd, a, tau); }});
+      }
+      for (auto &pp : s.pin) {
+        const PinApi *api = pp.first;
+        void *p = pp.second;
+        for (int kind = PIN_DYN_DE; kind <= PIN_DYN_ID; ++kind)
+          dyn.push_back({std::string(api->tag) + (kind == PIN_DYN_DE ? "_DE" : "_ID"),
+                         kind == PIN_DYN_DE ? "crba + nonLinearEffects (library)"
+                                            : "rnea (library)",
+                         kind, [api, p, kind](const double *q, const double *qd, const double *a,
+                                              double *D, double *E, double *tau) {
+                           api->dynamics(p, 0, kind, q, qd, a, D, E, tau);
+                         }});
+      }
+      // every variant against the first of its kind (the generator's when linked in)
+      const Dyn *ref[2] = {nullptr, nullptr};
+      for (const Dyn &d : dyn)
+        if (!ref[d.kind]) ref[d.kind] = &d;
+      for (const Dyn &d : dyn)
+        if (d.name == (d.kind == PIN_DYN_DE ? "gen_DE" : "gen_ID")) ref[d.kind] = &d;
+      static double D1[64 * 64], E1[64], t1[64], D2[64 * 64], E2[64], t2[64];
+      for (const Dyn &d : dyn) {
+        Variant v;
+        v.group = "dynamics";
+        v.name = d.name;
+        v.what = d.what;
+        const DynFn f = d.f;
+        v.run = [f, A](int k0, int K) {
+          int st = k0 % A->S;
+          for (int k = 0; k < K; ++k) {
+            const double *x = &A->qqd[static_cast<size_t>(st) * 2 * A->n];
+            f(x, x + A->n, &qdd[static_cast<size_t>(st) * A->n], o_D, o_E, o_tau);
+            if (++st == A->S) st = 0;
+          }
+        };
+        all.push_back(v);
+        Diff dD, dE;
+        for (int k = 0; k < arm.S; ++k) {
+          const double *x = &arm.qqd[static_cast<size_t>(k) * 2 * n0];
+          const double *a = &qdd[static_cast<size_t>(k) * n0];
+          ref[d.kind]->f(x, x + n0, a, D1, E1, t1);
+          d.f(x, x + n0, a, D2, E2, t2);
+          if (d.kind == PIN_DYN_DE) {
+            dD.add(D1, D2, static_cast<size_t>(n0 * n0));
+            dE.add(E1, E2, static_cast<size_t>(n0));
+          } else {
+            dE.add(t1, t2, static_cast<size_t>(n0));
+          }
+        }
+        js.open("dynamics_" + d.name);
+        js.str("against", ref[d.kind]->name);
+        js.num("states", arm.S);
+        if (d.kind == PIN_DYN_DE) {
           js.num("D", dD.rel());
           js.num("E", dE.rel());
-          js.close();
+        } else {
+          js.num("tau", dE.rel());
         }
+        js.close();
       }
     }
     // ---- group "terms": H, L, J, Jdot qd of one system
@@ -483,31 +715,72 @@ int main(int argc, char **argv) {
         }
       }
     }
-    // ---- group "step": the runtime's control step for each system, and r Pinocchio bundles
-    if (want_step) {
+    // ---- groups "step" (warm) and "step_cold": the runtime's control step for each system,
+    // the same step composed from Pinocchio-codegen kernels (system <name>_pcg, when linked in)
+    // and r Pinocchio bundles; cold: the steps and the two-pass bundles
+    if (want_step || want_cold) {
       for (const std::string &name : step_sys) {
         SysRun &s = need(name);
         const bench_system *g = s.gen;
         void *ctx = s.ctx;
+        const std::string r = "(r = " + std::to_string(g->r) + ")";
+        std::vector<std::pair<Variant, bool>> vs;  // variant, also cold
         Variant v;
-        v.group = "step";
         v.name = "gen_step_" + name;
-        v.what = std::string(g->name) + "_ctrl_step (r = " + std::to_string(g->r) + ")";
+        v.what = std::string(g->name) + "_ctrl_step " + r;
         v.run = [g, ctx](int k0, int K) { g->step_batch(ctx, k0, K); };
-        all.push_back(v);
+        vs.emplace_back(v, true);
+        if (find_system(name + "_pcg")) {
+          SysRun &t = need(name + "_pcg", name);
+          const bench_system *gp = t.gen;
+          void *cp = t.ctx;
+          Variant w;
+          w.name = "pcg_step_" + name;
+          w.what = std::string(gp->name) + "_ctrl_step: the same runtime step, measure and "
+                   "control composed from Pinocchio-codegen bundles " + r;
+          w.run = [gp, cp](int k0, int K) { gp->step_batch(cp, k0, K); };
+          vs.emplace_back(w, true);
+          // torque for torque from fresh controllers over the same inputs (before any timing)
+          Diff dt;
+          std::vector<double> ta(static_cast<size_t>(g->n)), tb(static_cast<size_t>(g->n));
+          int rc = 0;
+          for (int k = 0; k < s.st.S; ++k) {
+            rc |= g->step_at(ctx, k, ta.data());
+            rc |= gp->step_at(cp, k, tb.data());
+            dt.add(ta.data(), tb.data(), ta.size());
+          }
+          js.open("step_pcg_" + name);
+          js.num("states", s.st.S);
+          js.num("tau", dt.rel());
+          js.num("faults", rc);
+          js.close();
+        }
         States *st = &s.st;
         for (auto &pp : s.pin) {
-          for (int var = 0; var < 2; ++var) {
+          for (int var = 0; var < PIN_VARIANTS; ++var) {
             const PinApi *api = pp.first;
             void *p = pp.second;
             Variant b;
-            b.group = "step";
             b.name = std::string(api->tag) + "_" + VARIANT_TAG[var] + "_bundles_" + name;
-            b.what = "the r per-arm Pinocchio bundles (r = " + std::to_string(g->r) + ")";
+            b.what = std::string("the r per-arm Pinocchio bundles, ") + VARIANT_TAG[var] + " " + r;
             b.run = [api, p, var, st](int k0, int K) {
               api->bundles_batch(p, var, st->theta.data(), st->dtheta.data(), st->S, k0, K);
             };
-            all.push_back(b);
+            vs.emplace_back(b, var == PIN_TWO_PASS);
+          }
+        }
+        for (auto &vc : vs) {
+          if (want_step) {
+            Variant w = vc.first;
+            w.group = "step";
+            all.push_back(w);
+          }
+          if (want_cold && vc.second) {
+            Variant w = vc.first;
+            w.group = "step_cold";
+            w.name = "cold_" + w.name;
+            w.what += ", one call after evicting the caches";
+            all.push_back(w);
           }
         }
       }
@@ -554,7 +827,14 @@ int main(int argc, char **argv) {
     for (auto &v : all) {
       if (v.name == callgrind) {
         v.run(0, 2);  // warm-up: lazy binding, first-touch of the states
-        bench_measured(&v, calls);
+        if (v.group == "step_cold") {
+          for (int c = 0; c < calls; ++c) {
+            evict_caches();
+            bench_measured_at(&v, c);
+          }
+        } else {
+          bench_measured(&v, calls);
+        }
         std::printf("{\"variant\":\"%s\",\"calls\":%d}\n", v.name.c_str(), calls);
         return 0;
       }
@@ -568,7 +848,11 @@ int main(int argc, char **argv) {
     std::vector<Variant *> vs;
     for (auto &v : all)
       if (v.group == grp) vs.push_back(&v);
-    if (!vs.empty()) run_group(vs, reps, target_us * 1e3);
+    if (vs.empty()) continue;
+    if (grp == "step_cold")
+      run_group_cold(vs, reps);
+    else
+      run_group(vs, reps, target_us * 1e3);
   }
   js.open("variants");
   for (auto &v : all) {
