@@ -1,8 +1,8 @@
 // harness.cpp: interleaved timing of the generated C against Pinocchio C++ (issue 7).
 //
 //   bench_harness --data DIR --bundle SYS --terms SYS --step SYS,SYS,... [--structure SYS,...]
-//                 [--kernels SET,...] [--reps R] [--target-us T] [--min-batch K | --batch K]
-//                 [--cpu C] [--evict-mb M]
+//                 [--kernels SET,... (default: every set linked in)] [--reps R]
+//                 [--target-us T] [--min-batch K | --batch K] [--cpu C] [--evict-mb M]
 //                 [--groups bundle,dynamics,terms,step,step_cold,structure]
 //   bench_harness ... --callgrind VARIANT --calls N     (one variant, for valgrind)
 //   bench_harness ... --list                            (the variant names)
@@ -451,6 +451,8 @@ int main(int argc, char **argv) {
   static double o_T[16], o_J[6 * 64], o_Jd[6], o_D[64 * 64], o_E[64], o_tau[64];
   // the kernel sets (pcg_* first are Pinocchio's code generation, gen_* the generator's)
   std::vector<std::pair<const bench_kernels *, void *>> ksets;
+  if (kernel_sets.empty())  // default: every set linked in
+    for (int i = 0; i < g_nkernels; ++i) kernel_sets.push_back(g_kernels[i]->name);
   for (const std::string &k : kernel_sets) {
     const bench_kernels *t = find_kernels(k);
     if (!t) {

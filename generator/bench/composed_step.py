@@ -176,9 +176,7 @@ def composed_functions(model: SymbolicSystem, bundles: dict) -> dict[str, ca.Fun
     arms = []
     for i, (at, s) in enumerate(zip(model.arm_type, model.slices, strict=True)):
         pin = bundles[at.name](th[s], dth[s])
-        arms.append(
-            laws[at.name].measure(*pin, dth[s], model.geometry[i], f_h[6 * i : 6 * i + 6])
-        )
+        arms.append(laws[at.name].measure(*pin, dth[s], model.geometry[i], f_h[6 * i : 6 * i + 6]))
     z, r_a, u, h, obj = model.couple.call(
         [
             ca.horzcat(*[a[0] for a in arms]),
@@ -214,7 +212,7 @@ def composed_functions(model: SymbolicSystem, bundles: dict) -> dict[str, ca.Fun
     for attr in ("control", "control_dls"):
         f = getattr(model, attr)
         names = list(f.name_in())
-        c_in = dict(zip(names, [ca.MX.sym(nm, *f.size_in(k)) for k, nm in enumerate(names)]))
+        c_in = {nm: ca.MX.sym(nm, *f.size_in(k)) for k, nm in enumerate(names)}
         c_in["terms"] = ca.MX.sym("terms", out["terms_size"])
         t = c_in["terms"]
         w_p, y_f, m_x, n_r = model.couple_control.call(

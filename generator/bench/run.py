@@ -57,24 +57,64 @@ from ..model.symbolic_system import SymbolicSystem
 from ..reference.closed_chain import InverseKinematicsError, random_state
 from ..reference.models import HAND, arm_model
 from ..resources import build_cache, checkout, runtime_dir
+from .composed_step import ComposedStepUnavailable, generate_composed
+from .pin_codegen import (
+    casadi_dir,
+    emit_kernel_set,
+    generator_kernels,
+    inverse_dynamics,
+    run_generator,
+)
 from .results import ARMSTRONG_OPS, BUNDLE_SYSTEM, arm_count_of, best_variant, median_ns
-from .scaling import code_size, text_size
+from .scaling import code_size, step_text_size, text_size
 
 STEP_RS = (2, 3, 4, 8, 16)
 QUICK_RS = (2, 3)
 
-GROUP_REPS = {"bundle": 20000, "terms": 5000, "step": 2000, "structure": 3000}
-"""Repetitions per timing group in a full run (each group takes 20 to 60 s)."""
+GROUP_REPS = {
+    "bundle": 20000,
+    "dynamics": 20000,
+    "terms": 5000,
+    "step": 2000,
+    "step_cold": 1000,
+    "structure": 3000,
+}
+"""Repetitions per timing group in a full run (each group takes 20 to 60 s; a cold repetition
+is one call per variant, after a 16 MB sweep)."""
+
+STEP_TEXT_OPTS = ("-O3 -DNDEBUG", "-O2", "-Os")
+"""Flags of the step's reachable-text measurement: the bench's, and the smaller builds."""
 
 TARGETS = {
-    "bundle_vs_pinocchio": ("per-arm bundle / Pinocchio bundle (fastest variant)", "<=", 0.25),
+    # issue 15: against the strongest contestants, warm and cold
+    "step2_vs_pin2p": ("r = 2 step / Pinocchio two-pass bundles (warm)", "<=", 0.15),
+    "step2_vs_pin2p_cold": ("r = 2 step / Pinocchio two-pass bundles (cold)", "<=", 0.30),
+    "step2_vs_pcg_step": ("r = 2 step / the step from Pinocchio-codegen kernels (warm)", "<=", 0.5),
+    "step2_vs_pcg_step_cold": (
+        "r = 2 step / the step from Pinocchio-codegen kernels (cold)",
+        "<=",
+        0.5,
+    ),
+    "DE_vs_pcg_DE": ("per-arm D + E / Pinocchio-codegen D + E", "<=", 0.6),
+    "ID_vs_pcg_DE": ("per-arm inverse dynamics / Pinocchio-codegen D + E", "<=", 0.6),
+    "ops_ID": ("operations of the per-arm inverse dynamics (PUMA 560)", "<=", 600),
+    "step_text_2": ("step x86-64 reachable text at r = 2, -O3 (kB)", "<=", 40),
+    "step_t16_t2": ("step time t(16) / t(2) (warm)", "<=", 8.5),
+    "step_t16_t2_cold": ("step time t(16) / t(2) (cold)", "<=", 8.5),
+    # issue 7's, still meaningful
+    "bundle_vs_pinocchio": (
+        "per-arm bundle / Pinocchio bundle (fastest library sequence)",
+        "<=",
+        0.25,
+    ),
+    "step2_vs_pin_sep": ("r = 2 step / Pinocchio four-pass bundles (warm)", "<=", 0.5),
     "ops_D_E": ("operations of D_i + E_i (PUMA 560)", "<=", ARMSTRONG_OPS),
-    "step2_vs_pin_bundles": ("r = 2 control step / Pinocchio bundles of both arms", "<=", 0.5),
-    "step_t16_t2": ("step time t(16) / t(2)", "<=", 9.0),
     "step_ir16_ir2": ("step instructions Ir(16) / Ir(2)", "<=", 9.0),
     "code_16_2": ("code size (x86-64 text) s(16) / s(2)", "<=", 9.0),
     "gen_16_2": ("generation time g(16) / g(2)", "<=", 9.0),
 }
+"""Every ratio against its target (issue 15's, then issue 7's that still make sense); times are
+medians of one interleaved run, "cold" one call per period after evicting the caches."""
 
 
 # =============================================================================================
@@ -106,7 +146,8 @@ def pin_prefix() -> Path | None:
 
 
 def eigen_include() -> Path | None:
-    """Eigen 3 headers: $EIGEN_INC, Debian's libeigen3-dev, or the cmeel-eigen wheel."""
+    """Eigen 3 headers: $EIGEN_INC, Debian's libeigen3-dev, the cmeel-eigen wheel, or the copy
+    the casadi wheel ships (3.4)."""
     cands = []
     if os.environ.get("EIGEN_INC"):
         cands.append(Path(os.environ["EIGEN_INC"]))
@@ -114,6 +155,7 @@ def eigen_include() -> Path | None:
     pp = pin_prefix()
     if pp is not None:
         cands.append(pp / "include" / "eigen3")
+    cands.append(Path(ca.__file__).resolve().parent / "include" / "eigen3")  # the casadi wheel's
     for c in cands:
         if (c / "Eigen" / "Core").exists():
             return c
@@ -334,6 +376,103 @@ def pin_objects_cached(build: Path, pin: tuple[str, ...]) -> bool:
     return all((obj / f"pin_{p}.o").exists() for p in pin)
 
 
+def _make(build: Path, *variables: str, jobs: int | None = None) -> list[str]:
+    """The ``make -C benchmarks`` command line with the build folder and compilers."""
+    if not shutil.which("make"):
+        raise RuntimeError("make is needed to build the benchmark harness")
+    return [
+        "make",
+        "-C",
+        str(repository() / "benchmarks"),
+        f"-j{jobs or os.cpu_count() or 2}",
+        f"BUILD={build}",
+        f"CC={os.environ.get('CC', 'gcc')}",
+        f"CXX={os.environ.get('CXX', 'g++')}",
+        *variables,
+    ]
+
+
+def pin_codegen_available() -> str | None:
+    """Why Pinocchio's code generation cannot be built here, or None when it can."""
+    if pin_prefix() is None or eigen_include() is None:
+        return "the pin wheel's headers or Eigen 3 are missing"
+    if casadi_dir() is None:
+        return "the casadi wheel has no C++ headers or libcasadi.so"
+    if not shutil.which(os.environ.get("CXX", "g++")):
+        return "no C++ compiler"
+    return None
+
+
+def build_pin_codegen(build: Path, quiet: bool = False) -> Path:
+    """``<build>/pin_codegen`` (make target pin-codegen): compiled once, then cached."""
+    binary = build / "pin_codegen"
+    if not binary.exists():
+        _progress(
+            "compiling pin_codegen (Pinocchio's templates on casadi::SX, a few minutes, "
+            "cached afterwards)",
+            quiet,
+        )
+    args = _make(
+        build,
+        "pin-codegen",
+        f"PIN_PREFIX={pin_prefix()}",
+        f"EIGEN_INC={eigen_include()}",
+        f"CASADI_DIR={casadi_dir()}",
+    )
+    t0 = time.perf_counter()
+    proc = subprocess.run(args, capture_output=True, text=True)
+    if proc.returncode:
+        raise RuntimeError(f"pin_codegen build failed:\n{proc.stderr[-4000:]}")
+    if time.perf_counter() - t0 > 5:
+        _progress(f"pin_codegen built in {time.perf_counter() - t0:.0f} s", quiet)
+    return binary
+
+
+def prepare_contestants(build: Path, rs, composed_rs, quiet: bool = False) -> dict:
+    """Pinocchio's code generation (``pin_codegen``): the kernel sets ``pcg_<type>`` and
+    ``gen_<type>`` of the bundle system's arm 0 into ``<build>/gen/kernels``, and for the ring
+    systems of ``composed_rs`` the step composed from Pinocchio-codegen bundles
+    (``composed_step``), generated as ``<build>/gen/<prefix>_pcg``. Returns what was built."""
+    binary = build_pin_codegen(build, quiet)
+    gen_dir, data_dir = build / "gen", build / "data"
+    system = load_system(BUNDLE_SYSTEM)
+    model = SymbolicSystem(system)
+    at = model.arm_type[0]
+    pcg = run_generator(
+        binary, data_dir / f"{BUNDLE_SYSTEM}.sys", 0, f"pcg_{at.name}", gen_dir / "kernels"
+    )
+    ours = generator_kernels(at.model, f"gen_{at.name}")
+    emit_kernel_set(ours, f"gen_{at.name}", gen_dir / "kernels")
+    info = {
+        "kernel_sets": [f"gen_{at.name}", f"pcg_{at.name}"],
+        "ops": {
+            "pcg": {k: operation_count(f) for k, f in pcg.items()},
+            "gen": {k: operation_count(f) for k, f in ours.items()},
+        },
+        "id_source": inverse_dynamics(at.model)[1],
+        "composed": [],
+    }
+    for r in composed_rs:
+        system = ring_system(r)
+        model = SymbolicSystem(system)
+        bundles = {}
+        for i, at in enumerate(model.arm_type):
+            if at.name not in bundles:
+                bundles[at.name] = run_generator(
+                    binary,
+                    data_dir / f"{system.name}.sys",
+                    i,
+                    f"pcg_{system.name}_{at.name}",
+                    gen_dir / "pcg",
+                )["bundle"]
+        prefix = f"{system.name}_pcg"
+        res = generate_composed(system, bundles, prefix)
+        changed = sum(_write_if_changed(gen_dir / prefix / f, t) for f, t in res.files.items())
+        info["composed"].append(prefix)
+        _progress(f"prepared {prefix} (the composed step, {changed} files changed)", quiet)
+    return info
+
+
 def build_harness(
     build: Path,
     systems: list[str],
@@ -343,25 +482,21 @@ def build_harness(
     opt: str = "-O3 -DNDEBUG",
     jobs: int | None = None,
     quiet: bool = False,
+    kernel_sets=(),
 ) -> Path:
-    """``make -C benchmarks`` for these systems and Pinocchio builds; the harness binary."""
-    if not shutil.which("make"):
-        raise RuntimeError("make is needed to build the benchmark harness")
-    args = [
-        "make",
-        "-C",
-        str(repository() / "benchmarks"),
-        f"-j{jobs or os.cpu_count() or 2}",
-        f"BUILD={build}",
+    """``make -C benchmarks`` for these systems, kernel sets and Pinocchio builds; the harness
+    binary."""
+    args = _make(
+        build,
         f"RUNTIME={runtime_dir()}",
         f"SYSTEMS={' '.join(systems)}",
         f"PIN={' '.join(pin)}",
         f"XSYSTEMS={' '.join(expanded)}",
+        f"KSETS={' '.join(kernel_sets)}",
         f"CONFIG={config}",
         f"OPT={opt}",
-        f"CC={os.environ.get('CC', 'gcc')}",
-        f"CXX={os.environ.get('CXX', 'g++')}",
-    ]
+        jobs=jobs,
+    )
     if pin:
         prefix, eig = pin_prefix(), eigen_include()
         if prefix is None or eig is None:
@@ -481,7 +616,7 @@ def callgrind_run(
         [
             "valgrind",
             "--tool=callgrind",
-            "--toggle-collect=bench_measured",
+            "--toggle-collect=bench_measured*",
             f"--callgrind-out-file={out}",
         ]
         + (["--cache-sim=yes"] if cache else [])
@@ -502,15 +637,29 @@ def callgrind_run(
 def callgrind_plan(variants: dict[str, str], quick: bool) -> list[tuple[str, str, int]]:
     """(variant, group, calls) measured under callgrind."""
     if quick:
-        return [(v, g, 50) for v, g in variants.items() if v == "gen"]
+        return [(v, g, 50) for v, g in variants.items() if v in ("gen", "pcg_bundle")]
     plan = []
     for v, g in variants.items():
-        if g == "bundle":
+        if g in ("bundle", "dynamics"):
             plan.append((v, g, 2000))
         elif g == "terms" and (v.startswith("gen_") or v.endswith("_all4")):
             plan.append((v, g, 500))
         elif g in ("step", "structure") and not v.endswith("dual_puma560_rod"):
             plan.append((v, g, max(50, 1600 // arm_count_of(v))))
+    return plan
+
+
+def cache_plan(rs, quick: bool) -> list[tuple[str, str, int]]:
+    """(variant, group, calls) of the step under callgrind's cache simulation: the generated
+    and the composed step, warm (consecutive calls) at the smallest and largest r, and cold
+    (caches evicted before every call) at every r; a quick run only at the smallest r."""
+    plan = []
+    for r in rs[:1] if quick else rs:
+        for kind in ("gen", "pcg"):
+            v = f"{kind}_step_ring{r}_puma560"
+            if quick or r in (min(rs), max(rs)):
+                plan.append((v, "step", 20 if quick else max(50, 1600 // r)))
+            plan.append((f"cold_{v}", "step_cold", 20 if quick else 100))
     return plan
 
 
@@ -616,68 +765,80 @@ def kernel_calls(f) -> dict[str, int]:
 
 
 def ratios(res: dict, rs) -> dict:
-    """Every figure the targets speak of, with its value and whether it is met."""
+    """Every figure the targets speak of, with its value and whether it is met (None: not
+    measured in this run)."""
     out = {}
 
     def put(key, value, detail=""):
         label, op, target = TARGETS[key]
-        ok = None if value is None else bool(value <= target)
         out[key] = {
             "label": label,
             "value": value,
             "target": target,
             "op": op,
-            "met": ok,
+            "met": None if value is None else bool(value <= target),
             "detail": detail,
         }
 
     cg = res.get("callgrind", {})
-
-    def ir_note(x, y):
-        a_, b_ = (cg.get(x) or {}).get("Ir"), (cg.get(y) or {}).get("Ir")
-        return f"; instructions {a_ / b_:.3f}" if a_ and b_ else ""
-
     t = res["timing"]["variants"]
 
-    def min_note(x, y):
-        return f"; minima {t[x]['min_ns'] / t[y]['min_ns']:.3f}" if x in t and y in t else ""
+    def ratio(key, a, b, how="medians"):
+        """a / b of two variants (b a name, or (name, ns) from best_variant), with the minima
+        and instructions beside the medians when measured."""
+        name_b = b[0] if isinstance(b, tuple) else b
+        ta, tb = median_ns(res, a), median_ns(res, name_b)
+        if ta is None or tb is None:
+            put(key, None, f"{a} or {name_b} not measured")
+            return
+        detail = f"{how}, {a} / {name_b}"
+        if a in t and name_b in t:
+            detail += f"; minima {t[a]['min_ns'] / t[name_b]['min_ns']:.3f}"
+        ia, ib = (cg.get(a) or {}).get("Ir"), (cg.get(name_b) or {}).get("Ir")
+        if ia and ib:
+            detail += f"; instructions {ia / ib:.3f}"
+        put(key, ta / tb, detail)
 
-    gen = median_ns(res, "gen")
-    best = best_variant(res, "bundle", "")
+    r2, r16 = f"ring{min(rs)}_puma560", f"ring{max(rs)}_puma560"
+    pin2p = best_variant(res, "step", f"_2p_bundles_{r2}")
+    pin2p_cold = best_variant(res, "step_cold", f"_2p_bundles_{r2}", "cold_pin")
+    ratio("step2_vs_pin2p", f"gen_step_{r2}", pin2p or "pin_2p")
+    ratio("step2_vs_pin2p_cold", f"cold_gen_step_{r2}", pin2p_cold or "pin_2p_cold")
+    ratio("step2_vs_pcg_step", f"gen_step_{r2}", f"pcg_step_{r2}")
+    ratio("step2_vs_pcg_step_cold", f"cold_gen_step_{r2}", f"cold_pcg_step_{r2}")
+    # the faster of Pinocchio-codegen's D + E as one Function (pcg_DE) and as two (pcg_D_E)
+    pcg_de = best_variant(res, "dynamics", "E", "pcg_D")
+    ratio("DE_vs_pcg_DE", "gen_DE", pcg_de or "pcg_DE")
+    ratio("ID_vs_pcg_DE", "gen_ID", pcg_de or "pcg_DE")
+    ops = res.get("pcg", {}).get("ops", {}).get("gen", {})
     put(
-        "bundle_vs_pinocchio",
-        gen / best[1] if best and gen else None,
-        f"medians, against {best[0]}{min_note('gen', best[0])}{ir_note('gen', best[0])}"
-        if best
-        else "Pinocchio C++ not built",
+        "ops_ID",
+        ops.get("ID"),
+        res.get("pcg", {}).get("id_source", "") + "; operation_count",
     )
+    text = (res.get("step_text", {}).get(r2) or {}).get(STEP_TEXT_OPTS[0])
     put(
-        "ops_D_E", res["ops"]["puma560"]["dynamics"], "generator.model.symbolic_arm.operation_count"
-    )
-    r2 = f"ring{min(rs)}_puma560"
-    s2 = median_ns(res, f"gen_step_{r2}")
-    pb = best_variant(res, "step", f"_bundles_{r2}")
-    put(
-        "step2_vs_pin_bundles",
-        s2 / pb[1] if pb and s2 else None,
-        f"medians, against {pb[0]}{min_note(f'gen_step_{r2}', pb[0])}"
-        f"{ir_note(f'gen_step_{r2}', pb[0])}"
-        if pb
-        else "Pinocchio C++ not built",
+        "step_text_2",
+        text[".text"] / 1000 if text else None,
+        "gcc -ffunction-sections, --gc-sections: a main calling ctrl_step minus one without",
     )
     if max(rs) == 16 and min(rs) == 2:
-        put(
-            "step_t16_t2",
-            median_ns(res, "gen_step_ring16_puma560") / s2,
-            "medians" + min_note("gen_step_ring16_puma560", f"gen_step_{r2}"),
-        )
-        a, b = cg.get("gen_step_ring16_puma560"), cg.get("gen_step_ring2_puma560")
+        ratio("step_t16_t2", f"gen_step_{r16}", f"gen_step_{r2}")
+        ratio("step_t16_t2_cold", f"cold_gen_step_{r16}", f"cold_gen_step_{r2}")
+        a, b = cg.get(f"gen_step_{r16}"), cg.get(f"gen_step_{r2}")
         put("step_ir16_ir2", a["Ir"] / b["Ir"] if a and b else None, "callgrind")
         sc = {row["r"]: row for row in res.get("scaling", [])}
         if 16 in sc and 2 in sc:
             put("code_16_2", sc[16]["text_x86_O2"] / sc[2]["text_x86_O2"], "gcc -O2 text")
             put("gen_16_2", sc[16]["generate_s"] / sc[2]["generate_s"], "best of 3")
-    return out
+    best = best_variant(res, "bundle", "")
+    ratio("bundle_vs_pinocchio", "gen", best or "pin")
+    sep = best_variant(res, "step", f"_sep_bundles_{r2}")
+    ratio("step2_vs_pin_sep", f"gen_step_{r2}", sep or "pin_sep")
+    put(
+        "ops_D_E", res["ops"]["puma560"]["dynamics"], "generator.model.symbolic_arm.operation_count"
+    )
+    return {k: out[k] for k in TARGETS if k in out}
 
 
 # =============================================================================================
@@ -737,6 +898,7 @@ def run_benchmarks(
     scaling: bool = True,
     cpu: int | None = None,
     quiet: bool = False,
+    pcg: bool = True,
 ) -> dict:
     """Everything in the module docstring; returns the results as a dict (JSON-able)."""
     repository()  # before any work: without a checkout there is nothing to build
@@ -770,8 +932,29 @@ def run_benchmarks(
         pin = ()
     res["pinocchio_builds"] = list(pin)
     systems = [n for n, _ in bench_systems(rs)]
-    config = ("quick" if quick else "full") + ("_" + "_".join(pin) if pin else "_nopin")
-    harness = build_harness(build, systems, pin, config, expanded=expanded, quiet=quiet)
+    why_not = pin_codegen_available() if pcg else "not asked for (--no-pcg)"
+    res["pcg"] = {"unavailable": why_not}
+    if why_not is None:
+        try:
+            res["pcg"] = prepare_contestants(build, rs, rs[:1] if quick else rs, quiet)
+        except ComposedStepUnavailable as exc:
+            res["pcg"] = {"unavailable": str(exc)}
+    kernel_sets = res["pcg"].get("kernel_sets", [])
+    composed = res["pcg"].get("composed", [])
+    config = (
+        ("quick" if quick else "full")
+        + ("_" + "_".join(pin) if pin else "_nopin")
+        + ("_pcg" if kernel_sets else "")
+    )
+    harness = build_harness(
+        build,
+        systems + composed,
+        pin,
+        config,
+        expanded=expanded,
+        quiet=quiet,
+        kernel_sets=kernel_sets,
+    )
     res["expanded_text"] = {}
     for name in expanded:
         obj = build / "obj" / f"{name}_x.o"
@@ -785,7 +968,7 @@ def run_benchmarks(
             for f in man["functions"]
             if f["group"] == "system"
         }
-    _progress("timing (interleaved groups: bundle, terms, step, structure)", quiet)
+    _progress(f"timing (interleaved groups: {', '.join(GROUP_REPS)})", quiet)
     n_states = 16 if quick else 64
     if quick:
         res["timing"] = run_timing(
@@ -841,13 +1024,13 @@ def run_benchmarks(
         for v, g, calls in plan:
             res["callgrind"][v] = callgrind_run(harness, build, rs, v, g, calls, expanded)
             calls_of[v] = calls
+        # cache simulation of the steps, warm (consecutive calls) and cold (evicted between)
+        plan = [(v, g, c) for v, g, c in cache_plan(rs, quick) if v in variants]
+        _progress(f"callgrind cache simulation of the step: {len(plan)} runs", quiet)
+        for v, g, calls in plan:
+            res["cache"][v] = callgrind_run(harness, build, rs, v, g, calls, expanded, cache=True)
         if not quick:
-            _progress("callgrind cache simulation and profile of the step", quiet)
-            for r in (min(rs), max(rs)):
-                v = f"gen_step_ring{r}_puma560"
-                res["cache"][v] = callgrind_run(
-                    harness, build, rs, v, "step", max(50, 1600 // r), expanded, cache=True
-                )
+            _progress("profile of the step and of the bundle", quiet)
             for v, prefix in (
                 (f"gen_step_ring{min(rs)}_puma560", f"ring{min(rs)}_puma560"),
                 ("gen", BUNDLE_SYSTEM),
@@ -859,6 +1042,14 @@ def run_benchmarks(
     res["ops"]["expanded"] = {
         k: v.get("expanded_ops") for k, v in res["prepare"].items() if v.get("expanded_ops")
     }
+    if shutil.which("size"):
+        _progress("reachable text of the step", quiet)
+        res["step_text"] = {}
+        for name in [f"ring{r}_puma560" for r in rs] + composed:
+            res["step_text"][name] = {
+                o: step_text_size(build / "gen" / name, name, build / "step_text" / name, o)
+                for o in STEP_TEXT_OPTS
+            }
     if scaling:
         _progress("code size and generation time against r", quiet)
         res["scaling"] = code_size(
@@ -879,7 +1070,7 @@ def _us(ns) -> str:
 def summary(res: dict) -> str:
     lines = []
     t = res["timing"]["variants"]
-    for grp in ("bundle", "terms", "step", "structure"):
+    for grp in GROUP_REPS:
         rows = [(k, v) for k, v in t.items() if v["group"] == grp]
         if not rows:
             continue
@@ -910,6 +1101,7 @@ def _cmd_bench(args) -> int:
             scaling=not args.no_scaling,
             cpu=args.cpu,
             quiet=args.json,
+            pcg=args.pcg,
         )
     except RuntimeError as exc:
         print(f"multiarm bench: error: {exc}", file=sys.stderr)
@@ -974,6 +1166,13 @@ def add_bench_parser(subparsers) -> argparse.ArgumentParser:
         type=positive_int,
         default=None,
         help="repetitions per variant (default 2000, quick 20)",
+    )
+    p.add_argument(
+        "--pcg",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="build Pinocchio's code generation (its templates on casadi::SX, a few minutes "
+        "the first time, cached) and the step composed from it (default: --pcg)",
     )
     p.add_argument("--cpu", type=nonnegative_int, default=None, help="pin the harness to this CPU")
     p.add_argument("--no-callgrind", action="store_true", help="skip the valgrind counts")

@@ -1,6 +1,7 @@
 """How the model's cost grows with the arm count r: build time and operation counts of the
 symbolic model (``model_cost``), generation time and text size of the emitted C (``code_size``),
-on the ring systems of ``generator.description.ring``."""
+on the ring systems of ``generator.description.ring``; and the code the control step reaches
+(``step_text_size``)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from pathlib import Path
 from ..codegen.emit import generate_system
 from ..description.ring import ring_system
 from ..model.symbolic_system import SymbolicSystem
+from ..resources import runtime_dir
 
 
 def model_cost(r: int) -> dict:
@@ -99,6 +101,72 @@ def code_size(
             print(row, file=sys.stderr, flush=True)
         rows.append(row)
     return rows
+
+
+STEP_MAIN = """#include "multiarm_runtime.h"
+int main(void) {
+#ifdef WITH_STEP
+  static MA(controller) c;
+  static MA(ctrl_input) in;
+  static MA(ctrl_output) out;
+  return MA(ctrl_step)(&c, &in, &out);
+#else
+  return 0;
+#endif
+}
+"""
+"""A tiny program that calls the control step (with WITH_STEP) or nothing."""
+
+
+def step_text_size(gen_dir: Path, prefix: str, work_dir: Path, opt: str = "-O2") -> dict:
+    """The code one control step can reach (issue 15): the generated folder ``gen_dir`` (prefix
+    ``prefix``) and the runtime compiled with -ffunction-sections -fdata-sections at ``opt``
+    (gcc, x86-64), linked with -Wl,--gc-sections into ``STEP_MAIN`` with and without its call
+    of ``<prefix>_ctrl_step``; the difference of their ``.text`` and ``.rodata`` sections, in
+    bytes (libm and libc are shared libraries, so not counted)."""
+    work_dir.mkdir(parents=True, exist_ok=True)
+    flags = ["-std=c99", *opt.split(), "-ffunction-sections", "-fdata-sections"]
+    inc = [
+        f"-DMULTIARM_PREFIX={prefix}",
+        f"-DMULTIARM_PREFIX_UPPER={prefix.upper()}",
+        f'-DMULTIARM_MODEL_HEADER="{prefix}.h"',
+        f"-I{gen_dir}",
+        f"-I{runtime_dir() / 'include'}",
+    ]
+    main = work_dir / "step_main.c"
+    main.write_text(STEP_MAIN)
+    objs = []
+    for src, name in (
+        (gen_dir / f"{prefix}.c", "model.o"),
+        (runtime_dir() / "src" / "multiarm_runtime.c", "runtime.o"),
+    ):
+        subprocess.run(
+            ["gcc", *flags, *inc, "-c", str(src), "-o", str(work_dir / name)], check=True
+        )
+        objs.append(str(work_dir / name))
+    sections = {}
+    for tag, extra in (("with", ["-DWITH_STEP"]), ("without", [])):
+        exe = work_dir / f"step_{tag}"
+        subprocess.run(
+            ["gcc", *flags, *extra, *inc, str(main), *objs, "-Wl,--gc-sections", "-lm"]
+            + ["-o", str(exe)],
+            check=True,
+        )
+        sections[tag] = _sections(exe)
+    return {k: sections["with"].get(k, 0) - sections["without"].get(k, 0) for k in SECTIONS}
+
+
+SECTIONS = (".text", ".rodata")
+
+
+def _sections(exe: Path) -> dict[str, int]:
+    out = subprocess.run(["size", "-A", str(exe)], check=True, capture_output=True, text=True)
+    sizes = {}
+    for line in out.stdout.splitlines():
+        parts = line.split()
+        if len(parts) >= 2 and parts[0] in SECTIONS:
+            sizes[parts[0]] = int(parts[1])
+    return sizes
 
 
 def text_size(cmd: list[str]) -> int:
