@@ -4,11 +4,12 @@ report prints is in it).
 
 One function per section of BENCHMARKS.md, each returning its lines, and ``write_report``
 concatenating them: ``header``, ``closing_note`` (every ratio against its target),
-``machine``, ``method``, then 1. ``per_arm_bundle``, 2. ``system_terms`` (r = 2),
-3. ``control_step`` (against r), 4. ``cache_simulation``, 5. ``operation_counts``,
-6. ``code_size_and_generation_time``, 7. ``structure_experiment``, 8.
-``where_targets_are_missed`` (what limits each target, analysed whenever one is missed or near
-its limit).
+``machine``, ``method``, then 1. ``per_arm_bundle``, 2. ``contestants.dynamics`` (D + E and
+the inverse dynamics), 3. ``system_terms`` (r = 2), 4. ``control_step`` (against r, every
+contestant, warm and cold), 5. ``contestants.cache``, 6. ``contestants.footprint``,
+7. ``operation_counts``, 8. ``code_size_and_generation_time``, 9. ``structure_experiment``,
+10. ``where_targets_are_missed`` (what limits each target, analysed whenever one is missed or
+near its limit). The sections on issue 15's contestants are in ``report_contestants``.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from .results import ARMSTRONG_OPS, BUNDLE_SYSTEM, arm_count_of, best_variant
+from . import report_contestants as contestants
+from .results import ARMSTRONG_OPS, BUNDLE_SYSTEM, best_variant
 from .scaling import code_size_table
 
 REPORT_COMMAND = ".venv/bin/python -m generator.bench --report"
@@ -71,9 +73,15 @@ def _finish_axes(ax, rs, ylabel: str, title: str) -> None:
     ax.set_title(title)
 
 
+COLOURS = {"gen": "C0", "pcg": "C1", "pin2p": "C2", "pinsep": "C3"}
+"""One colour per contestant of the step plot (warm solid, cold dashed)."""
+
+
 def plot_cost(res: dict, png_path: Path) -> bool:
-    """cost_vs_r.png: step time against r (with Pinocchio's r bundles and the structure
-    experiment), and every cost normalised to r = 2 against the linear r / 2."""
+    """cost_vs_r.png: step time against r for every contestant, warm and cold (the generated
+    step, the step composed from Pinocchio-codegen kernels, Pinocchio's r bundles by two and
+    four passes, the fused-kernel experiment), and every cost normalised to r = 2 against the
+    linear r / 2."""
     rs = res["rs"]
     names = {r: f"ring{r}_puma560" for r in rs}
     fig = Figure(figsize=(11, 4.4))
@@ -82,15 +90,21 @@ def plot_cost(res: dict, png_path: Path) -> bool:
     def series(fmt):
         return [(_med_or_none(res, fmt.format(names[r])) or np.nan) / 1e3 for r in rs]
 
-    ax1.plot(rs, series("gen_step_{}"), "o-", label="control step (generated C + runtime)")
-    pin = []
-    for r in rs:
-        b = best_variant(res, "step", f"_bundles_{names[r]}")
-        pin.append(b[1] / 1e3 if b else np.nan)
-    if not all(np.isnan(pin)):
-        ax1.plot(rs, pin, "s--", label="Pinocchio C++: r per-arm bundles (fastest)")
-    ax1.plot(rs, series("gen_measure_control_{}"), "^:", label="measure + control kernels")
-    ax1.plot(rs, series("x_fused_{}"), "v:", label="same, fused and expanded (experiment)")
+    for (group, pre), style in zip(contestants.WARM_COLD, ("-", "--"), strict=True):
+        how = "cold" if pre else "warm"
+        per = [contestants.step_contestants(res, names[r], group, pre) for r in rs]
+        for key, marker, label in (
+            ("gen", "o", "control step (generated C + runtime)"),
+            ("pcg", "^", "the step composed from Pinocchio-codegen kernels"),
+            ("pin2p", "s", "Pinocchio C++: r bundles, two passes"),
+            ("pinsep", "d", "Pinocchio C++: r bundles, four passes"),
+        ):
+            y = [(p[key] or np.nan) / 1e3 for p in per]
+            if key == "pinsep" and pre:
+                continue
+            if not all(np.isnan(y)):
+                ax1.plot(rs, y, marker + style, label=f"{label}, {how}", color=COLOURS[key])
+    ax1.plot(rs, series("x_fused_{}"), "v:", label="measure + control fused (experiment)")
     _finish_axes(ax1, rs, "median time per call (µs)", "time against r (ring of PUMA 560)")
 
     def norm(vals):
@@ -99,6 +113,9 @@ def plot_cost(res: dict, png_path: Path) -> bool:
 
     step_t = series("gen_step_{}")
     ax2.plot(rs, norm(step_t), "o-", label="step time")
+    cold_t = series("cold_gen_step_{}")
+    if not all(np.isnan(cold_t)):
+        ax2.plot(rs, norm(cold_t), "o--", label="step time, cold")
     irs = [_ir(res, f"gen_step_{names[r]}") or np.nan for r in rs]
     if not all(np.isnan(irs)):
         ax2.plot(rs, norm(irs), "o--", label="step instructions (callgrind)")
@@ -110,7 +127,7 @@ def plot_cost(res: dict, png_path: Path) -> bool:
         ax2.plot(rs, norm([sc[r]["generate_s"] for r in rs]), "d--", label="generation time")
     ax2.plot(rs, np.asarray(rs) / rs[0], "k:", label="linear: r / 2")
     if max(rs) == 16:
-        ax2.plot([16], [9], "r*", markersize=12, label="target t(16)/t(2) = 9")
+        ax2.plot([16], [8.5], "r*", markersize=12, label="target t(16)/t(2) = 8.5")
     _finish_axes(ax2, rs, "cost(r) / cost(2)", "cost normalised to r = 2")
     fig.tight_layout()
     png_path.parent.mkdir(parents=True, exist_ok=True)
@@ -130,6 +147,11 @@ def _ring(r) -> str:
 def _ends(res: dict) -> tuple[str, str]:
     """The ring systems at the smallest and the largest r of the run."""
     return _ring(min(res["rs"])), _ring(max(res["rs"]))
+
+
+def _groups(res: dict) -> list[str]:
+    """The timing groups of this run, in the harness's order."""
+    return list(dict.fromkeys(v["group"] for v in res["timing"]["variants"].values()))
 
 
 def _missed(res: dict) -> Iterator[str]:
@@ -161,9 +183,11 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
         machine(res),
         method(res),
         per_arm_bundle(res),
+        contestants.dynamics(res),
         system_terms(res),
         control_step(res, plot),
-        cache_simulation(res),
+        contestants.cache(res),
+        contestants.footprint(res),
         operation_counts(res),
         code_size_and_generation_time(res),
         structure_experiment(res),
@@ -219,16 +243,16 @@ def closing_note(res: dict) -> Iterator[str]:
     if missed:
         them = "it" if len(missed) == 1 else "them"
         text = (
-            "Missed: " + "; ".join(ra[k]["label"] for k in missed) + f". Section 8 "
+            "Missed: " + "; ".join(ra[k]["label"] for k in missed) + f". Section 10 "
             f"profiles {them} and says what limits {them} and how to fix {them}."
         )
-        if est and "step2_vs_pin_bundles" in missed:
+        if est and "step2_vs_pin2p" in missed:
             text += (
                 f" With the per-arm terms computed once per step and the coupling algebra "
-                f"straight-line (the structure experiment of section 7), the r = 2 step "
+                f"straight-line (the structure experiment of section 9), the r = 2 step "
                 f"would take about {est['step_us']:.2f} µs, {est['ratio']:.2f} × "
-                f"Pinocchio's two bundles in time and {est['ir_ratio']:.2f} × in "
-                f"instructions: {_verdict(est, 0.5)}."
+                f"Pinocchio's two two-pass bundles in time and {est['ir_ratio']:.2f} × in "
+                f"instructions: {_verdict(est, ra['step2_vs_pin2p']['target'])}."
             )
         yield text
         yield ""
@@ -286,7 +310,7 @@ def method(res: dict) -> Iterator[str]:
     if isinstance(reps, dict):
         reps = ", ".join(f"{v} ({k})" for k, v in reps.items())
     yield (
-        f"- **Same process, interleaved.** Each group (bundle, terms, step, structure) runs all "
+        f"- **Same process, interleaved.** Each group ({', '.join(_groups(res))}) runs all "
         f"its variants in one harness process: a repetition runs every variant once, in a "
         f"freshly "
         f"shuffled order, as a batch of calls calibrated to about "
@@ -335,6 +359,7 @@ def method(res: dict) -> Iterator[str]:
         "`getFrameJacobian` + `getFrameClassicalAcceleration`. Both symmetrise `data.M` and "
         "copy the five outputs out, as the generated function writes them."
     )
+    yield from contestants.method(res)
     st = res["timing"].get("step_stats", {})
     bad = {k: v for k, v in st.items() if v["faults"] or v["damped"] or v["saturated"]}
     yield (
@@ -353,7 +378,7 @@ def method(res: dict) -> Iterator[str]:
         + "."
     )
     yield (
-        "- **Instructions.** `valgrind --tool=callgrind --toggle-collect=bench_measured`: the "
+        "- **Instructions.** `valgrind --tool=callgrind --toggle-collect=bench_measured*`: the "
         "instructions (Ir) of N calls of one variant after a warm-up call, divided by N; "
         "unlike the times they do not depend on the machine's noise."
     )
@@ -397,9 +422,9 @@ def per_arm_bundle(res: dict) -> Iterator[str]:
 
 
 def system_terms(res: dict) -> Iterator[str]:
-    """## 2. System terms H, L, J, J̇θ̇ for r = 2: the generated functions against the
+    """## 3. System terms H, L, J, J̇θ̇ for r = 2: the generated functions against the
     fastest Pinocchio composition."""
-    yield f"## 2. System terms H, L, J, J̇θ̇ for r = 2 (`{BUNDLE_SYSTEM}`)"
+    yield f"## 3. System terms H, L, J, J̇θ̇ for r = 2 (`{BUNDLE_SYSTEM}`)"
     yield ""
     pin4 = best_variant(res, "terms", "_all4")
     yield (
@@ -433,11 +458,11 @@ def system_terms(res: dict) -> Iterator[str]:
 
 
 def control_step(res: dict, plot: str | None = None) -> Iterator[str]:
-    """## 3. The control step against r (ring systems), the batch-length sensitivity and
+    """## 4. The control step against r (ring systems), the batch-length sensitivity and
     the plot ``plot`` (a path relative to BENCHMARKS.md), if there is one."""
     rs = res["rs"]
     r2, r16 = _ends(res)
-    yield "## 3. The control step against r (ring systems)"
+    yield "## 4. The control step against r (ring systems)"
     yield ""
     s2 = _med_or_none(res, f"gen_step_{r2}")
     ir2 = _ir(res, f"gen_step_{r2}")
@@ -460,6 +485,7 @@ def control_step(res: dict, plot: str | None = None) -> Iterator[str]:
             f"{'-' if not b else f'{b[1] / 1e3:.2f}'} | {_ratio(med, b[1]) if b else '-'} |"
         )
     yield ""
+    yield from contestants.step_table(res)
     bs = res.get("batch_sensitivity")
     if bs:
         vals = [d.get(f"gen_step_{r16}", 0) / d.get(f"gen_step_{r2}", 1) for d in bs.values()]
@@ -492,37 +518,20 @@ def control_step(res: dict, plot: str | None = None) -> Iterator[str]:
         yield f"![cost against r]({plot})"
         yield ""
         yield (
-            "Left: median times. Right: each cost divided by its value at r = 2, against the "
-            "linear r / 2 (dotted) and the target t(16) / t(2) = 9 (star)."
+            "Left: median times of every contestant, warm (solid) and cold (dashed). Right: "
+            "each cost divided by its value at r = 2, against the linear r / 2 (dotted) and "
+            "the target t(16) / t(2) = 8.5 (star)."
         )
-        yield ""
-
-
-def cache_simulation(res: dict) -> Iterator[str]:
-    """## 4. Cache simulation of the step (only if callgrind's cache model ran)."""
-    cache = res.get("cache", {})
-    if cache:
-        yield "## 4. Cache simulation of the step (callgrind --cache-sim=yes, per step)"
-        yield ""
-        yield from _table(
-            "| r | Ir | data reads | data writes | L1 instruction misses | L1 data read misses "
-            "| L1 data write misses |"
-        )
-        for v, c in cache.items():
-            yield (
-                f"| {arm_count_of(v)} | {c['Ir']:,.0f} | {c['Dr']:,.0f} | {c['Dw']:,.0f} | "
-                f"{c['I1mr']:,.0f} | {c['D1mr']:,.0f} | {c['D1mw']:,.0f} |"
-            )
         yield ""
 
 
 def operation_counts(res: dict) -> Iterator[str]:
-    """## 5. Operation counts: the PUMA 560 per arm, the per-arm kernels, the system
+    """## 7. Operation counts: the PUMA 560 per arm, the per-arm kernels, the system
     functions against r."""
     rs = res["rs"]
     ops = res["ops"]
     pa = ops["puma560"]
-    yield "## 5. Operation counts (CasADi arithmetic instructions, `operation_count`)"
+    yield "## 7. Operation counts (CasADi arithmetic instructions, `operation_count`)"
     yield ""
     yield (
         f"PUMA 560, per arm (rotor inertia, no friction): **D_i + E_i {pa['dynamics']}** "
@@ -578,9 +587,9 @@ def operation_counts(res: dict) -> Iterator[str]:
 
 
 def code_size_and_generation_time(res: dict) -> Iterator[str]:
-    """## 6. Code size and generation time against r (only if the scaling run ran)."""
+    """## 8. Code size and generation time against r (only if the scaling run ran)."""
     if res.get("scaling"):
-        yield "## 6. Code size and generation time against r (`generator.codegen.scaling`)"
+        yield "## 8. Code size and generation time against r (`generator.codegen.scaling`)"
         yield ""
         yield code_size_table(res["scaling"])
         yield ""
@@ -602,12 +611,12 @@ def code_size_and_generation_time(res: dict) -> Iterator[str]:
 
 
 def structure_experiment(res: dict) -> Iterator[str]:
-    """## 7. Structure experiment: the step's two kernels as generated, expanded, fused
+    """## 9. Structure experiment: the step's two kernels as generated, expanded, fused
     (only if the structure group ran)."""
     rs = res["rs"]
     ops = res["ops"]
     if any(_group(res, "structure")):
-        yield "## 7. Structure experiment: the step's two kernels, as generated and restructured"
+        yield "## 9. Structure experiment: the step's two kernels, as generated and restructured"
         yield ""
         yield (
             "The step calls two generated MX functions: `measure` (every arm's "
@@ -653,13 +662,13 @@ def structure_experiment(res: dict) -> Iterator[str]:
             "Estimated step = measured step − generated measure + control + fused kernel. The "
             "expanded form inlines every arm, so its code grows with r at the size of a whole "
             "per-arm kernel per arm; the shared per-arm kernels of the generated code keep its "
-            "code size linear (section 6) for a small price in time."
+            "code size linear (section 8) for a small price in time."
         )
         yield ""
 
 
 def where_targets_are_missed(res: dict) -> Iterator[str]:
-    """## 8. Where targets are missed: the r = 2 step's account, t(16) / t(2) when missed
+    """## 10. Where targets are missed: the r = 2 step's account, t(16) / t(2) when missed
     or near its target, and the targets met."""
     rs = res["rs"]
     ra = res["ratios"]
@@ -669,13 +678,14 @@ def where_targets_are_missed(res: dict) -> Iterator[str]:
     s2 = _med_or_none(res, f"gen_step_{r2}")
     ir2 = _ir(res, f"gen_step_{r2}")
     missed = _missed(res)
-    yield "## 8. Where targets are missed: what limits them, and the improvement"
+    yield "## 10. Where targets are missed: what limits them, and the improvement"
     yield ""
     if not missed:
         yield "Every target is met."
         yield ""
-    if ra.get("step2_vs_pin_bundles", {}).get("value") is not None:
-        yield from _step_analysis(res, ops, ra, r2, ir2, "step2_vs_pin_bundles" in missed)
+    yield from contestants.missed_analysis(res)
+    if ra.get("step2_vs_pin2p", {}).get("value") is not None and ir2:
+        yield from _step_analysis(res, ops, ra, r2, ir2, "step2_vs_pin2p" in missed)
     bs_vals = [
         d.get(f"gen_step_{r16}", 0) / d.get(f"gen_step_{r2}", 1)
         for d in (res.get("batch_sensitivity") or {}).values()
@@ -690,12 +700,12 @@ def where_targets_are_missed(res: dict) -> Iterator[str]:
     if "step_t16_t2" in missed or near:
         a = ra.get("step_ir16_ir2", {}).get("value")
         head = "missed" if "step_t16_t2" in missed else "met on the medians, but near"
-        yield f"### t(16) / t(2) = {t16['value']:.2f} (target 9: {head})"
+        yield f"### t(16) / t(2) = {t16['value']:.2f} (target {t16['target']}: {head})"
         yield ""
         if bs_vals:
             yield (
                 f"With other batch lengths or on the minima instead of the medians the time "
-                f"ratio moves between {min(bs_vals):.2f} and {max(bs_vals):.2f} (section 3; "
+                f"ratio moves between {min(bs_vals):.2f} and {max(bs_vals):.2f} (section 4; "
                 "trial runs on this virtual machine have also given 9.0 to 9.8 with unequal "
                 "batches), so it deserves the analysis of a miss."
             )
@@ -729,7 +739,7 @@ def where_targets_are_missed(res: dict) -> Iterator[str]:
             f"together ≈ {ws16:.0f} kB at r = 16 against ≈ {ws2:.0f} kB at r = 2, beside a "
             "fresh input state every step, as a controller gets one every period) no longer "
             "fit the L1 caches. How much of this shows depends on how warm the caches are: see "
-            "the batch-length table of section 3."
+            "the batch-length table of section 4."
         )
         yield ""
         yield (
@@ -749,7 +759,7 @@ def where_targets_are_missed(res: dict) -> Iterator[str]:
 def _calls_text(ops: dict) -> str:
     kc = ops.get("step_kernel_calls", {})
     if not kc:
-        return "see section 5"
+        return "see section 7"
     return (
         "; ".join(
             f"`{fn}`: " + ", ".join(f"{kn} × {c}" for kn, c in kc.get(fn, {}).items())
@@ -772,15 +782,15 @@ def _verdict(est: dict, target: float) -> str:
 
 
 def _step_analysis(res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bool) -> Iterator[str]:
-    """Section 8's account of the r = 2 step: where its instructions go and what made it
+    """Section 10's account of the r = 2 step: where its instructions go and what made it
     fast (or, if the target is missed, what limits it)."""
     k = ops.get("arm_type_kernels", {})
-    pb2 = best_variant(res, "step", f"_bundles_{r2}")
+    pb2 = best_variant(res, "step", f"_2p_bundles_{r2}")
     ig, ip = _ir(res, "gen"), _ir(res, pb2[0]) if pb2 else None
-    v = ra["step2_vs_pin_bundles"]["value"]
+    v = ra["step2_vs_pin2p"]["value"]
     yield (
-        f"### The r = 2 step ({v:.2f} × Pinocchio's two bundles, target 0.5: "
-        f"{'missed' if missed else 'met'})"
+        f"### The r = 2 step's account ({v:.2f} × Pinocchio's two two-pass bundles, target "
+        f"{ra['step2_vs_pin2p']['target']}: {'missed' if missed else 'met'})"
     )
     yield ""
     text = (
@@ -842,7 +852,7 @@ def _step_analysis(res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bool) -
     yield (
         "What is left is mostly the arms' own work (`step_measure`, and `sincos` of the joint "
         "angles) and the runtime's law between the two calls (`ctrl_step`, the rotation "
-        "errors and Ψ); section 7 measures the remaining cost of the structure (calls and "
+        "errors and Ψ); section 9 measures the remaining cost of the structure (calls and "
         "copies) against one fused straight-line function."
     )
     yield ""

@@ -649,6 +649,12 @@ def callgrind_plan(variants: dict[str, str], quick: bool) -> list[tuple[str, str
     return plan
 
 
+def cache_model(out: Path) -> str:
+    """Callgrind's simulated caches, from the ``desc:`` lines of one of its output files."""
+    found = re.findall(r"^desc: (I1|D1|LL) cache:\s+(.+)$", out.read_text(), re.M)
+    return "; ".join(f"{k} {v.strip()}" for k, v in found)
+
+
 def cache_plan(rs, quick: bool) -> list[tuple[str, str, int]]:
     """(variant, group, calls) of the step under callgrind's cache simulation: the generated
     and the composed step, warm (consecutive calls) at the smallest and largest r, and cold
@@ -1029,6 +1035,8 @@ def run_benchmarks(
         _progress(f"callgrind cache simulation of the step: {len(plan)} runs", quiet)
         for v, g, calls in plan:
             res["cache"][v] = callgrind_run(harness, build, rs, v, g, calls, expanded, cache=True)
+        if plan:
+            res["cache_model"] = cache_model(_callgrind_file(build, plan[0][0], True))
         if not quick:
             _progress("profile of the step and of the bundle", quiet)
             for v, prefix in (

@@ -1,0 +1,300 @@
+"""BENCHMARKS.md's sections on the strongest contestants (issue 15): Pinocchio's two-pass
+sequence, Pinocchio's own code generation (the per-arm kernels and the step composed from
+them), the cold step and the step's footprint. ``report.write_report`` places them; every
+number comes from the results dictionary of ``run.run_benchmarks``."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+from .results import arm_count_of, best_variant, median_ns
+
+WARM_COLD = (("step", ""), ("step_cold", "cold_"))
+"""(timing group, variant-name prefix) of the warm and the cold step measurements."""
+
+
+def _us(ns) -> str:
+    return "-" if ns is None else f"{ns / 1e3:.2f}"
+
+
+def _div(a, b, digits: int = 2) -> str:
+    return "-" if a is None or not b else f"{a / b:.{digits}f}"
+
+
+def step_contestants(res: dict, name: str, group: str, pre: str) -> dict:
+    """The step's contestants at one system in one group: the generated step, the composed
+    one, Pinocchio's fastest two-pass and four-pass bundles (name -> median ns or None)."""
+    two = best_variant(res, group, f"_2p_bundles_{name}", f"{pre}pin")
+    sep = best_variant(res, group, f"_sep_bundles_{name}", f"{pre}pin")
+    return {
+        "gen": median_ns(res, f"{pre}gen_step_{name}"),
+        "pcg": median_ns(res, f"{pre}pcg_step_{name}"),
+        "pin2p": two[1] if two else None,
+        "pinsep": sep[1] if sep else None,
+    }
+
+
+def method(res: dict) -> Iterator[str]:
+    """The Method bullets on the contestants of issue 15."""
+    pcg = res.get("pcg", {})
+    meta = res["timing"]["meta"]
+    yield (
+        "- **Pinocchio's fastest call sequence** (`2p`, `benchmarks/pin_model.hpp`): two passes "
+        "over the arm. `crba` in the WORLD convention leaves, beside D, the joint placements "
+        "and world joint Jacobians, so `updateFramePlacement` and `getFrameJacobian` "
+        "(LOCAL_WORLD_ALIGNED) give T and J without a pass; `nonLinearEffects` gives E and on "
+        "the way every joint's velocity and acceleration at q̈ = 0 with gravity as the base "
+        "acceleration, from which the hand's classical acceleration is read and g added back "
+        "to its linear part (J̇θ̇). It is compared with the generated bundle at every state "
+        "like the other sequences."
+    )
+    if "kernel_sets" in pcg:
+        yield (
+            "- **Pinocchio's own code generation** (`pcg`, `benchmarks/pin_codegen.cpp`): its "
+            "templates instantiated on `casadi::SX` in C++ (the `pin` wheel has no "
+            "`pinocchio.casadi`), for the same model, as CasADi Functions with CSE: the "
+            "bundle by the two-pass sequence, D + E (`crba` + `nonLinearEffects`) as one "
+            "Function and as two, and the inverse dynamics (`rnea`), emitted by CasADi's "
+            "CodeGenerator. The generator's own per-arm model is emitted by the same "
+            "CodeGenerator with the same options (`gen_*`: its bundle, D + E, D, E and its "
+            f"inverse dynamics, {pcg.get('id_source', '')}); both sets are compiled at the "
+            "bench's flags and called through `benchmarks/bench_kernels.c`. The generator "
+            "program compiles once (a few minutes) into the build cache."
+        )
+        yield (
+            "- **The step composed from Pinocchio-codegen kernels** (`pcg_step`, "
+            "`generator/bench/composed_step.py`): the same runtime `ctrl_step`, compiled "
+            "unchanged, on a generated folder `<prefix>_pcg` whose `measure`, `control` and "
+            "`control_dls` are replaced: `measure` calls per arm the Pinocchio-codegen bundle "
+            "(T, J, J̇θ̇, D, E), then one SX Function of the law that forms p_bi, R_bi, s_bi, "
+            "f_bi, the manipulability and the arm's step terms from them, then the model's own "
+            "object-level `couple` (inlined, as the generated `measure` has it); `control` the "
+            "model's `couple_control`, then per arm law (7)'s rows from the terms with the "
+            "generated step's algebra (P_i y by two 3 × 3 solves at the wrist centre). So only "
+            "the per-arm quantities come from Pinocchio; the folder is otherwise "
+            "`codegen.emit.generate_system`'s, emitted by the same CasADi code generator. Its "
+            "torques are compared with the generated step's at every state (fresh "
+            "controllers, the same inputs): "
+            + ", ".join(
+                f"{k[9:]} {c['tau']:.0e}"
+                for k, c in res["timing"]["checks"].items()
+                if k.startswith("step_pcg_")
+            )
+            + " relative."
+        )
+    else:
+        yield f"- **Pinocchio's own code generation**: not built ({pcg.get('unavailable')})."
+    yield (
+        "- **Cold** (group `step_cold`): every step variant again, one call per repetition "
+        f"after evicting the caches as a 7 ms period of other work would (a write to every "
+        f"64-byte line of a {meta.get('evict_mb', 16):.0f} MB buffer, then 128 kB of "
+        "straight-line code for the instruction cache); only the call is timed (with the "
+        "clock's own cost, a few tens of ns, in every variant alike). The same eviction "
+        "precedes every call of the cold callgrind runs (instruction-cache misses per step)."
+    )
+
+
+def dynamics(res: dict) -> Iterator[str]:
+    """## Per-arm dynamics: D + E and the inverse dynamics, generated against Pinocchio's code
+    generation and library."""
+    rows = [(k, v) for k, v in res["timing"]["variants"].items() if v["group"] == "dynamics"]
+    if not rows:
+        return
+    pcg = res.get("pcg", {})
+    ops = pcg.get("ops", {})
+    checks = res["timing"]["checks"]
+    de = best_variant(res, "dynamics", "E", "pcg_D")
+    pid = median_ns(res, "pcg_ID")
+    yield "## 2. Per-arm dynamics of the PUMA 560: D_i + E_i and the inverse dynamics"
+    yield ""
+    yield (
+        "The same 256 states as the bundle; the accelerations of state k are state k + 1's "
+        "velocities. `gen_*` and `pcg_*` are emitted by the same CasADi code generator, so "
+        "they differ only in the expressions; `pinlib`/`pinhdr` are Pinocchio's library on "
+        f"double. The generator's inverse dynamics today: {pcg.get('id_source', '-')}."
+    )
+    yield ""
+    yield (
+        "| variant | what | median µs | Ir / call | operations | ÷ Pinocchio-codegen D + E "
+        "(fastest) | ÷ Pinocchio-codegen ID | largest difference (relative) |"
+    )
+    yield "|---|---|---|---|---|---|---|---|"
+    op_of = {"DE": "DE", "D_E": None, "ID": "ID"}
+    for k, v in rows:
+        side, kind = k.split("_", 1)
+        n_ops = (ops.get(side) or {}).get(op_of.get(kind) or "", None)
+        if kind == "D_E" and ops.get(side):
+            n_ops = f"{ops[side]['D']} + {ops[side]['E']}"
+        c = checks.get(f"dynamics_{k}", {})
+        diff = (
+            f"{max(c.get('D', 0), c.get('E', 0)):.0e}" if "D" in c else f"{c.get('tau', 0):.0e}"
+        ) + (f" (vs {c['against']})" if c.get("against") and c["against"] != k else "")
+        ir = (res.get("callgrind", {}).get(k) or {}).get("Ir")
+        yield (
+            f"| `{k}` | {v['what']} | {v['median_ns'] / 1e3:.3f} | "
+            f"{'-' if not ir else f'{ir:,.0f}'} | {n_ops if n_ops is not None else '-'} | "
+            f"{_div(v['median_ns'], de[1] if de else None)} | {_div(v['median_ns'], pid)} | "
+            f"{diff} |"
+        )
+    yield ""
+    if ops:
+        g, p = ops.get("gen", {}), ops.get("pcg", {})
+        yield (
+            f"Operation counts (`operation_count`): D + E {g.get('DE')} generated against "
+            f"{p.get('DE')} Pinocchio-codegen; inverse dynamics {g.get('ID')} against "
+            f"{p.get('ID')} (`rnea`); bundle {g.get('bundle')} against {p.get('bundle')}."
+        )
+        yield ""
+
+
+def step_table(res: dict) -> Iterator[str]:
+    """The step against r for every contestant, warm and cold."""
+    rs = res["rs"]
+    yield (
+        "Every contestant of the step, warm (consecutive calls, batches of at least one pass "
+        "over the states) and cold (one call after evicting the caches); `pcg step` is the "
+        "same runtime step with its per-arm quantities from Pinocchio-codegen kernels, `2p` "
+        "and `sep` Pinocchio's r per-arm bundles by its fastest two-pass and the four-pass "
+        "sequence (the fastest of its two builds); medians in µs."
+    )
+    yield ""
+    yield (
+        "| r | step | pcg step | 2p bundles | sep bundles | step ÷ pcg step | step ÷ 2p | "
+        "cold step | cold pcg step | cold 2p bundles | cold step ÷ pcg step | cold step ÷ "
+        "2p | cold ÷ warm step |"
+    )
+    yield "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    for r in rs:
+        name = f"ring{r}_puma560"
+        w = step_contestants(res, name, "step", "")
+        c = step_contestants(res, name, "step_cold", "cold_")
+        yield (
+            f"| {r} | {_us(w['gen'])} | {_us(w['pcg'])} | {_us(w['pin2p'])} | "
+            f"{_us(w['pinsep'])} | {_div(w['gen'], w['pcg'])} | {_div(w['gen'], w['pin2p'])} | "
+            f"{_us(c['gen'])} | {_us(c['pcg'])} | {_us(c['pin2p'])} | "
+            f"{_div(c['gen'], c['pcg'])} | {_div(c['gen'], c['pin2p'])} | "
+            f"{_div(c['gen'], w['gen'])} |"
+        )
+    yield ""
+
+
+def cache(res: dict) -> Iterator[str]:
+    """## Cache simulation of the step, warm and cold, the generated and the composed step."""
+    cache = res.get("cache", {})
+    if not cache:
+        return
+    yield "## 5. Cache simulation of the step (callgrind --cache-sim=yes, per step)"
+    yield ""
+    desc = res.get("cache_model")
+    yield (
+        "Warm: consecutive steps; cold: the caches evicted before every step, as in the cold "
+        "timing. `gen` is the generated step, `pcg` the step composed from Pinocchio-codegen "
+        "kernels." + (f" Callgrind's cache model: {desc}." if desc else "")
+    )
+    yield ""
+    yield (
+        "| step | r | warm / cold | Ir | L1 instruction misses | L1 data read misses | L1 data "
+        "write misses | last-level misses |"
+    )
+    yield "|---|---|---|---|---|---|---|---|"
+
+    def order(item):
+        v = item[0]
+        return (v.removeprefix("cold_")[:3], arm_count_of(v), v.startswith("cold_"))
+
+    for v, c in sorted(cache.items(), key=order):
+        cold = v.startswith("cold_")
+        kind = v.removeprefix("cold_")[:3]
+        yield (
+            f"| {kind} | {arm_count_of(v)} | {'cold' if cold else 'warm'} | {c['Ir']:,.0f} | "
+            f"{c.get('I1mr', 0):,.0f} | {c.get('D1mr', 0):,.0f} | {c.get('D1mw', 0):,.0f} | "
+            f"{c.get('ILmr', 0) + c.get('DLmr', 0) + c.get('DLmw', 0):,.0f} |"
+        )
+    yield ""
+
+
+def footprint(res: dict) -> Iterator[str]:
+    """## The step's footprint: the code one ctrl_step reaches, against r."""
+    st = res.get("step_text", {})
+    if not st:
+        return
+    opts = list(next(iter(st.values())))
+    yield "## 6. Footprint: the code one control step reaches (x86-64, gcc)"
+    yield ""
+    yield (
+        "The generated folder and the runtime compiled with `-ffunction-sections "
+        "-fdata-sections`, linked with `--gc-sections` into a main that calls `ctrl_step`, "
+        "minus the same main without the call (`scaling.step_text_size`; libm is shared, so "
+        "its sin, cos, atan2 are not counted). Bytes of `.text` (code) and `.rodata`."
+    )
+    yield ""
+    yield "| step | " + " | ".join(f"`{o}` .text | .rodata" for o in opts) + " |"
+    yield "|---|" + "---|---|" * len(opts)
+    for name, by_opt in st.items():
+        yield (
+            f"| `{name}` | "
+            + " | ".join(f"{by_opt[o]['.text']:,} | {by_opt[o]['.rodata']:,}" for o in opts)
+            + " |"
+        )
+    yield ""
+
+
+def _ir(res: dict, name: str) -> float | None:
+    c = res.get("callgrind", {}).get(name) or res.get("cache", {}).get(name)
+    return c.get("Ir") if c else None
+
+
+def missed_analysis(res: dict) -> Iterator[str]:
+    """Section 10's account of issue 15's missed targets, from this run's numbers: what the
+    step and its contestants share, the per-arm dynamics, the footprint."""
+    ra = res["ratios"]
+    missed = {k for k, v in ra.items() if v["met"] is False}
+    r2 = f"ring{min(res['rs'])}_puma560"
+    gen, pcg = _ir(res, f"gen_step_{r2}"), _ir(res, f"pcg_step_{r2}")
+    bundle = _ir(res, "pcg_bundle")
+    if missed & {"step2_vs_pcg_step", "step2_vs_pcg_step_cold"} and gen and pcg and bundle:
+        shared = pcg - 2 * bundle
+        yield "### The step against the step composed from Pinocchio-codegen kernels"
+        yield ""
+        yield (
+            f"In instructions (callgrind, warm): the generated step {gen:,.0f} Ir, the composed "
+            f"step {pcg:,.0f} ({gen / pcg:.2f} ×), of which its two Pinocchio-codegen bundles "
+            f"{2 * bundle:,.0f}. The rest, {shared:,.0f} Ir, is what the two steps share (the "
+            "runtime's law, the object level, the per-arm algebra after the kernels): even "
+            f"with per-arm kernels that cost nothing the generated step would be "
+            f"{shared / pcg:.2f} × the composed one, so the 0.5 target needs the shared part "
+            "smaller, not only faster per-arm kernels: the per-arm inverse dynamics at the "
+            "commanded acceleration instead of D, E and the products with D (issue 15 item 2), "
+            "which removes D from the step terms and the algebra after the kernels."
+        )
+        yield ""
+    if missed & {"DE_vs_pcg_DE", "ID_vs_pcg_DE", "ops_ID"}:
+        ops = res.get("pcg", {}).get("ops", {})
+        g, p = ops.get("gen", {}), ops.get("pcg", {})
+        yield "### Per-arm dynamics"
+        yield ""
+        yield (
+            f"D + E: {g.get('DE')} operations generated against {p.get('DE')} for Pinocchio's "
+            "crba + nonLinearEffects on SX; both are recursive derivations shared by CSE, so "
+            "they are at parity, and the 0.6 target needs a cheaper quantity rather than a "
+            f"cheaper D + E. The inverse dynamics is today {res['pcg'].get('id_source')}: "
+            f"{g.get('ID')} operations, against {p.get('ID')} for Pinocchio's rnea on SX; "
+            "a recursive Newton–Euler on symbols at the commanded acceleration, with the DH "
+            "zeros and ±1 folded (issue 15 item 2), is what the 600-operation target asks for."
+        )
+        yield ""
+    if "step_text_2" in missed:
+        st = res.get("step_text", {}).get(r2, {})
+        yield "### Footprint"
+        yield ""
+        yield (
+            f"The r = 2 step reaches {ra['step_text_2']['value']:.0f} kB of x86-64 code at the "
+            "bench's flags ("
+            + ", ".join(f"{o}: {v['.text'] / 1000:.0f} kB" for o, v in st.items())
+            + "), several times the 32 kB L1 instruction cache of a typical core, which is why "
+            "even the warm step misses the instruction cache on every call (section 5) and "
+            "the cold step pays for refetching it. The bulk is the per-arm kernels' "
+            "straight-line code (once per arm type) and the MX glue of measure and control; "
+            "fewer operations in the per-arm quantity shrink both."
+        )
+        yield ""
