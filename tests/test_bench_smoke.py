@@ -2,23 +2,31 @@
 
 Nothing here checks how fast anything is. The run is `multiarm bench --quick`: r = 2, 3, a few
 repetitions, one callgrind run when valgrind is installed, operation counts, code size and
-generation time without the cross compilers. The Pinocchio C++ side takes about two minutes
-per translation unit to compile, so the quick run includes it only when its objects are
+generation time without the cross compilers. The Pinocchio C++ library side takes about two
+minutes per translation unit to compile, so the quick run includes it only when its objects are
 already cached in <build cache>/bench/obj (after a full `python -m generator.bench` run); then
-the test also checks that Pinocchio and the generated C agree. A fresh CI checkout therefore
-times only the generated C and the runtime.
+the test also checks that Pinocchio and the generated C agree. Pinocchio's own code generation
+(issue 15) is always in the quick run; its contestants are checked below.
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
 import math
 import shutil
+import subprocess
+from pathlib import Path
 
+import numpy as np
+import pinocchio as pin
 import pytest
 
+from generator.bench import report
 from generator.bench import run as bench
+from generator.description.system import load_system
+from generator.reference.models import HAND, arm_model
 
 from helpers import needs
 
@@ -92,7 +100,7 @@ def test_counts_and_sizes(results):
     assert all(_positive(r["text_x86_O2"]) and _positive(r["generate_s"]) for r in rows)
     if shutil.which("valgrind"):
         assert _positive(results["callgrind"]["gen"]["Ir"])
-    assert set(results["ratios"]) >= {"bundle_vs_pinocchio", "ops_D_E", "step2_vs_pin_bundles"}
+    assert set(results["ratios"]) >= {"bundle_vs_pinocchio", "ops_D_E", "step2_vs_pcg_step"}
 
 
 def test_parser_registers_bench():
@@ -101,3 +109,132 @@ def test_parser_registers_bench():
     bench.add_bench_parser(sub)
     args = parser.parse_args(["bench", "--json", "--quick"])
     assert args.json and args.quick and args.func is not None
+
+
+# ---- the strongest contestants (issue 15) ---------------------------------------------------
+# Pinocchio's own code generation (its templates on casadi::SX, emitted by CasADi), the control
+# step composed from its kernels, and the cold step. The codegen contestant's emitted C is
+# checked twice: by the harness against the generated C (the per-arm bundle, D + E, the inverse
+# dynamics, and the composed step's torques against the generated step's at every state of the
+# run), and here against Pinocchio's library (Python bindings) at random states. The compiled
+# generator program is cached in the build cache; on a fresh machine the quick run compiles it
+# once (about two minutes more).
+#
+# Tolerance: every comparison is of one double-precision quantity computed in another order
+# (observed at most about 2e-15 relative); 1e-12 keeps a thousandfold margin over that and is
+# still far below any modelling error (a wrong inertia or frame gives 1e-3 or more).
+
+AGREE = 1e-12
+"""Relative agreement of two evaluations of one quantity (see the module docstring)."""
+
+
+def test_contestants_are_timed(results):
+    assert "kernel_sets" in results["pcg"], results["pcg"].get("unavailable")
+    t = results["timing"]["variants"]
+    names = {
+        "pcg_bundle",
+        "gen_DE",
+        "gen_D_E",
+        "gen_ID",
+        "pcg_DE",
+        "pcg_D_E",
+        "pcg_ID",
+        "pcg_step_ring2_puma560",
+        "cold_gen_step_ring2_puma560",
+        "cold_pcg_step_ring2_puma560",
+        "cold_gen_step_ring3_puma560",
+    }
+    assert names <= set(t)
+    for name in names:
+        assert math.isfinite(t[name]["median_ns"]) and t[name]["median_ns"] > 0, name
+    assert t["cold_gen_step_ring2_puma560"]["batch"] == 1  # one call per repetition
+
+
+def test_codegen_contestant_equals_the_generated_c(results):
+    """The harness's checks at every state: Pinocchio-codegen's C against the generated C."""
+    checks = results["timing"]["checks"]
+    for name in ("bundle_pcg_bundle", "dynamics_pcg_DE", "dynamics_pcg_D_E", "dynamics_pcg_ID"):
+        assert checks[name]["states"] > 0, name
+        for q, err in checks[name].items():
+            if q not in ("states", "against"):
+                assert err < AGREE, (name, q, err)
+    assert checks["dynamics_pcg_DE"]["against"] == "gen_DE"
+    assert checks["dynamics_pcg_ID"]["against"] == "gen_ID"
+
+
+def test_composed_step_equals_the_generated_step(results):
+    """Torque for torque, from fresh controllers over the run's states; no step faulted."""
+    chk = results["timing"]["checks"]["step_pcg_ring2_puma560"]
+    assert chk["states"] > 0 and chk["faults"] == 0
+    assert chk["tau"] < AGREE
+    stats = results["timing"]["step_stats"]["ring2_puma560_pcg"]
+    assert stats["steps"] > 0 and stats["faults"] == 0 and stats["damped"] == 0
+
+
+def _kernels(results, tmp_path) -> ctypes.CDLL:
+    """The emitted Pinocchio-codegen C of the bundle system's arm 0, as a shared library."""
+    src = Path(results["pcg"]["kernels_dir"]) / "pcg_puma560.c"
+    lib = tmp_path / "pcg.so"
+    subprocess.run(["gcc", "-O1", "-shared", "-fPIC", str(src), "-o", str(lib)], check=True)
+    return ctypes.CDLL(str(lib))
+
+
+def _call(lib, name: str, inputs: list[np.ndarray], sizes: list[int]) -> list[np.ndarray]:
+    """One CasADi-convention call (arg, res, iw, w, mem) of ``name`` with work from _work."""
+    n_arg, n_res, n_iw, n_w = (ctypes.c_int() for _ in range(4))
+    getattr(lib, f"{name}_work")(*(ctypes.byref(x) for x in (n_arg, n_res, n_iw, n_w)))
+    ins = [np.ascontiguousarray(x, dtype=float) for x in inputs]
+    outs = [np.zeros(k) for k in sizes]
+    dp = ctypes.POINTER(ctypes.c_double)
+    arg = (dp * max(n_arg.value, len(ins)))(*[x.ctypes.data_as(dp) for x in ins])
+    res = (dp * max(n_res.value, len(outs)))(*[x.ctypes.data_as(dp) for x in outs])
+    iw = (ctypes.c_int * (n_iw.value + 1))()
+    w = (ctypes.c_double * (n_w.value + 1))()
+    assert getattr(lib, name)(arg, res, iw, w, 0) == 0
+    return outs
+
+
+def _rel(a, b) -> float:
+    return float(np.abs(np.asarray(a) - np.asarray(b)).max() / max(np.abs(b).max(), 1e-300))
+
+
+def test_codegen_contestant_equals_pinocchios_library(results, tmp_path):
+    """The emitted C against Pinocchio's library on double (the oracle's model of the same arm)
+    at random states: T, J, J̇θ̇ (classical, world-aligned), D, E and rnea."""
+    lib = _kernels(results, tmp_path)
+    system = load_system(bench.BUNDLE_SYSTEM)
+    arm = system.arms[0].arm
+    model = arm_model(arm, gravity=system.base_gravity(0), rotors=True)
+    data, frame, n = model.createData(), model.getFrameId(HAND), arm.n
+    rng = np.random.default_rng(15)
+    for _ in range(20):
+        q = rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi))
+        qd, qdd = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)
+        t, j, jd, d, e = _call(lib, "pcg_puma560_bundle", [q, qd], [16, 6 * n, 6, n * n, n])
+        pin.forwardKinematics(model, data, q, qd, np.zeros(n))
+        pin.updateFramePlacements(model, data)
+        ref_j = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+        acc = pin.getFrameClassicalAcceleration(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        m = pin.crba(model, data, q)
+        m = np.triu(m) + np.triu(m, 1).T
+        assert _rel(t.reshape(4, 4, order="F"), data.oMf[frame].homogeneous) < AGREE
+        assert _rel(j.reshape(6, n, order="F"), ref_j) < AGREE
+        assert _rel(jd, acc.vector) < AGREE
+        assert _rel(d.reshape(n, n, order="F"), m) < AGREE
+        assert _rel(e, pin.nonLinearEffects(model, data, q, qd)) < AGREE
+        (tau,) = _call(lib, "pcg_puma560_ID", [q, qd, qdd], [n])
+        assert _rel(tau, pin.rnea(model, data, q, qd, qdd)) < AGREE
+
+
+def test_report_has_every_contestant_and_target(results, tmp_path):
+    """BENCHMARKS.md as --report writes it, from this run: every target's row and the sections
+    of the contestants."""
+    res = dict(results, seconds=results.get("seconds", 0.0))
+    md, png = tmp_path / "BENCHMARKS.md", tmp_path / "benchmarks" / "cost_vs_r.png"
+    report.write_report(res, md, png)
+    text = md.read_text()
+    for key, row in res["ratios"].items():
+        assert f"| {row['label']} |" in text, key
+    for needle in ("pcg_bundle", "pcg_DE", "pcg_ID", "cold pcg step", "Footprint"):
+        assert needle in text, needle
+    assert png.stat().st_size > 10_000

@@ -445,6 +445,7 @@ def prepare_contestants(build: Path, rs, composed_rs, quiet: bool = False) -> di
     emit_kernel_set(ours, f"gen_{at.name}", gen_dir / "kernels")
     info = {
         "kernel_sets": [f"gen_{at.name}", f"pcg_{at.name}"],
+        "kernels_dir": str(gen_dir / "kernels"),
         "ops": {
             "pcg": {k: operation_count(f) for k, f in pcg.items()},
             "gen": {k: operation_count(f) for k, f in ours.items()},
@@ -1053,10 +1054,11 @@ def run_benchmarks(
     if shutil.which("size"):
         _progress("reachable text of the step", quiet)
         res["step_text"] = {}
-        for name in [f"ring{r}_puma560" for r in rs] + composed:
+        names = [f"ring{r}_puma560" for r in (rs[:1] if quick else rs)] + composed[:1]
+        for name in names:
             res["step_text"][name] = {
                 o: step_text_size(build / "gen" / name, name, build / "step_text" / name, o)
-                for o in STEP_TEXT_OPTS
+                for o in (STEP_TEXT_OPTS[:1] if quick else STEP_TEXT_OPTS)
             }
     if scaling:
         _progress("code size and generation time against r", quiet)
