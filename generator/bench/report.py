@@ -212,7 +212,9 @@ def header(res: dict) -> Iterator[str]:
         f"{', '.join(map(str, rs))} PUMA 560 (`generator.description.ring.ring_system`), builds "
         "`benchmarks/` (harness, generated C, the C runtime, Pinocchio C++; the two Pinocchio "
         "translation units take about two minutes each and are cached in the build cache, "
-        "`<build cache>/bench/obj`), runs every measurement below and rewrites this file, "
+        "`<build cache>/bench/obj`, as is `pin_codegen`, Pinocchio's templates on "
+        "`casadi::SX`, about two minutes once), runs every measurement below and rewrites "
+        "this file, "
         "`benchmarks/cost_vs_r.png` and `benchmarks/results.json` (every number, with "
         f"quartiles). This run: {res.get('date', '?')}, {res['seconds']:.0f} s."
     )
