@@ -165,6 +165,8 @@ def composed_functions(model: SymbolicSystem, bundles: dict) -> dict[str, ca.Fun
     """``measure``, ``control`` and ``control_dls`` of ``model`` with every per-arm quantity
     from ``bundles`` (arm type name -> the Pinocchio-codegen bundle Function q, q̇ -> T, J,
     J̇θ̇, D, E), with the model's input and output names; plus the new terms size."""
+    if not all(hasattr(model, f) for f in ("couple", "couple_control", "control_dls")):
+        raise ComposedStepUnavailable("the model has no couple, couple_control or control_dls")
     laws = {}
     for at in model.arm_type:
         if at.name not in laws:
@@ -236,6 +238,7 @@ def composed_functions(model: SymbolicSystem, bundles: dict) -> dict[str, ca.Fun
             nm: ca.vertcat(*[x[k] for x in taus])
             for k, nm in enumerate(("tau_p", "tau_f", "tau_m"))
         }
+        tau["tau_pm"] = tau["tau_p"] + tau["tau_m"]  # a control that returns the two as one
         out[attr] = ca.Function(
             attr, list(c_in.values()), _ordered(tau, f.name_out(), attr), names, f.name_out()
         )

@@ -214,28 +214,23 @@ def cache(res: dict) -> Iterator[str]:
 
 
 def footprint(res: dict) -> Iterator[str]:
-    """## The step's footprint: the code one ctrl_step reaches, against r."""
+    """## The step's footprint: the code one ctrl_step reaches."""
     st = res.get("step_text", {})
     if not st:
         return
-    opts = list(next(iter(st.values())))
-    yield "## 6. Footprint: the code one control step reaches (x86-64, gcc)"
+    yield "## 6. Footprint: the code one control step reaches (x86-64, gcc -O2)"
     yield ""
     yield (
         "The generated folder and the runtime compiled with `-ffunction-sections "
         "-fdata-sections`, linked with `--gc-sections` into a main that calls `ctrl_step`, "
-        "minus the same main without the call (`scaling.step_text_size`; libm is shared, so "
-        "its sin, cos, atan2 are not counted). Bytes of `.text` (code) and `.rodata`."
+        "less the same main without the call (`scaling.step_text_size`: `size`'s text, "
+        "read-only data included; libm is shared, so its sin, cos, atan2 are not counted)."
     )
     yield ""
-    yield "| step | " + " | ".join(f"`{o}` .text | .rodata" for o in opts) + " |"
-    yield "|---|" + "---|---|" * len(opts)
-    for name, by_opt in st.items():
-        yield (
-            f"| `{name}` | "
-            + " | ".join(f"{by_opt[o]['.text']:,} | {by_opt[o]['.rodata']:,}" for o in opts)
-            + " |"
-        )
+    yield "| step | reachable text (B) |"
+    yield "|---|---|"
+    for name, v in st.items():
+        yield f"| `{name}` | {v['step']:,} |"
     yield ""
 
 
@@ -284,14 +279,12 @@ def missed_analysis(res: dict) -> Iterator[str]:
         )
         yield ""
     if "step_text_2" in missed:
-        st = res.get("step_text", {}).get(r2, {})
         yield "### Footprint"
         yield ""
         yield (
-            f"The r = 2 step reaches {ra['step_text_2']['value']:.0f} kB of x86-64 code at the "
-            "bench's flags ("
-            + ", ".join(f"{o}: {v['.text'] / 1000:.0f} kB" for o, v in st.items())
-            + "), several times the 32 kB L1 instruction cache of a typical core, which is why "
+            f"The r = 2 step reaches {ra['step_text_2']['value']:.0f} kB of x86-64 code and "
+            "constants at -O2 (section 6), several times the 32 kB L1 instruction cache of a "
+            "typical core, which is why "
             "even the warm step misses the instruction cache on every call (section 5) and "
             "the cold step pays for refetching it. The bulk is the per-arm kernels' "
             "straight-line code (once per arm type) and the MX glue of measure and control; "

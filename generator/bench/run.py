@@ -82,9 +82,6 @@ GROUP_REPS = {
 """Repetitions per timing group in a full run (each group takes 20 to 60 s; a cold repetition
 is one call per variant, after a 16 MB sweep)."""
 
-STEP_TEXT_OPTS = ("-O3 -DNDEBUG", "-O2", "-Os")
-"""Flags of the step's reachable-text measurement: the bench's, and the smaller builds."""
-
 TARGETS = {
     # issue 15: against the strongest contestants, warm and cold
     "step2_vs_pin2p": ("r = 2 step / Pinocchio two-pass bundles (warm)", "<=", 0.15),
@@ -98,7 +95,7 @@ TARGETS = {
     "DE_vs_pcg_DE": ("per-arm D + E / Pinocchio-codegen D + E", "<=", 0.6),
     "ID_vs_pcg_DE": ("per-arm inverse dynamics / Pinocchio-codegen D + E", "<=", 0.6),
     "ops_ID": ("operations of the per-arm inverse dynamics (PUMA 560)", "<=", 600),
-    "step_text_2": ("step x86-64 reachable text at r = 2, -O3 (kB)", "<=", 40),
+    "step_text_2": ("step x86-64 reachable text at r = 2 (kB)", "<=", 40),
     "step_t16_t2": ("step time t(16) / t(2) (warm)", "<=", 8.5),
     "step_t16_t2_cold": ("step time t(16) / t(2) (cold)", "<=", 8.5),
     # issue 7's, still meaningful
@@ -823,11 +820,11 @@ def ratios(res: dict, rs) -> dict:
         ops.get("ID"),
         res.get("pcg", {}).get("id_source", "") + "; operation_count",
     )
-    text = (res.get("step_text", {}).get(r2) or {}).get(STEP_TEXT_OPTS[0])
+    text = res.get("step_text", {}).get(r2)
     put(
         "step_text_2",
-        text[".text"] / 1000 if text else None,
-        "gcc -ffunction-sections, --gc-sections: a main calling ctrl_step minus one without",
+        text["step"] / 1000 if text else None,
+        "scaling.step_text_size: gcc -O2, --gc-sections, a main calling ctrl_step less one without",
     )
     if max(rs) == 16 and min(rs) == 2:
         ratio("step_t16_t2", f"gen_step_{r16}", f"gen_step_{r2}")
@@ -1053,13 +1050,8 @@ def run_benchmarks(
     }
     if shutil.which("size"):
         _progress("reachable text of the step", quiet)
-        res["step_text"] = {}
         names = [f"ring{r}_puma560" for r in (rs[:1] if quick else rs)] + composed[:1]
-        for name in names:
-            res["step_text"][name] = {
-                o: step_text_size(build / "gen" / name, name, build / "step_text" / name, o)
-                for o in (STEP_TEXT_OPTS[:1] if quick else STEP_TEXT_OPTS)
-            }
+        res["step_text"] = {name: step_text_size(build / "gen" / name) for name in names}
     if scaling:
         _progress("code size and generation time against r", quiet)
         res["scaling"] = code_size(

@@ -1,10 +1,10 @@
 """How the model's cost grows with the arm count r: build time and operation counts of the
 symbolic model (``model_cost``), generation time and text size of the emitted C (``code_size``),
-on the ring systems of ``generator.description.ring``; and the code the control step reaches
-(``step_text_size``)."""
+on the ring systems of ``generator.description.ring``."""
 
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -103,70 +103,63 @@ def code_size(
     return rows
 
 
-STEP_MAIN = """#include "multiarm_runtime.h"
-int main(void) {
-#ifdef WITH_STEP
-  static MA(controller) c;
-  static MA(ctrl_input) in;
-  static MA(ctrl_output) out;
-  return MA(ctrl_step)(&c, &in, &out);
-#else
+_STEP_MAIN = """#include "multiarm_runtime.h"
+static MA(controller) c;
+static MA(ctrl_input) in;
+static MA(ctrl_output) out;
+int main(int argc, char **argv) {
+  (void)argv;
+  %s
   return 0;
-#endif
 }
 """
-"""A tiny program that calls the control step (with WITH_STEP) or nothing."""
 
 
-def step_text_size(gen_dir: Path, prefix: str, work_dir: Path, opt: str = "-O2") -> dict:
-    """The code one control step can reach (issue 15): the generated folder ``gen_dir`` (prefix
-    ``prefix``) and the runtime compiled with -ffunction-sections -fdata-sections at ``opt``
-    (gcc, x86-64), linked with -Wl,--gc-sections into ``STEP_MAIN`` with and without its call
-    of ``<prefix>_ctrl_step``; the difference of their ``.text`` and ``.rodata`` sections, in
-    bytes (libm and libc are shared libraries, so not counted)."""
-    work_dir.mkdir(parents=True, exist_ok=True)
-    flags = ["-std=c99", *opt.split(), "-ffunction-sections", "-fdata-sections"]
-    inc = [
-        f"-DMULTIARM_PREFIX={prefix}",
-        f"-DMULTIARM_PREFIX_UPPER={prefix.upper()}",
-        f'-DMULTIARM_MODEL_HEADER="{prefix}.h"',
-        f"-I{gen_dir}",
-        f"-I{runtime_dir() / 'include'}",
-    ]
-    main = work_dir / "step_main.c"
-    main.write_text(STEP_MAIN)
-    objs = []
-    for src, name in (
-        (gen_dir / f"{prefix}.c", "model.o"),
-        (runtime_dir() / "src" / "multiarm_runtime.c", "runtime.o"),
-    ):
-        subprocess.run(
-            ["gcc", *flags, *inc, "-c", str(src), "-o", str(work_dir / name)], check=True
-        )
-        objs.append(str(work_dir / name))
-    sections = {}
-    for tag, extra in (("with", ["-DWITH_STEP"]), ("without", [])):
-        exe = work_dir / f"step_{tag}"
-        subprocess.run(
-            ["gcc", *flags, *extra, *inc, str(main), *objs, "-Wl,--gc-sections", "-lm"]
-            + ["-o", str(exe)],
-            check=True,
-        )
-        sections[tag] = _sections(exe)
-    return {k: sections["with"].get(k, 0) - sections["without"].get(k, 0) for k in SECTIONS}
-
-
-SECTIONS = (".text", ".rodata")
-
-
-def _sections(exe: Path) -> dict[str, int]:
-    out = subprocess.run(["size", "-A", str(exe)], check=True, capture_output=True, text=True)
+def step_text_size(
+    folder: str | Path, runtime: str | Path | None = None, cc: str = "gcc"
+) -> dict[str, int]:
+    """The x86-64 text reachable from ``<prefix>_ctrl_step``: the generated folder and the
+    runtime built with ``-O2 -ffunction-sections -fdata-sections`` and linked with
+    ``--gc-sections`` into a main that calls ctrl_step, less the same main without the call
+    (libc start-up cancels; libm is shared, so sin, cos, ... are not counted). Returns
+    {"step": bytes, "with": ..., "without": ...} (``size``'s text, read-only data included)."""
+    folder = Path(folder)
+    runtime = Path(runtime) if runtime else runtime_dir()
+    manifest = json.loads((folder / "manifest.json").read_text())
+    prefix = manifest["prefix"]
+    sources = [str(folder / s) for s in manifest["files"]["sources"]]
+    sources.append(str(runtime / "src" / "multiarm_runtime.c"))
     sizes = {}
-    for line in out.stdout.splitlines():
-        parts = line.split()
-        if len(parts) >= 2 and parts[0] in SECTIONS:
-            sizes[parts[0]] = int(parts[1])
-    return sizes
+    with tempfile.TemporaryDirectory(prefix="multiarm-step-text-") as tmp:
+        for key, body in (
+            ("without", ""),
+            ("with", "if (argc > 99) return MA(ctrl_step)(&c, &in, &out);"),
+        ):
+            main, exe = Path(tmp) / f"{key}.c", Path(tmp) / key
+            main.write_text(_STEP_MAIN % body)
+            subprocess.run(
+                [
+                    cc,
+                    "-std=c99",
+                    "-O2",
+                    "-ffunction-sections",
+                    "-fdata-sections",
+                    f"-I{folder}",
+                    f"-I{runtime / 'include'}",
+                    f"-DMULTIARM_PREFIX={prefix}",
+                    f"-DMULTIARM_PREFIX_UPPER={prefix.upper()}",
+                    f'-DMULTIARM_MODEL_HEADER="{manifest["files"]["header"]}"',
+                    str(main),
+                    *sources,
+                    "-Wl,--gc-sections",
+                    "-lm",
+                    "-o",
+                    str(exe),
+                ],
+                check=True,
+            )
+            sizes[key] = text_size(["size", str(exe)])
+    return {"step": sizes["with"] - sizes["without"], **sizes}
 
 
 def text_size(cmd: list[str]) -> int:
