@@ -1050,7 +1050,10 @@ def run_benchmarks(
     }
     if shutil.which("size"):
         _progress("reachable text of the step", quiet)
-        names = [f"ring{r}_puma560" for r in (rs[:1] if quick else rs)] + composed[:1]
+        # a quick run: r = 2 only (each measurement compiles the folder twice)
+        names = [f"ring{r}_puma560" for r in rs[:1]] + (
+            [] if quick else composed[:1] + [f"ring{r}_puma560" for r in rs[1:]]
+        )
         res["step_text"] = {name: step_text_size(build / "gen" / name) for name in names}
     if scaling:
         _progress("code size and generation time against r", quiet)
