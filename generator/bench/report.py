@@ -219,6 +219,16 @@ def header(res: dict) -> Iterator[str]:
         f"quartiles). This run: {res.get('date', '?')}, {res['seconds']:.0f} s."
     )
     yield ""
+    if res.get("quick"):
+        reps = res["timing"]["meta"]["reps"]
+        yield (
+            f"**This is a quick run** (`--quick`: r = {', '.join(map(str, rs))} only, {reps} "
+            "repetitions per group, fewer states, one callgrind run per contestant, no cross "
+            "compilers): the targets on r = 16 are not measured. The full report is `"
+            + REPORT_COMMAND
+            + "`."
+        )
+        yield ""
 
 
 def closing_note(res: dict) -> Iterator[str]:

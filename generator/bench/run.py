@@ -826,6 +826,8 @@ def ratios(res: dict, rs) -> dict:
         text["step"] / 1000 if text else None,
         "scaling.step_text_size: gcc -O2, --gc-sections, a main calling ctrl_step less one without",
     )
+    for key in ("step_t16_t2", "step_t16_t2_cold", "step_ir16_ir2", "code_16_2", "gen_16_2"):
+        put(key, None, "needs r = 2 and 16 (a full run)")
     if max(rs) == 16 and min(rs) == 2:
         ratio("step_t16_t2", f"gen_step_{r16}", f"gen_step_{r2}")
         ratio("step_t16_t2_cold", f"cold_gen_step_{r16}", f"cold_gen_step_{r2}")
