@@ -12,21 +12,30 @@ What runs (``run_benchmarks``):
    grasp and the object) and ``<prefix>.states`` (consistent closed-chain states from
    ``closed_chain.random_state`` plus random wrist wrenches), and ``arm_states.txt`` (random
    joint states of the PUMA 560 within its limits) for the per-arm bundle;
-2. **build**: ``make -C benchmarks`` (see ``benchmarks/Makefile``); the Pinocchio translation
+2. **contestants** (issue 15, ``prepare_contestants``): ``<build>/pin_codegen`` (Pinocchio's
+   templates on casadi::SX, compiled once) emits the Pinocchio-codegen kernel set of the
+   PUMA 560, the generator's own kernel set is emitted the same way (``pin_codegen``), and the
+   step composed from Pinocchio-codegen bundles is generated per ring system
+   (``composed_step``, ``<build>/gen/<prefix>_pcg``);
+3. **build**: ``make -C benchmarks`` (see ``benchmarks/Makefile``); the Pinocchio translation
    units are compiled once and cached in ``<build>/obj``;
-3. **time**: the harness (``benchmarks/harness.cpp``) runs three groups, each interleaving all
-   its variants in one process over the same states, and reports medians of per-call times;
-4. **count**: ``valgrind --tool=callgrind`` instruction counts of single variants (noise-free),
-   and CasADi operation counts of the generated functions;
-5. **size**: code size and generation time against r (``bench.scaling``);
-6. **ratios**: every figure against its target (``TARGETS``); ``--report`` writes
+4. **time**: the harness (``benchmarks/harness.cpp``) runs its groups (``GROUP_REPS``), each
+   interleaving all its variants in one process over the same states, and reports medians of
+   per-call times; the group ``step_cold`` times one call after evicting the caches;
+5. **count**: ``valgrind --tool=callgrind`` instruction counts of single variants (noise-free),
+   the cache simulation of the step warm and cold (``cache_plan``), and CasADi operation
+   counts of the generated functions;
+6. **size**: the code the step reaches (``scaling.step_text_size``), code size and generation
+   time against r (``bench.scaling``);
+7. **ratios**: every figure against its target (``TARGETS``); ``--report`` writes
    ``BENCHMARKS.md`` and ``benchmarks/cost_vs_r.png`` (``bench.report``).
 
 The harness's sources (``benchmarks/``) and the report are the repository's, so ``multiarm bench``
 needs a checkout (``generator.resources.checkout``); installed from a wheel it says so in one line.
 
 ``--quick`` (the smoke run of the tests): r = 2, 3 only, few repetitions, one callgrind run,
-no cross compilers; the Pinocchio part only when asked (``--pinocchio``) or already compiled.
+no cross compilers; the Pinocchio library part only when asked (``--pinocchio``) or already
+compiled; Pinocchio's code generation always (``--no-pcg`` leaves it out).
 """
 
 from __future__ import annotations
