@@ -300,6 +300,12 @@ def machine(res: dict) -> Iterator[str]:
                 else ""
             ),
         ),
+        (
+            "load average at the start (1, 5, 15 min)",
+            ", ".join(f"{x:.2f}" for x in m["loadavg"]) + f" on {m.get('cpus')} CPUs"
+            if m.get("loadavg")
+            else "-",
+        ),
         ("OS", m.get("platform")),
         ("C / C++", f"{m.get('gcc')} / {m.get('g++')}"),
         ("valgrind", m.get("valgrind")),

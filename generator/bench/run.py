@@ -866,6 +866,7 @@ def machine() -> dict:
         "platform": platform.platform(),
         "python": platform.python_version(),
         "cpus": os.cpu_count(),
+        "loadavg": list(os.getloadavg()),  # others' work on the machine, at the run's start
     }
     try:
         text = Path("/proc/cpuinfo").read_text()
