@@ -3,6 +3,9 @@
  *   harness.cpp       main: reads the data files, runs the interleaved timing groups, prints JSON
  *   bench_system.c    per generated system (compiled once per prefix): the generated model and
  *                     the C runtime behind a uniform table of function pointers, self-registered
+ *                     (also the step composed from Pinocchio-codegen kernels, <prefix>_pcg)
+ *   bench_kernels.c   per set of per-arm kernels emitted by CasADi (Pinocchio-codegen pcg_*,
+ *                     the generator's gen_*), self-registered likewise
  *   pin_terms.cpp     Pinocchio C++ side: the same per-arm quantities and the system terms from
  *                     Pinocchio's algorithms plus an Eigen composition of docs/model.md's block
  *                     formulas.
@@ -64,9 +67,25 @@ typedef struct bench_system {
 
 void bench_register(const bench_system *s);
 
+/* ---- one set of per-arm kernels emitted by CasADi (bench_kernels.c) ----------------------- */
+
+typedef struct bench_kernels {
+  const char *name; /* pcg_<type> (Pinocchio's templates on casadi::SX) or gen_<type> */
+  int n;            /* joints */
+  void *(*create)(void);
+  void (*bundle)(void *ctx, const double *q, const double *qd, double *T, double *J,
+                 double *Jdqd, double *D, double *E);
+  void (*de)(void *ctx, const double *q, const double *qd, double *D, double *E);
+  void (*d_then_e)(void *ctx, const double *q, const double *qd, double *D, double *E);
+  void (*id)(void *ctx, const double *q, const double *qd, const double *qdd, double *tau);
+} bench_kernels;
+
+void bench_register_kernels(const bench_kernels *k);
+
 /* ---- Pinocchio side (pin_terms.cpp), two builds: pinlib_* and pinhdr_* -------------------- */
 
-enum { PIN_SEPARATE = 0, PIN_ALL_TERMS = 1 };
+enum { PIN_SEPARATE = 0, PIN_ALL_TERMS = 1, PIN_TWO_PASS = 2, PIN_VARIANTS = 3 };
+enum { PIN_DYN_DE = 0, PIN_DYN_ID = 1 }; /* crba + nonLinearEffects; rnea */
 
 #define BENCH_PIN_DECLARE(P)                                                                    \
   void *P##_load(const char *path, char *err, int errlen);                                     \
@@ -83,6 +102,12 @@ enum { PIN_SEPARATE = 0, PIN_ALL_TERMS = 1 };
   /* K times the bundles of all r arms at system states [theta dtheta] (S of them). */         \
   void P##_bundles_batch(void *sys, int variant, const double *th, const double *dth, int S,   \
                          int k0, int K);                                                       \
+  /* Arm `arm`'s dynamics: PIN_DYN_DE -> D (symmetric), E; PIN_DYN_ID -> tau = rnea(q, qd,     \
+   * qdd). The batch runs K of them over packed states [q qd] and accelerations qdd. */        \
+  void P##_dynamics(void *sys, int arm, int kind, const double *q, const double *qd,           \
+                    const double *qdd, double *D, double *E, double *tau);                     \
+  void P##_dynamics_batch(void *sys, int arm, int kind, const double *qqd, const double *qdd,  \
+                          int S, int k0, int K);                                               \
   /* H, L (sigma = 0), J, Jdot qd of the system: per-arm Pinocchio + Eigen composition. */      \
   void P##_terms(void *sys, int variant, const double *theta, const double *dtheta, double *H, \
                  double *L, double *J, double *Jdqd);                                          \
