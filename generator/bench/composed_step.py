@@ -210,6 +210,7 @@ def composed_functions(model: SymbolicSystem, bundles: dict) -> dict[str, ca.Fun
             model.measure.name_out(),
         ),
         "terms_size": int(offsets[-1]) + obj.numel(),
+        "arm_terms": sizes,
     }
     for attr in ("control", "control_dls"):
         f = getattr(model, attr)
@@ -245,18 +246,30 @@ def composed_functions(model: SymbolicSystem, bundles: dict) -> dict[str, ca.Fun
     return out
 
 
-class _ComposedModel:
-    """``model`` with its step functions and terms size replaced (everything else delegated)."""
+class _Delegate:
+    """An object with some attributes replaced, everything else read from ``base``."""
 
-    def __init__(self, model: SymbolicSystem, replaced: dict):
-        self._model, self._replaced = model, replaced
+    def __init__(self, base, replaced: dict):
+        self._base, self._replaced = base, replaced
 
     def __getattr__(self, name: str):
-        if name in ("measure", "control", "control_dls"):
+        if name in self._replaced:
             return self._replaced[name]
-        if name == "terms_size":
-            return self._replaced["terms_size"]
-        return getattr(self._model, name)
+        return getattr(self._base, name)
+
+
+def _composed_model(model: SymbolicSystem, replaced: dict) -> _Delegate:
+    """``model`` with its step functions, terms size and each arm type's terms size replaced
+    (the header's NTERMS_ARM<i> and NOBJECT follow the composed layout). Only ``ctrl_step``'s
+    path is composed: the folder's per-arm entry points (board split, the observer's
+    ``arm<i>_rnea``) still read the model's own terms layout, so the bench runs the composed
+    step with the observer off and on one board."""
+    proxies: dict[int, _Delegate] = {}  # one per arm type, as the model shares them
+    for at, n in zip(model.arm_type, replaced["arm_terms"], strict=True):
+        proxies.setdefault(id(at), _Delegate(at, {"step_terms_size": n}))
+    arm_type = [proxies[id(at)] for at in model.arm_type]
+    keep = ("measure", "control", "control_dls", "terms_size")
+    return _Delegate(model, {"arm_type": arm_type, **{k: replaced[k] for k in keep}})
 
 
 def generate_composed(system, bundles: dict, prefix: str) -> emit.GenerationResult:
@@ -264,6 +277,6 @@ def generate_composed(system, bundles: dict, prefix: str) -> emit.GenerationResu
     under ``prefix``: ``codegen.emit.generate_system`` with its model built here (it builds its
     own otherwise, and has no argument for one)."""
     model = SymbolicSystem(system)
-    composed = _ComposedModel(model, composed_functions(model, bundles))
+    composed = _composed_model(model, composed_functions(model, bundles))
     with mock.patch.object(emit, "SymbolicSystem", lambda *_args: composed):
         return emit.generate_system(system, None, prefix=prefix)
