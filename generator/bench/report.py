@@ -813,8 +813,9 @@ def _step_analysis(res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bool) -
     yield ""
     text = (
         "The target compares the whole control step (measure z, R_a, u, h, "
-        "manipulability; errors, Ψ, force integral; τ_p = H x_p, τ_f = Jᵀ J_e x_f, "
-        "τ_m = L) with only the per-arm bundles Pinocchio would need as its input."
+        "manipulability; errors, Ψ, force integral; τ_pm = H x_p + L by one inverse "
+        "dynamics per arm, τ_f = Jᵀ J_e x_f) with only the per-arm bundles Pinocchio would "
+        "need as its input."
     )
     if ig and ip and ir2:
         text += (
@@ -836,12 +837,15 @@ def _step_analysis(res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bool) -
     )
     yield ""
     yield (
-        "1. **Each arm is visited once per step.** `measure` calls every arm's `step_measure` "
-        f"({k.get('step_measure', '-')} operations: the arm's pose, Jacobian, D_i, E_i and tip "
-        "bias, its tip twist and wrench and its manipulability), which also returns the arm's "
-        "*step terms*; `control` reads them back in `step_torque` instead of evaluating the "
-        "arm again (before, `measure` and `control` each called their own per-arm kernels, "
-        "so the kinematics ran twice per arm)."
+        "1. **Each arm is visited once per step, and D_i is never formed.** `measure` calls "
+        f"every arm's `step_measure` ({k.get('step_measure', '-')} operations: the arm's pose, "
+        "Jacobian, tip bias, tip twist and wrench, manipulability, and the forward half of "
+        "recursive Newton–Euler at zero joint acceleration), which also returns the arm's "
+        "*step terms*; `control` reads them back: `step_solve` gives the commanded joint "
+        f"acceleration θ̈* ({k.get('step_solve', '-')} operations) and `step_rnea` the second "
+        f"half of the inverse dynamics there ({k.get('step_rnea', '-')}), so τ_p + τ_m = "
+        "D_i θ̈* + E_i + … costs one inverse dynamics, not D_i, E_i and products with D_i "
+        "(the first version formed them: 1477 operations in `step_measure` alone)."
     )
     yield (
         "2. **The coupling costs little and does not grow as code.** The means and "
@@ -856,22 +860,23 @@ def _step_analysis(res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bool) -
         "through instruction-cache misses."
     )
     yield (
-        "3. **P_i is never formed.** τ_p,i and τ_m,i need J_i⁺ D_biᵀ only applied to w_p,i and "
-        "to b_i: one solve with two right-hand sides. For an arm with a spherical wrist (the "
-        "PUMA 560; `symbolic_arm.wrist_centre` finds the point where the last three axes "
-        "meet, from the Jacobian) the step terms hold the Jacobian at the wrist centre, "
-        "[[A, 0], [B, C]] with 3 × 3 blocks, so the solve is two 3 × 3 ones and the "
-        f"manipulability |det A| |det C|: `step_torque` takes {k.get('step_torque', '-')} "
-        f"operations, against {k.get('inverse', '-')} for the 6 × 6 symbolic solve "
-        "`inverse` alone. The damped inverse (near singularities) uses a Cholesky "
-        f"factorisation of J_i J_iᵀ + λ² I ({k.get('step_torque_dls', '-')} operations)."
+        "3. **P_i is never formed.** θ̈* needs J_i⁺ D_biᵀ only applied to one right-hand "
+        "side. For an arm with a spherical wrist (the PUMA 560; `symbolic_arm.wrist_centre` "
+        "finds the point where the last three axes meet, from the Jacobian) the step terms "
+        "hold the Jacobian at the wrist centre, [[A, 0], [B, C]] with 3 × 3 blocks, so the "
+        "solve is two 3 × 3 ones and the manipulability |det A| |det C|, against "
+        f"{k.get('inverse', '-')} operations for the 6 × 6 symbolic solve `inverse` alone. "
+        "The damped inverse (near singularities) uses a Cholesky factorisation of "
+        f"J_i J_iᵀ + λ² I (`step_solve_dls`, {k.get('step_solve_dls', '-')} operations); both "
+        f"share `step_outputs` ({k.get('step_outputs', '-')})."
     )
     yield ""
     yield (
         "What is left is mostly the arms' own work (`step_measure`, and `sincos` of the joint "
-        "angles) and the runtime's law between the two calls (`ctrl_step`, the rotation "
-        "errors and Ψ); section 9 measures the remaining cost of the structure (calls and "
-        "copies) against one fused straight-line function."
+        "angles) and the runtime's law between the two calls (`ctrl_step`, its parameter "
+        "checks `ctrl_validate` every step, the rotation errors and Ψ); section 9 measures "
+        "the remaining cost of the structure (calls and copies) against one fused "
+        "straight-line function."
     )
     yield ""
 

@@ -258,9 +258,11 @@ def missed_analysis(res: dict) -> Iterator[str]:
             "runtime's law, the object level, the per-arm algebra after the kernels): even "
             f"with per-arm kernels that cost nothing the generated step would be "
             f"{shared / pcg:.2f} × the composed one, so the 0.5 target needs the shared part "
-            "smaller, not only faster per-arm kernels: the per-arm inverse dynamics at the "
-            "commanded acceleration instead of D, E and the products with D (issue 15 item 2), "
-            "which removes D from the step terms and the algebra after the kernels."
+            "smaller, not only faster per-arm kernels. The step already runs one inverse "
+            "dynamics per arm at the commanded acceleration (no D, E or products with D); what "
+            "is left of the shared part is the runtime's own work (parameter checks every "
+            "step, errors, Ψ, the rotation exponential) and the object level (section 10's "
+            "profile below)."
         )
         yield ""
     if missed & {"DE_vs_pcg_DE", "ID_vs_pcg_DE", "ops_ID"}:
@@ -272,10 +274,10 @@ def missed_analysis(res: dict) -> Iterator[str]:
             f"D + E: {g.get('DE')} operations generated against {p.get('DE')} for Pinocchio's "
             "crba + nonLinearEffects on SX; both are recursive derivations shared by CSE, so "
             "they are at parity, and the 0.6 target needs a cheaper quantity rather than a "
-            f"cheaper D + E. The inverse dynamics is today {res['pcg'].get('id_source')}: "
-            f"{g.get('ID')} operations, against {p.get('ID')} for Pinocchio's rnea on SX; "
-            "a recursive Newton–Euler on symbols at the commanded acceleration, with the DH "
-            "zeros and ±1 folded (issue 15 item 2), is what the 600-operation target asks for."
+            f"cheaper D + E. That quantity is the inverse dynamics, "
+            f"{res['pcg'].get('id_source')}: {g.get('ID')} operations against {p.get('ID')} "
+            "for Pinocchio's rnea on SX (a recursive Newton–Euler on symbols with the DH zeros "
+            "and ±1 folded and exact axis rotations), which the step runs in place of D and E."
         )
         yield ""
     if "step_text_2" in missed:
@@ -287,7 +289,9 @@ def missed_analysis(res: dict) -> Iterator[str]:
             "typical core, which is why "
             "even the warm step misses the instruction cache on every call (section 5) and "
             "the cold step pays for refetching it. The bulk is the per-arm kernels' "
-            "straight-line code (once per arm type) and the MX glue of measure and control; "
-            "fewer operations in the per-arm quantity shrink both."
+            "straight-line code (once per arm type, about 15 B per operation: step_measure "
+            "12 kB, the damped solve 6 kB, step_rnea 5 kB) and the runtime (about 10 kB); "
+            "tried and rejected (CHANGELOG): the damped solve as CasADi loop code (as large, "
+            "30 % slower) and the kinematics in the base frame (larger)."
         )
         yield ""

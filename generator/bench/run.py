@@ -743,8 +743,10 @@ def operation_counts(rs) -> dict:
                 k: operation_count(getattr(at, k))
                 for k in (
                     "step_measure",
-                    "step_torque",
-                    "step_torque_dls",
+                    "step_solve",
+                    "step_solve_dls",
+                    "step_outputs",
+                    "step_rnea",
                     "terms",
                     "motion",
                     "kinematics",
