@@ -28,12 +28,20 @@ results/gains/)
       backward difference). The cell's joint friction (twice the description's, not in the
       generated model) is removed by the runtime's joint disturbance observer (10 Hz): without
       it, friction left 8-17 mm RMS at K_p 300-900; with it 0.5-0.6 mm.
-    - What remains: the internal wrench. Encoder quantisation (1e-4 rad) and the observer's
-      acceleration estimate excite the lightly damped grasp modes near the Nyquist rate (at
-      rest 2 N RMS along the rod, 67 % of its power at 30-72 Hz), and friction reversals during
-      the circle give 5-11 N bursts the slow internal loop cannot reject: ~3.7 N RMS over the
-      track (target 1 N); neither a larger internal K_i (60, 100) nor the observer's cutoff
-      (2-10 Hz) changed it by more than 20 %.
+    - What remains: the internal wrench (3.7 N / 0.53 N m RMS over the track; targets 1 N /
+      0.1 N m), made by the plant's Coulomb friction (docs/puma_cell.md, measured one effect
+      at a time by ``attribution``): without it the PUMA meets both targets with the observer
+      off or at 1 Hz (0.47 N / 0.079 N m). With it, (1) its reversals and motion onsets step
+      the joint torques faster than the ~5 Hz internal loop rejects, (2) the 10 Hz observer
+      that cancels them for the position adds its own per-arm acceleration-estimate noise,
+      which is internal by construction (2.3 N / 0.3 N m without any friction), and (3) at
+      rest the friction's steep zero crossing makes the joints a damper the model lacks, so
+      K_d times the quantised encoders' velocity noise squeezes the rod (1.4 N / 0.19 N m with
+      the observer off; 0.53 N with the translational K_d off). A feedforward of the friction
+      law on the reference velocity, observer variants, velocity estimators, a larger moment
+      integral and lower K_p were measured (docs/puma_cell.md): none meets the moment target
+      on either plant; the feedforward helps only where it knows the plant's friction near
+      zero velocity, which no description gives, so the table is unchanged.
 
 Gains on the ideal plant (``IDEAL_GAINS``; units of the runtime: the law works in
 accelerations for the position part and in
