@@ -51,40 +51,19 @@ KEPT = (
 )
 
 
-def _same(p: PlantProfile) -> PlantProfile:
-    return p
+def _same(x):
+    return x
 
 
-def _mismatch(**fields) -> Callable[[PlantProfile], PlantProfile]:
-    def change(p: PlantProfile) -> PlantProfile:
-        return dataclasses.replace(p, mismatch=dataclasses.replace(p.mismatch, **fields))
+def _replace(part: str | None = None, **fields) -> Callable:
+    """The change x -> x with ``fields`` replaced (in its sub-dataclass ``part`` if given)."""
 
-    return change
-
-
-def _profile(**fields) -> Callable[[PlantProfile], PlantProfile]:
-    def change(p: PlantProfile) -> PlantProfile:
-        return dataclasses.replace(p, **fields)
+    def change(x):
+        if part is None:
+            return dataclasses.replace(x, **fields)
+        return dataclasses.replace(x, **{part: dataclasses.replace(getattr(x, part), **fields)})
 
     return change
-
-
-def _encoders(**fields) -> Callable[[PlantProfile], PlantProfile]:
-    def change(p: PlantProfile) -> PlantProfile:
-        return dataclasses.replace(p, encoders=dataclasses.replace(p.encoders, **fields))
-
-    return change
-
-
-def _gains(**fields) -> Callable[[Gains], Gains]:
-    def change(g: Gains) -> Gains:
-        return dataclasses.replace(g, **fields)
-
-    return change
-
-
-def _keep(g: Gains) -> Gains:
-    return g
 
 
 def _observer_off_no_translational_kd(g: Gains) -> Gains:
@@ -99,40 +78,42 @@ class Case:
     name: str
     group: str
     plant_change: Callable[[PlantProfile], PlantProfile] = _same
-    gains_change: Callable[[Gains], Gains] = _keep
+    gains_change: Callable[[Gains], Gains] = _same
     scene: str = "track"
 
 
-_FRICTION0 = _mismatch(friction=0.0)
+_FRICTION0 = _replace("mismatch", friction=0.0)
 
 CASES: tuple[Case, ...] = (
     Case("nothing (shipped)", "shipped"),
-    Case("encoders exact (θ, θ̇ from the plant)", "plant, one effect off", _profile(encoders=None)),
+    Case("encoders exact (θ, θ̇ from the plant)", "plant, one effect off", _replace(encoders=None)),
     Case(
         "no quantisation (velocity still estimated)",
         "plant, one effect off",
-        _encoders(resolution=0.0),
+        _replace("encoders", resolution=0.0),
     ),
-    Case("wrist sensors perfect", "plant, one effect off", _profile(sensors=None)),
+    Case("wrist sensors perfect", "plant, one effect off", _replace(sensors=None)),
     Case(
         "no link / object mismatch",
         "plant, one effect off",
-        _mismatch(object_mass=0.0, link_mass=0.0),
+        _replace("mismatch", object_mass=0.0, link_mass=0.0),
     ),
-    Case("no delay", "plant, one effect off", _profile(delay=0)),
-    Case("no torque limits", "plant, one effect off", _profile(torque_limit=None)),
+    Case("no delay", "plant, one effect off", _replace(delay=0)),
+    Case("no torque limits", "plant, one effect off", _replace(torque_limit=None)),
     Case(
-        "plant friction × 1 (the description's)", "plant, one effect off", _mismatch(friction=1.0)
+        "plant friction × 1 (the description's)",
+        "plant, one effect off",
+        _replace("mismatch", friction=1.0),
     ),
     Case("plant friction × 0", "plant, one effect off", _FRICTION0),
-    Case("observer off, friction × 0", "controller", _FRICTION0, _gains(dob_hz=0.0)),
-    Case("observer 1 Hz, friction × 0", "controller", _FRICTION0, _gains(dob_hz=1.0)),
-    Case("observer 3 Hz, friction × 0", "controller", _FRICTION0, _gains(dob_hz=3.0)),
-    Case("observer off", "controller", gains_change=_gains(dob_hz=0.0)),
-    Case("observer 1 Hz", "controller", gains_change=_gains(dob_hz=1.0)),
+    Case("observer off, friction × 0", "controller", _FRICTION0, _replace(dob_hz=0.0)),
+    Case("observer 1 Hz, friction × 0", "controller", _FRICTION0, _replace(dob_hz=1.0)),
+    Case("observer 3 Hz, friction × 0", "controller", _FRICTION0, _replace(dob_hz=3.0)),
+    Case("observer off", "controller", gains_change=_replace(dob_hz=0.0)),
+    Case("observer 1 Hz", "controller", gains_change=_replace(dob_hz=1.0)),
     Case("shipped", "at rest", scene="rest"),
-    Case("observer off", "at rest", gains_change=_gains(dob_hz=0.0), scene="rest"),
-    Case("observer off, friction × 0", "at rest", _FRICTION0, _gains(dob_hz=0.0), "rest"),
+    Case("observer off", "at rest", gains_change=_replace(dob_hz=0.0), scene="rest"),
+    Case("observer off, friction × 0", "at rest", _FRICTION0, _replace(dob_hz=0.0), "rest"),
     Case("observer 10 Hz, friction × 0", "at rest", _FRICTION0, scene="rest"),
     Case(
         "observer off, translational K_d 0",
@@ -143,8 +124,8 @@ CASES: tuple[Case, ...] = (
     Case(
         "observer off, encoders exact",
         "at rest",
-        _profile(encoders=None),
-        _gains(dob_hz=0.0),
+        _replace(encoders=None),
+        _replace(dob_hz=0.0),
         "rest",
     ),
 )
