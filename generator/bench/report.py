@@ -21,7 +21,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from . import report_contestants as contestants
-from .results import ARMSTRONG_OPS, BUNDLE_SYSTEM, best_variant
+from .results import ARMSTRONG_OPS, BUNDLE_SYSTEM, best_variant, callgrind_ir, ratio, table
 from .scaling import code_size_table
 
 REPORT_COMMAND = ".venv/bin/python -m generator.bench --report"
@@ -41,18 +41,9 @@ def _q(res: dict, name: str) -> str:
     return "-" if v is None else f"{v['p25_ns'] / 1e3:.2f}–{v['p75_ns'] / 1e3:.2f}"
 
 
-def _ir(res: dict, name: str) -> float | None:
-    c = res.get("callgrind", {}).get(name)
-    return c.get("Ir") if c else None
-
-
 def _irs(res: dict, name: str) -> str:
-    v = _ir(res, name)
+    v = callgrind_ir(res, name)
     return "-" if v is None else f"{v:,.0f}"
-
-
-def _ratio(a, b, digits: int = 2) -> str:
-    return "-" if a is None or b is None or not b else f"{a / b:.{digits}f}"
 
 
 def _med_or_none(res: dict, name: str) -> float | None:
@@ -116,7 +107,7 @@ def plot_cost(res: dict, png_path: Path) -> bool:
     cold_t = series("cold_gen_step_{}")
     if not all(np.isnan(cold_t)):
         ax2.plot(rs, norm(cold_t), "o--", label="step time, cold")
-    irs = [_ir(res, f"gen_step_{names[r]}") or np.nan for r in rs]
+    irs = [callgrind_ir(res, f"gen_step_{names[r]}") or np.nan for r in rs]
     if not all(np.isnan(irs)):
         ax2.plot(rs, norm(irs), "o--", label="step instructions (callgrind)")
     ops = [_ops_of(res, r)["measure"] + _ops_of(res, r)["control"] for r in rs]
@@ -161,16 +152,6 @@ def _missed(res: dict) -> Iterator[str]:
 def _group(res: dict, group: str):
     """The timed variants of one harness group, as (name, entry), in the harness's order."""
     return ((k, v) for k, v in res["timing"]["variants"].items() if v["group"] == group)
-
-
-def _table(header: str) -> Iterator[str]:
-    """A markdown table's header row and its separator (indented as the header is)."""
-    yield header
-    yield (
-        header[: len(header) - len(header.lstrip())]
-        + "|"
-        + "---|" * (header.strip().count("|") - 1)
-    )
 
 
 def write_report(res: dict, md_path: Path, png_path: Path) -> None:
@@ -238,7 +219,7 @@ def closing_note(res: dict) -> Iterator[str]:
     r2, _ = _ends(res)
     yield "## Closing note: every ratio against its target"
     yield ""
-    yield from _table("| quantity | measured | target | status | how |")
+    yield from table("| quantity | measured | target | status | how |")
     for v in ra.values():
         val = (
             "-"
@@ -275,7 +256,7 @@ def machine(res: dict) -> Iterator[str]:
     m = res["machine"]
     yield "## Machine"
     yield ""
-    yield from _table("| | |")
+    yield from table("| | |")
     rows = [
         (
             "CPU",
@@ -351,7 +332,7 @@ def method(res: dict) -> Iterator[str]:
         "outputs at every state (largest difference relative to the largest entry):"
     )
     yield ""
-    yield from _table("  | comparison | T | J | J̇θ̇ / Jdqd | D / H | E / L |")
+    yield from table("  | comparison | T | J | J̇θ̇ / Jdqd | D / H | E / L |")
     for k, c in res["timing"]["checks"].items():
         if k.startswith("bundle_"):
             yield (
@@ -409,14 +390,15 @@ def per_arm_bundle(res: dict) -> Iterator[str]:
     gen = _med_or_none(res, "gen")
     yield "## 1. Per-arm bundle of the PUMA 560 (hand pose, J_i, J̇_iθ̇_i, D_i, E_i)"
     yield ""
-    yield from _table(
+    yield from table(
         "| variant | what it calls | median µs | quartiles µs | Ir / call | generated ÷ variant "
         "(time) | (Ir) |"
     )
     for k, v in _group(res, "bundle"):
         yield (
             f"| `{k}` | {v['what']} | {_t(res, k, 3)} | {_q(res, k)} | {_irs(res, k)} | "
-            f"{_ratio(gen, v['median_ns'], 3)} | {_ratio(_ir(res, 'gen'), _ir(res, k), 3)} |"
+            f"{ratio(gen, v['median_ns'], 3)} | "
+            f"{ratio(callgrind_ir(res, 'gen'), callgrind_ir(res, k), 3)} |"
         )
     yield ""
     hdr, lib = best_variant(res, "bundle", "", "pinhdr"), best_variant(res, "bundle", "", "pinlib")
@@ -458,19 +440,19 @@ def system_terms(res: dict) -> Iterator[str]:
     if pin4:
         yield (
             f"The four generated functions together take "
-            f"{_ratio(_med_or_none(res, 'gen_all4'), pin4[1])} × the fastest Pinocchio "
+            f"{ratio(_med_or_none(res, 'gen_all4'), pin4[1])} × the fastest Pinocchio "
             f"composition; `gen_control`, which delivers what the runtime needs, "
-            f"{_ratio(_med_or_none(res, 'gen_control'), pin4[1])} ×."
+            f"{ratio(_med_or_none(res, 'gen_control'), pin4[1])} ×."
         )
         yield ""
-    yield from _table(
+    yield from table(
         f"| variant | what | median µs | quartiles µs | Ir / call | ÷ fastest Pinocchio "
         f"composition{' (' + pin4[0] + ')' if pin4 else ''} |"
     )
     for k, v in _group(res, "terms"):
         yield (
             f"| `{k}` | {v['what']} | {_t(res, k)} | {_q(res, k)} | {_irs(res, k)} | "
-            f"{_ratio(v['median_ns'], pin4[1]) if pin4 else '-'} |"
+            f"{ratio(v['median_ns'], pin4[1]) if pin4 else '-'} |"
         )
     yield ""
 
@@ -483,8 +465,8 @@ def control_step(res: dict, plot: str | None = None) -> Iterator[str]:
     yield "## 4. The control step against r (ring systems)"
     yield ""
     s2 = _med_or_none(res, f"gen_step_{r2}")
-    ir2 = _ir(res, f"gen_step_{r2}")
-    yield from _table(
+    ir2 = callgrind_ir(res, f"gen_step_{r2}")
+    yield from table(
         "| r | n | step µs | quartiles µs | µs per arm | t(r) / t(2) | Ir / step | Ir(r) / "
         "Ir(2) | Pinocchio r bundles µs (fastest) | step ÷ Pinocchio bundles |"
     )
@@ -498,9 +480,9 @@ def control_step(res: dict, plot: str | None = None) -> Iterator[str]:
         med = _med_or_none(res, v)
         yield (
             f"| {r if r != 'dual' else '2 (`' + BUNDLE_SYSTEM + '`)'} | {6 * rr} | "
-            f"{_t(res, v)} | {_q(res, v)} | {med / 1e3 / rr:.2f} | {_ratio(med, s2)} | "
-            f"{_irs(res, v)} | {_ratio(_ir(res, v), ir2)} | "
-            f"{'-' if not b else f'{b[1] / 1e3:.2f}'} | {_ratio(med, b[1]) if b else '-'} |"
+            f"{_t(res, v)} | {_q(res, v)} | {med / 1e3 / rr:.2f} | {ratio(med, s2)} | "
+            f"{_irs(res, v)} | {ratio(callgrind_ir(res, v), ir2)} | "
+            f"{'-' if not b else f'{b[1] / 1e3:.2f}'} | {ratio(med, b[1]) if b else '-'} |"
         )
     yield ""
     yield from contestants.step_table(res)
@@ -518,7 +500,7 @@ def control_step(res: dict, plot: str | None = None) -> Iterator[str]:
             "tables use batches of at least one pass over the 64 states for every variant."
         )
         yield ""
-        yield from _table(
+        yield from table(
             "| steps per batch | t(2) µs | t(16) µs | t(16) / t(2) | Pinocchio bundles "
             "16 / 2 (fastest) |"
         )
@@ -589,7 +571,7 @@ def operation_counts(res: dict) -> Iterator[str]:
     yield ""
     yield "System functions (MX expanded to SX, so every call is inlined and counted):"
     yield ""
-    yield from _table(
+    yield from table(
         "| r | measure | control | measure + control | H | L | J | J̇θ̇ | expanded measure (CSE) "
         "| expanded control (CSE) | fused measure + control (CSE) |"
     )
@@ -655,7 +637,7 @@ def structure_experiment(res: dict) -> Iterator[str]:
             "by `measure` and read back by `control`."
         )
         yield ""
-        yield from _table(
+        yield from table(
             "| r | measure + control as generated µs (Ir) | expanded separately µs (Ir) | fused "
             "µs (Ir) | fused ÷ generated | step with the fused kernel, estimated µs | ÷ "
             "Pinocchio r bundles | expanded code text (B) |"
@@ -670,7 +652,7 @@ def structure_experiment(res: dict) -> Iterator[str]:
             yield (
                 f"| {r} | {_t(res, g)} ({_irs(res, g)}) | {_t(res, xs)} ({_irs(res, xs)}) | "
                 f"{_t(res, xf)} ({_irs(res, xf)}) | "
-                f"{_ratio(_med_or_none(res, xf), _med_or_none(res, g))} | "
+                f"{ratio(_med_or_none(res, xf), _med_or_none(res, g))} | "
                 f"{e['step_us']:.2f} | {e['ratio']:.2f} | {xt or '-'} |"
                 if e
                 else f"| {r} | {_t(res, g)} | {_t(res, xs)} | {_t(res, xf)} | - | - | - | - |"
@@ -694,7 +676,7 @@ def where_targets_are_missed(res: dict) -> Iterator[str]:
     cache = res.get("cache", {})
     r2, r16 = _ends(res)
     s2 = _med_or_none(res, f"gen_step_{r2}")
-    ir2 = _ir(res, f"gen_step_{r2}")
+    ir2 = callgrind_ir(res, f"gen_step_{r2}")
     missed = _missed(res)
     yield "## 10. Where targets are missed: what limits them, and the improvement"
     yield ""
@@ -738,7 +720,8 @@ def where_targets_are_missed(res: dict) -> Iterator[str]:
         excess = (s16 - max(rs) / min(rs) * s2) / 1e3 if s16 and s2 else None
         yield (
             f"The work is linear: the step's instructions grow {a:.2f} × from r = 2 to 16 "
-            f"(≤ 9, met), {_ir(res, f'gen_step_{r16}') / 16:,.0f} Ir per arm at r = 16 against "
+            f"(≤ 9, met), {callgrind_ir(res, f'gen_step_{r16}') / 16:,.0f} Ir per arm at r = 16 "
+            "against "
             f"{ir2 / 2:,.0f} at r = 2. What the time adds to that is the memory hierarchy"
             + (
                 f": the step at r = 16 takes {excess:.2f} µs more than {max(rs) // min(rs)} "
@@ -804,7 +787,7 @@ def _step_analysis(res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bool) -
     fast (or, if the target is missed, what limits it)."""
     k = ops.get("arm_type_kernels", {})
     pb2 = best_variant(res, "step", f"_2p_bundles_{r2}")
-    ig, ip = _ir(res, "gen"), _ir(res, pb2[0]) if pb2 else None
+    ig, ip = callgrind_ir(res, "gen"), callgrind_ir(res, pb2[0]) if pb2 else None
     v = ra["step2_vs_pin2p"]["value"]
     yield (
         f"### The r = 2 step's account ({v:.2f} × Pinocchio's two two-pass bundles, target "
@@ -826,7 +809,7 @@ def _step_analysis(res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bool) -
         )
     yield text + " Profile of the step (callgrind, self instructions per step):"
     yield ""
-    yield from _table("| function | Ir / step | share |")
+    yield from table("| function | Ir / step | share |")
     for p in res.get("profile", {}).get(f"gen_step_{r2}", [])[:12]:
         yield f"| `{p['function']}` | {p['Ir']:,.0f} | {p['share']:.1%} |"
     yield ""
@@ -892,7 +875,7 @@ def _structure_estimate(res: dict, name: str) -> dict | None:
         return None
     est = step - g + f
     irs = [
-        _ir(res, x)
+        callgrind_ir(res, x)
         for x in (f"gen_step_{name}", f"gen_measure_control_{name}", f"x_fused_{name}", b[0])
     ]
     ir_ratio = (irs[0] - irs[1] + irs[2]) / irs[3] if all(irs) else float("nan")

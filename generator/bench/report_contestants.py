@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from .results import arm_count_of, best_variant, median_ns
+from .results import arm_count_of, best_variant, callgrind_ir, median_ns, ratio, table
 
 WARM_COLD = (("step", ""), ("step_cold", "cold_"))
 """(timing group, variant-name prefix) of the warm and the cold step measurements."""
@@ -15,10 +15,6 @@ WARM_COLD = (("step", ""), ("step_cold", "cold_"))
 
 def _us(ns) -> str:
     return "-" if ns is None else f"{ns / 1e3:.2f}"
-
-
-def _div(a, b, digits: int = 2) -> str:
-    return "-" if a is None or not b else f"{a / b:.{digits}f}"
 
 
 def step_contestants(res: dict, name: str, group: str, pre: str) -> dict:
@@ -114,11 +110,10 @@ def dynamics(res: dict) -> Iterator[str]:
         f"double. The generator's inverse dynamics today: {pcg.get('id_source', '-')}."
     )
     yield ""
-    yield (
+    yield from table(
         "| variant | what | median µs | Ir / call | operations | ÷ Pinocchio-codegen D + E "
         "(fastest) | ÷ Pinocchio-codegen ID | largest difference (relative) |"
     )
-    yield "|---|---|---|---|---|---|---|---|"
     op_of = {"DE": "DE", "D_E": None, "ID": "ID"}
     for k, v in rows:
         side, kind = k.split("_", 1)
@@ -133,7 +128,7 @@ def dynamics(res: dict) -> Iterator[str]:
         yield (
             f"| `{k}` | {v['what']} | {v['median_ns'] / 1e3:.3f} | "
             f"{'-' if not ir else f'{ir:,.0f}'} | {n_ops if n_ops is not None else '-'} | "
-            f"{_div(v['median_ns'], de[1] if de else None)} | {_div(v['median_ns'], pid)} | "
+            f"{ratio(v['median_ns'], de[1] if de else None)} | {ratio(v['median_ns'], pid)} | "
             f"{diff} |"
         )
     yield ""
@@ -158,22 +153,21 @@ def step_table(res: dict) -> Iterator[str]:
         "sequence (the fastest of its two builds); medians in µs."
     )
     yield ""
-    yield (
+    yield from table(
         "| r | step | pcg step | 2p bundles | sep bundles | step ÷ pcg step | step ÷ 2p | "
         "cold step | cold pcg step | cold 2p bundles | cold step ÷ pcg step | cold step ÷ "
         "2p | cold ÷ warm step |"
     )
-    yield "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     for r in rs:
         name = f"ring{r}_puma560"
         w = step_contestants(res, name, "step", "")
         c = step_contestants(res, name, "step_cold", "cold_")
         yield (
             f"| {r} | {_us(w['gen'])} | {_us(w['pcg'])} | {_us(w['pin2p'])} | "
-            f"{_us(w['pinsep'])} | {_div(w['gen'], w['pcg'])} | {_div(w['gen'], w['pin2p'])} | "
+            f"{_us(w['pinsep'])} | {ratio(w['gen'], w['pcg'])} | {ratio(w['gen'], w['pin2p'])} | "
             f"{_us(c['gen'])} | {_us(c['pcg'])} | {_us(c['pin2p'])} | "
-            f"{_div(c['gen'], c['pcg'])} | {_div(c['gen'], c['pin2p'])} | "
-            f"{_div(c['gen'], w['gen'])} |"
+            f"{ratio(c['gen'], c['pcg'])} | {ratio(c['gen'], c['pin2p'])} | "
+            f"{ratio(c['gen'], w['gen'])} |"
         )
     yield ""
 
@@ -192,11 +186,10 @@ def cache(res: dict) -> Iterator[str]:
         "kernels." + (f" Callgrind's cache model: {desc}." if desc else "")
     )
     yield ""
-    yield (
+    yield from table(
         "| step | r | warm / cold | Ir | L1 instruction misses | L1 data read misses | L1 data "
         "write misses | last-level misses |"
     )
-    yield "|---|---|---|---|---|---|---|---|"
 
     def order(item):
         v = item[0]
@@ -227,16 +220,20 @@ def footprint(res: dict) -> Iterator[str]:
         "read-only data included; libm is shared, so its sin, cos, atan2 are not counted)."
     )
     yield ""
-    yield "| step | reachable text (B) |"
-    yield "|---|---|"
+    yield from table("| step | reachable text (B) |")
     for name, v in st.items():
         yield f"| `{name}` | {v['step']:,} |"
     yield ""
 
 
 def _ir(res: dict, name: str) -> float | None:
-    c = res.get("callgrind", {}).get(name) or res.get("cache", {}).get(name)
-    return c.get("Ir") if c else None
+    """Instructions per call from the plain callgrind runs, else from the cache-simulation
+    runs (the composed step is measured only there)."""
+    ir = callgrind_ir(res, name)
+    if ir is None:
+        c = res.get("cache", {}).get(name)
+        ir = c.get("Ir") if c else None
+    return ir
 
 
 def missed_analysis(res: dict) -> Iterator[str]:

@@ -4,6 +4,7 @@ accessors of a results dictionary (``run.run_benchmarks``, ``benchmarks/results.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 
 BUNDLE_SYSTEM = "dual_puma560_rod"
 """The system whose per-arm bundle and control step are timed at r = 2."""
@@ -36,3 +37,24 @@ def best_variant(
 def arm_count_of(variant: str) -> int:
     m = re.search(r"ring(\d+)_", variant)
     return int(m.group(1)) if m else 2
+
+
+def callgrind_ir(res: dict, name: str) -> float | None:
+    """Instructions per call of variant ``name`` from the callgrind runs, or None."""
+    c = res.get("callgrind", {}).get(name)
+    return c.get("Ir") if c else None
+
+
+def ratio(a, b, digits: int = 2) -> str:
+    """a / b for a table cell; "-" when either is missing or b is zero."""
+    return "-" if a is None or b is None or not b else f"{a / b:.{digits}f}"
+
+
+def table(header: str) -> Iterator[str]:
+    """A markdown table's header row and its separator (indented as the header is)."""
+    yield header
+    yield (
+        header[: len(header) - len(header.lstrip())]
+        + "|"
+        + "---|" * (header.strip().count("|") - 1)
+    )
