@@ -544,10 +544,13 @@ def operation_counts(res: dict) -> Iterator[str]:
     if k:
         what_k = {
             "step_measure": "the step's arm pass: pose, stick, tip twist and wrench, "
-            "manipulability, and the step terms J_i, D_i, E_i, b_i",
-            "step_torque": "the arm's rows of law (7) from the step terms: one solve "
-            "with two right-hand sides (3 × 3 blocks at the wrist centre)",
-            "step_torque_dls": "the same with the damped inverse (Cholesky)",
+            "manipulability, and the step terms: Jacobian, tip bias b_i, joint sines and "
+            "cosines, the forward half of recursive Newton–Euler at θ̈ = 0",
+            "step_solve": "the commanded joint acceleration θ̈* from the step terms: one "
+            "solve (3 × 3 blocks at the wrist centre)",
+            "step_solve_dls": "the same with the damped inverse (Cholesky)",
+            "step_outputs": "the hand's share of the object wrench and τ_f, shared by both",
+            "step_rnea": "the second half of the inverse dynamics at θ̈*",
             "terms": "pose, stick, J_i, J_bi, J̇θ̇, tip bias b_i, D_i, E_i in Σ0",
             "motion": "pose, stick, J_i, tip twist J_bi θ̇_i: no dynamics",
             "kinematics": "position level, with D_i",
