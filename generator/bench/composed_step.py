@@ -25,8 +25,6 @@ generator. Six-joint arms with a spherical wrist only (the bench's PUMA 560 syst
 
 from __future__ import annotations
 
-from unittest import mock
-
 import casadi as ca
 import numpy as np
 
@@ -274,9 +272,7 @@ def _composed_model(model: SymbolicSystem, replaced: dict) -> _Delegate:
 
 def generate_composed(system, bundles: dict, prefix: str) -> emit.GenerationResult:
     """The generated folder of ``system`` (files in memory) with the composed step functions,
-    under ``prefix``: ``codegen.emit.generate_system`` with its model built here (it builds its
-    own otherwise, and has no argument for one)."""
+    under ``prefix``: ``codegen.emit.generate_system`` given the composed model."""
     model = SymbolicSystem(system)
     composed = _composed_model(model, composed_functions(model, bundles))
-    with mock.patch.object(emit, "SymbolicSystem", lambda *_args: composed):
-        return emit.generate_system(system, None, prefix=prefix)
+    return emit.generate_system(system, None, prefix=prefix, model=composed)

@@ -251,10 +251,13 @@ def generate_system(
     quiet: bool = True,
     force: bool = False,
     runtime: bool = False,
+    model: SymbolicSystem | None = None,
 ) -> GenerationResult:
     """Emit the C folder for ``system`` (a SystemDescription) with the model ``options``
-    (default ``SystemModelOptions()``). ``out_dir`` None renders without writing; a folder not
-    written by multiarm is refused unless ``force`` (``output.prepare_output``). The manifest
+    (default ``SystemModelOptions()``); ``model``, if given, is that model already built (the
+    bench passes one whose step functions it replaced). ``out_dir`` None renders without
+    writing; a folder not written by multiarm is refused unless ``force``
+    (``output.prepare_output``). The manifest
     lists the input files (``description_inputs``) and their digest with the options.
     ``runtime`` adds the control runtime's sources, ``example/main.c`` and their CMake targets
     (``embed``): a folder that embeds on its own."""
@@ -270,7 +273,7 @@ def generate_system(
     timings = {}
     t0 = time.perf_counter()
     _progress(f"[1/4] symbolic model of {system.name} (r = {system.r}, n = {system.n})", quiet)
-    model = SymbolicSystem(system, options)
+    model = model or SymbolicSystem(system, options)
     timings["model_s"] = time.perf_counter() - t0
     t1 = time.perf_counter()
     _progress(
