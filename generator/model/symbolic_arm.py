@@ -294,8 +294,13 @@ def accelerated_torque(chain: _Chain, bias, qdd, options, tip=None) -> ca.SX:
         wrenches.append((f + col[6:9], m + col[9:12]))
     tau = ca.vertcat(*newton_euler_backward(chain, wrenches, tip=tip))
     if options.rotors:
-        tau = tau + ca.DM([j.armature for j in chain.arm.joints]) * qdd
+        tau = tau + rotor_inertia(chain.arm) * qdd
     return tau
+
+
+def rotor_inertia(arm: ArmDescription) -> ca.DM:
+    """Each joint's rotor inertia G² J_m (its armature), n x 1."""
+    return ca.DM([j.armature for j in arm.joints])
 
 
 def friction_bias(arm: ArmDescription, qd: ca.SX, options: ArmModelOptions) -> ca.SX:
@@ -357,7 +362,7 @@ class SymbolicArm:
         jdqd = ca.vertcat(ca.mtimes(r_n, acc_n) + ca.DM(g), ca.mtimes(r_n, wd))
         mass = mass_matrix_columns(chain)
         if options.rotors:
-            mass = mass + ca.diag(ca.DM([j.armature for j in arm.joints]))
+            mass = mass + ca.diag(rotor_inertia(arm))
         self.expressions = dict(
             T=pose,
             J=jac,
@@ -387,7 +392,7 @@ class SymbolicArm:
         fused = newton_euler_forward(chain, qd, qdd, -g)
         tau_id = ca.vertcat(*newton_euler_backward(chain, link_wrenches(chain, fused))) + fric
         if options.rotors:
-            tau_id = tau_id + ca.DM([j.armature for j in arm.joints]) * qdd
+            tau_id = tau_id + rotor_inertia(arm) * qdd
         self.inverse_dynamics = ca.Function(
             f"{nm}_inverse_dynamics", [q, qd, qdd], [tau_id], ["q", "qd", "qdd"], ["tau"], opts
         )
