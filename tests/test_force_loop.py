@@ -77,9 +77,10 @@ def test_todays_gains_fail_on_the_compliant_delayed_plant():
 def test_chosen_gains_meet_margins_at_two_samples():
     """The shipped force-loop gains (internal and contact) meet the issue's margins, GM ≥ 6 dB
     and PM ≥ 45°, at the default compliance with two samples of delay. The position loop is
-    held to GM ≥ 6 dB and PM ≥ 30° (``POSITION_PM_MIN_DEG``): its gain was raised from the
-    45° design (K_p 300) to 600 because the unmodelled friction of the realistic cell, only
-    partly removed by the disturbance observer, otherwise gave 1.6 mm RMS (the 1 mm target)."""
+    held to GM ≥ 6 dB and PM ≥ 30° (``POSITION_PM_MIN_DEG``): the realistic cell's unmodelled
+    friction, only partly removed by the disturbance observer, needs its stiffness (K_p 400;
+    at the 45° design, K_p 300 and no observer, it gave 1.6 mm RMS against the 1 mm target).
+    The velocity is estimated as the profile's encoders do (difference and 5 ms low-pass)."""
     margins = fl.chosen_margins(latency=2)
     for name in ("internal", "contact"):
         m = margins[name]
@@ -92,6 +93,42 @@ def test_chosen_gains_meet_margins_at_two_samples():
     c = fl.CHOSEN
     sys = fl.internal_mimo(c["kf_internal"], c["ki_internal"], fl.low_pass(fl.FILTER_CUTOFF_HZ))
     assert np.max(np.abs(np.linalg.eigvals(sys.A))) < 1.0
+
+
+def test_velocity_low_pass_is_the_encoders_estimator():
+    """The loops' velocity path (backward difference, then ``velocity_low_pass``, a state-space
+    realisation) equals the plant's encoder model (``profile.EncoderReader``, a recursion on
+    the samples) on the same samples, exact encoders: one estimator, written twice."""
+    from generator.simulation.profile import REALISTIC_VELOCITY_FILTER, Encoders
+
+    tau = REALISTIC_VELOCITY_FILTER
+    assert tau == fl.VELOCITY_TAU
+    rng = np.random.default_rng(3)
+    theta = np.cumsum(rng.normal(size=200)) * 1e-3
+    reader = Encoders(resolution=0.0, filter_time=tau).reader(fl.T_S)
+    want = [reader.read(np.array([th]), np.array([0.0]))[1][0] for th in theta]
+    est = fl.backward_difference().then(fl.velocity_low_pass(tau))
+    # states [θ_{k−1}, filter output y_{k−1}]; the reader starts at rest: θ_{−1} = θ_0, y 0
+    s, got = np.array([theta[0], 0.0]), []
+    for th in theta:
+        got.append((est.C @ s + est.D[:, 0] * th)[0])
+        s = est.A @ s + est.B[:, 0] * th
+    assert np.allclose(got, want, rtol=0, atol=1e-12)
+
+
+def test_position_margins_count_the_velocity_low_pass():
+    """The 5 ms low-pass costs the position loop phase at its crossover (≈ 42 rad/s: about
+    12°); the gains before the loop model counted it (K_p 600, K_d 50) miss the floors with
+    it, the shipped ones keep them."""
+    bare = fl.chosen_margins(latency=2, velocity_tau=0.0)["position"]
+    real = fl.chosen_margins(latency=2)["position"]
+    assert real.pm_deg < bare.pm_deg - 8.0 and real.gm_db < bare.gm_db
+    assert real.meets(fl.GM_MIN_DB, fl.POSITION_PM_MIN_DEG), real
+    old = dict(fl.CHOSEN, kp=(600.0, 600.0), kd=(50.0, 50.0))
+    m = fl.chosen_margins(latency=2, chosen=old)["position"]
+    assert m.stable and not m.meets(fl.GM_MIN_DB, fl.POSITION_PM_MIN_DEG), m
+    with pytest.raises(ValueError, match="velocity_tau"):
+        fl.velocity_low_pass(-1.0)
 
 
 def test_chosen_gains_inside_region_boundary():

@@ -31,8 +31,12 @@ Controller pieces, as the runtime computes them (runtime_c/src/multiarm_runtime.
       y_k = y_{k−1} + a (x_k − y_{k−1}), a = 1 − exp(−2π f_c T), i.e. a z/(z − (1 − a)); order 2
       cascades two such sections (``low_pass``); any other filter can be passed as a discrete
       transfer function (``Filter``).
-    - K_v e_u: velocity from the encoders, exact ("exact") or the backward difference of the
-      sampled position ("difference", what a quantised-encoder estimator is at best).
+    - K_v e_u, K_d ė: velocity from the encoders, exact ("exact") or the backward difference of
+      the sampled position followed by the first-order low-pass of time constant
+      ``velocity_tau`` ("difference"; default the realistic profile's 5 ms,
+      ``profile.Encoders``: y_k = y_{k−1} + α (x_k − y_{k−1}), α = T/(T + τ); τ = 0: the bare
+      difference). The low-pass adds about τ of lag: at the position loop's crossover
+      (≈ 42 rad/s) 5 ms is 12° of phase, so leaving it out overstates the position margins.
 
 The loops (linear, about a state; assumptions stated in each builder)
     internal  (``internal_loop``): per hand, its task-space inertia Λ_h = (J D⁻¹ Jᵀ)⁻¹ (rotor
@@ -81,8 +85,9 @@ margins.json, region.png; tests/test_force_loop.py pins the claims)
     - Contact region: K_i,max(K_f = 0.3) ≈ 71 s⁻¹ at 10 Hz, d = 2, shrinking with each sample
       of delay and with a lower cutoff (K_v = 1500 N s/m damps the hands on the scale spring,
       ω ≈ 23 rad/s, ζ 0.11 without it).
-    - CHOSEN at d = 2, ζ 0.1 (worst over modes / directions, velocity by difference): internal
-      GM 9.1 dB, PM 64°; contact 9.1 dB, 55°; position 9.8 dB, 48°. Wrist noise σ 0.5 N /
+    - CHOSEN at d = 2, ζ 0.1 (worst over modes / directions, velocity by difference and the
+      5 ms low-pass): internal GM 9.1 dB, PM 64°; contact 22 dB, 88°; position 7.0 dB, 33°
+      (without the low-pass the position loop would show 8.6 dB, 43°). Wrist noise σ 0.5 N /
       0.05 N m gives 0.45 N and 0.092 N m RMS of the true internal force / moment.
 """
 
@@ -100,6 +105,7 @@ import numpy as np
 from ..description.system import SystemDescription, load_system
 from ..reference import ArmReference
 from .gains import GAINS
+from .profile import REALISTIC_VELOCITY_FILTER
 
 T_S = 0.007
 """Sample period of the runtime, s."""
@@ -120,6 +126,8 @@ NOISE_MOMENT = 0.05
 GM_MIN_DB = 6.0
 PM_MIN_DEG = 45.0
 """The issue's margins for the force loops (internal, contact)."""
+VELOCITY_TAU = REALISTIC_VELOCITY_FILTER
+"""s: the default time constant of the velocity estimate's low-pass (the realistic profile's)."""
 POSITION_PM_MIN_DEG = 30.0
 """The position loop's phase margin floor: traded for friction rejection (see the tests)."""
 
@@ -708,6 +716,7 @@ def contact_loop(
     mass_hands: float | None = None,
     factor_object: float = OBJECT_MASS_FACTOR,
     cell: CellInertia | None = None,
+    velocity_tau: float = VELOCITY_TAU,
 ) -> Loop:
     """The press along z (see the module docstring; r hands in parallel on r grasp springs).
     Plant outputs: [measured grasp force, velocity source (``_measured``)], then [grasp force,
@@ -722,7 +731,7 @@ def contact_loop(
     G = two_mass_plant(Mh, mo, k, c, k_env, c_env)
     return Loop(
         _measured(G, [0], velocity),
-        [_force_controller(kf, ki, filt), _velocity_gain(kv, velocity)],
+        [_force_controller(kf, ki, filt), _velocity_gain(kv, velocity, velocity_tau)],
         latency,
         "contact",
     )
@@ -736,11 +745,20 @@ def _measured(G: SS, first: list, velocity: str) -> SS:
     return SS(G.A, G.B, G.C[rows], G.D[rows])
 
 
-def _velocity_gain(gain: float, velocity: str) -> SS:
+def velocity_low_pass(tau: float, T: float = T_S) -> SS:
+    """The encoders' velocity low-pass y_k = y_{k−1} + α (x_k − y_{k−1}), α = T/(T + τ)
+    (``profile.EncoderReader``); τ = 0: identity."""
+    if tau < 0 or not math.isfinite(tau):
+        raise ValueError(f"velocity_tau: a finite time constant >= 0 s, not {tau!r}")
+    a = T / (T + tau)
+    return SS([[1.0 - a]], [[a]], [[1.0 - a]], [[a]])
+
+
+def _velocity_gain(gain: float, velocity: str, tau: float = VELOCITY_TAU) -> SS:
     if velocity == "exact":
         return SS.gain([[gain]])
     if velocity == "difference":
-        return backward_difference().then(SS.gain([[gain]]))
+        return backward_difference().then(velocity_low_pass(tau)).then(SS.gain([[gain]]))
     raise ValueError(f"velocity: 'exact' or 'difference', not {velocity!r}")
 
 
@@ -756,6 +774,7 @@ def position_loop(
     zeta: float = GRASP_ZETA,
     link_factor: float = 1.0,
     cell: CellInertia | None = None,
+    velocity_tau: float = VELOCITY_TAU,
 ) -> Loop:
     """The object pose PD in one principal direction ("x", "y", "z" translations; "rx", "ry",
     "rz" rotations about Σa's axes at O_a): τ_p = M_model (K_p e + K_d ė); the plant's object
@@ -778,7 +797,7 @@ def position_loop(
     G = two_mass_plant(mh, mo_p, k, c)
     return Loop(
         _measured(G, [2], velocity),
-        [SS.gain([[model * kp]]), _velocity_gain(model * kd, velocity)],
+        [SS.gain([[model * kp]]), _velocity_gain(model * kd, velocity, velocity_tau)],
         latency,
         f"position {direction}",
     )
@@ -821,6 +840,7 @@ def chosen_loops(
     cell: CellInertia | None = None,
     kt: float = GRASP_KT,
     kr: float = GRASP_KR,
+    velocity_tau: float = VELOCITY_TAU,
 ) -> dict[str, list[Loop]]:
     """The loops of ``chosen`` (default ``CHOSEN``; a dict with its keys) on ``cell`` (default
     the dual PUMA's first hand): internal (the grasp modes × the force and the moment gains),
@@ -845,6 +865,7 @@ def chosen_loops(
             zeta=zeta,
             factor_object=factor_object,
             cell=cell,
+            velocity_tau=velocity_tau,
         )
     ]
     position = [
@@ -859,6 +880,7 @@ def chosen_loops(
             kr=kr,
             zeta=zeta,
             cell=cell,
+            velocity_tau=velocity_tau,
         )
         for i, dd in enumerate("x y z rx ry rz".split())
     ]
@@ -868,6 +890,12 @@ def chosen_loops(
 def chosen_margins(latency: int = 2, **kw) -> dict[str, Margins]:
     """Worst-case margins of each loop of ``CHOSEN``."""
     return {k: worst([margins(lp) for lp in v]) for k, v in chosen_loops(latency, **kw).items()}
+
+
+def _velocity_label(velocity: str, tau: float = VELOCITY_TAU) -> str:
+    if velocity == "difference" and tau > 0:
+        return f"difference + {tau * 1e3:g} ms low-pass"
+    return velocity
 
 
 def margins_table(
@@ -894,7 +922,7 @@ def margins_table(
                         loop=name,
                         latency=d,
                         zeta=z,
-                        velocity="—" if name == "internal" else v,
+                        velocity="—" if name == "internal" else _velocity_label(v),
                         gm_db=m.gm_db,
                         pm_deg=m.pm_deg,
                         w_gc=m.w_gc,
@@ -1076,6 +1104,7 @@ __all__ = [
     "rigid_characteristic",
     "rigid_loop",
     "stability_region",
+    "velocity_low_pass",
     "zoh",
 ]
 

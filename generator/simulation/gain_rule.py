@@ -52,7 +52,8 @@ The rule (``derive(system, experiment, profile)``; ``system_gains`` its gains)
        internal-wrench target.
     4. A compliant profile (a grasp spring–damper): the loops of ``force_loop`` at the profile's
        latency (delay + 1 samples), its grasp stiffness and damping ratio, the plant's object
-       (the profile's mismatch) and the gains' wrist filter, velocity by backward difference:
+       (the profile's mismatch) and the gains' wrist filter, the velocity estimated as the
+       profile's encoders do (backward difference and their low-pass; exact θ̇ without them):
            internal  every hand's six grasp modes with the force and the moment PI pairs:
                      GM ≥ ``force_loop.GM_MIN_DB`` (6 dB), PM ≥ ``PM_MIN_DEG`` (45°);
            contact   (press, surface) the push along world z: GM ≥ 6 dB, PM ≥ 45°;
@@ -65,7 +66,7 @@ The rule (``derive(system, experiment, profile)``; ``system_gains`` its gains)
        ``NS_KP`` = 100 s⁻², ``NS_KD`` = 20 s⁻¹ (ω_n 10 rad/s, ζ = 1) towards the home. Without
        it the law leaves the self-motion free (σ = 0) and the task drives it: on
        ur5_panda_plate, track, the Panda's joint 6 drifted at 0.9 rad/s into its limit (a
-       state fault at 1.6 s). 10 rad/s is below the position loop's ω_n (√600 = 24 rad/s) and
+       state fault at 1.6 s). 10 rad/s is below the position loop's ω_n (√400 = 20 rad/s) and
        far below the Nyquist rate (449 rad/s): the posture settles in about half a second and
        does not compete with the task, whose torques it leaves unchanged (the term is a pure
        self-motion, ``tests/test_redundant.py``).
@@ -73,7 +74,7 @@ The rule (``derive(system, experiment, profile)``; ``system_gains`` its gains)
     "Gains on the ideal plant"), the same for every system.
 
 On the dual PUMA at the realistic profile every loop meets its margins unscaled (internal GM
-9.1 dB / PM 64°, contact 23 dB / 96°, position 6.4 dB / 36°), M = M_ref and ω_min = ω_min,ref:
+9.1 dB / PM 64°, contact 22 dB / 88°, position 7.0 dB / 33°), M = M_ref and ω_min = ω_min,ref:
 the rule gives ``GAINS`` (and ``IDEAL_GAINS`` on the ideal profile) exactly. On
 triple_puma560_plate the hands are the same PUMA hands (internal, observer and position
 unscaled) and M = 58.2 kg (K_v 460 N s/m); on dual_panda_rod the lightest grasp mode is 81 rad/s,
@@ -175,11 +176,13 @@ def _loops(g: Gains, which: str, cell, profile) -> list[fl.Loop]:
         "kp": g.kp,
         "kd": g.kd,
     }
+    velocity, tau = _velocity_estimate(profile)
     loops = fl.chosen_loops(
         latency=int(profile.delay) + 1,
         zeta=grasp.zeta,
         cutoff=g.filter_hz if g.filter_hz > 0 else None,
-        velocity="difference",
+        velocity=velocity,
+        velocity_tau=tau,
         factor_object=factor,
         chosen=chosen,
         cell=cell,
@@ -187,6 +190,15 @@ def _loops(g: Gains, which: str, cell, profile) -> list[fl.Loop]:
         kr=grasp.k_r,
     )
     return loops[which]
+
+
+def _velocity_estimate(profile) -> tuple[str, float]:
+    """The profile's joint velocity estimate as ``force_loop`` models it: ("exact", 0) for exact
+    θ̇ (no encoders, or encoders passing the plant's θ̇), else ("difference", the low-pass τ)."""
+    enc = profile.encoders
+    if enc is None or enc.velocity == "plant":
+        return "exact", 0.0
+    return "difference", float(enc.filter_time)
 
 
 def _scaled(g: Gains, which: str, s: float) -> Gains:

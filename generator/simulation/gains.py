@@ -24,8 +24,11 @@ results/gains/)
       the grasp modes (contact RMS 5-50 N), which the linear analysis (which predicted margins
       for K_i 40, K_v 1500) did not capture. Without the integral, the mean contact error rests
       on the identified payload: 0.3 kg of payload error is 2.9 N.
-    - Position: K_p 600 s⁻², K_d 50 s⁻¹ (GM 6.4 dB, PM 35° at two samples, velocity by
-      backward difference). The cell's joint friction (twice the description's, not in the
+    - Position: K_p 400 s⁻², K_d 40 s⁻¹ (ω_n 20 rad/s, ζ 1; GM 7.0 dB, PM 33° at two
+      samples, the velocity estimated as the profile's encoders do: backward difference and a
+      5 ms low-pass). Until C API 6's release this was K_p 600, K_d 50, sized with a loop
+      model that left the low-pass out (6.4 dB / 35° there; 4.7 dB / 23° with it, below the
+      6 dB / 30° floor). The cell's joint friction (twice the description's, not in the
       generated model) is removed by the runtime's joint disturbance observer (10 Hz): without
       it, friction left 8-17 mm RMS at K_p 300-900; with it 0.5-0.6 mm.
     - What remains: the internal wrench (3.7 N / 0.53 N m RMS over the track; targets 1 N /
@@ -178,8 +181,8 @@ IDEAL_GAINS: dict[str, Gains] = {
 docstring): the reference figures of the ideal profile. They diverge on a realistic cell."""
 
 _REALISTIC = dict(
-    kp=(600.0, 600.0),
-    kd=(50.0, 50.0),
+    kp=(400.0, 400.0),
+    kd=(40.0, 40.0),
     kf_internal=(0.1, 0.0),
     ki_internal=(30.0, 5.0),
     filter_hz=10.0,

@@ -191,10 +191,11 @@ class Encoders:
           is no low-pass (τ = 0): the delay hurts the 70 rad/s position loop more than
           6e-3 rad/s of velocity noise does (K_d · J · 6e-3 rad/s is about 0.5 m/s² at the
           object). The realistic profile uses τ = 5 ms (``REALISTIC_VELOCITY_FILTER``): with
-          the shipped gains (K_p 600 s⁻², K_d 50 s⁻¹, ω_n ≈ 25 rad/s) the lag costs ~7° at
-          the position loop's crossover, while the smoother velocity keeps the K_v and K_d
-          terms from exciting the grasp modes (measured: track internal force RMS 3.8 -> 2.5
-          N, press contact RMS 1.3 -> 1.1 N).
+          the shipped gains (K_p 400 s⁻², K_d 40 s⁻¹, ω_n 20 rad/s) the lag costs ~11° at
+          the position loop's crossover (42 rad/s; ``force_loop`` models the low-pass),
+          while the smoother velocity keeps the K_v and K_d terms from exciting the grasp
+          modes (measured at K_p 600, K_d 50: track internal force RMS 3.8 -> 2.5 N, press
+          contact RMS 1.3 -> 1.1 N).
       "plant": the plant's exact θ̇ (quantisation then only affects θ).
     At the first sample θ_{−1} is taken as quantise(θ_0 − T θ̇_0) (the state the run starts
     from is assumed to have been moving at θ̇_0; zero for the experiments' rest starts)."""
