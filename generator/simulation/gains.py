@@ -30,8 +30,9 @@ results/gains/)
       model that left the low-pass out (6.4 dB / 35° there; 4.7 dB / 23° with it, below the
       6 dB / 30° floor). The cell's joint friction (twice the description's, not in the
       generated model) is removed by the runtime's joint disturbance observer (10 Hz): without
-      it, friction left 8-17 mm RMS at K_p 300-900; with it 0.5-0.6 mm.
-    - What remains: the internal wrench (3.7 N / 0.53 N m RMS over the track; targets 1 N /
+      it, friction left 8-17 mm RMS at K_p 300-900; with it 0.5-0.6 mm at K_p 600 and
+      0.72 mm (MuJoCo 0.92 mm) at K_p 400.
+    - What remains: the internal wrench (3.5 N / 0.50 N m RMS over the track; targets 1 N /
       0.1 N m), made by the plant's Coulomb friction (docs/puma_cell.md, measured one effect
       at a time by ``attribution``): without it the PUMA meets both targets with the observer
       off or at 1 Hz (0.47 N / 0.079 N m). With it, (1) its reversals and motion onsets step
