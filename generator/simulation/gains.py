@@ -35,13 +35,13 @@ results/gains/)
     - What remains: the internal wrench (3.5 N / 0.50 N m RMS over the track; targets 1 N /
       0.1 N m), made by the plant's Coulomb friction (docs/puma_cell.md, measured one effect
       at a time by ``attribution``): without it the PUMA meets both targets with the observer
-      off or at 1 Hz (0.47 N / 0.079 N m). With it, (1) its reversals and motion onsets step
+      off or at 1 Hz (0.46 N / 0.078 N m). With it, (1) its reversals and motion onsets step
       the joint torques faster than the ~5 Hz internal loop rejects, (2) the 10 Hz observer
       that cancels them for the position adds its own per-arm acceleration-estimate noise,
-      which is internal by construction (2.3 N / 0.3 N m without any friction), and (3) at
+      which is internal by construction (2.3 N / 0.57 N m without any friction), and (3) at
       rest the friction's steep zero crossing makes the joints a damper the model lacks, so
-      K_d times the quantised encoders' velocity noise squeezes the rod (1.4 N / 0.19 N m with
-      the observer off; 0.53 N with the translational K_d off). A feedforward of the friction
+      K_d times the quantised encoders' velocity noise squeezes the rod (1.3 N / 0.20 N m with
+      the observer off; 0.49 N with the translational K_d off). A feedforward of the friction
       law on the reference velocity, observer variants, velocity estimators, a larger moment
       integral and lower K_p were measured (docs/puma_cell.md): none meets the moment target
       on either plant; the feedforward helps only where it knows the plant's friction near
