@@ -527,11 +527,14 @@ def control_step(res: dict, plot: str | None = None) -> Iterator[str]:
 
 def operation_counts(res: dict) -> Iterator[str]:
     """## 7. Operation counts: the PUMA 560 per arm, the per-arm kernels, the system
-    functions against r."""
+    functions against r as the emitted C executes them, beside their folded (expanded) form."""
     rs = res["rs"]
     ops = res["ops"]
     pa = ops["puma560"]
-    yield "## 7. Operation counts (CasADi arithmetic instructions, `operation_count`)"
+    yield (
+        "## 7. Operation counts (arithmetic operations: `operation_count`, "
+        "`executed_operation_count`)"
+    )
     yield ""
     yield (
         f"PUMA 560, per arm (rotor inertia, no friction): **D_i + E_i {pa['dynamics']}** "
@@ -572,11 +575,18 @@ def operation_counts(res: dict) -> Iterator[str]:
                 + "."
             )
     yield ""
-    yield "System functions (MX expanded to SX, so every call is inlined and counted):"
+    yield (
+        "System functions as the emitted C executes them (`executed_operation_count`: each "
+        "call of a shared per-arm kernel counted whole, the arm's base and grasp geometry a "
+        "run-time input of it, plus the MX graph's own arithmetic; copies cost nothing). The "
+        "folded columns are the same functions expanded to SX with CSE, each arm's geometry "
+        "folded into its own inlined copy of the kernels (section 9's `x_separate` and "
+        "`x_fused`): what a fully specialised code costs."
+    )
     yield ""
     yield from table(
-        "| r | measure | control | measure + control | H | L | J | J̇θ̇ | expanded measure (CSE) "
-        "| expanded control (CSE) | fused measure + control (CSE) |"
+        "| r | measure | control | measure + control | H | L | J | J̇θ̇ | folded measure (CSE) "
+        "| folded control (CSE) | folded measure + control fused (CSE) |"
     )
     for r in rs:
         o = _ops_of(res, r)

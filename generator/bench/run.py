@@ -61,6 +61,7 @@ from ..codegen.emit import generate_system
 from ..description.arm import load_arm
 from ..description.ring import ring_system
 from ..description.system import load_system
+from ..model.operations import executed_operation_count
 from ..model.symbolic_arm import ArmModelOptions, SymbolicArm, operation_count
 from ..model.symbolic_system import SymbolicSystem
 from ..reference.closed_chain import InverseKinematicsError, random_state
@@ -723,8 +724,11 @@ def profile(build: Path, variant: str, calls_hint: int, prefix: str) -> list[dic
 
 
 def operation_counts(rs) -> dict:
-    """CasADi operation counts (arithmetic instructions, MX expanded to SX) of the per-arm
-    functions of the PUMA 560 and of the system functions against r."""
+    """Operation counts of the per-arm SX functions of the PUMA 560 and the per-arm kernels
+    (``operation_count``), and of the system functions against r as the emitted C executes
+    them (``executed_operation_count``: each call of a shared kernel counted whole, the arm's
+    geometry a run-time input; expanded to SX, that geometry would fold and the counts would
+    under-state the code)."""
     arm = SymbolicArm(load_arm("puma560"), ArmModelOptions(friction="none"))
     per_arm = {
         k: operation_count(getattr(arm, k))
@@ -734,7 +738,7 @@ def operation_counts(rs) -> dict:
     for r in rs:
         model = SymbolicSystem(ring_system(r))
         system[r] = {
-            k: operation_count(getattr(model, k).expand())
+            k: executed_operation_count(getattr(model, k))
             for k in ("measure", "control", "H", "L", "J", "Jdot_qdot")
         }
         if not kernels:
