@@ -16,7 +16,7 @@ from generator.model.operations import executed_operation_count
 from generator.model.symbolic_arm import operation_count
 from generator.model.symbolic_system import SymbolicSystem
 
-from helpers import GENERATED
+from helpers import GENERATED, ROOT
 
 SYSTEM = "dual_puma560_rod"
 
@@ -127,3 +127,23 @@ def test_step_counts_are_the_c(dual, function):
         i, kind = function[3:].split("_", 1)
         f = model.arm_split[int(i)][kind]
     assert executed_operation_count(f) == c.count(f"{SYSTEM}_{function}_casadi")
+
+
+_BOARD_ROW = re.compile(r"^\| (\d) \| ([\d ]+) \| ([\d ]+) \(([\d +]+)\) \| (\d+) % \|$", re.M)
+
+
+def test_readme_per_board_table_is_the_executed_count():
+    """README's split-mode table (dual, triple, quad PUMA presets) states executed counts."""
+    rows = _BOARD_ROW.findall((ROOT / "README.md").read_text())
+    systems = {2: "dual_puma560_rod", 3: "triple_puma560_plate", 4: "quad_puma560_plate"}
+    assert [int(r[0]) for r in rows] == list(systems)
+    for r, single, board, parts, share in rows:
+        m = SymbolicSystem(load_system(systems[int(r)]))
+        arm = m.arm_split[0]
+        want = [arm["measure"], m.couple, m.couple_control, arm["torque"]]
+        want = [executed_operation_count(f) for f in want]
+        total = executed_operation_count(m.measure) + executed_operation_count(m.control)
+        assert [int(p.replace(" ", "")) for p in parts.split(" + ")] == want
+        assert int(board.replace(" ", "")) == sum(want)
+        assert int(single.replace(" ", "")) == total
+        assert int(share) == round(100 * sum(want) / total)
