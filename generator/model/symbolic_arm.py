@@ -424,7 +424,9 @@ def symbolic_arm(arm: ArmDescription, options: ArmModelOptions = ArmModelOptions
 def operation_count(f: ca.Function) -> int:
     """Arithmetic operations of a Function: the instructions of its SX form (an MX Function is
     expanded, its calls inlined) less inputs, outputs and constants (which cost no
-    arithmetic)."""
+    arithmetic). For an MX Function that is the *folded* count: constants fed to a called
+    kernel (an arm's geometry) fold into its arithmetic, which the emitted C, calling the one
+    shared kernel, does not do; ``operations.executed_operation_count`` counts that C."""
     if f.is_a("MXFunction"):
         f = f.expand()
     skip = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST, ca.OP_PARAMETER}
