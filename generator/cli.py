@@ -160,8 +160,8 @@ def _scaling_table(counts) -> str:
 
     cols = ("u", "Jdot_qdot", "H", "L", "sensor")
     lines = [
-        "cost against r (ring of PUMA 560): build time and scalar operations of the main "
-        "functions (MX expanded to SX instructions)",
+        "cost against r (ring of PUMA 560): build time and the arithmetic operations the "
+        "emitted C of the main functions executes (executed_operation_count)",
         f"  {'r':>3} {'n':>4} {'build ms':>9} " + " ".join(f"{c:>10}" for c in cols),
     ]
     for r in counts:

@@ -14,19 +14,22 @@ from pathlib import Path
 
 from ..codegen.emit import generate_system
 from ..description.ring import ring_system
+from ..model.operations import executed_operation_count
 from ..model.symbolic_system import SymbolicSystem
 from ..resources import runtime_dir
 
 
 def model_cost(r: int) -> dict:
-    """Build time and scalar operation counts (MX expanded to SX) of the main Functions."""
+    """Build time and the arithmetic operations the emitted C of the main Functions executes
+    (``executed_operation_count``; expanded to SX, the arms' geometry would fold into the shared
+    kernels and the count would be the folded one, with inputs and outputs besides)."""
     system = ring_system(r)
     t0 = time.perf_counter()
     model = SymbolicSystem(system)
     build = time.perf_counter() - t0
     out = {"r": r, "n": system.n, "build_s": build}
     for name in ("u", "Jdot_qdot", "H", "L", "sensor"):
-        out[name] = getattr(model, name).expand().n_instructions()
+        out[name] = executed_operation_count(getattr(model, name))
     return out
 
 
