@@ -48,9 +48,14 @@ def test_mx_arithmetic_counts_nonzeros_and_products():
 
 
 def test_uncountable_mx_operation_is_refused():
+    """A node whose C cost this count does not model is an error, not a guess."""
     a, b = ca.MX.sym("a", 3, 3), ca.MX.sym("b", 3)
-    with pytest.raises(ValueError, match="cannot count the MX operation"):
+    with pytest.raises(ValueError, match="cannot count the MX operation OP_SOLVE"):
         executed_operation_count(ca.Function("h", [a, b], [ca.solve(a, b)]))
+    x = ca.SX.sym("x")
+    kernel = ca.Function("k", [x], [2 * x])
+    with pytest.raises(ValueError, match="cannot count a Map"):
+        executed_operation_count(kernel.map(4))
 
 
 # -- the generated C, read independently ---------------------------------------------------

@@ -20,6 +20,7 @@ _FREE = frozenset(
         ca.OP_OUTPUT,
         ca.OP_CONST,
         ca.OP_PARAMETER,
+        ca.OP_ASSIGN,
         ca.OP_GETNONZEROS,
         ca.OP_SETNONZEROS,
         ca.OP_HORZCAT,
@@ -34,8 +35,9 @@ _FREE = frozenset(
         ca.OP_SPARSITY_CAST,
     }
 )
-"""MX nodes that only move numbers (inputs, outputs, constants, indexing, concatenation,
-splits, reshapes, transposes, densifying projections): copies in the C, no arithmetic."""
+"""MX nodes that only move numbers (inputs, outputs, constants, assignments, indexing,
+concatenation, splits, reshapes, transposes, densifying projections): copies in the C, no
+arithmetic."""
 
 _OP_NAMES = {getattr(ca, k): k for k in dir(ca) if k.startswith("OP_")}
 
@@ -64,8 +66,10 @@ def executed_operation_count(f: ca.Function) -> int:
 
     Not counted: loop and call overhead, pointer arithmetic, the copies themselves. Any other
     MX node (a linear solve, a determinant, …) raises ValueError rather than being guessed."""
-    if not f.is_a("MXFunction"):
+    if f.is_a("SXFunction"):
         return operation_count(f)
+    if not f.is_a("MXFunction"):
+        raise ValueError(f"{f.name()}: cannot count a {f.class_name()} (SX or MX Functions only)")
     total = 0
     for k in range(f.n_instructions()):
         op = f.instruction_id(k)
