@@ -917,7 +917,8 @@ def margins_table(
                 for name, m in chosen_margins(d, zeta=z, velocity=v).items():
                     if name == "internal" and v != velocities[0]:
                         continue  # no velocity in the internal loop
-                    ok = m.meets()
+                    # the position loop's floor is its own (POSITION_PM_MIN_DEG), as in the rule
+                    ok = m.meets(pm_deg=POSITION_PM_MIN_DEG if name == "position" else PM_MIN_DEG)
                     row = dict(
                         loop=name,
                         latency=d,
@@ -1139,7 +1140,11 @@ def write_results(folder="results/gains") -> dict:
             for loop in ("internal", "contact")
         },
     }
-    (out / "margins.md").write_text(table + "\n")
+    floors = (
+        f"meets: GM ≥ {GM_MIN_DB:g} dB and PM ≥ {PM_MIN_DEG:g}° (position: PM ≥ "
+        f"{POSITION_PM_MIN_DEG:g}°); the shipped latency is d = 2 (one sample of delay)."
+    )
+    (out / "margins.md").write_text(table + "\n\n" + floors + "\n")
     (out / "margins.json").write_text(json.dumps(data, indent=1, default=float) + "\n")
     plot_region(out / "region.png")
     return data
