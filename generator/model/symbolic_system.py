@@ -50,6 +50,23 @@ NPAYLOAD = PAYLOAD_SIZE
 (``generator.description.system.PAYLOAD_LAYOUT``)."""
 
 
+KERNELS = {
+    "pose": ("position", ("p_b", "R_b", "l")),
+    "jacobian": ("position", ("l", "J_h", "J_b")),
+    "kinematics": ("position", ("R_b", "l", "J_h", "J_b", "D")),
+    "motion": ("motion", ("R_h", "R_b", "l", "s_b")),
+    "tip_bias": ("motion", ("b",)),
+    "terms": ("motion", ("R_b", "l", "J_h", "J_b", "b", "D", "E")),
+    "hand_terms": ("motion", ("p_h", "J_h", "Jdot_qdot_h", "D", "E")),
+}
+"""The per-arm kernels of the system Functions (``ArmType``): name -> (inputs, outputs). Each
+system Function calls the smallest one that has what it reads, since a call runs its kernel
+whole (``operations.executed_operation_count``): ``pose`` (z, D_h, D_e, J_e, M_a),
+``jacobian`` (J, J⁺, the damped J⁺), ``kinematics`` (H), ``motion`` (u, N_a, sensor),
+``tip_bias`` (J̇θ̇), ``terms`` (L, the damped L), ``hand_terms`` (arm_terms). "position"
+kernels take (q, geometry), "motion" ones (q, qd, geometry)."""
+
+
 @dataclass(frozen=True)
 class SystemModelOptions:
     """What the multi-arm model includes (applied to every arm)."""
@@ -182,34 +199,36 @@ class ArmType:
         b = ca.vertcat(jdv + ca.cross(jdw, l) + ca.cross(w, ca.cross(w, l)), jdw)
         j_h = ca.vertcat(jv, jw)
         opts = {"cse": True}
-        self.terms = ca.Function(
-            f"{name}_terms",
-            [q, qd, geom],
-            [p_h, r_h, p_b, r_b, l, j_h, ca.vertcat(jdv, jdw), j_b, b, ex["D"], ex["E"]],
-            ["q", "qd", "geometry"],
-            ["p_h", "R_h", "p_b", "R_b", "l", "J_h", "Jdot_qdot_h", "J_b", "b", "D", "E"],
-            opts,
-        )
-        # Velocity-level subset without D_i, E_i and the tip bias: what a controller measures
-        # (z, u, h) needs only this, and the dynamics is the bulk of `terms`.
         s_b = ca.mtimes(j_b, qd)
-        self.motion = ca.Function(
-            f"{name}_motion",
-            [q, qd, geom],
-            [p_h, r_h, p_b, r_b, l, j_h, s_b],
-            ["q", "qd", "geometry"],
-            ["p_h", "R_h", "p_b", "R_b", "l", "J_h", "s_b"],
-            opts,
-        )
-        # Position-level subset, for Functions of θ alone (an MX call depends on all its inputs).
-        self.kinematics = ca.Function(
-            f"{name}_kinematics",
-            [q, geom],
-            [p_h, r_h, p_b, r_b, l, j_h, j_b, ex["D"]],
-            ["q", "geometry"],
-            ["p_h", "R_h", "p_b", "R_b", "l", "J_h", "J_b", "D"],
-            opts,
-        )
+        self.outputs = {
+            "p_h": p_h,
+            "R_h": r_h,
+            "p_b": p_b,
+            "R_b": r_b,
+            "l": l,
+            "J_h": j_h,
+            "Jdot_qdot_h": ca.vertcat(jdv, jdw),
+            "J_b": j_b,
+            "b": b,
+            "s_b": s_b,
+            "D": ex["D"],
+            "E": ex["E"],
+        }
+        """Every per-arm quantity the system Functions read, by its name in ``KERNELS``."""
+        for kernel, (state, outs) in KERNELS.items():
+            ins = [q, qd, geom] if state == "motion" else [q, geom]
+            setattr(
+                self,
+                kernel,
+                ca.Function(
+                    f"{name}_{kernel}",
+                    ins,
+                    [self.outputs[o] for o in outs],
+                    ["q", "qd", "geometry"] if state == "motion" else ["q", "geometry"],
+                    list(outs),
+                    opts,
+                ),
+            )
         jh, ls, lam = ca.SX.sym("J_h", 6, n), ca.SX.sym("l", 3), ca.SX.sym("damping")
         dbt = _stick_matrix(ls).T
         if n < 6:
@@ -519,16 +538,16 @@ class SymbolicSystem:
         self._build_rotation_kernels()
         th, dth, sig = ca.MX.sym("theta", n), ca.MX.sym("dtheta", n), ca.MX.sym("sigma", n)
         self.theta, self.dtheta, self.sigma = th, dth, sig
-        arms, kin, mot = self._call_arm_functions()
-        # Expressions of θ alone are built from `kin`, the measured motion from `mot`, the
-        # dynamics from `arms` (each MX call evaluates its whole per-arm Function).
-        pose, r_a, u = self._build_kinematics(arms, kin, mot)
-        m_a_pos, n_a, n_a_dyn = self._build_object_dynamics(arms, pose, r_a, u)
+        # Each system Function reads its arms through the smallest kernel that has what it
+        # needs (``KERNELS``; an MX call evaluates its whole per-arm Function).
+        calls = self._call_arm_functions()
+        pose, r_a, u = self._build_kinematics(calls)
+        n_a_dyn = self._build_object_dynamics(calls, pose, r_a, u)
         lam = ca.MX.sym("damping")
-        self._build_inverse_and_dynamics(arms, kin, m_a_pos, n_a_dyn, lam)
-        f_h, acc_a = self._build_sensor_map(mot, r_a, u)
+        self._build_inverse_and_dynamics(calls, n_a_dyn, lam)
+        f_h, acc_a = self._build_sensor_map(calls["motion"], r_a, u)
         self._build_selection()
-        self._build_arm_terms(arms)
+        self._build_arm_terms(calls["hand_terms"])
         self._step_functions(f_h, acc_a, lam)
         self._attach_payload_default()
 
@@ -583,41 +602,29 @@ class SymbolicSystem:
             {"cse": True},
         )
 
-    def _call_arm_functions(self):
-        """Every arm's ``terms`` (dynamics), ``kinematics`` (θ only) and ``motion`` (θ, θ̇)
-        called on its slice of the symbols, as dicts of named outputs."""
+    def _call_arm_functions(self) -> dict[str, list[dict]]:
+        """Every arm's kernels (``KERNELS``) called on its slice of the symbols: per kernel,
+        per arm, a dict of named outputs."""
         th, dth = self.theta, self.dtheta
-        names = ("p_h", "R_h", "p_b", "R_b", "l", "J_h", "Jdot_qdot_h", "J_b", "b", "D", "E")
-        arms = [
-            dict(zip(names, self.arm_type[i].terms(th[s], dth[s], self.geometry[i]), strict=True))
-            for i, s in enumerate(self.slices)
-        ]
-        kin_names = ("p_h", "R_h", "p_b", "R_b", "l", "J_h", "J_b", "D")
-        kin = [
-            dict(zip(kin_names, self.arm_type[i].kinematics(th[s], self.geometry[i]), strict=True))
-            for i, s in enumerate(self.slices)
-        ]
-        mot_names = ("p_h", "R_h", "p_b", "R_b", "l", "J_h", "s_b")
-        mot = [
-            dict(
-                zip(
-                    mot_names, self.arm_type[i].motion(th[s], dth[s], self.geometry[i]), strict=True
-                )
-            )
-            for i, s in enumerate(self.slices)
-        ]
-        return arms, kin, mot
+        calls = {}
+        for kernel, (state, outs) in KERNELS.items():
+            calls[kernel] = []
+            for i, s in enumerate(self.slices):
+                ins = [th[s], dth[s]] if state == "motion" else [th[s]]
+                res = getattr(self.arm_type[i], kernel).call([*ins, ca.MX(self.geometry[i])])
+                calls[kernel].append(dict(zip(outs, res, strict=True)))
+        return calls
 
-    def _build_kinematics(self, arms, kin, mot):
+    def _build_kinematics(self, calls):
         """``z``, ``u`` (u = J θ̇ = Uᵀ D_h⁻ᵀ J_h θ̇), ``J``, ``Jdot_qdot`` (J̇θ̇ = Uᵀ b) and
         ``D_h``. Returns the pose from θ, the measured R_a and u for the later builders."""
         th, dth = self.theta, self.dtheta
-        pose = self._pose(kin)
-        r_a = self._pose(mot)[1]
-        u = self._apply_Ut([a["s_b"] for a in mot])
-        jdqd = self._apply_Ut([a["b"] for a in arms])
-        jac = self._jacobian(kin)
-        d_h = ca.diagcat(*[_stick_matrix(a["l"]) for a in kin])
+        pose = self._pose(calls["pose"])
+        r_a = self._object_orientation([a["R_b"] for a in calls["motion"]])[0]
+        u = self._apply_Ut([a["s_b"] for a in calls["motion"]])
+        jdqd = self._apply_Ut([a["b"] for a in calls["tip_bias"]])
+        jac = self._jacobian(calls["jacobian"])
+        d_h = ca.diagcat(*[_stick_matrix(a["l"]) for a in calls["pose"]])
         f = ca.Function
         self.z = f("z", [th], list(pose), ["theta"], ["z", "R_a", "p_a"])
         self.u = f("u", [th, dth], [u], ["theta", "dtheta"], ["u"])
@@ -626,14 +633,14 @@ class SymbolicSystem:
         self.D_h = f("D_h", [th], [d_h], ["theta"], ["D_h"])
         return pose, r_a, u
 
-    def _build_object_dynamics(self, arms, pose, r_a, u):
-        """``M_a`` (M'_a), ``N_a`` (N'_a), ``D_e`` and ``J_e``. Returns M_a at the pose from θ
-        (for H), N_a from the measured motion and N_a from the dynamics' calls (for L, so that
-        L calls only ``terms`` per arm and not ``motion`` as well)."""
+    def _build_object_dynamics(self, calls, pose, r_a, u):
+        """``M_a`` (M'_a), ``N_a`` (N'_a), ``D_e`` and ``J_e``. Returns N_a from the dynamics'
+        calls (for L, so that L calls only ``terms`` per arm and not ``motion`` as well)."""
         r, th, dth, pl = self.r, self.theta, self.dtheta, self.payload
         m_a_pos = self._object_inertia(pose[1])
         n_a = self._object_bias(r_a, u[3:6])
-        r_a_dyn = self._pose(arms)[1]
+        arms = calls["terms"]
+        r_a_dyn = self._object_orientation([a["R_b"] for a in arms])[0]
         w_a_dyn = (
             sum(ca.mtimes(a["J_b"][3:, :], dth[s]) for a, s in zip(arms, self.slices, strict=True))
             / r
@@ -650,20 +657,24 @@ class SymbolicSystem:
         self.J_e = f("J_e", [th], [j_e], ["theta"], ["J_e"])
         self.M_a = f("M_a", [th, pl], [m_a_prime], ["theta", "payload"], ["M_a"])
         self.N_a = f("N_a", [th, dth, pl], [n_a_prime], ["theta", "dtheta", "payload"], ["N_a"])
-        return m_a_pos, n_a, n_a_dyn
+        return n_a_dyn
 
-    def _build_inverse_and_dynamics(self, arms, kin, m_a_pos, n_a_dyn, lam):
+    def _build_inverse_and_dynamics(self, calls, n_a_dyn, lam):
         """``Jpinv``, ``Jpinv_dls``, ``H``, ``L`` and ``L_dls`` from the per-arm inverses."""
         th, dth, sig, pl = self.theta, self.dtheta, self.sigma, self.payload
-        inv_pos = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(kin)]
+        jac, kin, arms = calls["jacobian"], calls["kinematics"], calls["terms"]
+        inv_jac = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(jac)]
+        inv_kin = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(kin)]
         inv = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(arms)]
-        inv_dls_pos = [
-            self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(kin)
+        inv_dls_jac = [
+            self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(jac)
         ]
         inv_dls = [self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(arms)]
-        jpinv = self._jpinv([p for p, _ in inv_pos])
-        jpinv_dls = self._jpinv([p for p, _ in inv_dls_pos])
-        h_mat = self._h_matrix(kin, [p for p, _ in inv_pos], m_a_pos)
+        jpinv = self._jpinv([p for p, _ in inv_jac])
+        jpinv_dls = self._jpinv([p for p, _ in inv_dls_jac])
+        # H's M_a from the orientation of the same kernel's calls, so H calls one per arm
+        m_a_kin = self._object_inertia(self._object_orientation([a["R_b"] for a in kin])[0])
+        h_mat = self._h_matrix(kin, [p for p, _ in inv_kin], m_a_kin)
         l_vec = self._l_vector(arms, inv, n_a_dyn)
         l_vec_dls = self._l_vector(arms, inv_dls, n_a_dyn)
         f = ca.Function
@@ -964,13 +975,17 @@ class SymbolicSystem:
         r = self.r
         r_b = [a["R_b"] for a in arms]
         p_b = [a["p_b"] for a in arms]
-        mean_log = sum((self._relative_log(rb, r_b[0]) for rb in r_b[1:]), ca.MX.zeros(3)) / r
-        r_a, phi_a = self._object_pose(mean_log, r_b[0])
+        r_a, phi_a = self._object_orientation(r_b)
         p_a = sum(p_b) / r
         z = [p_a, phi_a]
         for i in range(r - 1):
             z += [p_b[i] - p_a, self._relative_log(r_b[i], r_a)]
         return ca.vertcat(*z), r_a, p_a
+
+    def _object_orientation(self, r_b: list):
+        """(R_a, φ_a) from the arms' R_bi: one Karcher step from R_b1 (see ``_pose``)."""
+        mean_log = sum((self._relative_log(rb, r_b[0]) for rb in r_b[1:]), ca.MX.zeros(3))
+        return self._object_pose(mean_log / self.r, r_b[0])
 
     # -- block algebra through U ------------------------------------------------------------
     def _apply_Ut(self, tips: list):
