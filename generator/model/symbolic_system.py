@@ -254,6 +254,11 @@ class ArmType:
             ["P", "N"],
             opts,
         )
+        # P alone, for the damped J⁺: the null-space projector is a second solve with n
+        # right-hand sides that only L_dls reads
+        self.pinv_dls = ca.Function(
+            f"{name}_pinv_dls", [jh, ls, lam], [p_dls], ["J_h", "l", "damping"], ["P"], opts
+        )
         self._step_kernels(q, qd, geom, r_h, l, p_b, r_b, s_b, j_h, b, ex, opts)
 
     def _step_kernels(self, q, qd, geom, r_h, l, p_b, r_b, s_b, j_h, b, ex, opts):
@@ -666,12 +671,10 @@ class SymbolicSystem:
         inv_jac = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(jac)]
         inv_kin = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(kin)]
         inv = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(arms)]
-        inv_dls_jac = [
-            self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(jac)
-        ]
+        p_dls_jac = [self.arm_type[i].pinv_dls(a["J_h"], a["l"], lam) for i, a in enumerate(jac)]
         inv_dls = [self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(arms)]
         jpinv = self._jpinv([p for p, _ in inv_jac])
-        jpinv_dls = self._jpinv([p for p, _ in inv_dls_jac])
+        jpinv_dls = self._jpinv(p_dls_jac)
         # H's M_a from the orientation of the same kernel's calls, so H calls one per arm
         m_a_kin = self._object_inertia(self._object_orientation([a["R_b"] for a in kin])[0])
         h_mat = self._h_matrix(kin, [p for p, _ in inv_kin], m_a_kin)
