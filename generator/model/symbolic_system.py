@@ -200,6 +200,15 @@ class ArmType:
         j_h = ca.vertcat(jv, jw)
         opts = {"cse": True}
         s_b = ca.mtimes(j_b, qd)
+        # A kernel without the Jacobian among its outputs rotates the base-frame velocities
+        # (J θ̇) into Σ0 instead of J (J_h θ̇ = R_b (J θ̇)): 2 x 15 operations, not 2 x 90. The
+        # others, and the step, keep s_b and b above, which share the rotated J_h.
+        v_h = ca.mtimes(rb, ca.mtimes(ex["J"][:3, :], qd))
+        w_h = ca.mtimes(rb, ca.mtimes(ex["J"][3:, :], qd))
+        lean = {
+            "s_b": ca.vertcat(v_h - ca.cross(l, w_h), w_h),
+            "b": ca.vertcat(jdv + ca.cross(jdw, l) + ca.cross(w_h, ca.cross(w_h, l)), jdw),
+        }
         self.outputs = {
             "p_h": p_h,
             "R_h": r_h,
@@ -217,13 +226,14 @@ class ArmType:
         """Every per-arm quantity the system Functions read, by its name in ``KERNELS``."""
         for kernel, (state, outs) in KERNELS.items():
             ins = [q, qd, geom] if state == "motion" else [q, geom]
+            ex_k = self.outputs | (lean if not {"J_h", "J_b"} & set(outs) else {})
             setattr(
                 self,
                 kernel,
                 ca.Function(
                     f"{name}_{kernel}",
                     ins,
-                    [self.outputs[o] for o in outs],
+                    [ex_k[o] for o in outs],
                     ["q", "qd", "geometry"] if state == "motion" else ["q", "geometry"],
                     list(outs),
                     opts,
