@@ -51,8 +51,10 @@ NPAYLOAD = PAYLOAD_SIZE
 
 
 KERNELS = {
-    "pose": ("position", ("p_b", "R_b", "l")),
-    "jacobian": ("position", ("l", "J_h", "J_b")),
+    "pose": ("position", ("p_b", "R_b")),
+    "orientation": ("position", ("R_b", "l")),
+    "jacobian": ("position", ("J_b",)),
+    "hand_jacobian": ("position", ("l", "J_h")),
     "kinematics": ("position", ("R_b", "l", "J_h", "J_b", "D")),
     "motion": ("motion", ("R_h", "R_b", "l", "s_b")),
     "tip_bias": ("motion", ("b",)),
@@ -61,10 +63,10 @@ KERNELS = {
 }
 """The per-arm kernels of the system Functions (``ArmType``): name -> (inputs, outputs). Each
 system Function calls the smallest one that has what it reads, since a call runs its kernel
-whole (``operations.executed_operation_count``): ``pose`` (z, D_h, D_e, J_e, M_a),
-``jacobian`` (J, J⁺, the damped J⁺), ``kinematics`` (H), ``motion`` (u, N_a, sensor),
-``tip_bias`` (J̇θ̇), ``terms`` (L, the damped L), ``hand_terms`` (arm_terms). "position"
-kernels take (q, geometry), "motion" ones (q, qd, geometry)."""
+whole (``operations.executed_operation_count``): ``pose`` (z), ``orientation`` (D_h, D_e,
+J_e, M_a), ``jacobian`` (J), ``hand_jacobian`` (J⁺, the damped J⁺), ``kinematics`` (H),
+``motion`` (u, N_a, sensor), ``tip_bias`` (J̇θ̇), ``terms`` (L, the damped L), ``hand_terms``
+(arm_terms). "position" kernels take (q, geometry), "motion" ones (q, qd, geometry)."""
 
 
 @dataclass(frozen=True)
@@ -556,8 +558,8 @@ class SymbolicSystem:
         # Each system Function reads its arms through the smallest kernel that has what it
         # needs (``KERNELS``; an MX call evaluates its whole per-arm Function).
         calls = self._call_arm_functions()
-        pose, r_a, u = self._build_kinematics(calls)
-        n_a_dyn = self._build_object_dynamics(calls, pose, r_a, u)
+        r_a, u = self._build_kinematics(calls)
+        n_a_dyn = self._build_object_dynamics(calls, r_a, u)
         lam = ca.MX.sym("damping")
         self._build_inverse_and_dynamics(calls, n_a_dyn, lam)
         f_h, acc_a = self._build_sensor_map(calls["motion"], r_a, u)
@@ -632,27 +634,28 @@ class SymbolicSystem:
 
     def _build_kinematics(self, calls):
         """``z``, ``u`` (u = J θ̇ = Uᵀ D_h⁻ᵀ J_h θ̇), ``J``, ``Jdot_qdot`` (J̇θ̇ = Uᵀ b) and
-        ``D_h``. Returns the pose from θ, the measured R_a and u for the later builders."""
+        ``D_h``. Returns the measured R_a and u for the later builders."""
         th, dth = self.theta, self.dtheta
         pose = self._pose(calls["pose"])
         r_a = self._object_orientation([a["R_b"] for a in calls["motion"]])[0]
         u = self._apply_Ut([a["s_b"] for a in calls["motion"]])
         jdqd = self._apply_Ut([a["b"] for a in calls["tip_bias"]])
         jac = self._jacobian(calls["jacobian"])
-        d_h = ca.diagcat(*[_stick_matrix(a["l"]) for a in calls["pose"]])
+        d_h = ca.diagcat(*[_stick_matrix(a["l"]) for a in calls["orientation"]])
         f = ca.Function
         self.z = f("z", [th], list(pose), ["theta"], ["z", "R_a", "p_a"])
         self.u = f("u", [th, dth], [u], ["theta", "dtheta"], ["u"])
         self.J = f("J", [th], [jac], ["theta"], ["J"])
         self.Jdot_qdot = f("Jdot_qdot", [th, dth], [jdqd], ["theta", "dtheta"], ["Jdot_qdot"])
         self.D_h = f("D_h", [th], [d_h], ["theta"], ["D_h"])
-        return pose, r_a, u
+        return r_a, u
 
-    def _build_object_dynamics(self, calls, pose, r_a, u):
+    def _build_object_dynamics(self, calls, r_a, u):
         """``M_a`` (M'_a), ``N_a`` (N'_a), ``D_e`` and ``J_e``. Returns N_a from the dynamics'
         calls (for L, so that L calls only ``terms`` per arm and not ``motion`` as well)."""
         r, th, dth, pl = self.r, self.theta, self.dtheta, self.payload
-        m_a_pos = self._object_inertia(pose[1])
+        r_a_pos = self._object_orientation([a["R_b"] for a in calls["orientation"]])[0]
+        m_a_pos = self._object_inertia(r_a_pos)
         n_a = self._object_bias(r_a, u[3:6])
         arms = calls["terms"]
         r_a_dyn = self._object_orientation([a["R_b"] for a in arms])[0]
@@ -664,7 +667,7 @@ class SymbolicSystem:
         m_a_prime = ca.diagcat(m_a_pos, ca.MX(6 * (r - 1), 6 * (r - 1)))
         n_a_prime = ca.vertcat(n_a, ca.MX(6 * (r - 1), 1))
         point = ca.DM(self.system.contact.point)
-        l_e_pos = -ca.mtimes(pose[1], point)  # from O_e to O_a
+        l_e_pos = -ca.mtimes(r_a_pos, point)  # from O_e to O_a
         d_e = _stick_matrix(l_e_pos)
         j_e = ca.diagcat(d_e, ca.MX.eye(6 * (r - 1))) if r > 1 else d_e
         f = ca.Function
@@ -677,7 +680,7 @@ class SymbolicSystem:
     def _build_inverse_and_dynamics(self, calls, n_a_dyn, lam):
         """``Jpinv``, ``Jpinv_dls``, ``H``, ``L`` and ``L_dls`` from the per-arm inverses."""
         th, dth, sig, pl = self.theta, self.dtheta, self.sigma, self.payload
-        jac, kin, arms = calls["jacobian"], calls["kinematics"], calls["terms"]
+        jac, kin, arms = calls["hand_jacobian"], calls["kinematics"], calls["terms"]
         inv_jac = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(jac)]
         inv_kin = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(kin)]
         inv = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(arms)]
