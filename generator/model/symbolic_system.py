@@ -58,15 +58,15 @@ KERNELS = {
     "kinematics": ("position", ("R_b", "l", "J_h", "J_b", "D")),
     "motion": ("motion", ("R_h", "R_b", "l", "s_b")),
     "tip_bias": ("motion", ("b",)),
-    "terms": ("motion", ("R_b", "l", "J_h", "J_b", "b", "D", "E")),
     "hand_terms": ("motion", ("p_h", "J_h", "Jdot_qdot_h", "D", "E")),
 }
 """The per-arm kernels of the system Functions (``ArmType``): name -> (inputs, outputs). Each
 system Function calls the smallest one that has what it reads, since a call runs its kernel
 whole (``operations.executed_operation_count``): ``pose`` (z), ``orientation`` (D_h, D_e,
 J_e, M_a), ``jacobian`` (J), ``hand_jacobian`` (J⁺, the damped J⁺), ``kinematics`` (H),
-``motion`` (u, N_a, sensor), ``tip_bias`` (J̇θ̇), ``terms`` (L, the damped L), ``hand_terms``
-(arm_terms). "position" kernels take (q, geometry), "motion" ones (q, qd, geometry)."""
+``motion`` (u, N_a, sensor), ``tip_bias`` (J̇θ̇), ``hand_terms`` (arm_terms); L and the
+damped L call the step's kernels (``SymbolicSystem._l_vectors``). "position" kernels take
+(q, geometry), "motion" ones (q, qd, geometry)."""
 
 
 @dataclass(frozen=True)
@@ -245,31 +245,19 @@ class ArmType:
         dbt = _stick_matrix(ls).T
         if n < 6:
             raise ValueError(f"arm type {name!r} has {n} joints; a rigid grasp needs >= 6")
+        # P_i = J_i⁺ D_biᵀ alone (J⁺, H): L, which alone needs the null-space projector, runs
+        # the step's solve instead (``SymbolicSystem._l_vectors``)
         if n == 6:
             p_exact = ca.solve(jh, dbt)
-            null_exact = ca.SX.zeros(n, n)
         else:
-            jjt = ca.mtimes(jh, jh.T)
-            p_exact = ca.mtimes(jh.T, ca.solve(jjt, dbt))
-            null_exact = ca.DM.eye(n) - ca.mtimes(jh.T, ca.solve(jjt, jh))
+            p_exact = ca.mtimes(jh.T, ca.solve(ca.mtimes(jh, jh.T), dbt))
         self.inverse = ca.Function(
-            f"{name}_inverse", [jh, ls], [p_exact, null_exact], ["J_h", "l"], ["P", "N"], opts
+            f"{name}_inverse", [jh, ls], [p_exact], ["J_h", "l"], ["P"], opts
         )
         jjt_d = ca.mtimes(jh, jh.T) + lam**2 * ca.DM.eye(6)
         p_dls = ca.mtimes(jh.T, ca.solve(jjt_d, dbt))
-        null_dls = ca.DM.eye(n) - ca.mtimes(jh.T, ca.solve(jjt_d, jh))
         self.inverse_dls = ca.Function(
-            f"{name}_inverse_dls",
-            [jh, ls, lam],
-            [p_dls, null_dls],
-            ["J_h", "l", "damping"],
-            ["P", "N"],
-            opts,
-        )
-        # P alone, for the damped J⁺: the null-space projector is a second solve with n
-        # right-hand sides that only L_dls reads
-        self.pinv_dls = ca.Function(
-            f"{name}_pinv_dls", [jh, ls, lam], [p_dls], ["J_h", "l", "damping"], ["P"], opts
+            f"{name}_inverse_dls", [jh, ls, lam], [p_dls], ["J_h", "l", "damping"], ["P"], opts
         )
         self._step_kernels(q, qd, geom, r_h, l, p_b, r_b, s_b, j_h, b, ex, opts)
 
@@ -559,9 +547,9 @@ class SymbolicSystem:
         # needs (``KERNELS``; an MX call evaluates its whole per-arm Function).
         calls = self._call_arm_functions()
         r_a, u = self._build_kinematics(calls)
-        n_a_dyn = self._build_object_dynamics(calls, r_a, u)
+        self._build_object_dynamics(calls, r_a, u)
         lam = ca.MX.sym("damping")
-        self._build_inverse_and_dynamics(calls, n_a_dyn, lam)
+        self._build_inverse_and_dynamics(calls, lam)
         f_h, acc_a = self._build_sensor_map(calls["motion"], r_a, u)
         self._build_selection()
         self._build_arm_terms(calls["hand_terms"])
@@ -651,19 +639,11 @@ class SymbolicSystem:
         return r_a, u
 
     def _build_object_dynamics(self, calls, r_a, u):
-        """``M_a`` (M'_a), ``N_a`` (N'_a), ``D_e`` and ``J_e``. Returns N_a from the dynamics'
-        calls (for L, so that L calls only ``terms`` per arm and not ``motion`` as well)."""
+        """``M_a`` (M'_a), ``N_a`` (N'_a), ``D_e`` and ``J_e``."""
         r, th, dth, pl = self.r, self.theta, self.dtheta, self.payload
         r_a_pos = self._object_orientation([a["R_b"] for a in calls["orientation"]])[0]
         m_a_pos = self._object_inertia(r_a_pos)
         n_a = self._object_bias(r_a, u[3:6])
-        arms = calls["terms"]
-        r_a_dyn = self._object_orientation([a["R_b"] for a in arms])[0]
-        w_a_dyn = (
-            sum(ca.mtimes(a["J_b"][3:, :], dth[s]) for a, s in zip(arms, self.slices, strict=True))
-            / r
-        )
-        n_a_dyn = self._object_bias(r_a_dyn, w_a_dyn)
         m_a_prime = ca.diagcat(m_a_pos, ca.MX(6 * (r - 1), 6 * (r - 1)))
         n_a_prime = ca.vertcat(n_a, ca.MX(6 * (r - 1), 1))
         point = ca.DM(self.system.contact.point)
@@ -675,24 +655,21 @@ class SymbolicSystem:
         self.J_e = f("J_e", [th], [j_e], ["theta"], ["J_e"])
         self.M_a = f("M_a", [th, pl], [m_a_prime], ["theta", "payload"], ["M_a"])
         self.N_a = f("N_a", [th, dth, pl], [n_a_prime], ["theta", "dtheta", "payload"], ["N_a"])
-        return n_a_dyn
 
-    def _build_inverse_and_dynamics(self, calls, n_a_dyn, lam):
-        """``Jpinv``, ``Jpinv_dls``, ``H``, ``L`` and ``L_dls`` from the per-arm inverses."""
+    def _build_inverse_and_dynamics(self, calls, lam):
+        """``Jpinv``, ``Jpinv_dls`` and ``H`` from the per-arm P_i (``ArmType.inverse``,
+        ``inverse_dls``); ``L`` and ``L_dls`` from the step's kernels (``_l_vectors``)."""
         th, dth, sig, pl = self.theta, self.dtheta, self.sigma, self.payload
-        jac, kin, arms = calls["hand_jacobian"], calls["kinematics"], calls["terms"]
-        inv_jac = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(jac)]
-        inv_kin = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(kin)]
-        inv = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(arms)]
-        p_dls_jac = [self.arm_type[i].pinv_dls(a["J_h"], a["l"], lam) for i, a in enumerate(jac)]
-        inv_dls = [self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(arms)]
-        jpinv = self._jpinv([p for p, _ in inv_jac])
-        jpinv_dls = self._jpinv(p_dls_jac)
+        jac, kin = calls["hand_jacobian"], calls["kinematics"]
+        jpinv = self._jpinv([self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(jac)])
+        jpinv_dls = self._jpinv(
+            [self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(jac)]
+        )
         # H's M_a from the orientation of the same kernel's calls, so H calls one per arm
         m_a_kin = self._object_inertia(self._object_orientation([a["R_b"] for a in kin])[0])
-        h_mat = self._h_matrix(kin, [p for p, _ in inv_kin], m_a_kin)
-        l_vec = self._l_vector(arms, inv, n_a_dyn)
-        l_vec_dls = self._l_vector(arms, inv_dls, n_a_dyn)
+        p_kin = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(kin)]
+        h_mat = self._h_matrix(kin, p_kin, m_a_kin)
+        l_vec, l_vec_dls = self._l_vectors(lam)
         f = ca.Function
         self.Jpinv = f("Jpinv", [th], [jpinv], ["theta"], ["Jpinv"])
         self.Jpinv_dls = f("Jpinv_dls", [th, lam], [jpinv_dls], ["theta", "damping"], ["Jpinv"])
@@ -1042,18 +1019,27 @@ class SymbolicSystem:
             rows.append(ca.horzcat(*blocks))
         return ca.vertcat(*rows)
 
-    def _l_vector(self, arms, inverses, n_a):
-        out = []
-        for i, (a, (p, null), s) in enumerate(zip(arms, inverses, self.slices, strict=True)):
-            term = (
-                a["E"]
-                - ca.mtimes(a["D"], ca.mtimes(p, a["b"]))
-                + ca.mtimes(a["J_b"].T, n_a) / self.r
-            )
-            if self.arm_type[i].n > 6:  # square arms have no null space
-                term = term + ca.mtimes(a["D"], ca.mtimes(null, self.sigma[s]))
-            out.append(term)
-        return ca.vertcat(*out)
+    def _l_vectors(self, lam):
+        """L and the damped L as the step computes τ_pm at x_p = 0 (docs/model.md
+        #control-step-measure-and-control: τ_pm = H x_p + L): per arm the step's kernels,
+        L_i = D_i θ̈⁰ + E_i + J_biᵀ N_a / r with θ̈⁰ = −P_i b_i + (I − J_i⁺ J_i) σ_i
+        (``step_solve`` at w_p = 0) by the second half of the inverse dynamics
+        (``step_rnea``, the hand's share of N_a / r from ``step_outputs``), so that neither
+        D_i, E_i nor P_i is formed. N_a is at the tips' R_a and mean angular velocity."""
+        r, z6 = self.r, ca.MX.zeros(6)
+        tips = [
+            self.arm_type[i].step_measure(self.theta[s], self.dtheta[s], self.geometry[i], z6)
+            for i, s in enumerate(self.slices)
+        ]
+        r_a = self._object_orientation([c[1] for c in tips])[0]
+        n_r = self._object_bias(r_a, sum(c[2][3:6] for c in tips) / r) / r
+        out = ([], [])
+        for i, (c, s) in enumerate(zip(tips, self.slices, strict=True)):
+            at, t, sig = self.arm_type[i], c[5], self.sigma[s]
+            f_share = at.step_outputs(t, z6, z6, n_r)[0]
+            out[0].append(at.step_rnea(t, at.step_solve(t, sig, z6), f_share))
+            out[1].append(at.step_rnea(t, at.step_solve_dls(t, sig, z6, lam), f_share))
+        return ca.vertcat(*out[0]), ca.vertcat(*out[1])
 
     def _psi(self, r_e, r_a):
         """Ψ = diag(A_e S_e A_eᵀ, A_a S_i A_aᵀ) and Ψ̄ = I − Ψ (docs/model.md#selection-matrices)."""
