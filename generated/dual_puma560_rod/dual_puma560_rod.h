@@ -107,7 +107,7 @@ typedef double dual_puma560_rod_real;
 
 /* ---- work sizes (maxima over all functions below) -------------------------------------- */
 #define DUAL_PUMA560_ROD_SZ_ARG 18
-#define DUAL_PUMA560_ROD_SZ_RES 16
+#define DUAL_PUMA560_ROD_SZ_RES 12
 #define DUAL_PUMA560_ROD_SZ_IW 7
 #define DUAL_PUMA560_ROD_SZ_W 982
 

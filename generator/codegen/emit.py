@@ -20,9 +20,10 @@ What is emitted for a system with prefix ``p`` (``P`` = upper case):
   ``README.md``; with ``--runtime`` also the control runtime's sources (``runtime/``),
   ``example/main.c`` and their targets ``p::runtime``, ``p_example`` (``embed``).
 
-Code sharing: the per-arm Functions (``ArmType.terms``, ``.kinematics``, ``.inverse``,
-``.inverse_dls``, the control step's ``.step_measure``, ``.step_torque``, ``.step_torque_dls``
-and the base-frame ``SymbolicArm`` Functions) are SX Functions built once per arm *type*; every MX
+Code sharing: the per-arm Functions (the system Functions' kernels of
+``symbolic_system.KERNELS``, ``ArmType.inverse``, ``.inverse_dls``, the control step's
+``.step_measure``, ``.step_torque``, ``.step_torque_dls`` and the base-frame ``SymbolicArm``
+Functions) are SX Functions built once per arm *type*; every MX
 system Function calls them, and CasADi's code generator emits each called
 Function once. The per-arm typed wrappers of arms of one type call the same kernel. So adding
 an arm of an existing type adds only the O(r) glue of the MX graphs and wrappers.

@@ -1020,12 +1020,14 @@ class SymbolicSystem:
         return ca.vertcat(*rows)
 
     def _l_vectors(self, lam):
-        """L and the damped L as the step computes τ_pm at x_p = 0 (docs/model.md
-        #control-step-measure-and-control: τ_pm = H x_p + L): per arm the step's kernels,
-        L_i = D_i θ̈⁰ + E_i + J_biᵀ N_a / r with θ̈⁰ = −P_i b_i + (I − J_i⁺ J_i) σ_i
-        (``step_solve`` at w_p = 0) by the second half of the inverse dynamics
-        (``step_rnea``, the hand's share of N_a / r from ``step_outputs``), so that neither
-        D_i, E_i nor P_i is formed. N_a is at the tips' R_a and mean angular velocity."""
+        """L and the damped L as the step's τ_pm at x_p = 0, x_f = 0 (τ_pm = H x_p + L,
+        docs/model.md#control-step-measure-and-control): per arm ``step_measure`` at f_h = 0
+        then ``step_torque`` (``_dls``) at w_p = y_f = m_x = 0, n_r = N_a / r, i.e.
+        L_i = D_i θ̈⁰ + E_i + J_biᵀ N_a / r with θ̈⁰ = −P_i b_i + (I − J_i⁺ J_i) σ_i by the
+        second half of the inverse dynamics, so that neither D_i, E_i nor P_i is formed. N_a
+        is at the tips' R_a and mean angular velocity. Calling ``step_torque`` whole, not its
+        solve, leaves the step's kernels called from one place each, as the C compiler
+        inlines them."""
         r, z6 = self.r, ca.MX.zeros(6)
         tips = [
             self.arm_type[i].step_measure(self.theta[s], self.dtheta[s], self.geometry[i], z6)
@@ -1035,10 +1037,9 @@ class SymbolicSystem:
         n_r = self._object_bias(r_a, sum(c[2][3:6] for c in tips) / r) / r
         out = ([], [])
         for i, (c, s) in enumerate(zip(tips, self.slices, strict=True)):
-            at, t, sig = self.arm_type[i], c[5], self.sigma[s]
-            f_share = at.step_outputs(t, z6, z6, n_r)[0]
-            out[0].append(at.step_rnea(t, at.step_solve(t, sig, z6), f_share))
-            out[1].append(at.step_rnea(t, at.step_solve_dls(t, sig, z6, lam), f_share))
+            at, args = self.arm_type[i], (c[5], self.sigma[s], z6, z6, z6, n_r)
+            out[0].append(at.step_torque(*args)[0])
+            out[1].append(at.step_torque_dls(*args, lam)[0])
         return ca.vertcat(*out[0]), ca.vertcat(*out[1])
 
     def _psi(self, r_e, r_a):
