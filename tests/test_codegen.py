@@ -44,7 +44,7 @@ from generator.codegen import emit as codegen
 from generator.description.ring import ring_system
 from generator.description.system import load_system
 from generator.model.accuracy import relative_error
-from generator.model.symbolic_system import SymbolicSystem
+from generator.model.symbolic_system import KERNELS, SymbolicSystem
 from generator.reference import ArmReference
 
 from helpers import ROOT, STRICT_C
@@ -433,11 +433,12 @@ def test_identical_arms_share_code():
     def census(r):
         res = codegen.generate_system(ring_system(r), None)
         src = res.files[f"ring{r}_puma560.c"]
-        return src.count("static int casadi_f"), src.count("/* puma560_terms:"), len(src)
+        kernels = [src.count(f"/* puma560_{k}:") for k in KERNELS]
+        return src.count("static int casadi_f"), kernels, len(src)
 
     n2, t2, size2 = census(2)
     n4, t4, size4 = census(4)
-    assert (t2, t4) == (1, 1)
+    assert t2 == t4 == [1] * len(KERNELS)  # every per-type kernel emitted once
     assert n4 - n2 == len(c_api.SPLIT_KERNELS) * (4 - 2) == 8
     assert size4 - size2 < 0.5 * size2
 

@@ -58,15 +58,16 @@ KERNELS = {
     "kinematics": ("position", ("R_b", "l", "J_h", "J_b", "D")),
     "motion": ("motion", ("R_h", "R_b", "l", "s_b")),
     "tip_bias": ("motion", ("b",)),
+    "terms": ("motion", ("R_b", "l", "J_h", "J_b", "b", "D", "E")),
     "hand_terms": ("motion", ("p_h", "J_h", "Jdot_qdot_h", "D", "E")),
 }
 """The per-arm kernels of the system Functions (``ArmType``): name -> (inputs, outputs). Each
 system Function calls the smallest one that has what it reads, since a call runs its kernel
 whole (``operations.executed_operation_count``): ``pose`` (z), ``orientation`` (D_h, D_e,
 J_e, M_a), ``jacobian`` (J), ``hand_jacobian`` (J⁺, the damped J⁺), ``kinematics`` (H),
-``motion`` (u, N_a, sensor), ``tip_bias`` (J̇θ̇), ``hand_terms`` (arm_terms); L and the
-damped L call the step's kernels (``SymbolicSystem._l_vectors``). "position" kernels take
-(q, geometry), "motion" ones (q, qd, geometry)."""
+``motion`` (u, N_a, sensor), ``tip_bias`` (J̇θ̇), ``terms`` (L), ``hand_terms``
+(arm_terms); the damped L calls the step's kernels (``SymbolicSystem._l_dls``). "position"
+kernels take (q, geometry), "motion" ones (q, qd, geometry)."""
 
 
 @dataclass(frozen=True)
@@ -245,14 +246,20 @@ class ArmType:
         dbt = _stick_matrix(ls).T
         if n < 6:
             raise ValueError(f"arm type {name!r} has {n} joints; a rigid grasp needs >= 6")
-        # P_i = J_i⁺ D_biᵀ alone (J⁺, H): L, which alone needs the null-space projector, runs
-        # the step's solve instead (``SymbolicSystem._l_vectors``)
+        # P_i = J_i⁺ D_biᵀ alone (J⁺, H, and L of a six-joint arm); with the null-space
+        # projector I − J_i⁺ J_i, a second solve with n right-hand sides, for L of a redundant one
         if n == 6:
             p_exact = ca.solve(jh, dbt)
+            null_exact = ca.SX.zeros(n, n)
         else:
-            p_exact = ca.mtimes(jh.T, ca.solve(ca.mtimes(jh, jh.T), dbt))
+            jjt = ca.mtimes(jh, jh.T)
+            p_exact = ca.mtimes(jh.T, ca.solve(jjt, dbt))
+            null_exact = ca.DM.eye(n) - ca.mtimes(jh.T, ca.solve(jjt, jh))
         self.inverse = ca.Function(
             f"{name}_inverse", [jh, ls], [p_exact], ["J_h", "l"], ["P"], opts
+        )
+        self.inverse_null = ca.Function(
+            f"{name}_inverse_null", [jh, ls], [p_exact, null_exact], ["J_h", "l"], ["P", "N"], opts
         )
         jjt_d = ca.mtimes(jh, jh.T) + lam**2 * ca.DM.eye(6)
         p_dls = ca.mtimes(jh.T, ca.solve(jjt_d, dbt))
@@ -658,7 +665,8 @@ class SymbolicSystem:
 
     def _build_inverse_and_dynamics(self, calls, lam):
         """``Jpinv``, ``Jpinv_dls`` and ``H`` from the per-arm P_i (``ArmType.inverse``,
-        ``inverse_dls``); ``L`` and ``L_dls`` from the step's kernels (``_l_vectors``)."""
+        ``inverse_dls``); ``L`` from ``terms`` and P_i (``_l_vector``); ``L_dls`` from the step's
+        kernels (``_l_dls``)."""
         th, dth, sig, pl = self.theta, self.dtheta, self.sigma, self.payload
         jac, kin = calls["hand_jacobian"], calls["kinematics"]
         jpinv = self._jpinv([self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(jac)])
@@ -669,7 +677,15 @@ class SymbolicSystem:
         m_a_kin = self._object_inertia(self._object_orientation([a["R_b"] for a in kin])[0])
         p_kin = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(kin)]
         h_mat = self._h_matrix(kin, p_kin, m_a_kin)
-        l_vec, l_vec_dls = self._l_vectors(lam)
+        arms = calls["terms"]
+        inv = [
+            self.arm_type[i].inverse_null(a["J_h"], a["l"])
+            if self.arm_type[i].n > 6
+            else (self.arm_type[i].inverse(a["J_h"], a["l"]), None)
+            for i, a in enumerate(arms)
+        ]
+        l_vec = self._l_vector(arms, inv)
+        l_vec_dls = self._l_dls(lam)
         f = ca.Function
         self.Jpinv = f("Jpinv", [th], [jpinv], ["theta"], ["Jpinv"])
         self.Jpinv_dls = f("Jpinv_dls", [th, lam], [jpinv_dls], ["theta", "damping"], ["Jpinv"])
@@ -1019,15 +1035,35 @@ class SymbolicSystem:
             rows.append(ca.horzcat(*blocks))
         return ca.vertcat(*rows)
 
-    def _l_vectors(self, lam):
-        """L and the damped L as the step's τ_pm at x_p = 0, x_f = 0 (τ_pm = H x_p + L,
+    def _l_vector(self, arms, inverses):
+        """L_i = E_i − D_i P_i b_i + D_i (I − J_i⁺ J_i) σ_i + J_biᵀ N_a / r (module
+        docstring), N_a at the same calls' R_a and mean angular velocity."""
+        r = self.r
+        r_a = self._object_orientation([a["R_b"] for a in arms])[0]
+        w_a = sum(
+            ca.mtimes(a["J_b"][3:, :], self.dtheta[s])
+            for a, s in zip(arms, self.slices, strict=True)
+        )
+        n_a = self._object_bias(r_a, w_a / r)
+        out = []
+        for a, (p, null), s in zip(arms, inverses, self.slices, strict=True):
+            term = a["E"] - ca.mtimes(a["D"], ca.mtimes(p, a["b"])) + ca.mtimes(a["J_b"].T, n_a) / r
+            if null is not None:  # square arms have no null space
+                term = term + ca.mtimes(a["D"], ca.mtimes(null, self.sigma[s]))
+            out.append(term)
+        return ca.vertcat(*out)
+
+    def _l_dls(self, lam):
+        """The damped L as the step's τ_pm at x_p = 0, x_f = 0 (τ_pm = H x_p + L,
         docs/model.md#control-step-measure-and-control): per arm ``step_measure`` at f_h = 0
-        then ``step_torque`` (``_dls``) at w_p = y_f = m_x = 0, n_r = N_a / r, i.e.
-        L_i = D_i θ̈⁰ + E_i + J_biᵀ N_a / r with θ̈⁰ = −P_i b_i + (I − J_i⁺ J_i) σ_i by the
-        second half of the inverse dynamics, so that neither D_i, E_i nor P_i is formed. N_a
-        is at the tips' R_a and mean angular velocity. Calling ``step_torque`` whole, not its
+        then ``step_torque_dls`` at w_p = y_f = m_x = 0, n_r = N_a / r, i.e.
+        L_i = D_i θ̈⁰ + E_i + J_biᵀ N_a / r with θ̈⁰ = −P_i b_i + (I − J_i⁺ J_i) σ_i (damped) by
+        the second half of the inverse dynamics: neither D_i, E_i nor P_i is formed. N_a is at
+        the tips' R_a and mean angular velocity. Calling ``step_torque_dls`` whole, not its
         solve, leaves the step's kernels called from one place each, as the C compiler
-        inlines them."""
+        inlines them. (The exact L stays on P_i: the step's exact solve, by 3 x 3 adjugates
+        for a spherical wrist, differs from it by up to 4e-11 at ill-conditioned joint draws
+        and is not finite at an exact singularity, where the QR of P_i is.)"""
         r, z6 = self.r, ca.MX.zeros(6)
         tips = [
             self.arm_type[i].step_measure(self.theta[s], self.dtheta[s], self.geometry[i], z6)
@@ -1035,12 +1071,12 @@ class SymbolicSystem:
         ]
         r_a = self._object_orientation([c[1] for c in tips])[0]
         n_r = self._object_bias(r_a, sum(c[2][3:6] for c in tips) / r) / r
-        out = ([], [])
+        out = []
         for i, (c, s) in enumerate(zip(tips, self.slices, strict=True)):
-            at, args = self.arm_type[i], (c[5], self.sigma[s], z6, z6, z6, n_r)
-            out[0].append(at.step_torque(*args)[0])
-            out[1].append(at.step_torque_dls(*args, lam)[0])
-        return ca.vertcat(*out[0]), ca.vertcat(*out[1])
+            out.append(
+                self.arm_type[i].step_torque_dls(c[5], self.sigma[s], z6, z6, z6, n_r, lam)[0]
+            )
+        return ca.vertcat(*out)
 
     def _psi(self, r_e, r_a):
         """Ψ = diag(A_e S_e A_eᵀ, A_a S_i A_aᵀ) and Ψ̄ = I − Ψ (docs/model.md#selection-matrices)."""
