@@ -554,10 +554,18 @@ def operation_counts(res: dict) -> Iterator[str]:
             "step_solve_dls": "the same with the damped inverse (Cholesky)",
             "step_outputs": "the hand's share of the object wrench and τ_f, shared by both",
             "step_rnea": "the second half of the inverse dynamics at θ̈*",
-            "terms": "pose, stick, J_i, J_bi, J̇θ̇, tip bias b_i, D_i, E_i in Σ0",
-            "motion": "pose, stick, J_i, tip twist J_bi θ̇_i: no dynamics",
-            "kinematics": "position level, with D_i",
+            "pose": "the tip's pose p_bi, R_bi (z)",
+            "orientation": "R_bi and the stick (D_h, D_e, J_e, M_a)",
+            "jacobian": "J_bi (J)",
+            "hand_jacobian": "J_i and the stick (J⁺)",
+            "kinematics": "position level, with D_i (H)",
+            "motion": "R_hi, R_bi, stick, tip twist from J_i θ̇_i rotated: no dynamics (u, N_a, "
+            "sensor)",
+            "tip_bias": "the tip bias b_i alone (J̇θ̇)",
+            "terms": "R_bi, stick, J_i, J_bi, tip bias b_i, D_i, E_i in Σ0 (L)",
+            "hand_terms": "O_hi, J_i, J̇_iθ̇_i, D_i, E_i in Σ0 (arm_terms)",
             "inverse": "P_i = J_i⁻¹ D_biᵀ, a symbolic 6 × 6 solve (H, L, J⁺)",
+            "inverse_dls": "the damped P_i (the damped J⁺; the damped L runs the step's kernels)",
         }
         yield (
             "Per-arm kernels of the system code: "

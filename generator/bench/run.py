@@ -63,7 +63,7 @@ from ..description.ring import ring_system
 from ..description.system import load_system
 from ..model.operations import executed_operation_count
 from ..model.symbolic_arm import ArmModelOptions, SymbolicArm, operation_count
-from ..model.symbolic_system import SymbolicSystem
+from ..model.symbolic_system import KERNELS, SymbolicSystem
 from ..reference.closed_chain import InverseKinematicsError, random_state
 from ..reference.models import HAND, arm_model
 from ..resources import build_cache, checkout, runtime_dir
@@ -751,10 +751,9 @@ def operation_counts(rs) -> dict:
                     "step_solve_dls",
                     "step_outputs",
                     "step_rnea",
-                    "terms",
-                    "motion",
-                    "kinematics",
+                    *KERNELS,
                     "inverse",
+                    "inverse_dls",
                 )
                 if isinstance(getattr(at, k, None), ca.Function)
             }
