@@ -3,10 +3,12 @@
 Structure, so that cost grows linearly with r:
 
 * per arm **type** (one arm description with one base-frame gravity) SX Functions are built
-  once and called by every arm of that type with its own base pose and grasp as inputs:
-  ``terms`` (hand and stick-tip kinematics in Σ0, D_i, E_i) and ``inverse`` (P_i = J_i⁺ D_biᵀ and
-  the null-space projector I − J_i⁺ J_i) for the matrix Functions (H, L, J⁺, ...), and the
-  control step's ``step_measure`` / ``step_torque`` (see ``ArmType._step_kernels``);
+  once and called by every arm of that type with its own base pose and grasp as inputs: for
+  the matrix Functions (H, L, J⁺, ...) the kernels of ``KERNELS`` (hand and stick-tip
+  kinematics in Σ0, D_i, E_i, each Function calling the smallest that has what it reads) and
+  ``inverse`` (P_i = J_i⁺ D_biᵀ; ``inverse_null`` with the null-space projector I − J_i⁺ J_i),
+  and the control step's ``step_measure`` / ``step_torque`` (see ``ArmType._step_kernels``),
+  which the damped L calls too;
 * the system Functions are MX graphs that call those per-arm Functions and couple the arms only
   through U, applied block by block: s_a is the mean of the tip twists, s_r their differences from
   it, f_a the sum of the tip wrenches, f_r their differences from the last one.
