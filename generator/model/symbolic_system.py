@@ -3,10 +3,12 @@
 Structure, so that cost grows linearly with r:
 
 * per arm **type** (one arm description with one base-frame gravity) SX Functions are built
-  once and called by every arm of that type with its own base pose and grasp as inputs:
-  ``terms`` (hand and stick-tip kinematics in Σ0, D_i, E_i) and ``inverse`` (P_i = J_i⁺ D_biᵀ and
-  the null-space projector I − J_i⁺ J_i) for the matrix Functions (H, L, J⁺, ...), and the
-  control step's ``step_measure`` / ``step_torque`` (see ``ArmType._step_kernels``);
+  once and called by every arm of that type with its own base pose and grasp as inputs: for
+  the matrix Functions (H, L, J⁺, ...) the kernels of ``KERNELS`` (hand and stick-tip
+  kinematics in Σ0, D_i, E_i, each Function calling the smallest that has what it reads) and
+  ``inverse`` (P_i = J_i⁺ D_biᵀ; ``inverse_null`` with the null-space projector I − J_i⁺ J_i),
+  and the control step's ``step_measure`` / ``step_torque`` (see ``ArmType._step_kernels``),
+  which the damped L calls too;
 * the system Functions are MX graphs that call those per-arm Functions and couple the arms only
   through U, applied block by block: s_a is the mean of the tip twists, s_r their differences from
   it, f_a the sum of the tip wrenches, f_r their differences from the last one.
@@ -48,6 +50,26 @@ the payload: ``control`` forms M_a and N_a from them and its own ``payload`` inp
 NPAYLOAD = PAYLOAD_SIZE
 """Size of the ``payload`` input: [m, c_x, c_y, c_z, I_xx, I_yy, I_zz, I_xy, I_xz, I_yz]
 (``generator.description.system.PAYLOAD_LAYOUT``)."""
+
+
+KERNELS = {
+    "pose": ("position", ("p_b", "R_b")),
+    "orientation": ("position", ("R_b", "l")),
+    "jacobian": ("position", ("J_b",)),
+    "hand_jacobian": ("position", ("l", "J_h")),
+    "kinematics": ("position", ("R_b", "l", "J_h", "J_b", "D")),
+    "motion": ("motion", ("R_h", "R_b", "l", "s_b")),
+    "tip_bias": ("motion", ("b",)),
+    "terms": ("motion", ("R_b", "l", "J_h", "J_b", "b", "D", "E")),
+    "hand_terms": ("motion", ("p_h", "J_h", "Jdot_qdot_h", "D", "E")),
+}
+"""The per-arm kernels of the system Functions (``ArmType``): name -> (inputs, outputs). Each
+system Function calls the smallest one that has what it reads, since a call runs its kernel
+whole (``operations.executed_operation_count``): ``pose`` (z), ``orientation`` (D_h, D_e,
+J_e, M_a), ``jacobian`` (J), ``hand_jacobian`` (J⁺, the damped J⁺), ``kinematics`` (H),
+``motion`` (u, N_a, sensor), ``tip_bias`` (J̇θ̇), ``terms`` (L), ``hand_terms``
+(arm_terms); the damped L calls the step's kernels (``SymbolicSystem._l_dls``). "position"
+kernels take (q, geometry), "motion" ones (q, qd, geometry)."""
 
 
 @dataclass(frozen=True)
@@ -182,38 +204,52 @@ class ArmType:
         b = ca.vertcat(jdv + ca.cross(jdw, l) + ca.cross(w, ca.cross(w, l)), jdw)
         j_h = ca.vertcat(jv, jw)
         opts = {"cse": True}
-        self.terms = ca.Function(
-            f"{name}_terms",
-            [q, qd, geom],
-            [p_h, r_h, p_b, r_b, l, j_h, ca.vertcat(jdv, jdw), j_b, b, ex["D"], ex["E"]],
-            ["q", "qd", "geometry"],
-            ["p_h", "R_h", "p_b", "R_b", "l", "J_h", "Jdot_qdot_h", "J_b", "b", "D", "E"],
-            opts,
-        )
-        # Velocity-level subset without D_i, E_i and the tip bias: what a controller measures
-        # (z, u, h) needs only this, and the dynamics is the bulk of `terms`.
         s_b = ca.mtimes(j_b, qd)
-        self.motion = ca.Function(
-            f"{name}_motion",
-            [q, qd, geom],
-            [p_h, r_h, p_b, r_b, l, j_h, s_b],
-            ["q", "qd", "geometry"],
-            ["p_h", "R_h", "p_b", "R_b", "l", "J_h", "s_b"],
-            opts,
-        )
-        # Position-level subset, for Functions of θ alone (an MX call depends on all its inputs).
-        self.kinematics = ca.Function(
-            f"{name}_kinematics",
-            [q, geom],
-            [p_h, r_h, p_b, r_b, l, j_h, j_b, ex["D"]],
-            ["q", "geometry"],
-            ["p_h", "R_h", "p_b", "R_b", "l", "J_h", "J_b", "D"],
-            opts,
-        )
+        # A kernel without the Jacobian among its outputs rotates the base-frame velocities
+        # (J θ̇) into Σ0 instead of J (J_h θ̇ = R_b (J θ̇)): 2 x 15 operations, not 2 x 90. The
+        # others, and the step, keep s_b and b above, which share the rotated J_h.
+        v_h = ca.mtimes(rb, ca.mtimes(ex["J"][:3, :], qd))
+        w_h = ca.mtimes(rb, ca.mtimes(ex["J"][3:, :], qd))
+        lean = {
+            "s_b": ca.vertcat(v_h - ca.cross(l, w_h), w_h),
+            "b": ca.vertcat(jdv + ca.cross(jdw, l) + ca.cross(w_h, ca.cross(w_h, l)), jdw),
+        }
+        self.outputs = {
+            "p_h": p_h,
+            "R_h": r_h,
+            "p_b": p_b,
+            "R_b": r_b,
+            "l": l,
+            "J_h": j_h,
+            "Jdot_qdot_h": ca.vertcat(jdv, jdw),
+            "J_b": j_b,
+            "b": b,
+            "s_b": s_b,
+            "D": ex["D"],
+            "E": ex["E"],
+        }
+        """Every per-arm quantity the system Functions read, by its name in ``KERNELS``."""
+        for kernel, (state, outs) in KERNELS.items():
+            ins = [q, qd, geom] if state == "motion" else [q, geom]
+            ex_k = self.outputs | (lean if not {"J_h", "J_b"} & set(outs) else {})
+            setattr(
+                self,
+                kernel,
+                ca.Function(
+                    f"{name}_{kernel}",
+                    ins,
+                    [ex_k[o] for o in outs],
+                    ["q", "qd", "geometry"] if state == "motion" else ["q", "geometry"],
+                    list(outs),
+                    opts,
+                ),
+            )
         jh, ls, lam = ca.SX.sym("J_h", 6, n), ca.SX.sym("l", 3), ca.SX.sym("damping")
         dbt = _stick_matrix(ls).T
         if n < 6:
             raise ValueError(f"arm type {name!r} has {n} joints; a rigid grasp needs >= 6")
+        # P_i = J_i⁺ D_biᵀ alone (J⁺, H, and L of a six-joint arm); with the null-space
+        # projector I − J_i⁺ J_i, a second solve with n right-hand sides, for L of a redundant one
         if n == 6:
             p_exact = ca.solve(jh, dbt)
             null_exact = ca.SX.zeros(n, n)
@@ -222,18 +258,15 @@ class ArmType:
             p_exact = ca.mtimes(jh.T, ca.solve(jjt, dbt))
             null_exact = ca.DM.eye(n) - ca.mtimes(jh.T, ca.solve(jjt, jh))
         self.inverse = ca.Function(
-            f"{name}_inverse", [jh, ls], [p_exact, null_exact], ["J_h", "l"], ["P", "N"], opts
+            f"{name}_inverse", [jh, ls], [p_exact], ["J_h", "l"], ["P"], opts
+        )
+        self.inverse_null = ca.Function(
+            f"{name}_inverse_null", [jh, ls], [p_exact, null_exact], ["J_h", "l"], ["P", "N"], opts
         )
         jjt_d = ca.mtimes(jh, jh.T) + lam**2 * ca.DM.eye(6)
         p_dls = ca.mtimes(jh.T, ca.solve(jjt_d, dbt))
-        null_dls = ca.DM.eye(n) - ca.mtimes(jh.T, ca.solve(jjt_d, jh))
         self.inverse_dls = ca.Function(
-            f"{name}_inverse_dls",
-            [jh, ls, lam],
-            [p_dls, null_dls],
-            ["J_h", "l", "damping"],
-            ["P", "N"],
-            opts,
+            f"{name}_inverse_dls", [jh, ls, lam], [p_dls], ["J_h", "l", "damping"], ["P"], opts
         )
         self._step_kernels(q, qd, geom, r_h, l, p_b, r_b, s_b, j_h, b, ex, opts)
 
@@ -519,16 +552,16 @@ class SymbolicSystem:
         self._build_rotation_kernels()
         th, dth, sig = ca.MX.sym("theta", n), ca.MX.sym("dtheta", n), ca.MX.sym("sigma", n)
         self.theta, self.dtheta, self.sigma = th, dth, sig
-        arms, kin, mot = self._call_arm_functions()
-        # Expressions of θ alone are built from `kin`, the measured motion from `mot`, the
-        # dynamics from `arms` (each MX call evaluates its whole per-arm Function).
-        pose, r_a, u = self._build_kinematics(arms, kin, mot)
-        m_a_pos, n_a, n_a_dyn = self._build_object_dynamics(arms, pose, r_a, u)
+        # Each system Function reads its arms through the smallest kernel that has what it
+        # needs (``KERNELS``; an MX call evaluates its whole per-arm Function).
+        calls = self._call_arm_functions()
+        r_a, u = self._build_kinematics(calls)
+        self._build_object_dynamics(calls, r_a, u)
         lam = ca.MX.sym("damping")
-        self._build_inverse_and_dynamics(arms, kin, m_a_pos, n_a_dyn, lam)
-        f_h, acc_a = self._build_sensor_map(mot, r_a, u)
+        self._build_inverse_and_dynamics(calls, lam)
+        f_h, acc_a = self._build_sensor_map(calls["motion"], r_a, u)
         self._build_selection()
-        self._build_arm_terms(arms)
+        self._build_arm_terms(calls["hand_terms"])
         self._step_functions(f_h, acc_a, lam)
         self._attach_payload_default()
 
@@ -583,66 +616,47 @@ class SymbolicSystem:
             {"cse": True},
         )
 
-    def _call_arm_functions(self):
-        """Every arm's ``terms`` (dynamics), ``kinematics`` (θ only) and ``motion`` (θ, θ̇)
-        called on its slice of the symbols, as dicts of named outputs."""
+    def _call_arm_functions(self) -> dict[str, list[dict]]:
+        """Every arm's kernels (``KERNELS``) called on its slice of the symbols: per kernel,
+        per arm, a dict of named outputs."""
         th, dth = self.theta, self.dtheta
-        names = ("p_h", "R_h", "p_b", "R_b", "l", "J_h", "Jdot_qdot_h", "J_b", "b", "D", "E")
-        arms = [
-            dict(zip(names, self.arm_type[i].terms(th[s], dth[s], self.geometry[i]), strict=True))
-            for i, s in enumerate(self.slices)
-        ]
-        kin_names = ("p_h", "R_h", "p_b", "R_b", "l", "J_h", "J_b", "D")
-        kin = [
-            dict(zip(kin_names, self.arm_type[i].kinematics(th[s], self.geometry[i]), strict=True))
-            for i, s in enumerate(self.slices)
-        ]
-        mot_names = ("p_h", "R_h", "p_b", "R_b", "l", "J_h", "s_b")
-        mot = [
-            dict(
-                zip(
-                    mot_names, self.arm_type[i].motion(th[s], dth[s], self.geometry[i]), strict=True
-                )
-            )
-            for i, s in enumerate(self.slices)
-        ]
-        return arms, kin, mot
+        calls = {}
+        for kernel, (state, outs) in KERNELS.items():
+            calls[kernel] = []
+            for i, s in enumerate(self.slices):
+                ins = [th[s], dth[s]] if state == "motion" else [th[s]]
+                res = getattr(self.arm_type[i], kernel).call([*ins, ca.MX(self.geometry[i])])
+                calls[kernel].append(dict(zip(outs, res, strict=True)))
+        return calls
 
-    def _build_kinematics(self, arms, kin, mot):
+    def _build_kinematics(self, calls):
         """``z``, ``u`` (u = J θ̇ = Uᵀ D_h⁻ᵀ J_h θ̇), ``J``, ``Jdot_qdot`` (J̇θ̇ = Uᵀ b) and
-        ``D_h``. Returns the pose from θ, the measured R_a and u for the later builders."""
+        ``D_h``. Returns the measured R_a and u for the later builders."""
         th, dth = self.theta, self.dtheta
-        pose = self._pose(kin)
-        r_a = self._pose(mot)[1]
-        u = self._apply_Ut([a["s_b"] for a in mot])
-        jdqd = self._apply_Ut([a["b"] for a in arms])
-        jac = self._jacobian(kin)
-        d_h = ca.diagcat(*[_stick_matrix(a["l"]) for a in kin])
+        pose = self._pose(calls["pose"])
+        r_a = self._object_orientation([a["R_b"] for a in calls["motion"]])[0]
+        u = self._apply_Ut([a["s_b"] for a in calls["motion"]])
+        jdqd = self._apply_Ut([a["b"] for a in calls["tip_bias"]])
+        jac = self._jacobian(calls["jacobian"])
+        d_h = ca.diagcat(*[_stick_matrix(a["l"]) for a in calls["orientation"]])
         f = ca.Function
         self.z = f("z", [th], list(pose), ["theta"], ["z", "R_a", "p_a"])
         self.u = f("u", [th, dth], [u], ["theta", "dtheta"], ["u"])
         self.J = f("J", [th], [jac], ["theta"], ["J"])
         self.Jdot_qdot = f("Jdot_qdot", [th, dth], [jdqd], ["theta", "dtheta"], ["Jdot_qdot"])
         self.D_h = f("D_h", [th], [d_h], ["theta"], ["D_h"])
-        return pose, r_a, u
+        return r_a, u
 
-    def _build_object_dynamics(self, arms, pose, r_a, u):
-        """``M_a`` (M'_a), ``N_a`` (N'_a), ``D_e`` and ``J_e``. Returns M_a at the pose from θ
-        (for H), N_a from the measured motion and N_a from the dynamics' calls (for L, so that
-        L calls only ``terms`` per arm and not ``motion`` as well)."""
+    def _build_object_dynamics(self, calls, r_a, u):
+        """``M_a`` (M'_a), ``N_a`` (N'_a), ``D_e`` and ``J_e``."""
         r, th, dth, pl = self.r, self.theta, self.dtheta, self.payload
-        m_a_pos = self._object_inertia(pose[1])
+        r_a_pos = self._object_orientation([a["R_b"] for a in calls["orientation"]])[0]
+        m_a_pos = self._object_inertia(r_a_pos)
         n_a = self._object_bias(r_a, u[3:6])
-        r_a_dyn = self._pose(arms)[1]
-        w_a_dyn = (
-            sum(ca.mtimes(a["J_b"][3:, :], dth[s]) for a, s in zip(arms, self.slices, strict=True))
-            / r
-        )
-        n_a_dyn = self._object_bias(r_a_dyn, w_a_dyn)
         m_a_prime = ca.diagcat(m_a_pos, ca.MX(6 * (r - 1), 6 * (r - 1)))
         n_a_prime = ca.vertcat(n_a, ca.MX(6 * (r - 1), 1))
         point = ca.DM(self.system.contact.point)
-        l_e_pos = -ca.mtimes(pose[1], point)  # from O_e to O_a
+        l_e_pos = -ca.mtimes(r_a_pos, point)  # from O_e to O_a
         d_e = _stick_matrix(l_e_pos)
         j_e = ca.diagcat(d_e, ca.MX.eye(6 * (r - 1))) if r > 1 else d_e
         f = ca.Function
@@ -650,22 +664,30 @@ class SymbolicSystem:
         self.J_e = f("J_e", [th], [j_e], ["theta"], ["J_e"])
         self.M_a = f("M_a", [th, pl], [m_a_prime], ["theta", "payload"], ["M_a"])
         self.N_a = f("N_a", [th, dth, pl], [n_a_prime], ["theta", "dtheta", "payload"], ["N_a"])
-        return m_a_pos, n_a, n_a_dyn
 
-    def _build_inverse_and_dynamics(self, arms, kin, m_a_pos, n_a_dyn, lam):
-        """``Jpinv``, ``Jpinv_dls``, ``H``, ``L`` and ``L_dls`` from the per-arm inverses."""
+    def _build_inverse_and_dynamics(self, calls, lam):
+        """``Jpinv``, ``Jpinv_dls`` and ``H`` from the per-arm P_i (``ArmType.inverse``,
+        ``inverse_dls``); ``L`` from ``terms`` and P_i (``_l_vector``); ``L_dls`` from the step's
+        kernels (``_l_dls``)."""
         th, dth, sig, pl = self.theta, self.dtheta, self.sigma, self.payload
-        inv_pos = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(kin)]
-        inv = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(arms)]
-        inv_dls_pos = [
-            self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(kin)
+        jac, kin = calls["hand_jacobian"], calls["kinematics"]
+        jpinv = self._jpinv([self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(jac)])
+        jpinv_dls = self._jpinv(
+            [self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(jac)]
+        )
+        # H's M_a from the orientation of the same kernel's calls, so H calls one per arm
+        m_a_kin = self._object_inertia(self._object_orientation([a["R_b"] for a in kin])[0])
+        p_kin = [self.arm_type[i].inverse(a["J_h"], a["l"]) for i, a in enumerate(kin)]
+        h_mat = self._h_matrix(kin, p_kin, m_a_kin)
+        arms = calls["terms"]
+        inv = [
+            self.arm_type[i].inverse_null(a["J_h"], a["l"])
+            if self.arm_type[i].n > 6
+            else (self.arm_type[i].inverse(a["J_h"], a["l"]), None)
+            for i, a in enumerate(arms)
         ]
-        inv_dls = [self.arm_type[i].inverse_dls(a["J_h"], a["l"], lam) for i, a in enumerate(arms)]
-        jpinv = self._jpinv([p for p, _ in inv_pos])
-        jpinv_dls = self._jpinv([p for p, _ in inv_dls_pos])
-        h_mat = self._h_matrix(kin, [p for p, _ in inv_pos], m_a_pos)
-        l_vec = self._l_vector(arms, inv, n_a_dyn)
-        l_vec_dls = self._l_vector(arms, inv_dls, n_a_dyn)
+        l_vec = self._l_vector(arms, inv)
+        l_vec_dls = self._l_dls(lam)
         f = ca.Function
         self.Jpinv = f("Jpinv", [th], [jpinv], ["theta"], ["Jpinv"])
         self.Jpinv_dls = f("Jpinv_dls", [th, lam], [jpinv_dls], ["theta", "damping"], ["Jpinv"])
@@ -964,13 +986,17 @@ class SymbolicSystem:
         r = self.r
         r_b = [a["R_b"] for a in arms]
         p_b = [a["p_b"] for a in arms]
-        mean_log = sum((self._relative_log(rb, r_b[0]) for rb in r_b[1:]), ca.MX.zeros(3)) / r
-        r_a, phi_a = self._object_pose(mean_log, r_b[0])
+        r_a, phi_a = self._object_orientation(r_b)
         p_a = sum(p_b) / r
         z = [p_a, phi_a]
         for i in range(r - 1):
             z += [p_b[i] - p_a, self._relative_log(r_b[i], r_a)]
         return ca.vertcat(*z), r_a, p_a
+
+    def _object_orientation(self, r_b: list):
+        """(R_a, φ_a) from the arms' R_bi: one Karcher step from R_b1 (see ``_pose``)."""
+        mean_log = sum((self._relative_log(rb, r_b[0]) for rb in r_b[1:]), ca.MX.zeros(3))
+        return self._object_pose(mean_log / self.r, r_b[0])
 
     # -- block algebra through U ------------------------------------------------------------
     def _apply_Ut(self, tips: list):
@@ -1011,17 +1037,47 @@ class SymbolicSystem:
             rows.append(ca.horzcat(*blocks))
         return ca.vertcat(*rows)
 
-    def _l_vector(self, arms, inverses, n_a):
+    def _l_vector(self, arms, inverses):
+        """L_i = E_i − D_i P_i b_i + D_i (I − J_i⁺ J_i) σ_i + J_biᵀ N_a / r (module
+        docstring), N_a at the same calls' R_a and mean angular velocity."""
+        r = self.r
+        r_a = self._object_orientation([a["R_b"] for a in arms])[0]
+        w_a = sum(
+            ca.mtimes(a["J_b"][3:, :], self.dtheta[s])
+            for a, s in zip(arms, self.slices, strict=True)
+        )
+        n_a = self._object_bias(r_a, w_a / r)
         out = []
-        for i, (a, (p, null), s) in enumerate(zip(arms, inverses, self.slices, strict=True)):
-            term = (
-                a["E"]
-                - ca.mtimes(a["D"], ca.mtimes(p, a["b"]))
-                + ca.mtimes(a["J_b"].T, n_a) / self.r
-            )
-            if self.arm_type[i].n > 6:  # square arms have no null space
+        for a, (p, null), s in zip(arms, inverses, self.slices, strict=True):
+            term = a["E"] - ca.mtimes(a["D"], ca.mtimes(p, a["b"])) + ca.mtimes(a["J_b"].T, n_a) / r
+            if null is not None:  # square arms have no null space
                 term = term + ca.mtimes(a["D"], ca.mtimes(null, self.sigma[s]))
             out.append(term)
+        return ca.vertcat(*out)
+
+    def _l_dls(self, lam):
+        """The damped L as the step's τ_pm at x_p = 0, x_f = 0 (τ_pm = H x_p + L,
+        docs/model.md#control-step-measure-and-control): per arm ``step_measure`` at f_h = 0
+        then ``step_torque_dls`` at w_p = y_f = m_x = 0, n_r = N_a / r, i.e.
+        L_i = D_i θ̈⁰ + E_i + J_biᵀ N_a / r with θ̈⁰ = −P_i b_i + (I − J_i⁺ J_i) σ_i (damped) by
+        the second half of the inverse dynamics: neither D_i, E_i nor P_i is formed. N_a is at
+        the tips' R_a and mean angular velocity. Calling ``step_torque_dls`` whole, not its
+        solve, leaves the step's kernels called from one place each, as the C compiler
+        inlines them. (The exact L stays on P_i: the step's exact solve, by 3 x 3 adjugates
+        for a spherical wrist, differs from it by up to 4e-11 at ill-conditioned joint draws
+        and is not finite at an exact singularity, where the QR of P_i is.)"""
+        r, z6 = self.r, ca.MX.zeros(6)
+        tips = [
+            self.arm_type[i].step_measure(self.theta[s], self.dtheta[s], self.geometry[i], z6)
+            for i, s in enumerate(self.slices)
+        ]
+        r_a = self._object_orientation([c[1] for c in tips])[0]
+        n_r = self._object_bias(r_a, sum(c[2][3:6] for c in tips) / r) / r
+        out = []
+        for i, (c, s) in enumerate(zip(tips, self.slices, strict=True)):
+            out.append(
+                self.arm_type[i].step_torque_dls(c[5], self.sigma[s], z6, z6, z6, n_r, lam)[0]
+            )
         return ca.vertcat(*out)
 
     def _psi(self, r_e, r_a):
