@@ -1067,7 +1067,7 @@ def run_benchmarks(
     }
     if shutil.which("size"):
         _progress("reachable text of the step", quiet)
-        # a quick run: r = 2 only (each measurement compiles the folder twice)
+        # a quick run: r = 2 only (each measurement compiles the folder and the runtime)
         names = [f"ring{r}_puma560" for r in rs[:1]] + (
             [] if quick else composed[:1] + [f"ring{r}_puma560" for r in rs[1:]]
         )

@@ -132,8 +132,23 @@ def step_text_size(
     prefix = manifest["prefix"]
     sources = [str(folder / s) for s in manifest["files"]["sources"]]
     sources.append(str(runtime / "src" / "multiarm_runtime.c"))
+    flags = [
+        "-std=c99",
+        "-O2",
+        "-ffunction-sections",
+        "-fdata-sections",
+        f"-I{folder}",
+        f"-I{runtime / 'include'}",
+        f"-DMULTIARM_PREFIX={prefix}",
+        f"-DMULTIARM_PREFIX_UPPER={prefix.upper()}",
+        f'-DMULTIARM_MODEL_HEADER="{manifest["files"]["header"]}"',
+    ]
     sizes = {}
     with tempfile.TemporaryDirectory(prefix="multiarm-step-text-") as tmp:
+        # the model and the runtime are compiled once; only the two mains differ
+        objs = [str(Path(tmp) / f"{k}.o") for k in range(len(sources))]
+        for src, obj in zip(sources, objs, strict=True):
+            subprocess.run([cc, *flags, "-c", src, "-o", obj], check=True)
         for key, body in (
             ("without", ""),
             ("with", "if (argc > 99) return MA(ctrl_step)(&c, &in, &out);"),
@@ -141,24 +156,7 @@ def step_text_size(
             main, exe = Path(tmp) / f"{key}.c", Path(tmp) / key
             main.write_text(_STEP_MAIN % body)
             subprocess.run(
-                [
-                    cc,
-                    "-std=c99",
-                    "-O2",
-                    "-ffunction-sections",
-                    "-fdata-sections",
-                    f"-I{folder}",
-                    f"-I{runtime / 'include'}",
-                    f"-DMULTIARM_PREFIX={prefix}",
-                    f"-DMULTIARM_PREFIX_UPPER={prefix.upper()}",
-                    f'-DMULTIARM_MODEL_HEADER="{manifest["files"]["header"]}"',
-                    str(main),
-                    *sources,
-                    "-Wl,--gc-sections",
-                    "-lm",
-                    "-o",
-                    str(exe),
-                ],
+                [cc, *flags, str(main), *objs, "-Wl,--gc-sections", "-lm", "-o", str(exe)],
                 check=True,
             )
             sizes[key] = text_size(["size", str(exe)])
