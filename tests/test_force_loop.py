@@ -96,8 +96,8 @@ def test_chosen_gains_meet_margins_at_two_samples():
 
 
 def test_velocity_low_pass_is_the_encoders_estimator():
-    """The loops' velocity path (backward difference, then ``velocity_low_pass``, a state-space
-    realisation) equals the plant's encoder model (``profile.EncoderReader``, a recursion on
+    """The loops' velocity path (backward difference, then ``velocity_low_pass`` as a ``Filter``
+    in state-space form) equals the plant's encoder model (``profile.EncoderReader``, a recursion on
     the samples) on the same samples, exact encoders: one estimator, written twice."""
     from generator.simulation.profile import REALISTIC_VELOCITY_FILTER, Encoders
 
@@ -107,8 +107,9 @@ def test_velocity_low_pass_is_the_encoders_estimator():
     theta = np.cumsum(rng.normal(size=200)) * 1e-3
     reader = Encoders(resolution=0.0, filter_time=tau).reader(fl.T_S)
     want = [reader.read(np.array([th]), np.array([0.0]))[1][0] for th in theta]
-    est = fl.backward_difference().then(fl.velocity_low_pass(tau))
-    # states [θ_{k−1}, filter output y_{k−1}]; the reader starts at rest: θ_{−1} = θ_0, y 0
+    est = fl.backward_difference().then(fl.velocity_low_pass(tau).ss())
+    # states [θ_{k−1}, the filter's (its output y_{k−1} / α)]; the reader starts at rest:
+    # θ_{−1} = θ_0, y 0
     s, got = np.array([theta[0], 0.0]), []
     for th in theta:
         got.append((est.C @ s + est.D[:, 0] * th)[0])

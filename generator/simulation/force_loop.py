@@ -745,20 +745,21 @@ def _measured(G: SS, first: list, velocity: str) -> SS:
     return SS(G.A, G.B, G.C[rows], G.D[rows])
 
 
-def velocity_low_pass(tau: float, T: float = T_S) -> SS:
+def velocity_low_pass(tau: float, T: float = T_S) -> Filter:
     """The encoders' velocity low-pass y_k = y_{k−1} + α (x_k − y_{k−1}), α = T/(T + τ)
-    (``profile.EncoderReader``); τ = 0: identity."""
+    (``profile.EncoderReader``; the section of ``low_pass`` with the backward-Euler α); τ = 0:
+    identity."""
     if tau < 0 or not math.isfinite(tau):
         raise ValueError(f"velocity_tau: a finite time constant >= 0 s, not {tau!r}")
     a = T / (T + tau)
-    return SS([[1.0 - a]], [[a]], [[1.0 - a]], [[a]])
+    return Filter((a,), (1.0, a - 1.0), f"first-order τ {tau * 1e3:g} ms")
 
 
 def _velocity_gain(gain: float, velocity: str, tau: float = VELOCITY_TAU) -> SS:
     if velocity == "exact":
         return SS.gain([[gain]])
     if velocity == "difference":
-        return backward_difference().then(velocity_low_pass(tau)).then(SS.gain([[gain]]))
+        return backward_difference().then(velocity_low_pass(tau).ss()).then(SS.gain([[gain]]))
     raise ValueError(f"velocity: 'exact' or 'difference', not {velocity!r}")
 
 
