@@ -430,7 +430,7 @@ class ArmType:
                     ins + extra,
                     [self.step_rnea(ins[0], x, f_mx), tau_f],
                     names_in + ["damping"] * len(extra),
-                    ["tau_pm", "tau_f"],
+                    list(STEP_TORQUES),
                 ),
             )
 
