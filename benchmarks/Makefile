@@ -67,9 +67,15 @@ HARNESS := $(BUILD)/bench_harness_$(CONFIG)
 all: $(HARNESS)
 
 # ---- Pinocchio's own code generation: the generator program ----------------------------------
+# It links libcasadi by an rpath into CASADI_DIR, so a cache built from another virtual
+# environment (another path, another CasADi) is rebuilt rather than left unable to load.
+CODEGEN_STAMP := $(OBJ)/.codegen
+CODEGEN_TEXT := $(CXX) $(CASADI_DIR) $(PIN_PREFIX) $(EIGEN_INC)
+$(shell mkdir -p $(OBJ); echo '$(CODEGEN_TEXT)' | cmp -s - $(CODEGEN_STAMP) || \
+        echo '$(CODEGEN_TEXT)' > $(CODEGEN_STAMP))
 PIN_CODEGEN := $(BUILD)/pin_codegen
 pin-codegen: $(PIN_CODEGEN)
-$(PIN_CODEGEN): $(SRC)/pin_codegen.cpp $(SRC)/pin_model.hpp
+$(PIN_CODEGEN): $(SRC)/pin_codegen.cpp $(SRC)/pin_model.hpp $(CODEGEN_STAMP)
 	$(CXX) -std=c++17 -O1 $(PIN_DEFS) -I$(PIN_PREFIX)/include -isystem $(EIGEN_INC) \
 	  -isystem $(CASADI_DIR)/include $< -o $@ -L$(CASADI_DIR) -lcasadi \
 	  -Wl,-rpath,$(CASADI_DIR)

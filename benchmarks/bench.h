@@ -63,6 +63,10 @@ typedef struct bench_system {
    * relative difference of their outputs from measure + control over all states. */
   int has_expanded;
   double (*expanded_check)(void *ctx);
+  /* K times the r generated per-arm bundles (T, J_i, Jdot_i qd_i, D_i, E_i, each arm in its base
+   * frame) at states k0, ... (mod S): the per-arm quantities the Pinocchio bundles give, by the
+   * generated code, the floor of any step built on them. NULL unless every arm is arm 0's type. */
+  void (*bundles_batch)(void *ctx, int k0, int K);
 } bench_system;
 
 void bench_register(const bench_system *s);

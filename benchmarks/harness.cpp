@@ -732,6 +732,14 @@ int main(int argc, char **argv) {
         v.what = std::string(g->name) + "_ctrl_step " + r;
         v.run = [g, ctx](int k0, int K) { g->step_batch(ctx, k0, K); };
         vs.emplace_back(v, true);
+        if (g->bundles_batch) {
+          // the floor of any step built on the per-arm bundles: the r bundles alone, generated
+          Variant f;
+          f.name = "gen_bundles_" + name;
+          f.what = std::string("the r generated per-arm bundles (") + g->name + "_arm0_bundle) " + r;
+          f.run = [g, ctx](int k0, int K) { g->bundles_batch(ctx, k0, K); };
+          vs.emplace_back(f, true);
+        }
         if (find_system(name + "_pcg")) {
           SysRun &t = need(name + "_pcg", name);
           const bench_system *gp = t.gen;

@@ -24,6 +24,7 @@ import pinocchio as pin
 import pytest
 
 from generator.bench import report
+from generator.bench import report_contestants as contestants
 from generator.bench import run as bench
 from generator.description.system import load_system
 from generator.reference.models import HAND, arm_model
@@ -143,11 +144,41 @@ def test_contestants_are_timed(results):
         "cold_gen_step_ring2_puma560",
         "cold_pcg_step_ring2_puma560",
         "cold_gen_step_ring3_puma560",
+        "gen_bundles_ring2_puma560",
+        "cold_gen_bundles_ring2_puma560",
     }
     assert names <= set(t)
     for name in names:
         assert math.isfinite(t[name]["median_ns"]) and t[name]["median_ns"] > 0, name
     assert t["cold_gen_step_ring2_puma560"]["batch"] == 1  # one call per repetition
+    # the floor variant runs less than the step it bounds (the bundles are a part of its work)
+    assert t["gen_bundles_ring2_puma560"]["median_ns"] < t["gen_step_ring2_puma560"]["median_ns"]
+
+
+def test_floors_follow_their_formula():
+    """``floors`` on hand-made numbers: the warm bound is the generated bundles over
+    Pinocchio's, and the composed step's allowed shared part (t b − a) / (1 − t) with
+    a = 17332 − 13787 and b = 21178 − 13787 (the shared part 21178 − 2 × 3695.5)."""
+    v = {
+        "gen_bundles_ring2_puma560": 500.0,
+        "pinhdr_2p_bundles_ring2_puma560": 4000.0,
+        "pinlib_2p_bundles_ring2_puma560": 5000.0,
+        "gen_step_ring2_puma560": 2000.0,
+    }
+    res = {
+        "rs": [2],
+        "timing": {"variants": {k: {"group": "step", "median_ns": x} for k, x in v.items()}},
+        "callgrind": {
+            "gen_step_ring2_puma560": {"Ir": 17332.0},
+            "pcg_step_ring2_puma560": {"Ir": 21178.0},
+            "pcg_bundle": {"Ir": 3695.5},
+        },
+        "ratios": {"step2_vs_pcg_step": {"target": 0.5}},
+    }
+    fl = contestants.floors(res)
+    assert fl["warm"]["floor"] == 500.0 / 4000.0 and "cold" not in fl
+    assert fl["pcg"]["shared_Ir"] == 13787.0
+    assert abs(fl["pcg"]["allowed_Ir"] - (0.5 * 7391.0 - 3545.0) / 0.5) < 1e-9
 
 
 def test_codegen_contestant_equals_the_generated_c(results):

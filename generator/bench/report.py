@@ -247,6 +247,14 @@ def closing_note(res: dict) -> Iterator[str]:
                 f"Pinocchio's two two-pass bundles in time and {est['ir_ratio']:.2f} × in "
                 f"instructions: {_verdict(est, ra['step2_vs_pin2p']['target'])}."
             )
+        fl = res.get("floors") or contestants.floors(res)
+        if "warm" in fl and "cold" in fl:
+            text += (
+                " Lower bounds (section 10): the two generated per-arm bundles alone, the "
+                "quantities Pinocchio's bundles give, are "
+                f"{fl['warm']['floor']:.2f} × (warm) and {fl['cold']['floor']:.2f} × (cold) "
+                "Pinocchio's two-pass bundles."
+            )
         yield text
         yield ""
 

@@ -236,12 +236,109 @@ def _ir(res: dict, name: str) -> float | None:
     return ir
 
 
+OBJECT_LEVEL = ("object_", "control_coupling", "relative_log", "exp_so3", "select3")
+"""Profile entries of the step's object level (the Karcher mean, the object's terms, the
+coupling, Ψ, the rotation errors): work of the law that neither step can leave out."""
+
+
+def floors(res: dict) -> dict:
+    """Lower bounds on the r = 2 step's ratios, from this run's numbers.
+
+    ``warm`` / ``cold``: the r generated per-arm bundles alone (``gen_bundles_<system>``: the
+    per-arm quantities Pinocchio's bundles give, by the generator's code) over Pinocchio's
+    two-pass bundles: what a step doing nothing else would reach. ``pcg``: with per-arm work
+    a (ours) and b (the composed step's) beside a shared part S (the runtime's law, the
+    object level), a / b ≤ t needs S' ≤ (t b − a) / (1 − t); S' is the largest shared part the
+    target allows, S the measured one, ``object_level`` the part of S that is the law's
+    object level in the generated step's profile."""
+    r2 = f"ring{min(res['rs'])}_puma560"
+    out: dict = {}
+    for group, pre in WARM_COLD:
+        key = "cold" if pre else "warm"
+        two = best_variant(res, group, f"_2p_bundles_{r2}", f"{pre}pin")
+        own = median_ns(res, f"{pre}gen_bundles_{r2}")
+        step = median_ns(res, f"{pre}gen_step_{r2}")
+        if two and own and step:
+            out[key] = {
+                "bundles_ns": own,
+                "pin2p_ns": two[1],
+                "step_ns": step,
+                "floor": own / two[1],
+            }
+    gen, pcg, bundle = (
+        _ir(res, f"gen_step_{r2}"),
+        _ir(res, f"pcg_step_{r2}"),
+        _ir(res, "pcg_bundle"),
+    )
+    target = res["ratios"].get("step2_vs_pcg_step", {}).get("target")
+    if gen and pcg and bundle and target:
+        shared = pcg - 2 * bundle
+        a, b = gen - shared, pcg - shared
+        prof = (res.get("profile") or {}).get(f"gen_step_{r2}", [])
+        obj = sum(e["Ir"] for e in prof if e["function"].startswith(OBJECT_LEVEL))
+        out["pcg"] = {
+            "shared_Ir": shared,
+            "allowed_Ir": (target * b - a) / (1 - target),
+            "object_level_Ir": obj or None,
+            "target": target,
+        }
+    return out
+
+
+def floor_analysis(res: dict) -> Iterator[str]:
+    """Section 10's lower bounds (``floors``) on the missed ratios of the r = 2 step."""
+    fl, ra = floors(res), res["ratios"]
+    lines = []
+    for key, tk in (("warm", "step2_vs_pin2p"), ("cold", "step2_vs_pin2p_cold")):
+        f, t = fl.get(key), ra.get(tk, {})
+        if not f or t.get("met") is not False:
+            continue
+        room = t["target"] * f["pin2p_ns"] - f["bundles_ns"]
+        lines.append(
+            f"- **{key}**: the two generated per-arm bundles alone take {_us(f['bundles_ns'])} "
+            f"µs, **{f['floor']:.2f} ×** Pinocchio's two two-pass bundles "
+            f"({_us(f['pin2p_ns'])} µs; target {t['target']}). A step at the target would "
+            f"have {_us(max(room, 0))} µs for everything else the law does (the step, less "
+            f"its per-arm kinematics and dynamics, takes {_us(f['step_ns'] - f['bundles_ns'])} "
+            "µs here)" + (": below zero, so no step of this law reaches it." if room <= 0 else ".")
+        )
+    p = fl.get("pcg")
+    if p and ra.get("step2_vs_pcg_step", {}).get("met") is False:
+        obj = p["object_level_Ir"]
+        lines.append(
+            f"- **against the composed step** (target {p['target']}, both steps run the same "
+            f"runtime and object level): at the measured per-arm costs the shared part would "
+            f"have to fall from {p['shared_Ir']:,.0f} to at most "
+            f"{max(p['allowed_Ir'], 0):,.0f} instructions"
+            + (
+                f", while the law's object level alone (the Karcher mean, the object's terms, "
+                f"the coupling, Ψ, the rotation errors) takes {obj:,.0f} in the generated "
+                "step's profile"
+                if obj
+                else ""
+            )
+            + "."
+        )
+    if lines:
+        yield "### Lower bounds: what the per-arm quantities alone cost"
+        yield ""
+        yield (
+            "`gen_bundles` runs, per step, only the r generated per-arm bundles (the "
+            "quantities Pinocchio's bundles give, by the generator's code), warm and cold "
+            "like the step; the composed step's bound uses the instruction counts below."
+        )
+        yield ""
+        yield from lines
+        yield ""
+
+
 def missed_analysis(res: dict) -> Iterator[str]:
-    """Section 10's account of issue 15's missed targets, from this run's numbers: what the
-    step and its contestants share, the per-arm dynamics, the footprint."""
+    """Section 10's account of issue 15's missed targets, from this run's numbers: the lower
+    bounds, what the step and its contestants share, the per-arm dynamics, the footprint."""
     ra = res["ratios"]
     missed = {k for k, v in ra.items() if v["met"] is False}
     r2 = f"ring{min(res['rs'])}_puma560"
+    yield from floor_analysis(res)
     gen, pcg = _ir(res, f"gen_step_{r2}"), _ir(res, f"pcg_step_{r2}")
     bundle = _ir(res, "pcg_bundle")
     if missed & {"step2_vs_pcg_step", "step2_vs_pcg_step_cold"} and gen and pcg and bundle:
@@ -282,8 +379,8 @@ def missed_analysis(res: dict) -> Iterator[str]:
         yield ""
         yield (
             f"The r = 2 step reaches {ra['step_text_2']['value']:.0f} kB of x86-64 code and "
-            "constants at -O2 (section 6), several times the 32 kB L1 instruction cache of a "
-            "typical core, which is why "
+            "constants at -O2 (section 6), more than the 32 kB L1 instruction cache that "
+            "callgrind models, which is why "
             "even the warm step misses the instruction cache on every call (section 5) and "
             "the cold step pays for refetching it. The bulk is the per-arm kernels' "
             "straight-line code (once per arm type, about 15 B per operation: step_measure "

@@ -75,6 +75,7 @@ from .pin_codegen import (
     inverse_dynamics,
     run_generator,
 )
+from .report_contestants import floors
 from .results import ARMSTRONG_OPS, BUNDLE_SYSTEM, arm_count_of, best_variant, median_ns
 from .scaling import code_size, step_text_size, text_size
 
@@ -1078,6 +1079,7 @@ def run_benchmarks(
             rs, work_dir=build / "scaling", cross=not quick, quiet=True, repeat=1 if quick else 3
         )
     res["ratios"] = ratios(res, rs)
+    res["floors"] = floors(res)  # lower bounds on the missed step ratios (section 10)
     res["seconds"] = time.perf_counter() - t_all
     return res
 
