@@ -359,7 +359,7 @@ def missed_analysis(res: dict) -> Iterator[str]:
             "profile below)."
         )
         yield ""
-    if missed & {"DE_vs_pcg_DE", "ID_vs_pcg_DE", "ops_ID"}:
+    if missed & {"ID_vs_pcg_DE", "ops_ID"}:
         ops = res.get("pcg", {}).get("ops", {})
         g, p = ops.get("gen", {}), ops.get("pcg", {})
         yield "### Per-arm dynamics"

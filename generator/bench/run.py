@@ -103,8 +103,13 @@ TARGETS = {
         "<=",
         0.5,
     ),
-    "DE_vs_pcg_DE": ("per-arm D + E / Pinocchio-codegen D + E", "<=", 0.6),
-    "ID_vs_pcg_DE": ("per-arm inverse dynamics / Pinocchio-codegen D + E", "<=", 0.6),
+    # the issue's "D + E (or the inverse dynamics that replaces it)": the step runs the inverse
+    # dynamics; D + E alone is section 2's figure
+    "ID_vs_pcg_DE": (
+        "per-arm inverse dynamics (in the step in place of D + E) / Pinocchio-codegen D + E",
+        "<=",
+        0.6,
+    ),
     "ops_ID": ("operations of the per-arm inverse dynamics (PUMA 560)", "<=", 600),
     "step_text_2": ("step x86-64 reachable text at r = 2 (kB)", "<=", 40),
     "step_t16_t2": ("step time t(16) / t(2) (warm)", "<=", 8.5),
@@ -827,7 +832,6 @@ def ratios(res: dict, rs) -> dict:
     ratio("step2_vs_pcg_step_cold", f"cold_gen_step_{r2}", f"cold_pcg_step_{r2}")
     # the faster of Pinocchio-codegen's D + E as one Function (pcg_DE) and as two (pcg_D_E)
     pcg_de = best_variant(res, "dynamics", "E", "pcg_D")
-    ratio("DE_vs_pcg_DE", "gen_DE", pcg_de or "pcg_DE")
     ratio("ID_vs_pcg_DE", "gen_ID", pcg_de or "pcg_DE")
     ops = res.get("pcg", {}).get("ops", {}).get("gen", {})
     put(
