@@ -104,6 +104,20 @@ def test_counts_and_sizes(results):
     assert set(results["ratios"]) >= {"bundle_vs_pinocchio", "ops_D_E", "step2_vs_pcg_step"}
 
 
+def test_step_text_is_broken_down(results):
+    """The step's reachable text, named: its symbols are the step's own kernels and runtime
+    (step_measure, ctrl_step among them, in their groups) and add up to no more than the text
+    ``size`` reports, and to most of it: ``size`` also counts the unwinding tables and the
+    alignment, a few kB of the 56 kB at r = 2, hence the 80 % floor."""
+    st = results["step_text"]["ring2_puma560"]
+    groups = {name: group for name, _, group in st["symbols"]}
+    assert groups["puma560_step_measure"] == "per-arm kernels"
+    assert groups["ring2_puma560_ctrl_step"] == "runtime"
+    assert groups["object_measure"] == "object level"
+    assert sum(st["parts"].values()) == sum(b for _, b, _ in st["symbols"])
+    assert 0.8 * st["step"] < sum(st["parts"].values()) <= st["step"]
+
+
 def test_parser_registers_bench():
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="command")

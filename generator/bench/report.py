@@ -237,7 +237,8 @@ def closing_note(res: dict) -> Iterator[str]:
         them = "it" if len(missed) == 1 else "them"
         text = (
             "Missed: " + "; ".join(ra[k]["label"] for k in missed) + f". Section 10 "
-            f"profiles {them} and says what limits {them} and how to fix {them}."
+            f"profiles {them}, says what limits {them} and bounds what any step of this law "
+            "could reach."
         )
         if est and "step2_vs_pin2p" in missed:
             text += (
@@ -254,6 +255,14 @@ def closing_note(res: dict) -> Iterator[str]:
                 "quantities Pinocchio's bundles give, are "
                 f"{fl['warm']['floor']:.2f} × (warm) and {fl['cold']['floor']:.2f} × (cold) "
                 "Pinocchio's two-pass bundles."
+            )
+        parts = (res.get("step_text", {}).get(r2) or {}).get("parts", {})
+        need = sum(parts.get(g, 0) for g in ("per-arm kernels", "object level", "runtime"))
+        if need and "step_text_2" in missed:
+            text += (
+                f" The code every step runs (per-arm kernels, object level, runtime) is "
+                f"{need / 1e3:.1f} kB of the step's {ra['step_text_2']['value']:.1f} kB "
+                f"(target {ra['step_text_2']['target']} kB)."
             )
         yield text
         yield ""

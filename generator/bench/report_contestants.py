@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 from .results import arm_count_of, best_variant, callgrind_ir, median_ns, ratio, table
+from .scaling import STEP_PARTS
 
 WARM_COLD = (("step", ""), ("step_cold", "cold_"))
 """(timing group, variant-name prefix) of the warm and the cold step measurements."""
@@ -220,10 +221,28 @@ def footprint(res: dict) -> Iterator[str]:
         "read-only data included; libm is shared, so its sin, cos, atan2 are not counted)."
     )
     yield ""
-    yield from table("| step | reachable text (B) |")
+    groups = [g for g, _ in STEP_PARTS] + ["runtime", "constants", "other"]
+    have = [g for g in groups if any(g in v.get("parts", {}) for v in st.values())]
+    yield from table("| step | reachable text (B) | " + " | ".join(have) + " |")
     for name, v in st.items():
-        yield f"| `{name}` | {v['step']:,} |"
+        cells = [f"{v.get('parts', {}).get(g, 0):,}" for g in have]
+        yield f"| `{name}` | {v['step']:,} | " + " | ".join(cells) + " |"
     yield ""
+    if have:
+        yield (
+            "The parts are the symbols' sizes (`nm`), grouped by the CasADi Function or typed "
+            "wrapper they implement (`scaling.STEP_PARTS`); they leave out the unwinding "
+            "tables and alignment that `size` counts."
+        )
+        yield ""
+    first = next(iter(st.values()))
+    if first.get("symbols"):
+        yield (
+            f"Largest symbols of `{next(iter(st))}`: "
+            + ", ".join(f"{n} {b:,} B" for n, b, _ in first["symbols"][:8])
+            + "."
+        )
+        yield ""
 
 
 def _ir(res: dict, name: str) -> float | None:
@@ -377,15 +396,30 @@ def missed_analysis(res: dict) -> Iterator[str]:
     if "step_text_2" in missed:
         yield "### Footprint"
         yield ""
-        yield (
+        parts = (res.get("step_text", {}).get(r2) or {}).get("parts", {})
+        text = (
             f"The r = 2 step reaches {ra['step_text_2']['value']:.0f} kB of x86-64 code and "
             "constants at -O2 (section 6), more than the 32 kB L1 instruction cache that "
-            "callgrind models, which is why "
-            "even the warm step misses the instruction cache on every call (section 5) and "
-            "the cold step pays for refetching it. The bulk is the per-arm kernels' "
-            "straight-line code (once per arm type, about 15 B per operation: step_measure "
-            "12 kB, the damped solve 6 kB, step_rnea 5 kB) and the runtime (about 10 kB); "
-            "tried and rejected (CHANGELOG): the damped solve as CasADi loop code (as large, "
-            "30 % slower) and the kinematics in the base frame (larger)."
+            "callgrind models, which is why even the warm step misses the instruction cache "
+            "on every call (section 5) and the cold step pays for refetching it."
         )
+        need = sum(parts.get(g, 0) for g in ("per-arm kernels", "object level", "runtime"))
+        if need:
+            text += (
+                " The code that every step runs and no structure removes, the per-arm "
+                f"kernels ({parts.get('per-arm kernels', 0) / 1e3:.1f} kB of straight-line "
+                "code, once per arm type), the object level "
+                f"({parts.get('object level', 0) / 1e3:.1f} kB) and the runtime's law "
+                f"({parts.get('runtime', 0) / 1e3:.1f} kB), is {need / 1e3:.1f} kB by itself: "
+                f"with the damped path ({parts.get('damped path', 0) / 1e3:.1f} kB, run only "
+                "near a singularity), the generated glue and the constants all removed, the "
+                f"target of {ra['step_text_2']['target']} kB would still "
+                + ("be missed." if need / 1e3 > ra["step_text_2"]["target"] else "be in reach.")
+            )
+        text += (
+            " Tried and rejected (CHANGELOG): the damped solve as CasADi loop code (as large, "
+            "30 % slower), the kinematics in the base frame (larger), CasADi's `avoid_stack` "
+            "(the work vector in place of locals: 70 kB)."
+        )
+        yield text
         yield ""

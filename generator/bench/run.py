@@ -77,7 +77,7 @@ from .pin_codegen import (
 )
 from .report_contestants import floors
 from .results import ARMSTRONG_OPS, BUNDLE_SYSTEM, arm_count_of, best_variant, median_ns
-from .scaling import code_size, step_text_size, text_size
+from .scaling import code_size, kernel_names, step_text_size, text_size
 
 STEP_RS = (2, 3, 4, 8, 16)
 QUICK_RS = (2, 3)
@@ -683,15 +683,6 @@ def cache_plan(rs, quick: bool) -> list[tuple[str, str, int]]:
     return plan
 
 
-def _kernel_names(c_file: Path) -> dict[str, str]:
-    """casadi_fN -> the CasADi Function it implements, from the comments of a generated .c."""
-    text = c_file.read_text()
-    return {
-        m.group(2): m.group(1)
-        for m in re.finditer(r"/\* (\w+):\([^\n]*\*/\nstatic int casadi_(f\d+)\(", text)
-    }
-
-
 def profile(build: Path, variant: str, calls_hint: int, prefix: str) -> list[dict]:
     """Self cost per call of the functions of one callgrind run (callgrind_annotate), with the
     generated kernels named: [{"function", "Ir", "share"}], largest first."""
@@ -701,7 +692,7 @@ def profile(build: Path, variant: str, calls_hint: int, prefix: str) -> list[dic
     text = subprocess.run(
         ["callgrind_annotate", "--threshold=100", str(out)], capture_output=True, text=True
     ).stdout
-    names = _kernel_names(build / "gen" / prefix / f"{prefix}.c")
+    names = kernel_names(build / "gen" / prefix / f"{prefix}.c")
     total = None
     rows = []
     for line in text.splitlines():

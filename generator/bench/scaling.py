@@ -5,6 +5,7 @@ on the ring systems of ``generator.description.ring``."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -160,7 +161,79 @@ def step_text_size(
                 check=True,
             )
             sizes[key] = text_size(["size", str(exe)])
-    return {"step": sizes["with"] - sizes["without"], **sizes}
+        parts = _step_symbols(Path(tmp) / "with", Path(tmp) / "without", objs[-1], folder, prefix)
+    return {"step": sizes["with"] - sizes["without"], **sizes, **parts}
+
+
+STEP_PARTS = (
+    (
+        "per-arm kernels",
+        ("_step_measure", "_step_solve", "_step_outputs", "_rnea", "_step_torque"),
+    ),
+    ("damped path", ("_step_solve_dls", "_step_torque_dls", "control_dls")),
+    ("object level", ("object_measure", "object_pose", "relative_log", "control_coupling")),
+    ("generated glue", ("measure", "control")),
+)
+"""How ``step_text_size`` groups the generated code the step reaches, by the CasADi Function
+(or typed wrapper) a symbol implements: the first group one of whose endings it has; the
+runtime's symbols, the generated constants and the rest are groups of their own."""
+
+
+def kernel_names(c_file: Path) -> dict[str, str]:
+    """casadi_fN -> the CasADi Function it implements, from the comments of a generated .c."""
+    text = c_file.read_text()
+    return {
+        m.group(2): m.group(1)
+        for m in re.finditer(r"/\* (\w+):\([^\n]*\*/\nstatic int casadi_(f\d+)\(", text)
+    }
+
+
+def _symbols(binary: Path) -> dict[str, int]:
+    """Code and read-only data symbols of a binary: name -> bytes (``nm``)."""
+    out = subprocess.run(
+        ["nm", "--size-sort", "-S", "-t", "d", str(binary)],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    syms = {}
+    for line in out.splitlines():
+        f = line.split()
+        if len(f) == 4 and f[2] in "tTrR":
+            syms[f[3]] = syms.get(f[3], 0) + int(f[1])
+    return syms
+
+
+def _step_symbols(with_: Path, without: Path, runtime_obj: str, folder: Path, prefix: str):
+    """The symbols only the main calling ctrl_step has, named and grouped (``STEP_PARTS``):
+    {"parts": {group: bytes}, "symbols": [[name, bytes, group], ...] largest first}. The
+    symbols do not add up to the text size: ``size`` also counts unwinding tables and
+    alignment."""
+    base, own = _symbols(without), _symbols(with_)
+    runtime = set(_symbols(Path(runtime_obj)))
+    names = kernel_names(folder / f"{prefix}.c")
+    rows = []
+    for sym, size in own.items():
+        if sym in base:
+            continue
+        plain = sym.split(".")[0]
+        km = re.match(rf"{prefix}_cs_(f\d+)$", plain)
+        name = names.get(km.group(1), plain) if km else plain
+        if plain in runtime or sym in runtime:
+            group = "runtime"
+        elif re.match(rf"{prefix}_cs_(zeros|c\d+)$", plain):
+            group = "constants"
+        else:
+            bare = name.removesuffix("_casadi")
+            group = next(
+                (g for g, ends in STEP_PARTS if any(bare.endswith(e) for e in ends)), "other"
+            )
+        rows.append([name, size, group])
+    rows.sort(key=lambda r: -r[1])
+    parts: dict[str, int] = {}
+    for _, size, group in rows:
+        parts[group] = parts.get(group, 0) + size
+    return {"parts": parts, "symbols": rows}
 
 
 def text_size(cmd: list[str]) -> int:
