@@ -313,13 +313,18 @@ def floor_analysis(res: dict) -> Iterator[str]:
         if not f or t.get("met") is not False:
             continue
         room = t["target"] * f["pin2p_ns"] - f["bundles_ns"]
+        rest = _us(f["step_ns"] - f["bundles_ns"])
         lines.append(
             f"- **{key}**: the two generated per-arm bundles alone take {_us(f['bundles_ns'])} "
-            f"µs, **{f['floor']:.2f} ×** Pinocchio's two two-pass bundles "
-            f"({_us(f['pin2p_ns'])} µs; target {t['target']}). A step at the target would "
-            f"have {_us(max(room, 0))} µs for everything else the law does (the step, less "
-            f"its per-arm kinematics and dynamics, takes {_us(f['step_ns'] - f['bundles_ns'])} "
-            "µs here)" + (": below zero, so no step of this law reaches it." if room <= 0 else ".")
+            f"µs, **{f['floor']:.3f} ×** Pinocchio's two two-pass bundles "
+            f"({_us(f['pin2p_ns'])} µs; target {t['target']}). "
+            + (
+                f"A step at the target would have {_us(room)} µs for everything else the law "
+                f"does, which takes {rest} µs here."
+                if room > 0
+                else f"They alone exceed the target by {_us(-room)} µs, so no step of this "
+                f"law reaches it (the rest of the law takes {rest} µs here)."
+            )
         )
     p = fl.get("pcg")
     if p and ra.get("step2_vs_pcg_step", {}).get("met") is False:
