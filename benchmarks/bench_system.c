@@ -255,7 +255,6 @@ static void bundles_batch(void *vc, int k0, int K) {
     for (i = 0; i < MA_R; ++i)
       MA(arm0_bundle)(c->in[s].theta + offset[i], c->in[s].dtheta + offset[i], T, J, Jd, D, E,
                       &c->work);
-    c->D[0] += E[0]; /* keeps the outputs live */
     if (++s == c->S) s = 0;
   }
 }
