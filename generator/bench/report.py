@@ -248,7 +248,7 @@ def closing_note(res: dict) -> Iterator[str]:
                 f"Pinocchio's two two-pass bundles in time and {est['ir_ratio']:.2f} × in "
                 f"instructions: {_verdict(est, ra['step2_vs_pin2p']['target'])}."
             )
-        fl = res.get("floors") or contestants.floors(res)
+        fl = contestants.floors(res)
         if "warm" in fl and "cold" in fl:
             text += (
                 " Lower bounds (section 10): the two generated per-arm bundles alone, the "
@@ -256,12 +256,11 @@ def closing_note(res: dict) -> Iterator[str]:
                 f"{fl['warm']['floor']:.2f} × (warm) and {fl['cold']['floor']:.2f} × (cold) "
                 "Pinocchio's two-pass bundles."
             )
-        parts = (res.get("step_text", {}).get(r2) or {}).get("parts", {})
-        need = sum(parts.get(g, 0) for g in ("per-arm kernels", "object level", "runtime"))
-        if need and "step_text_2" in missed:
+        if "text" in fl and "step_text_2" in missed:
             text += (
                 f" The code every step runs (per-arm kernels, object level, runtime) is "
-                f"{need / 1e3:.1f} kB of the step's {ra['step_text_2']['value']:.1f} kB "
+                f"{fl['text']['floor_B'] / 1e3:.1f} kB of the step's "
+                f"{ra['step_text_2']['value']:.1f} kB "
                 f"(target {ra['step_text_2']['target']} kB)."
             )
         yield text

@@ -260,6 +260,11 @@ OBJECT_LEVEL = ("object_", "control_coupling", "relative_log", "exp_so3", "selec
 coupling, Ψ, the rotation errors): work of the law that neither step can leave out."""
 
 
+TEXT_FLOOR = ("per-arm kernels", "object level", "runtime")
+"""The parts of the step's text (``scaling.STEP_PARTS``) that every step runs and no structure
+removes; the damped path, the generated glue and the constants are not among them."""
+
+
 def floors(res: dict) -> dict:
     """Lower bounds on the r = 2 step's ratios, from this run's numbers.
 
@@ -269,7 +274,8 @@ def floors(res: dict) -> dict:
     a (ours) and b (the composed step's) beside a shared part S (the runtime's law, the
     object level), a / b ≤ t needs S' ≤ (t b − a) / (1 − t); S' is the largest shared part the
     target allows, S the measured one, ``object_level`` the part of S that is the law's
-    object level in the generated step's profile."""
+    object level in the generated step's profile. ``text``: the step's text parts and the
+    bytes of those in ``TEXT_FLOOR``."""
     r2 = f"ring{min(res['rs'])}_puma560"
     out: dict = {}
     for group, pre in WARM_COLD:
@@ -296,17 +302,25 @@ def floors(res: dict) -> dict:
         prof = (res.get("profile") or {}).get(f"gen_step_{r2}", [])
         obj = sum(e["Ir"] for e in prof if e["function"].startswith(OBJECT_LEVEL))
         out["pcg"] = {
+            "gen_Ir": gen,
+            "pcg_Ir": pcg,
+            "bundles_Ir": 2 * bundle,
             "shared_Ir": shared,
             "allowed_Ir": (target * b - a) / (1 - target),
             "object_level_Ir": obj or None,
             "target": target,
         }
+    parts = (res.get("step_text", {}).get(r2) or {}).get("parts", {})
+    need = sum(parts.get(g, 0) for g in TEXT_FLOOR)
+    if need:
+        out["text"] = {"parts": parts, "floor_B": need}
     return out
 
 
-def floor_analysis(res: dict) -> Iterator[str]:
-    """Section 10's lower bounds (``floors``) on the missed ratios of the r = 2 step."""
-    fl, ra = floors(res), res["ratios"]
+def floor_analysis(res: dict, fl: dict) -> Iterator[str]:
+    """Section 10's lower bounds (``fl``, from ``floors``) on the missed ratios of the r = 2
+    step."""
+    ra = res["ratios"]
     lines = []
     for key, tk in (("warm", "step2_vs_pin2p"), ("cold", "step2_vs_pin2p_cold")):
         f, t = fl.get(key), ra.get(tk, {})
@@ -361,19 +375,18 @@ def missed_analysis(res: dict) -> Iterator[str]:
     bounds, what the step and its contestants share, the per-arm dynamics, the footprint."""
     ra = res["ratios"]
     missed = {k for k, v in ra.items() if v["met"] is False}
-    r2 = f"ring{min(res['rs'])}_puma560"
-    yield from floor_analysis(res)
-    gen, pcg = _ir(res, f"gen_step_{r2}"), _ir(res, f"pcg_step_{r2}")
-    bundle = _ir(res, "pcg_bundle")
-    if missed & {"step2_vs_pcg_step", "step2_vs_pcg_step_cold"} and gen and pcg and bundle:
-        shared = pcg - 2 * bundle
+    fl = floors(res)
+    yield from floor_analysis(res, fl)
+    pc = fl.get("pcg")
+    if missed & {"step2_vs_pcg_step", "step2_vs_pcg_step_cold"} and pc:
+        gen, pcg, shared = pc["gen_Ir"], pc["pcg_Ir"], pc["shared_Ir"]
         yield "### The step against the step composed from Pinocchio-codegen kernels"
         yield ""
         yield (
             f"In instructions (callgrind, warm): the generated step {gen:,.0f} Ir, the composed "
             f"step {pcg:,.0f} ({gen / pcg:.2f} ×), of which its two Pinocchio-codegen bundles "
-            f"{2 * bundle:,.0f}. The rest, {shared:,.0f} Ir, is what the two steps share (the "
-            "runtime's law, the object level, the per-arm algebra after the kernels): even "
+            f"{pc['bundles_Ir']:,.0f}. The rest, {shared:,.0f} Ir, is what the two steps share "
+            "(the runtime's law, the object level, the per-arm algebra after the kernels): even "
             f"with per-arm kernels that cost nothing the generated step would be "
             f"{shared / pcg:.2f} × the composed one, so the 0.5 target needs the shared part "
             "smaller, not only faster per-arm kernels. The step already runs one inverse "
@@ -401,14 +414,14 @@ def missed_analysis(res: dict) -> Iterator[str]:
     if "step_text_2" in missed:
         yield "### Footprint"
         yield ""
-        parts = (res.get("step_text", {}).get(r2) or {}).get("parts", {})
+        tf = fl.get("text", {})
+        parts, need = tf.get("parts", {}), tf.get("floor_B", 0)
         text = (
             f"The r = 2 step reaches {ra['step_text_2']['value']:.0f} kB of x86-64 code and "
             "constants at -O2 (section 6), more than the 32 kB L1 instruction cache that "
             "callgrind models, which is why even the warm step misses the instruction cache "
             "on every call (section 5) and the cold step pays for refetching it."
         )
-        need = sum(parts.get(g, 0) for g in ("per-arm kernels", "object level", "runtime"))
         if need:
             text += (
                 " The code that every step runs and no structure removes, the per-arm "
