@@ -973,6 +973,12 @@ class SymbolicSystem:
         m_a, rho = object_inertia(r_a, self.payload)
         return object_bias(m_a, rho, w_a, self.payload, self.system.gravity)
 
+    def _tips_object_bias(self, r_b: list, w_b: list):
+        """N_a at the tips' R_a (``_object_orientation`` of the R_bi) and the mean of the tips'
+        angular velocities w_bi, as L and the damped L take it."""
+        r_a = self._object_orientation(r_b)[0]
+        return self._object_bias(r_a, sum(w_b) / self.r)
+
     def _object_inertia(self, r_a):
         """M_a at O_a for the symbolic payload (``object_inertia``)."""
         return object_inertia(r_a, self.payload)[0]
@@ -1041,12 +1047,13 @@ class SymbolicSystem:
         """L_i = E_i − D_i P_i b_i + D_i (I − J_i⁺ J_i) σ_i + J_biᵀ N_a / r (module
         docstring), N_a at the same calls' R_a and mean angular velocity."""
         r = self.r
-        r_a = self._object_orientation([a["R_b"] for a in arms])[0]
-        w_a = sum(
-            ca.mtimes(a["J_b"][3:, :], self.dtheta[s])
-            for a, s in zip(arms, self.slices, strict=True)
+        n_a = self._tips_object_bias(
+            [a["R_b"] for a in arms],
+            [
+                ca.mtimes(a["J_b"][3:, :], self.dtheta[s])
+                for a, s in zip(arms, self.slices, strict=True)
+            ],
         )
-        n_a = self._object_bias(r_a, w_a / r)
         out = []
         for a, (p, null), s in zip(arms, inverses, self.slices, strict=True):
             term = a["E"] - ca.mtimes(a["D"], ca.mtimes(p, a["b"])) + ca.mtimes(a["J_b"].T, n_a) / r
@@ -1071,8 +1078,7 @@ class SymbolicSystem:
             self.arm_type[i].step_measure(self.theta[s], self.dtheta[s], self.geometry[i], z6)
             for i, s in enumerate(self.slices)
         ]
-        r_a = self._object_orientation([c[1] for c in tips])[0]
-        n_r = self._object_bias(r_a, sum(c[2][3:6] for c in tips) / r) / r
+        n_r = self._tips_object_bias([c[1] for c in tips], [c[2][3:6] for c in tips]) / r
         out = []
         for i, (c, s) in enumerate(zip(tips, self.slices, strict=True)):
             out.append(
