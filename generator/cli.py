@@ -317,7 +317,7 @@ def main(argv: list[str] | None = None) -> int:
     from .bench.run import add_bench_parser
 
     add_bench_parser(sub)
-    from .simulation.cli import add_robustness_parser, add_simulate_parser
+    from .simulation.experiments.cli import add_robustness_parser, add_simulate_parser
 
     add_simulate_parser(sub)
     add_robustness_parser(sub)

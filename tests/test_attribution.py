@@ -6,9 +6,9 @@ from __future__ import annotations
 import dataclasses
 
 from generator.description.system import load_system
-from generator.simulation import attribution as at
-from generator.simulation.gain_rule import derive
-from generator.simulation.profile import PlantProfile
+from generator.simulation.control.gain_rule import derive
+from generator.simulation.experiments import attribution as at
+from generator.simulation.plant.profile import PlantProfile
 
 SYSTEM = load_system("dual_puma560_rod")
 

@@ -466,7 +466,7 @@ def test_cli_bad_option(cli_results, case_id, fragments):
 def test_simulate_plant_names_are_the_plants():
     """``simulate --plant`` offers exactly the plants there are (its parser does not import
     them)."""
-    from generator.simulation.cli import PLANT_NAMES
-    from generator.simulation.plants import PLANT_FACTORIES
+    from generator.simulation.experiments.cli import PLANT_NAMES
+    from generator.simulation.plant import PLANT_FACTORIES
 
     assert PLANT_NAMES == tuple(PLANT_FACTORIES)

@@ -25,14 +25,14 @@ import pytest
 
 from generator.description.system import load_system
 from generator.simulation import Press, Roughness, Scenario, Surface, experiment_by_name
-from generator.simulation import metrics as mt
-from generator.simulation.closed_loop import (
+from generator.simulation.control.runtime_controller import (
     GAINS,
     IDEAL_GAINS,
     RuntimeController,
-    simulate,
     surface_frame,
 )
+from generator.simulation.experiments import metrics as mt
+from generator.simulation.experiments.closed_loop import simulate
 
 SYSTEM = load_system("dual_puma560_rod")
 _CACHE = {}
@@ -134,7 +134,7 @@ def test_adapter_feeds_the_runtime_the_paper_conventions():
     assert list(c.s_e) == [1, 1, 0, 1, 1, 1] and list(c.s_i) == [0] * 6
     np.testing.assert_array_equal(c.kp[6:], 0.0)  # the internal block is force controlled
     st = scenario.start_state()
-    from generator.simulation.plant import Plant
+    from generator.simulation.plant.pinocchio_plant import Plant
 
     plant = Plant(SYSTEM, environment=scenario.environment)
     q, v = plant.state(st.q, st.qd)
@@ -239,7 +239,7 @@ def test_cli_writes_csv_png_and_metrics(tmp_path, capsys):
     pytest.importorskip("matplotlib")
     import argparse
 
-    from generator.simulation.cli import add_simulate_parser
+    from generator.simulation.experiments.cli import add_simulate_parser
 
     parser = argparse.ArgumentParser(prog="multiarm")
     add_simulate_parser(parser.add_subparsers(dest="command", required=True))

@@ -1,12 +1,12 @@
-"""The force-loop analysis (generator.simulation.force_loop): discretisation, margins, region,
-and the chosen gains inside it with their stated margins."""
+"""The force-loop analysis (generator.simulation.control.force_loop): discretisation, margins,
+region, and the chosen gains inside it with their stated margins."""
 
 import math
 
 import numpy as np
 import pytest
 
-from generator.simulation import force_loop as fl
+from generator.simulation.control import force_loop as fl
 
 
 @pytest.mark.parametrize("kf,ki", [(0.0, 200.0), (0.5, 50.0), (0.9, 10.0)])
@@ -99,7 +99,7 @@ def test_velocity_low_pass_is_the_encoders_estimator():
     """The loops' velocity path (backward difference, then ``velocity_low_pass`` as a ``Filter``
     in state-space form) equals the plant's encoder model (``profile.EncoderReader``, a recursion on
     the samples) on the same samples, exact encoders: one estimator, written twice."""
-    from generator.simulation.profile import REALISTIC_VELOCITY_FILTER, Encoders
+    from generator.simulation.plant.profile import REALISTIC_VELOCITY_FILTER, Encoders
 
     tau = REALISTIC_VELOCITY_FILTER
     assert tau == fl.VELOCITY_TAU

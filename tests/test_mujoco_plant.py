@@ -32,15 +32,15 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 from generator.description.system import load_system  # noqa: E402
-from generator.simulation import experiments  # noqa: E402
-from generator.simulation.mjcf import (  # noqa: E402
+from generator.simulation.experiments import harness as experiments  # noqa: E402
+from generator.simulation.plant.mjcf import (  # noqa: E402
     DEFAULT_WELD_SOLIMP,
     realizable,
     realizable_system,
     system_mjcf,
 )
-from generator.simulation.mujoco_plant import Compliance, MujocoPlant  # noqa: E402
-from generator.simulation.plant import Plant  # noqa: E402
+from generator.simulation.plant.mujoco_plant import Compliance, MujocoPlant  # noqa: E402
+from generator.simulation.plant.pinocchio_plant import Plant  # noqa: E402
 
 H = 1e-3  # the loop's plant step (run's dt_plant)
 

@@ -139,7 +139,7 @@ def test_runtime_payload_check(ctrl):
 
 def _plant_samples(plant_system, poses, noise=None, repeats=1, seed=0):
     """(theta, f_h) at rest from the rigid Pinocchio plant under its exact hold torque."""
-    from generator.simulation.plant import Plant
+    from generator.simulation.plant.pinocchio_plant import Plant
 
     plant = Plant(plant_system)
     rng = np.random.default_rng(seed)
@@ -206,7 +206,7 @@ def test_identification_recovers_a_heavier_offset_rod(ctrl, noisy):
 
 def _plant_hold(plant_system, q_arms):
     """The plant's hold torque, rotors and friction aside (they vanish at rest)."""
-    from generator.simulation.plant import Plant
+    from generator.simulation.plant.pinocchio_plant import Plant
 
     return Plant(plant_system).hold_torque(q_arms)
 

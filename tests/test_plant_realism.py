@@ -24,9 +24,9 @@ import pytest
 
 from generator.description.system import load_system
 from generator.simulation import Scenario, SensorNoise, Track, run
-from generator.simulation.plant import Plant
-from generator.simulation.plants import PLANT_FACTORIES
-from generator.simulation.profile import (
+from generator.simulation.plant import PLANT_FACTORIES
+from generator.simulation.plant.pinocchio_plant import Plant
+from generator.simulation.plant.profile import (
     COMPLIANT_DT_PLANT,
     Encoders,
     GraspCompliance,
@@ -316,7 +316,7 @@ def test_realistic_profile_open_loop_run_and_cli(tmp_path, capsys):
     import argparse
     import json
 
-    from generator.simulation.cli import add_simulate_parser
+    from generator.simulation.experiments.cli import add_simulate_parser
 
     parser = argparse.ArgumentParser(prog="multiarm")
     add_simulate_parser(parser.add_subparsers(dest="command", required=True))

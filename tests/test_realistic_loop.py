@@ -16,10 +16,10 @@ from __future__ import annotations
 import pytest
 
 from generator.description.system import load_system
-from generator.simulation import closed_loop as cl
-from generator.simulation import metrics as mt
-from generator.simulation.experiments import Scenario
-from generator.simulation.profile import PlantProfile
+from generator.simulation.experiments import closed_loop as cl
+from generator.simulation.experiments import metrics as mt
+from generator.simulation.experiments.scenarios import Scenario
+from generator.simulation.plant.profile import PlantProfile
 
 SYSTEM = load_system("dual_puma560_rod")
 DURATION = {"track": 1.5, "press": 1.2}

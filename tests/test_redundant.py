@@ -276,8 +276,9 @@ def test_posture_term_keeps_the_panda_pair_near_home_in_closed_loop(systems, gen
     what couples it to the task in a sampled loop is the torque held for 7 ms while the arms
     move, second order in the period, so the RMS position error (1.27 µm) may change by 1 % of
     itself at most (2.9 nm, 0.23 %, found)."""
-    from generator.simulation.closed_loop import IDEAL_GAINS, RuntimeController
-    from generator.simulation.experiments import Scenario, run
+    from generator.simulation.control.runtime_controller import IDEAL_GAINS, RuntimeController
+    from generator.simulation.experiments.harness import run
+    from generator.simulation.experiments.scenarios import Scenario
 
     system = systems["dual_panda_rod"]
     home = np.concatenate([m.home for m in system.arms])

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from generator.simulation import robustness as rb
+from generator.simulation.experiments import robustness as rb
 
 
 def _result(status=(), t=None, faults=0):
@@ -22,7 +22,7 @@ GOOD = {"internal_force_rms_N": 0.4, "position_rms_mm": 0.4}
 
 
 def test_stability_predicate_on_synthetic_results():
-    from generator.simulation.metrics import DAMPED_BIT, SATURATED_BIT
+    from generator.simulation.experiments.metrics import DAMPED_BIT, SATURATED_BIT
 
     n = 200  # 1.4 s of 7 ms samples
     calm = np.zeros(n, dtype=np.int64)

@@ -28,16 +28,21 @@ import pytest
 
 from generator.cli import main
 from generator.description.system import load_system
-from generator.simulation import force_loop as fl
-from generator.simulation.experiments import PathError, Press, Track, reachable
-from generator.simulation.gain_rule import DOB_SLOW_HZ, REFERENCE_SYSTEM, damped_mass, derive
-from generator.simulation.gains import GAINS, IDEAL_GAINS
-from generator.simulation.model_folder import (
+from generator.simulation.control import force_loop as fl
+from generator.simulation.control.gain_rule import (
+    DOB_SLOW_HZ,
+    REFERENCE_SYSTEM,
+    damped_mass,
+    derive,
+)
+from generator.simulation.control.gains import GAINS, IDEAL_GAINS
+from generator.simulation.control.model_folder import (
     GeneratedFolderError,
     check_folder,
     folder_for,
 )
-from generator.simulation.profile import PlantProfile
+from generator.simulation.experiments.scenarios import PathError, Press, Track, reachable
+from generator.simulation.plant.profile import PlantProfile
 
 from helpers import GENERATED, edited, write_toml
 

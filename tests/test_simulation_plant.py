@@ -41,9 +41,9 @@ from generator.simulation import (
     run,
     write_csv,
 )
-from generator.simulation.environment import contact_kinematics
-from generator.simulation.experiments import MIN_SINGULAR, quintic
-from generator.simulation.plant import Plant
+from generator.simulation.experiments.scenarios import MIN_SINGULAR, quintic
+from generator.simulation.plant.environment import contact_kinematics
+from generator.simulation.plant.pinocchio_plant import Plant
 
 SYSTEM = load_system("dual_puma560_rod")
 KP = np.tile([900.0, 900.0, 900.0, 200.0, 200.0, 200.0], 2)

@@ -20,7 +20,7 @@ import pytest
 from generator import resources
 from generator.codegen import runtime_binding as rb
 from generator.description.system import load_system
-from generator.simulation.closed_loop import simulate
+from generator.simulation.experiments.closed_loop import simulate
 
 from helpers import STRICT_C, needs_gcc
 

@@ -1,32 +1,24 @@
-"""Closed-loop simulation of the paper's experiments (§5): the plant side.
+"""Closed-loop simulation of the paper's experiments (§5), in three parts that compose one way.
 
-- ``plant``: Pinocchio's closed chain (both arms with rotor inertia and joint friction, the
-  object as a free-flyer, 6D grasp constraints with Baumgarte stabilisation), integrated at a
-  fine step, with wrist force/torque sensors read from the constraint forces.
-- ``environment``: a scale (unilateral spring-damper along world z) and a sinusoidal surface
-  (penalty contact along its normal, optional smoothed Coulomb friction and roughness).
-- ``profile``: ``PlantProfile`` (``realistic`` / ``ideal``): compliant grasp, torque limits,
-  seeded model mismatch (``perturbed_system``), delay, biased noisy wrist sensors, quantised
-  encoders with estimated velocity;
-- ``experiments``: the configs ``track``, ``press`` and ``surface``, their references
-  (z_d, u_d, du_d, h_d as the C runtime takes them) and start states; ``run`` and ``write_csv``.
+- ``plant``: what the controller acts on — Pinocchio's closed chain and MuJoCo, the plant
+  profiles (realistic, ideal), wrist sensors, environments (scale, sinusoidal surface);
+- ``control``: the C runtime as the controller, its generated folder, its gains (tables, the
+  gain rule, the loop analysis) and payload identification — never a plant's implementation;
+- ``experiments``: the scenarios, the cell assembled once and the loop that runs them
+  (``cell``, ``harness``, ``closed_loop``), metrics, plots, attribution, robustness and the CLI.
 
-``run`` takes any callable ``controller(t, theta, dtheta, f_h) -> tau`` sampled every
-``dt_ctrl`` (7 ms) with zero-order hold (see ``experiments.run``). The closed loop:
-- ``closed_loop``: the C runtime (law (7)) as that controller (``RuntimeController``),
-  ``simulate``; ``model_folder``: the generated C it is compiled with, checked against the
-  system (or generated into the build cache);
-- ``gains``: the gains per experiment designed on the dual PUMA (``GAINS``, ``IDEAL_GAINS``);
-  ``gain_rule``: the same for any system by a stated rule; ``force_loop``: the loops' margins;
-- ``metrics``: RMS errors, internal wrench, contact-force errors, and the issue's targets;
-- ``plots``: the Fig. 4-like PNGs (matplotlib, imported on use);
-- ``cli``: ``multiarm simulate {track,press,surface,control}``.
+``experiments`` imports both others; ``control`` imports only ``plant``'s profile and
+environment; ``plant`` imports neither (import-linter contracts in pyproject.toml). This package
+re-exports what a user of the simulation reaches for.
 """
 
-from . import metrics
-from .closed_loop import GAINS, Gains, RuntimeController, simulate
-from .environment import ContactState, Roughness, Scale, SinusoidalSurface
-from .experiments import (
+from .control.gains import GAINS, Gains
+from .control.runtime_controller import RuntimeController
+from .experiments import metrics
+from .experiments.cell import Cell
+from .experiments.closed_loop import cell_for, simulate, simulate_cell
+from .experiments.harness import run, run_cell, write_csv
+from .experiments.scenarios import (
     EXPERIMENTS,
     Motion,
     PathCheck,
@@ -36,12 +28,12 @@ from .experiments import (
     Surface,
     Track,
     experiment_by_name,
-    run,
-    write_csv,
 )
-from .plant import ForceSensors, Measurement, Plant, PlantInterface, SensorNoise
-from .plants import PLANT_FACTORIES
-from .profile import (
+from .plant import PLANT_FACTORIES
+from .plant.environment import ContactState, Roughness, Scale, SinusoidalSurface
+from .plant.interface import Measurement, PlantInterface
+from .plant.pinocchio_plant import Plant
+from .plant.profile import (
     Encoders,
     GraspCompliance,
     ModelMismatch,
@@ -49,9 +41,14 @@ from .profile import (
     perturbed_system,
     profile_by_name,
 )
+from .plant.sensors import ForceSensors, SensorNoise
 
 __all__ = [
     "EXPERIMENTS",
+    "Cell",
+    "cell_for",
+    "run_cell",
+    "simulate_cell",
     "GAINS",
     "ContactState",
     "Gains",

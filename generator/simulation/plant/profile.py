@@ -46,8 +46,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..description.system import ObjectDescription, SystemDescription
-from .plant import SensorNoise
+from ...description.system import ObjectDescription, SystemDescription
+from .sensors import SensorNoise
 
 COMPLIANT_DT_PLANT = 1.0e-4
 """Integration step of the compliant plant (s): 70 ROS2 steps per 7 ms sample, ωh ≤ 0.19 for

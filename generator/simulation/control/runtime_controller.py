@@ -1,12 +1,12 @@
 """The C runtime (runtime_c/, the paper's law (7)) as the controller of the simulated plant.
 
 ``RuntimeController(scenario, gains)`` is a callable ``controller(t, theta, dtheta, f_h) -> tau``
-for ``experiments.run``: at every control sample it takes the scenario's references at t,
-sets the contact frame, and calls one ``<prefix>_ctrl_step`` of the compiled runtime
+for ``experiments.harness.run_cell``: at every control sample it takes the scenario's references at
+t, sets the contact frame, and calls one ``<prefix>_ctrl_step`` of the compiled runtime
 (``generator.codegen.runtime_binding.Controller``) compiled with the system's generated folder
-(``model_folder.folder_for``: the committed one of the dual PUMA, or the system's own).
-Everything the law computes — z_c, u_c, h_c from the encoders and wrist sensors, Ψ,
-τ_p, τ_f, τ_m, saturation, anti-windup — is the C code's; this module only feeds it.
+(``model_folder.folder_for``: the committed one of the dual PUMA, or the system's own). Everything
+the law computes — z_c, u_c, h_c from the encoders and wrist sensors, Ψ, τ_p, τ_f, τ_m, saturation,
+anti-windup — is the C code's; this module only feeds it.
 
 What the adapter decides
     - Gains and selection: ``Gains`` (one per experiment; by default ``gain_rule``'s for the
@@ -43,14 +43,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..codegen.runtime_binding import Controller
-from .environment import SinusoidalSurface
-from .experiments import Scenario, run, run_sensors
+from ...codegen.runtime_binding import Controller
+from ..plant.environment import SinusoidalSurface
+from ..plant.profile import PlantProfile
 from .gain_rule import default_gains
 from .gains import GAINS, IDEAL_GAINS, Gains, is_ideal
-from .identification import identify_payload
 from .model_folder import folder_for
-from .profile import PlantProfile
 
 TARE_SAMPLES = 200
 """Readings averaged by the tare (1.4 s at 7 ms): the bias estimate's error is σ/√200, 0.035 N
@@ -91,16 +89,17 @@ class StepLog:
 
 
 class RuntimeController:
-    """The C runtime as ``controller(t, theta, dtheta, f_h) -> tau`` for ``experiments.run``.
+    """The C runtime as ``controller(t, theta, dtheta, f_h) -> tau`` for
+    ``experiments.harness.run_cell``.
 
-    scenario: the Scenario whose references it follows; gains: a ``Gains`` (default
-    ``gain_rule``'s for the scenario's system on the nominal realistic cell, ``GAINS`` for the
-    dual PUMA); force_terms: False for the control experiment (K_f = K_i = K_v = 0, h_d = 0);
-    follow_normal: on the sinusoidal surface, turn Σe with the nominal normal (False: Σe =
-    Σ0); generated / precision: the generated folder the runtime is compiled with (default
-    and checks: ``model_folder.folder_for``; a folder of another system raises
-    ``model_folder.GeneratedFolderError``); dt: the sample period written into the runtime
-    (must equal ``run``'s dt_ctrl).
+    scenario: the ``experiments.scenarios.Scenario`` whose references it follows; gains: a ``Gains``
+    (default ``gain_rule``'s for the scenario's system on the nominal realistic cell, ``GAINS`` for
+    the dual PUMA); force_terms: False for the control experiment (K_f = K_i = K_v = 0, h_d = 0);
+    follow_normal: on the sinusoidal surface, turn Σe with the nominal normal (False: Σe = Σ0);
+    generated / precision: the generated folder the runtime is compiled with (default and checks:
+    ``model_folder.folder_for``; a folder of another system raises
+    ``model_folder.GeneratedFolderError``); dt: the sample period written into the runtime (must
+    equal ``run``'s dt_ctrl).
 
     Attributes: ctrl (its own runtime_binding.Controller: parameters, integral and fault state;
     the library is compiled once per folder and cached), log (StepLog), faults (steps whose
@@ -109,7 +108,7 @@ class RuntimeController:
 
     def __init__(
         self,
-        scenario: Scenario,
+        scenario,
         gains: Gains | None = None,
         *,
         force_terms: bool = True,
@@ -202,82 +201,6 @@ class RuntimeController:
         return out["tau"]
 
 
-def simulate(
-    system,
-    experiment,
-    gains: Gains | None = None,
-    *,
-    force_terms: bool = True,
-    duration: float | None = None,
-    noise=None,
-    generated: str | Path | None = None,
-    follow_normal: bool = True,
-    progress=None,
-    plant_options: dict | None = None,
-    dt_ctrl: float = 0.007,
-    dt_plant: float | None = None,
-    profile=None,
-    plant: str = "pinocchio",
-    sensor_hook=None,
-    tare: bool = True,
-    identify: bool | None = None,
-) -> tuple[dict, RuntimeController]:
-    """Run ``experiment`` (name, config or Scenario) in closed loop with the runtime.
-
-    gains: default ``gain_rule.default_gains`` (the rule applied to the ideal plant's table on
-    the ideal profile, to the shipped one otherwise; the tables themselves for the dual PUMA).
-    generated: the folder the runtime is compiled with (default ``model_folder.folder_for``).
-    profile (``profile.PlantProfile``, default ideal), plant (its name), sensor_hook and
-    dt_plant (default the profile's) go to ``experiments.run``. Before the run, unless a
-    sensor_hook is given (``identification``): tare — zero the wrist sensors with nothing held
-    (on sensors with bias or noise); identify — estimate the payload at rest in a few poses and
-    use it (default: on every profile but the ideal one).
-    Returns (result, controller): ``experiments.run``'s dict with the adapter's log added
-    (ctrl_status (K,), h_c, z_c (K, 6r): the runtime's measured h and z; R_e (K, 3, 3);
-    tau_f, tau_d (K, n)) and the RuntimeController (its gains; ``preparation``: the tare's bias
-    and the identified payload)."""
-    scenario = experiment if isinstance(experiment, Scenario) else Scenario(system, experiment)
-    if gains is None:
-        gains = default_gains(scenario.name, profile, scenario.system)
-    ctrl = RuntimeController(
-        scenario,
-        gains,
-        force_terms=force_terms,
-        generated=generated,
-        follow_normal=follow_normal,
-        dt=dt_ctrl,
-        actuation_delay=0 if profile is None else profile.delay,
-    )
-    ctrl.preparation = {}
-    if profile is not None and sensor_hook is None:
-        # the run's own sensors (same spec and seed, hence the same bias) before the grasp
-        sensors = run_sensors(profile, noise, system.r)
-        if tare and (noise is not None or profile.sensors is not None):
-            ctrl.preparation["tare_bias"] = ctrl.tare(sensors)
-        if identify if identify is not None else not is_ideal(profile):
-            est = identify_payload(ctrl, scenario, profile, sensors, plant)
-            if est["rc"] != 0:
-                raise RuntimeError(f"payload identification failed: {est}")
-            ctrl.preparation["payload"] = est
-    res = run(
-        system,
-        scenario,
-        ctrl,
-        duration=duration,
-        dt_plant=dt_plant,
-        dt_ctrl=dt_ctrl,
-        noise=noise,
-        plant_options=plant_options,
-        progress=progress,
-        profile=profile,
-        plant=plant,
-        sensor_hook=sensor_hook,
-    )
-    res.update(ctrl.log.arrays())
-    res["faults"] = np.array(ctrl.faults)
-    return res, ctrl
-
-
 __all__ = [
     "GAINS",
     "IDEAL_GAINS",
@@ -286,6 +209,5 @@ __all__ = [
     "StepLog",
     "default_gains",
     "is_ideal",
-    "simulate",
     "surface_frame",
 ]

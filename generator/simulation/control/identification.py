@@ -11,10 +11,11 @@ sensors, then identify the payload.
    into the controller's ``payload`` (the inertia kept in shape, scaled with the mass: static
    wrenches cannot see it).
 
-The plant is the run's own plant (its true, perturbed object; for a compliant grasp the static
-sag); each pose is its static equilibrium under the plant's hold torque, which is what the
-controller holding still converges to: internal wrenches do not enter the identification (it uses
-the sum of the hands' wrenches on the object), so how the weight is shared does not matter.
+The plant is the run's own plant (the cell's ``make_plant``: its true, perturbed object; for a
+compliant grasp the static sag); each pose is its static equilibrium under the plant's hold
+torque, which is what the controller holding still converges to: internal wrenches do not enter
+the identification (it uses the sum of the hands' wrenches on the object), so how the weight is
+shared does not matter.
 The sensors are built from the profile with the run's seed, so bias and noise are the run's.
 """
 
@@ -22,9 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..description import spatial
-from ..reference.closed_chain import InverseKinematicsError, state_from_object
-from .plants import PLANT_FACTORIES
+from ...description import spatial
+from ...reference.closed_chain import InverseKinematicsError, state_from_object
 
 TILT = np.radians(15.0)
 """Tilt of the identification poses about world x and y (rad)."""
@@ -46,19 +46,21 @@ def identification_poses(T0: np.ndarray, tilt: float = TILT) -> list[np.ndarray]
 def identify_payload(
     ctrl,
     scenario,
-    profile,
+    plant_,
+    true_object,
     sensors,
-    plant: str = "pinocchio",
+    quantise=np.asarray,
     samples_per_pose: int = SAMPLES_PER_POSE,
 ) -> dict:
-    """Identify the payload with the controller ``ctrl`` (a ``closed_loop.RuntimeController``)
-    on the run's plant. Poses whose inverse kinematics fails are skipped. Returns the runtime's
-    estimate (``Controller.payload_end``: rc, mass, com, condition, rank, samples, residuals)
-    plus the poses used and the plant's true mass and centre of mass, for the report."""
+    """Identify the payload with the controller ``ctrl`` (a
+    ``runtime_controller.RuntimeController``) on the run's plant ``plant_`` (a
+    ``plant.interface.PlantInterface`` without environment, built by the cell), reading the run's
+    ``sensors`` (``plant.sensors.ForceSensors``) and the encoders' angles (``quantise(theta)``: the
+    run's encoder quantisation, or exact). Poses whose inverse kinematics fails are skipped. Returns
+    the runtime's estimate (``Controller.payload_end``: rc, mass, com, condition, rank, samples,
+    residuals) plus the poses used and the true mass and centre of mass of the plant's object
+    ``true_object``, for the report."""
     system = scenario.system
-    plant_system = profile.plant_system(system)
-    plant_ = PLANT_FACTORIES[plant](plant_system, environment=None, profile=profile)
-    quantise = profile.encoders.reader(ctrl.ctrl.dt).quantise if profile.encoders else np.asarray
     rt = ctrl.ctrl
     rt.payload_begin()
     used = 0
@@ -78,7 +80,7 @@ def identify_payload(
     out = rt.payload_end()
     out.update(
         poses=used,
-        true_mass=float(plant_system.object.mass),
-        true_com=np.asarray(plant_system.object.com, dtype=float),
+        true_mass=float(true_object.mass),
+        true_com=np.asarray(true_object.com, dtype=float),
     )
     return out

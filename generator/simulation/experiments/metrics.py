@@ -38,8 +38,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .environment import Scale, SinusoidalSurface
-from .experiments import Scenario, Surface
+from ..plant.environment import Scale, SinusoidalSurface
+from .scenarios import Scenario, Surface
 
 PRESS_SETTLED = 1.0
 """s: the ideal profile's press target holds from this time on."""

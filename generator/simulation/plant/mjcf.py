@@ -72,7 +72,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..description.system import SystemDescription
+from ...description.system import SystemDescription
 
 DEFAULT_WELD_SOLREF = (0.001, 1.0)
 """(time constant s, damping ratio) of the welds: 1 ms, critically damped (MuJoCo wants the

@@ -24,8 +24,8 @@ import numpy as np
 import pinocchio as pin
 from matplotlib.figure import Figure
 
-from .experiments import Scenario, Surface
 from .metrics import PRESS_SETTLED, SETTLING_BAND, contact_normals, desired_push
+from .scenarios import Scenario, Surface
 
 DPI = 80
 MIN_SPAN = 2e-3

@@ -93,9 +93,9 @@ from types import SimpleNamespace
 import mujoco
 import numpy as np
 
-from ..description.system import SystemDescription
+from ...description.system import SystemDescription
+from .interface import Environment, Measurement, cross3
 from .mjcf import DEFAULT_WELD_SOLIMP, DEFAULT_WELD_SOLREF, MjcfNames, coulomb_split, system_mjcf
-from .plant import Environment, Measurement
 
 DEFAULT_TIMESTEP = 2.5e-4
 """s: the physics step (28 per 7 ms control period; see the module docstring)."""
@@ -165,12 +165,6 @@ def _log3(R: np.ndarray) -> np.ndarray:
     if s < 1e-12:
         return 0.5 * a  # θ → 0: log R ≈ vee(R − Rᵀ)/2
     return (theta / (2.0 * s)) * a
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
 
 
 class MujocoPlant:
@@ -534,7 +528,7 @@ class MujocoPlant:
         for i, sh in enumerate(self._hand_sites):
             Rh, oh = d.site_xmat[sh].reshape(3, 3), d.site_xpos[sh]
             F = f_b[i, :3]
-            M_h = f_b[i, 3:] + _cross(o_a - oh, F)
+            M_h = f_b[i, 3:] + cross3(o_a - oh, F)
             f_hw[i] = np.concatenate([F, M_h])
             f_h[6 * i : 6 * i + 6] = np.concatenate([Rh.T @ F, Rh.T @ M_h])
         acc = d.qacc.copy()

@@ -88,7 +88,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
-from ..description.system import SystemDescription
+from ...description.system import SystemDescription
 from . import force_loop as fl
 from .gains import Gains, is_ideal, table
 
@@ -128,7 +128,7 @@ class Derivation:
     def record(self) -> dict:
         """A JSON-able summary (metrics.json ``gain_rule``)."""
         return {
-            "rule": "generator.simulation.gain_rule",
+            "rule": __name__,
             "reference_system": REFERENCE_SYSTEM,
             "mass_kg": self.mass_kg,
             "reference_mass_kg": self.reference_mass_kg,

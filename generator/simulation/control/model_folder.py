@@ -24,13 +24,13 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from ..codegen.api import API_VERSION
-from ..codegen.emit import generate_system, model_options_record
-from ..codegen.provenance import GeneratedFolderError, check_folder, system_digest
-from ..codegen.runtime_binding import DEFAULT_GENERATED
-from ..description.system import SystemDescription
-from ..model.symbolic_system import SystemModelOptions
-from ..resources import build_cache
+from ...codegen.api import API_VERSION
+from ...codegen.emit import generate_system, model_options_record
+from ...codegen.provenance import GeneratedFolderError, check_folder, system_digest
+from ...codegen.runtime_binding import DEFAULT_GENERATED
+from ...description.system import SystemDescription
+from ...model.symbolic_system import SystemModelOptions
+from ...resources import build_cache
 
 COMMITTED = DEFAULT_GENERATED.parent
 """The repository's generated/ folder (committed models, by system name)."""

@@ -28,13 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..description.system import SystemDescription, load_system
+from ...description.system import SystemDescription, load_system
+from ..control.gain_rule import derive
+from ..control.gains import Gains
+from ..plant.profile import PlantProfile, jsonable
 from .closed_loop import simulate
-from .experiments import Scenario, Track, reachable
-from .gain_rule import derive
-from .gains import Gains
 from .metrics import compute
-from .profile import PlantProfile, jsonable
+from .scenarios import Scenario, Track, reachable
 
 REST = Track(line=(0.0, 0.0, 0.0), circle_radius=0.0, rotation_angle=0.0)
 """The track's timing with no moves: the object held at its start pose."""

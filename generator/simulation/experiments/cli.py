@@ -38,11 +38,12 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..arguments import (
+from ...arguments import (
     generated_folder,
     nonnegative_int,
     output_folder,
@@ -98,7 +99,7 @@ def arm_types(system) -> str:
 
 
 def _system_record(system, generated) -> dict:
-    from .model_folder import check_folder
+    from ..control.model_folder import check_folder
 
     manifest = check_folder(system, generated)
     return {
@@ -113,28 +114,29 @@ def _system_record(system, generated) -> dict:
     }
 
 
-def _cmd_simulate(args) -> int:
+@dataclass
+class _Job:
+    """One ``multiarm simulate``: the cell assembled once, the scenario, and where it writes."""
+
+    name: str
+    system: object
+    scenario: object
+    cell: object
+    rule: object
+    move_scale: float
+    record: dict
+    label: str
+    out: Path
+
+
+def _profile(args):
+    """The plant profile the arguments name, with their overrides."""
     import dataclasses
 
-    from ..description.system import load_system
-    from . import metrics as mt
-    from .closed_loop import simulate
-    from .environment import Roughness
-    from .experiments import PathError, Scenario, experiment_by_name, reachable, write_csv
-    from .gain_rule import GainRuleError, derive
-    from .model_folder import GeneratedFolderError, folder_for
-    from .plant import SensorNoise
-    from .plots import figure, track_path_figure
-    from .profile import GraspCompliance, jsonable, profile_by_name
+    from ..plant.profile import GraspCompliance, profile_by_name
 
-    profile = profile_by_name(
-        args.plant_profile,
-        **(
-            {"seed": args.seed}
-            if args.plant_profile == "realistic" and args.seed is not None
-            else {}
-        ),
-    )
+    seeded = args.plant_profile == "realistic" and args.seed is not None
+    profile = profile_by_name(args.plant_profile, **({"seed": args.seed} if seeded else {}))
     if args.delay is not None:
         profile = dataclasses.replace(profile, delay=args.delay)
     if args.grasp_stiffness is not None:
@@ -142,98 +144,190 @@ def _cmd_simulate(args) -> int:
         profile = dataclasses.replace(
             profile, grasp=dataclasses.replace(profile.grasp or GraspCompliance(), k_t=kt, k_r=kr)
         )
+    return profile
 
-    name = args.experiment
-    system = load_system(args.system)
-    base = "track" if name == "control" else name
-    overrides = {}
-    if args.roughness:
-        if base != "surface":
-            print("multiarm simulate: error: --roughness applies to surface only", file=sys.stderr)
-            return 2
-        overrides["roughness"] = Roughness()
-    try:
-        config, move_scale = reachable(system, experiment_by_name(base, **overrides))
-        rule = derive(system, base, profile)
-        generated = folder_for(system, args.generated)
-        system_record = _system_record(system, generated)
-    except (PathError, GainRuleError, GeneratedFolderError) as exc:
-        print(f"multiarm simulate: error: {exc}", file=sys.stderr)
-        return 2
-    scenario = Scenario(system, config)
-    noise = SensorNoise(**NOISE) if args.noise else None
-    label = (
-        name
+
+def _label(args) -> str:
+    return (
+        args.experiment
         + ("_rough" if args.roughness else "")
         + ("_noise" if args.noise else "")
         + ("_ideal" if args.plant_profile == "ideal" else "")
         + ("" if args.plant == "pinocchio" else f"_{args.plant}")
     )
-    out = Path(args.out) if args.out else Path("results") / label
-    out.mkdir(parents=True, exist_ok=True)
-    kwargs = dict(
-        duration=args.duration,
-        noise=noise,
-        profile=profile,
-        plant=args.plant,
-        generated=generated,
-    )
 
-    res, ctrl = simulate(
-        system,
-        scenario,
-        rule.gains,
-        force_terms=(name != "control"),
-        progress=_Progress(label, args.quiet),
-        **kwargs,
+
+def _assemble(args) -> _Job:
+    """The job of the arguments: the system, its reachable moves, the gain rule's gains and the
+    cell (``closed_loop.cell_for``: the generated folder checked once). Raises ``_Refused``
+    with the one line to print."""
+    from ...description.system import load_system
+    from ..control.gain_rule import GainRuleError, derive
+    from ..control.model_folder import GeneratedFolderError
+    from ..plant.environment import Roughness
+    from ..plant.sensors import SensorNoise
+    from .closed_loop import cell_for
+    from .scenarios import PathError, Scenario, experiment_by_name, reachable
+
+    profile = _profile(args)
+    system = load_system(args.system)
+    base = "track" if args.experiment == "control" else args.experiment
+    overrides = {}
+    if args.roughness:
+        if base != "surface":
+            raise _Refused("--roughness applies to surface only")
+        overrides["roughness"] = Roughness()
+    try:
+        config, move_scale = reachable(system, experiment_by_name(base, **overrides))
+        rule = derive(system, base, profile)
+        cell = cell_for(
+            system,
+            base,
+            profile=profile,
+            gains=rule.gains,
+            generated=args.generated,
+            plant=args.plant,
+            noise=SensorNoise(**NOISE) if args.noise else None,
+        )
+        record = _system_record(system, cell.generated)
+    except (PathError, GainRuleError, GeneratedFolderError) as exc:
+        raise _Refused(str(exc)) from exc
+    label = _label(args)
+    out = Path(args.out) if args.out else Path("results") / label
+    scenario = Scenario(system, config)
+    return _Job(args.experiment, system, scenario, cell, rule, move_scale, record, label, out)
+
+
+class _Refused(Exception):
+    """A request ``multiarm simulate`` refuses: one line on stderr, exit status 2."""
+
+
+def _compare_force_on(job: _Job, args, m: dict, report: dict, files: list) -> tuple:
+    """The control experiment's second run, the track with the force terms on: its result,
+    metrics, the off / on ratios, the figure's title and the target."""
+    from . import metrics as mt
+    from .closed_loop import simulate_cell
+    from .harness import write_csv
+
+    compare, ctrl_on = simulate_cell(
+        job.cell,
+        job.scenario,
+        duration=args.duration,
+        progress=_Progress("track (force on)", args.quiet),
     )
-    m = mt.compute(res, scenario)
-    report = {
-        "experiment": name,
-        "system": system_record,
-        "scenario": base,
-        "move_scale": move_scale,
+    m_on = mt.compute(compare, job.scenario)
+    files.append(write_csv(compare, job.out / "track_force_on.csv"))
+    report["force_on"] = {"gains": _gains_dict(ctrl_on.gains), "metrics": _jsonable(m_on)}
+    ratio = {
+        k: m[k] / m_on[k] for k in ("internal_force_rms_N", "internal_moment_rms_Nm") if m_on[k] > 0
+    }
+    report["ratio_off_over_on"] = ratio
+    title = (
+        f"control experiment on {_who(job.system)}: track with the force terms off (colours) vs "
+        f"on (grey); |f_r| RMS {m['internal_force_rms_N']:.2f} N vs "
+        f"{m_on['internal_force_rms_N']:.2f} N"
+    )
+    targets = [mt.force_terms_cut(m_on, m)] if args.plant_profile == "realistic" else []
+    return compare, m_on, ratio, title, targets
+
+
+def _jsonable(x):
+    from ..plant.profile import jsonable
+
+    return jsonable(x)
+
+
+def _who(system) -> str:
+    return f"{system.name} ({arm_types(system)})"
+
+
+def _report(job: _Job, args, m: dict, res: dict, ctrl) -> dict:
+    """metrics.json's content, before the targets and the files."""
+    return {
+        "experiment": job.name,
+        "system": job.record,
+        "scenario": job.scenario.name,
+        "move_scale": job.move_scale,
         "roughness": bool(args.roughness),
         "noise": NOISE if args.noise else None,
         "duration_s": m["duration_s"],
         "plant": args.plant,
-        "plant_profile": profile.describe(),
+        "plant_profile": job.cell.profile.describe(),
         "torque_clipped_samples": int(np.count_nonzero(res["torque_clipped"])),
         "gains": _gains_dict(ctrl.gains),
-        "gain_rule": jsonable(rule.record()),
-        "metrics": jsonable(m),
-        "preparation": jsonable(ctrl.preparation),
+        "gain_rule": _jsonable(job.rule.record()),
+        "metrics": _jsonable(m),
+        "preparation": _jsonable(ctrl.preparation),
         "wall_time_s": float(res["wall_time"]),
     }
+
+
+def _print_summary(job: _Job, args, m: dict, res: dict, on: tuple | None, targets, files) -> None:
+    """What ``multiarm simulate`` prints without --json."""
+    from . import metrics as mt
+
+    print(
+        f"multiarm simulate {job.label} on {_who(job.system)}: {m['duration_s']:.2f} s "
+        f"simulated in {float(res['wall_time']):.1f} s wall"
+        + (f" (moves scaled by {job.move_scale:g})" if job.move_scale != 1.0 else "")
+    )
+    print(mt.format_metrics(m))
+    if on is not None:
+        m_on, ratio = on
+        print("  with the force terms on (same task, same gains otherwise):")
+        print(mt.format_metrics({k: m_on[k] for k in FORCE_ON_SUMMARY}))
+        print(
+            "  internal force RMS off / on: "
+            f"{ratio.get('internal_force_rms_N', np.nan):.1f} x, internal moment RMS "
+            f"off / on: {ratio.get('internal_moment_rms_Nm', np.nan):.1f} x"
+        )
+    if targets:
+        print("targets:")
+        print("\n".join(t.row() for t in targets))
+    print("wrote " + ", ".join(str(f) for f in files))
+
+
+FORCE_ON_SUMMARY = (
+    "position_rms_mm",
+    "orientation_rms_deg",
+    "internal_force_rms_N",
+    "internal_force_max_N",
+    "internal_moment_rms_Nm",
+    "internal_moment_max_Nm",
+)
+"""The metrics of the force-on run the control experiment prints."""
+
+
+def _cmd_simulate(args) -> int:
+    from . import metrics as mt
+    from .closed_loop import simulate_cell
+    from .harness import write_csv
+    from .plots import figure, track_path_figure
+
+    try:
+        job = _assemble(args)
+    except _Refused as exc:
+        print(f"multiarm simulate: error: {exc}", file=sys.stderr)
+        return 2
+    name, out = job.name, job.out
+    out.mkdir(parents=True, exist_ok=True)
+    res, ctrl = simulate_cell(
+        job.cell,
+        job.scenario,
+        force_terms=(name != "control"),
+        duration=args.duration,
+        progress=_Progress(job.label, args.quiet),
+    )
+    m = mt.compute(res, job.scenario)
+    report = _report(job, args, m, res, ctrl)
     files = [write_csv(res, out / f"{name}.csv")]
-    who = f"{system.name} ({arm_types(system)})"
-    compare = None
+    compare = on = None
     if name == "control":
-        compare, ctrl_on = simulate(
-            system,
-            scenario,
-            rule.gains,
-            progress=_Progress("track (force on)", args.quiet),
-            **kwargs,
-        )
-        m_on = mt.compute(compare, scenario)
-        files.append(write_csv(compare, out / "track_force_on.csv"))
-        report["force_on"] = {"gains": _gains_dict(ctrl_on.gains), "metrics": jsonable(m_on)}
-        ratio = {
-            k: m[k] / m_on[k]
-            for k in ("internal_force_rms_N", "internal_moment_rms_Nm")
-            if m_on[k] > 0
-        }
-        report["ratio_off_over_on"] = ratio
-        title = (
-            f"control experiment on {who}: track with the force terms off (colours) vs on "
-            f"(grey); |f_r| RMS {m['internal_force_rms_N']:.2f} N vs "
-            f"{m_on['internal_force_rms_N']:.2f} N"
-        )
-        targets = [mt.force_terms_cut(m_on, m)] if args.plant_profile == "realistic" else []
+        compare, m_on, ratio, title, targets = _compare_force_on(job, args, m, report, files)
+        on = (m_on, ratio)
     else:
         title = (
-            f"{label}: the C runtime (law (7), 7 ms) on {who}, "
+            f"{job.label}: the C runtime (law (7), 7 ms) on {_who(job.system)}, "
             f"{args.plant} plant, {args.plant_profile} profile"
         )
         targets = mt.targets(m, name, rough=bool(args.roughness), profile=args.plant_profile)
@@ -241,22 +335,13 @@ def _cmd_simulate(args) -> int:
         {"name": t.name, "value": t.value, "limit": t.limit, "passed": t.passed, "text": t.text}
         for t in targets
     ]
+    labels = ("force terms off", "force terms on") if compare is not None else ("simulated", "")
     files.append(
-        figure(
-            res,
-            scenario,
-            out / f"{name}.png",
-            title=title,
-            compare=compare,
-            labels=("force terms off", "force terms on")
-            if compare is not None
-            else ("simulated", ""),
-        )
+        figure(res, job.scenario, out / f"{name}.png", title=title, compare=compare, labels=labels)
     )
     if name == "track":
-        files.append(
-            track_path_figure(res, out / "track_path.png", title=f"track on {who}: path of O_a")
-        )
+        path_title = f"track on {_who(job.system)}: path of O_a"
+        files.append(track_path_figure(res, out / "track_path.png", title=path_title))
     (out / "metrics.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     files.append(out / "metrics.json")
     ok = all(t.passed for t in targets)
@@ -265,39 +350,18 @@ def _cmd_simulate(args) -> int:
     if args.json:
         print(json.dumps(report, indent=2))
     else:
-        print(
-            f"multiarm simulate {label} on {who}: {m['duration_s']:.2f} s simulated in "
-            f"{float(res['wall_time']):.1f} s wall"
-            + (f" (moves scaled by {move_scale:g})" if move_scale != 1.0 else "")
-        )
-        print(mt.format_metrics(m))
-        if compare is not None:
-            print("  with the force terms on (same task, same gains otherwise):")
-            print(
-                mt.format_metrics(
-                    {
-                        k: m_on[k]
-                        for k in (
-                            "position_rms_mm",
-                            "orientation_rms_deg",
-                            "internal_force_rms_N",
-                            "internal_force_max_N",
-                            "internal_moment_rms_Nm",
-                            "internal_moment_max_Nm",
-                        )
-                    }
-                )
-            )
-            print(
-                "  internal force RMS off / on: "
-                f"{ratio.get('internal_force_rms_N', np.nan):.1f} x, internal moment RMS "
-                f"off / on: {ratio.get('internal_moment_rms_Nm', np.nan):.1f} x"
-            )
-        if targets:
-            print("targets:")
-            print("\n".join(t.row() for t in targets))
-        print("wrote " + ", ".join(str(f) for f in files))
+        _print_summary(job, args, m, res, on, targets, files)
     return 0 if ok else 1
+
+
+def _add_plant_argument(p: argparse.ArgumentParser) -> None:
+    """--plant, the simulator (``simulate`` and ``robustness``)."""
+    p.add_argument(
+        "--plant",
+        default="pinocchio",
+        choices=PLANT_NAMES,
+        help="the simulator (default pinocchio)",
+    )
 
 
 def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
@@ -349,12 +413,7 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
         "wrist sensors, quantised encoders, torque limits, model mismatch; "
         "ideal: the rigid, exact plant",
     )
-    p.add_argument(
-        "--plant",
-        default="pinocchio",
-        choices=PLANT_NAMES,
-        help="the simulator (default pinocchio)",
-    )
+    _add_plant_argument(p)
     p.add_argument(
         "--delay",
         type=nonnegative_int,
@@ -467,12 +526,7 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
         epilog="Cases run in parallel on a process pool (--jobs) or on a Dask cluster "
         "(--scheduler, needs dask[distributed]: pip install 'multiarm[robust]').",
     )
-    p.add_argument(
-        "--plant",
-        default="pinocchio",
-        choices=PLANT_NAMES,
-        help="the simulator (default pinocchio)",
-    )
+    _add_plant_argument(p)
     p.add_argument(
         "--experiments",
         default="track,press",

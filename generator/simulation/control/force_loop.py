@@ -102,10 +102,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..description.system import SystemDescription, load_system
-from ..reference import ArmReference
+from ...description.system import SystemDescription, load_system
+from ...reference import ArmReference
+from ..plant.profile import REALISTIC_VELOCITY_FILTER
 from .gains import GAINS
-from .profile import REALISTIC_VELOCITY_FILTER
 
 T_S = 0.007
 """Sample period of the runtime, s."""

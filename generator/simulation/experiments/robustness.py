@@ -63,8 +63,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..resources import checkout
-from .profile import GraspCompliance, ModelMismatch, PlantProfile, jsonable
+from ...resources import checkout
+from ..plant.profile import GraspCompliance, ModelMismatch, PlantProfile, jsonable
 
 SYSTEM = "dual_puma560_rod"
 
@@ -370,11 +370,12 @@ def run_case(case: Case) -> dict:
         **dict(case.tags),
     }
     try:
-        from ..description.system import load_system
+        from ...description.system import load_system
+        from ..control.gain_rule import system_gains
+        from ..control.runtime_controller import RuntimeController
         from . import metrics as mt
-        from .closed_loop import RuntimeController, simulate
-        from .experiments import Scenario, experiment_by_name
-        from .gain_rule import system_gains
+        from .closed_loop import simulate
+        from .scenarios import Scenario, experiment_by_name
 
         system = load_system(case.system)
         scenario = Scenario(system, experiment_by_name(case.experiment))
