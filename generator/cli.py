@@ -248,6 +248,10 @@ def _cmd_close(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The ``multiarm`` command: parse ``argv`` and run its subcommand; the exit status.
+
+    Long because it is the command's table of contents: every subcommand and its options are
+    declared here in the order ``--help`` lists them; the work is in the ``_cmd_*`` functions."""
     parser = Parser(
         prog="multiarm",
         description="Symbolic models and embeddable C code for several arms holding one object.",

@@ -63,3 +63,40 @@ def test_cycle_search_finds_a_cycle():
     graph.add_import(importer="a.y", imported="a.z")
     graph.add_import(importer="a.z", imported="a.x")
     assert _cycle(graph, {"a.x", "a.y", "a.z"}) == ["a.x", "a.y", "a.z", "a.x"]
+
+
+LONG_FUNCTION = 80
+"""Lines (signature and docstring included) above which a function must say why it is long."""
+
+
+def _long_functions_without_reason(root: Path) -> list[str]:
+    import ast
+
+    missing = []
+    for path in sorted(root.rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+                continue
+            length = node.end_lineno - node.lineno + 1
+            if length > LONG_FUNCTION and "Long because" not in (ast.get_docstring(node) or ""):
+                missing.append(f"{path.relative_to(root)}:{node.lineno} {node.name} ({length})")
+    return missing
+
+
+def test_long_functions_state_why():
+    """No function over LONG_FUNCTION lines without a "Long because" in its docstring
+    (issue 24): a reader who finds a long function learns why it was not split."""
+    missing = _long_functions_without_reason(ROOT / "generator")
+    assert not missing, "\n".join(missing)
+
+
+def test_long_function_check_finds_one(tmp_path):
+    """The check itself works: an 85-line function is flagged until its docstring says why."""
+    body = "\n".join(f"    x{i} = {i}" for i in range(82))
+    (tmp_path / "m.py").write_text(f'def f():\n    """Short."""\n{body}\n', encoding="utf-8")
+    assert _long_functions_without_reason(tmp_path) == ["m.py:1 f (84)"]
+    (tmp_path / "m.py").write_text(
+        f'def f():\n    """Long because it is a test."""\n{body}\n', encoding="utf-8"
+    )
+    assert _long_functions_without_reason(tmp_path) == []

@@ -162,7 +162,10 @@ def _ordered(outs: dict, names: list[str], what: str) -> list:
 def composed_functions(model: SymbolicSystem, bundles: dict) -> dict[str, ca.Function]:
     """``measure``, ``control`` and ``control_dls`` of ``model`` with every per-arm quantity
     from ``bundles`` (arm type name -> the Pinocchio-codegen bundle Function q, q̇ -> T, J,
-    J̇θ̇, D, E), with the model's input and output names; plus the new terms size."""
+    J̇θ̇, D, E), with the model's input and output names; plus the new terms size.
+
+    Long because the three step functions are composed from the same per-arm bundle outputs; split,
+    each would rebuild them."""
     if not all(hasattr(model, f) for f in ("couple", "couple_control", "control_dls")):
         raise ComposedStepUnavailable("the model has no couple, couple_control or control_dls")
     laws = {}

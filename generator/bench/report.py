@@ -318,7 +318,9 @@ def machine(res: dict) -> Iterator[str]:
 
 
 def method(res: dict) -> Iterator[str]:
-    """## Method: interleaving, inputs, the model check, flags, the step, instructions."""
+    """## Method: interleaving, inputs, the model check, flags, the step, instructions.
+
+    Long because it renders one report section, paragraph by paragraph in the order it reads."""
     yield "## Method"
     yield ""
     reps = res["timing"]["meta"]["reps"]
@@ -706,7 +708,9 @@ def structure_experiment(res: dict) -> Iterator[str]:
 
 def where_targets_are_missed(res: dict) -> Iterator[str]:
     """## 10. Where targets are missed: the r = 2 step's account, t(16) / t(2) when missed
-    or near its target, and the targets met."""
+    or near its target, and the targets met.
+
+    Long because it renders one report section, paragraph by paragraph in the order it reads."""
     rs = res["rs"]
     ra = res["ratios"]
     ops = res["ops"]

@@ -917,7 +917,10 @@ def run_benchmarks(
     quiet: bool = False,
     pcg: bool = True,
 ) -> dict:
-    """Everything in the module docstring; returns the results as a dict (JSON-able)."""
+    """Everything in the module docstring; returns the results as a dict (JSON-able).
+
+    Long because it is the benchmark's run order (build, check, interleaved timings, callgrind,
+    scaling, results), each step a call; the order is what makes the ratios fair."""
     repository()  # before any work: without a checkout there is nothing to build
     build = Path(build or build_cache() / "bench").resolve()
     rs = QUICK_RS if quick else STEP_RS

@@ -261,7 +261,10 @@ def generate_system(
     (``output.prepare_output``). The manifest
     lists the input files (``description_inputs``) and their digest with the options.
     ``runtime`` adds the control runtime's sources, ``example/main.c`` and their CMake targets
-    (``embed``): a folder that embeds on its own."""
+    (``embed``): a folder that embeds on its own.
+
+    Long because it is the generator's pipeline in order (model, kernels, system functions, C,
+    header, manifest), each step a call."""
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be one of {PRECISIONS}")
     prefix = system.name if prefix is None else prefix  # an empty --prefix is an error

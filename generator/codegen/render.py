@@ -102,6 +102,11 @@ def _initializer(values, macro: str) -> str:
 
 
 def render_header(ctx: dict) -> str:
+    """The model's public header (dimension macros, the function declarations) from the
+    render context ``ctx``.
+
+    Long because it is the emitted header as one template, read top to bottom in the order of the
+    C it writes."""
     p, P = ctx["prefix"], ctx["prefix"].upper()
     default = 1 if ctx["precision"] == "float" else 0
     arm_macros = "\n".join(f"#define {P}_N_ARM{i} {ni}" for i, ni in enumerate(ctx["joints"]))

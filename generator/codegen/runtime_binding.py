@@ -257,7 +257,10 @@ DOB_HISTORY = 8
 
 def _structs(manifest: dict, real):
     """ctypes mirrors of <prefix>_work, <prefix>_controller, _ctrl_input, _ctrl_output and
-    _payload_estimate."""
+    _payload_estimate.
+
+    Long because the ctypes mirrors must list the C structs' fields in declaration order; one place
+    keeps them next to each other."""
     r, n = manifest["r"], manifest["n"]
     npayload = len(manifest["payload_default"])
     nu = 6 * r

@@ -53,7 +53,10 @@ def urdf_joints(r: Reader, data: dict, base_dir: Path, tool: np.ndarray, overrid
     """The chain from the URDF's root (or ``base_link``) to ``tip_link`` and the hand frame.
 
     ``overrides`` maps joint names to what the arm file's [[joints]] entries replace (read by
-    ``arm``); entries left over name no joint of the chain and are an error."""
+    ``arm``); entries left over name no joint of the chain and are an error.
+
+    Long because it walks the chain once, validating each joint and link where it is read so that an
+    error names the joint; the checks belong to the walk."""
     for key in ("urdf", "tip_link"):
         if key not in data:
             raise r.fail(key, 'missing required key (convention = "urdf")')

@@ -179,6 +179,9 @@ class ArmType:
     """The per-arm Functions shared by every arm of one type (description + base gravity)."""
 
     def __init__(self, arm_model: SymbolicArm, name: str):
+        """Long because it builds the arm type's per-use kernels from one set of symbols (geometry,
+        θ, θ̇ and their slices); split, each piece would have to re-create or pass the same
+        symbols."""
         self.model, self.name = arm_model, name
         n = arm_model.arm.n
         self.n = n
@@ -297,7 +300,10 @@ class ArmType:
         A six-joint arm with a spherical wrist (``wrist_centre``) keeps its Jacobian at the
         wrist centre c instead, J_c = [[A, 0], [B, C]]: the exact solve is then two 3 x 3 ones
         (J_i⁻¹ D_biᵀ = J_c⁻¹ D(l_c)ᵀ with l_c = l_i − d from c to the tip, d from O_hi to c,
-        since sticks compose, D(a) D(b) = D(a + b)), and w_i = |det A| |det C|."""
+        since sticks compose, D(a) D(b) = D(a + b)), and w_i = |det A| |det C|.
+
+        Long because the step's kernels share one symbolic pass over the arm (the recursion split at
+        its linearity in q̈); cutting it would rebuild those expressions per kernel."""
         n, name = self.n, self.name
         centre = wrist_centre(self.model)
         self.spherical_wrist = centre is not None

@@ -192,7 +192,10 @@ def check_system(
     consistent states. ``model`` defaults to the symbolic model; any object with the same
     callables (e.g. the compiled generated C) can be checked instead. ``options`` default to
     ``SystemModelOptions()``. A state whose inverse kinematics fails is redrawn (``draw_state``,
-    at most ``max_tries`` draws per state; the result's ``redrawn`` counts the redraws)."""
+    at most ``max_tries`` draws per state; the result's ``redrawn`` counts the redraws).
+
+    Long because each quantity's Pinocchio computation sits beside the model's, in one loop over the
+    same random states; a reader compares them line by line."""
     if samples < 1:
         raise ValueError(f"samples must be >= 1 (got {samples}): zero states check nothing")
     options = SystemModelOptions() if options is None else options

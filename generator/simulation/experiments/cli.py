@@ -365,7 +365,10 @@ def _add_plant_argument(p: argparse.ArgumentParser) -> None:
 
 
 def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``multiarm simulate`` on an argparse subparsers object."""
+    """Register ``multiarm simulate`` on an argparse subparsers object.
+
+    Long because it declares every option of ``multiarm simulate`` with its help text, in the order
+    ``--help`` prints them."""
     p = subparsers.add_parser(
         "simulate",
         help="the paper's experiments in closed loop: the C runtime controls "

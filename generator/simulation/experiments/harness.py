@@ -131,6 +131,15 @@ def _record_object(out: dict, k: int, plant_, q, v, scenario: Scenario, meas) ->
     out["f_b"][k], out["f_r"][k] = meas.f_b.reshape(-1), meas.f_r
 
 
+def _record_references(out: dict, k: int, ref) -> None:
+    out["z_d"][k], out["u_d"][k], out["du_d"][k], out["h_d"][k] = (
+        ref.z_d,
+        ref.u_d,
+        ref.du_d,
+        ref.h_d,
+    )
+
+
 def run_cell(
     cell: Cell,
     scenario: Scenario,
@@ -148,7 +157,11 @@ def run_cell(
     docstring; tau_initial: the torque assumed held before t = 0 (it only enters the first
     sensor reading; default the plant's ``hold_torque`` at the start state); start: a
     consistent state to start from instead of ``scenario.start_state()`` (the object at rest
-    at the start pose); progress(t, duration) is called after every control period."""
+    at the start pose); progress(t, duration) is called after every control period.
+
+    Long because the loop is one sample's sequence in the order the cell lives it (measure, read
+    sensors and encoders, control, delay, record, integrate); its recording is in ``_record_object``
+    and ``_record_references``."""
     if duration is None:
         duration = scenario.duration
     dt_ctrl, dt_plant, n_sub = cell.dt_ctrl, cell.dt_plant, cell.substeps
@@ -187,20 +200,14 @@ def run_cell(
         pending.append(tau)
         tau_now = pending.pop(0)
         applied = plant_.applied_torque(tau_now)
-        ref = scenario.references(t)
         out["t"][k] = t
         out["theta"][k], out["dtheta"][k], out["tau"][k] = theta, dtheta, tau
         out["theta_meas"][k], out["dtheta_meas"][k] = th_m, dth_m
         out["tau_applied"][k] = applied
         out["torque_clipped"][k] = np.count_nonzero(applied != tau_now)
-        _record_object(out, k, plant_, q, v, scenario, meas)
         out["f_h"][k] = f_h
-        out["z_d"][k], out["u_d"][k], out["du_d"][k], out["h_d"][k] = (
-            ref.z_d,
-            ref.u_d,
-            ref.du_d,
-            ref.h_d,
-        )
+        _record_object(out, k, plant_, q, v, scenario, meas)
+        _record_references(out, k, scenario.references(t))
         out["drift_position"][k], out["drift_rotation"][k] = dpos, drot
         max_pos, max_rot = max(max_pos, dpos), max(max_rot, drot)
         for _ in range(n_sub):

@@ -61,23 +61,8 @@ def _shade(ax, scenario: Scenario, t_end: float) -> None:
         ax.axvspan(PRESS_SETTLED, t_end, color="0.92", zorder=0)
 
 
-def figure(
-    result: dict,
-    scenario: Scenario,
-    path: str | Path,
-    title: str | None = None,
-    compare: dict | None = None,
-    labels: tuple[str, str] = ("simulated", "force on"),
-    dpi: int = DPI,
-) -> Path:
-    t = result["t"]
-    fig = Figure(figsize=(10, 8.2))
-    axes = fig.subplots(3, 2, sharex=True)
-    (ax_x, ax_z), (ax_c, ax_e), (ax_f, ax_m) = axes
-    for ax in axes.flat:
-        _shade(ax, scenario, float(t[-1]))
-        ax.grid(True, lw=0.4, alpha=0.6)
-    # motion
+def _motion_panels(ax_x, ax_z, t, result: dict, scenario: Scenario, labels) -> None:
+    """O_a along x and z against the reference (and the surface under O_e)."""
     for ax, j, name in ((ax_x, 0, "x"), (ax_z, 2, "z")):
         ax.plot(t, result["z_d"][:, j], "k--", lw=1.0, label="desired")
         ax.plot(t, result["p_a"][:, j], "C0", lw=1.2, label=labels[0])
@@ -97,7 +82,10 @@ def figure(
         ax_z.plot(t, surf, "C2", lw=0.8, alpha=0.8, label="surface under O_e (shifted to O_a)")
     ax_x.legend(fontsize=8, loc="best")
     ax_z.legend(fontsize=8, loc="best")
-    # contact force, or the rotation for track
+
+
+def _contact_or_rotation_panel(ax_c, t, result: dict, scenario: Scenario, labels) -> None:
+    """The contact force and its error band, or for the track the rotation about its axis."""
     if scenario.environment is not None:
         ax_c.plot(t, desired_push(scenario, t), "k--", lw=1.0, label="desired")
         ax_c.plot(t, result["contact_force"], "C3", lw=1.0, label="contact force F_n")
@@ -123,7 +111,10 @@ def figure(
         ax_c.set_ylabel("deg")
         ax_c.set_title("rotation about the fixed axis", fontsize=10)
     ax_c.legend(fontsize=8, loc="best")
-    # pose error
+
+
+def _pose_error_panel(ax_e, t, result: dict, scenario: Scenario, compare, labels) -> None:
+    """Position and orientation error (tangent plane with an environment)."""
     pe, oe = _errors(result, scenario)
     ax_e.plot(t, pe, "C0", lw=1.0, label="position error (mm)")
     ax_e.plot(t, oe * 10.0, "C1", lw=1.0, label="orientation error (0.1 deg)")
@@ -135,7 +126,10 @@ def figure(
         "pose error" + (" (tangent plane)" if scenario.environment is not None else ""), fontsize=10
     )
     ax_e.legend(fontsize=8, loc="best")
-    # internal wrench
+
+
+def _internal_wrench_panels(ax_f, ax_m, t, result: dict, compare, labels) -> None:
+    """The internal force and moment, per component and, for r > 2, per further pair."""
     pairs = result["f_r"].shape[1] // 6  # r - 1
     for ax, start, unit, name in (
         (ax_f, 0, "N", "internal force f_r"),
@@ -160,6 +154,28 @@ def figure(
         ax.set_title(name + f" (f_b1 - f_b{pairs + 1}, world axes)", fontsize=10)
         ax.set_xlabel("t (s)")
         ax.legend(fontsize=8, loc="best", ncol=2)
+
+
+def figure(
+    result: dict,
+    scenario: Scenario,
+    path: str | Path,
+    title: str | None = None,
+    compare: dict | None = None,
+    labels: tuple[str, str] = ("simulated", "force on"),
+    dpi: int = DPI,
+) -> Path:
+    t = result["t"]
+    fig = Figure(figsize=(10, 8.2))
+    axes = fig.subplots(3, 2, sharex=True)
+    (ax_x, ax_z), (ax_c, ax_e), (ax_f, ax_m) = axes
+    for ax in axes.flat:
+        _shade(ax, scenario, float(t[-1]))
+        ax.grid(True, lw=0.4, alpha=0.6)
+    _motion_panels(ax_x, ax_z, t, result, scenario, labels)
+    _contact_or_rotation_panel(ax_c, t, result, scenario, labels)
+    _pose_error_panel(ax_e, t, result, scenario, compare, labels)
+    _internal_wrench_panels(ax_f, ax_m, t, result, compare, labels)
     fig.suptitle(title or scenario.name, fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
     path = Path(path)

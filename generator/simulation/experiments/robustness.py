@@ -351,6 +351,33 @@ def _float(x) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def _verdict(case: Case, scenario, res: dict, m: dict, gains, delay: int) -> dict:
+    """What ``run_case`` keeps of a completed run: status, kept metrics, stability and its
+    reasons, the realistic targets, the gains and the profile's delay."""
+    if case.experiment == "press":
+        m["press_error_N"], m["press_error_rms_N"] = press_error(res, scenario, m)
+    stable, reasons = stability(res, m)
+    targets = realistic_targets(m, case.experiment)
+    kept = {
+        k: _float(m[k]) for k in (*KEPT_METRICS, "press_error_N", "press_error_rms_N") if k in m
+    }
+    return dict(
+        status="stable" if stable else "unstable",
+        metrics=kept,
+        stable=stable,
+        reasons=reasons,
+        targets=[
+            {"name": t.name, "value": _float(t.value), "limit": t.limit, "passed": bool(t.passed)}
+            for t in targets
+        ],
+        gains={
+            k: (list(x) if isinstance(x, tuple) else x)
+            for k, x in dataclasses.asdict(gains).items()
+        },
+        profile_delay=delay,
+    )
+
+
 def run_case(case: Case) -> dict:
     """Run one case; a small JSON-able dict (tags, status, metrics, stable, reasons, targets,
     gains, wall_s). Top level: picklable.
@@ -402,33 +429,7 @@ def run_case(case: Case) -> dict:
                 system, scenario, gains, duration=case.duration, profile=profile, plant=case.plant
             )
             m = mt.compute(res, scenario)
-        if case.experiment == "press":
-            m["press_error_N"], m["press_error_rms_N"] = press_error(res, scenario, m)
-        stable, reasons = stability(res, m)
-        targets = realistic_targets(m, case.experiment)
-        kept = {
-            k: _float(m[k]) for k in (*KEPT_METRICS, "press_error_N", "press_error_rms_N") if k in m
-        }
-        out.update(
-            status="stable" if stable else "unstable",
-            metrics=kept,
-            stable=stable,
-            reasons=reasons,
-            targets=[
-                {
-                    "name": t.name,
-                    "value": _float(t.value),
-                    "limit": t.limit,
-                    "passed": bool(t.passed),
-                }
-                for t in targets
-            ],
-            gains={
-                k: (list(x) if isinstance(x, tuple) else x)
-                for k, x in dataclasses.asdict(ctrl.gains).items()
-            },
-            profile_delay=profile.delay,
-        )
+        out.update(_verdict(case, scenario, res, m, ctrl.gains, profile.delay))
     except Exception as exc:  # a diverging plant may raise: that run is unstable
         out.update(
             status="unstable",

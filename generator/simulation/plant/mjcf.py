@@ -256,41 +256,55 @@ def system_mjcf(
     ET.SubElement(opt, "flag", contact="disable", energy="enable")
     world = ET.SubElement(root, "worldbody")
     for i, mount in enumerate(system.arms):
-        base = ET.SubElement(world, "body", name=f"arm{i}_base")
-        _pose_attrs(base, mount.base)
-        parent = base
-        for k, joint in enumerate(mount.arm.joints, start=1):
-            body = ET.SubElement(parent, "body", name=names.link(i, k))
-            _pose_attrs(body, joint.placement)
-            frictionloss, _ = coulomb_split(joint.coulomb) if friction else (0.0, 0.0)
-            ET.SubElement(
-                body,
-                "joint",
-                name=names.joint(i, k, joint.name),
-                type="hinge" if joint.kind == "revolute" else "slide",
-                pos="0 0 0",
-                axis=_fmt(joint.axis),
-                limited="false",
-                armature=repr(float(joint.armature) if rotors else 0.0),
-                damping=repr(float(joint.viscous) if friction else 0.0),
-                frictionloss=repr(frictionloss),
-            )
-            ET.SubElement(
-                body,
-                "inertial",
-                pos=_fmt(joint.link.com),
-                mass=repr(max(float(joint.link.mass), 0.0)),
-                fullinertia=_fullinertia(realizable(joint.link.inertia)),
-            )
-            parent = body
-        hand = ET.SubElement(parent, "site", name=names.hand(i))
-        _pose_attrs(hand, mount.arm.tool)
-        gr = ET.SubElement(parent, "site", name=names.grasp(i))
-        _pose_attrs(gr, mount.arm.tool @ mount.grasp)
-    if object_pose is None:
-        object_pose = _home_object_pose(system)
+        _arm_bodies(world, names, i, mount, friction=friction, rotors=rotors)
+    _object_body(
+        world, names, system, _home_object_pose(system) if object_pose is None else object_pose
+    )
+    if grasp == "weld":
+        _welds(root, names, system, weld_solref, weld_solimp)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode")
+
+
+def _arm_bodies(world, names: MjcfNames, i: int, mount, *, friction: bool, rotors: bool) -> None:
+    """Arm i's base, links, joints and inertias, and its hand and grasp sites on the last."""
+    base = ET.SubElement(world, "body", name=f"arm{i}_base")
+    _pose_attrs(base, mount.base)
+    parent = base
+    for k, joint in enumerate(mount.arm.joints, start=1):
+        body = ET.SubElement(parent, "body", name=names.link(i, k))
+        _pose_attrs(body, joint.placement)
+        frictionloss, _ = coulomb_split(joint.coulomb) if friction else (0.0, 0.0)
+        ET.SubElement(
+            body,
+            "joint",
+            name=names.joint(i, k, joint.name),
+            type="hinge" if joint.kind == "revolute" else "slide",
+            pos="0 0 0",
+            axis=_fmt(joint.axis),
+            limited="false",
+            armature=repr(float(joint.armature) if rotors else 0.0),
+            damping=repr(float(joint.viscous) if friction else 0.0),
+            frictionloss=repr(frictionloss),
+        )
+        ET.SubElement(
+            body,
+            "inertial",
+            pos=_fmt(joint.link.com),
+            mass=repr(max(float(joint.link.mass), 0.0)),
+            fullinertia=_fullinertia(realizable(joint.link.inertia)),
+        )
+        parent = body
+    hand = ET.SubElement(parent, "site", name=names.hand(i))
+    _pose_attrs(hand, mount.arm.tool)
+    gr = ET.SubElement(parent, "site", name=names.grasp(i))
+    _pose_attrs(gr, mount.arm.tool @ mount.grasp)
+
+
+def _object_body(world, names: MjcfNames, system: SystemDescription, pose: np.ndarray) -> None:
+    """The object: a free body at ``pose`` with its inertia, its Σa and contact sites."""
     obj = ET.SubElement(world, "body", name=names.object_body)
-    _pose_attrs(obj, object_pose)
+    _pose_attrs(obj, pose)
     ET.SubElement(obj, "freejoint", name=names.object_joint)
     com = " ".join(repr(float(x)) for x in np.asarray(system.object.com, dtype=float))
     ET.SubElement(
@@ -302,24 +316,26 @@ def system_mjcf(
     )
     ET.SubElement(obj, "site", name=names.object_site, pos="0 0 0")
     ET.SubElement(obj, "site", name=names.contact_site, pos=_fmt(system.contact.point))
-    if grasp == "weld":
-        eq = ET.SubElement(root, "equality")
-        for i, mount in enumerate(system.arms):
-            rel = mount.arm.tool @ mount.grasp  # Σa in the last link's frame
-            ET.SubElement(
-                eq,
-                "weld",
-                name=names.weld(i),
-                body1=names.link(i, mount.arm.n),
-                body2=names.object_body,
-                relpose=_fmt(np.r_[rel[:3, 3], rotation_to_quat(rel[:3, :3])]),
-                anchor="0 0 0",
-                torquescale="1",
-                solref=_fmt(weld_solref),
-                solimp=_fmt(weld_solimp),
-            )
-    ET.indent(root)
-    return ET.tostring(root, encoding="unicode")
+
+
+def _welds(root, names: MjcfNames, system: SystemDescription, solref, solimp) -> None:
+    """One weld equality per arm between its last link (holding Σa at tool · grasp) and the
+    object."""
+    eq = ET.SubElement(root, "equality")
+    for i, mount in enumerate(system.arms):
+        rel = mount.arm.tool @ mount.grasp  # Σa in the last link's frame
+        ET.SubElement(
+            eq,
+            "weld",
+            name=names.weld(i),
+            body1=names.link(i, mount.arm.n),
+            body2=names.object_body,
+            relpose=_fmt(np.r_[rel[:3, 3], rotation_to_quat(rel[:3, :3])]),
+            anchor="0 0 0",
+            torquescale="1",
+            solref=_fmt(solref),
+            solimp=_fmt(solimp),
+        )
 
 
 def _home_object_pose(system: SystemDescription) -> np.ndarray:

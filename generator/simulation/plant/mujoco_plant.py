@@ -18,31 +18,11 @@ Pinocchio plant read it unchanged)
     ``chain.object_q``/``chain.object_v`` are the object's slices of q and v (``run`` reads
     the quaternion through ``plant.chain.object_q``).
 
-Forces
-    - Joint torque: ``qfrc_applied`` = τ − b·|tanh(θ̇/w)|, b = (Tc+ − |Tc−|)/2 the asymmetric
-      part of the Coulomb friction (``mjcf.coulomb_split``), faded in over w =
-      ``COULOMB_BIAS_WIDTH`` = 0.05 rad/s (the Pinocchio plant's tanh width). The rest of the
-      friction is MuJoCo's: ``damping`` (viscous, implicit in implicitfast) and
-      ``frictionloss`` = (Tc+ + |Tc−|)/2 (dry friction, a soft constraint). Moving (|θ̇| ≫ w)
-      the law is Tc+ or Tc−; at rest it is the symmetric set [−mean, mean] and no bias. A
-      constant bias would be the exact set-valued law [Tc−, Tc+] at rest, but at rest the
-      joint load split between the soft friction constraint and the welds is arbitrary (the
-      weld is far stiffer), so a constant b shows up as an internal wrench at rest (2 N on the
-      dual-PUMA rod) that neither the Pinocchio plant (zero friction at θ̇ = 0) nor a real
-      cell at rest under its hold torque has. No actuators.
-    - Environment: ``environment.wrench(T_a, s_a)`` ([F; M at O_e], world), with T_a, s_a
-      from MuJoCo's data at the current physics step, applied with ``mj_applyFT`` at O_e,
-      re-evaluated every physics step (``mj_step1`` → forces → ``mj_step2``).
-    - Grasp ``"weld"``: MuJoCo weld equalities between each last link (holding Σa at
-      tool·grasp) and the object, solref/solimp settable (``weld_solref``, default
-      ``mjcf.DEFAULT_WELD_SOLREF`` (1 ms, 1); smaller time constant = stiffer).
-      Grasp ``"compliant"``: no equality; per arm i the 6D spring–damper of ``Compliance``
-      between G_i = T_hand_i · grasp_i (site ``arm{i}_grasp``) and Σa (site ``object``), from
-      MuJoCo's ``site_xpos``/``site_xmat`` and ``mj_objectVelocity``:
-          e_p = p_G − p_A,  e_R = log(R_G R_Aᵀ),  e_v = v_G − v_A,  e_ω = ω_G − ω_A  (world)
-          F_i = k_t e_p + c_t e_v  at O_a,   M_i = k_r e_R + c_r e_ω,
-      on the object; the hand's last link gets (−F_i at p_A, −M_i). Applied every physics
-      step through ``mj_applyFT`` into ``qfrc_applied`` (explicit: held over the step).
+Parts (one module each)
+    ``mujoco_forces.MujocoForces``: the forces applied every physics step (torque, the
+    Coulomb bias, environment, compliant grasp); ``mujoco_sensors``: the wrist wrenches from
+    the welds' constraint forces or the springs. This module: the layout, the state, the
+    step, the drift, the static hold.
 
 Integration (``integrator``, ``timestep``)
     MuJoCo's ``implicitfast`` (default) at ``timestep`` = 0.25 ms (28 steps per 7 ms control
@@ -66,20 +46,6 @@ Integration (``integrator``, ``timestep``)
       than the weld. (The same mode is there in any plant with this law; an explicit 1 ms RK4
       step is unstable on it.)
 
-Wrist sensors (``measure``)
-    f_h,i = hand i's wrench on the object, at O_hi, hand axes: [R_hiᵀ F; R_hiᵀ (M_a + (O_a −
-    O_hi) × F)], where [F; M_a] is the wrench at O_a in world axes:
-    - weld: the generalised force of weld i's constraint rows on the object's free joint,
-      (efc_J[rows, object dofs])ᵀ efc_force[rows] (``jacobian="dense"``) — the free joint's
-      translational part is the world force at O_a, its rotational part the moment about O_a
-      in the object's body axes (rotated to world). This reads MuJoCo's constraint force
-      without depending on its weld row convention (torquescale, rotation residual);
-    - compliant: the spring–damper wrench (F_i, M_i).
-    ``Measurement.acceleration`` is MuJoCo's qacc with the object's linear part rotated to
-    body axes: [θ̈; R_aᵀ a_a; ω̇ in body axes] (a_a the acceleration of O_a) — not Pinocchio's
-    spatial acceleration; nothing in the loop reads it.
-    Noise, bias, delay and quantisation are not the plant's (the loop applies them).
-
 Not modelled (as in the Pinocchio plant): joint limits, link collisions, actuator limits.
 """
 
@@ -94,15 +60,16 @@ import mujoco
 import numpy as np
 
 from ...description.system import SystemDescription
-from .interface import Environment, Measurement, cross3
-from .mjcf import DEFAULT_WELD_SOLIMP, DEFAULT_WELD_SOLREF, MjcfNames, coulomb_split, system_mjcf
+from .interface import Environment, Measurement
+from .mjcf import DEFAULT_WELD_SOLIMP, DEFAULT_WELD_SOLREF, MjcfNames, system_mjcf
+from .mujoco_forces import COULOMB_BIAS_WIDTH, MujocoForces
+from .mujoco_sensors import hand_wrenches, weld_wrenches
+from .mujoco_state import from_mujoco, log3, quat_xyzw_to_matrix, to_mujoco
 
 DEFAULT_TIMESTEP = 2.5e-4
 """s: the physics step (28 per 7 ms control period; see the module docstring)."""
 INTEGRATORS = ("implicitfast", "Euler", "implicit")
 GRASPS = ("weld", "compliant")
-COULOMB_BIAS_WIDTH = 0.05
-"""rad/s (m/s): the fade-in of the Coulomb asymmetry b (see Forces)."""
 COMPLIANT_STEP_FACTOR = 1.0
 """h·|λ|max of the compliant grasp's fastest mode at the chosen physics step (semi-implicit
 Euler on a real mode is monotone for h|λ| ≤ 1, stable to 2)."""
@@ -141,30 +108,6 @@ class Compliance:
             c_t=None if self.c_t is None else self.c_t * s,
             c_r=None if self.c_r is None else self.c_r * s,
         )
-
-
-# ---------------------------------------------------------------------------------- helpers
-def _quat_xyzw_to_matrix(x: float, y: float, z: float, w: float) -> np.ndarray:
-    n = x * x + y * y + z * z + w * w
-    s = 2.0 / n
-    return np.array(
-        [
-            [1.0 - s * (y * y + z * z), s * (x * y - z * w), s * (x * z + y * w)],
-            [s * (x * y + z * w), 1.0 - s * (x * x + z * z), s * (y * z - x * w)],
-            [s * (x * z - y * w), s * (y * z + x * w), 1.0 - s * (x * x + y * y)],
-        ]
-    )
-
-
-def _log3(R: np.ndarray) -> np.ndarray:
-    """Rotation vector of R (angle < π), accurate for small angles."""
-    a = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = 0.5 * math.sqrt(a @ a)  # sin θ
-    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)  # cos θ
-    theta = math.atan2(s, c)
-    if s < 1e-12:
-        return 0.5 * a  # θ → 0: log R ≈ vee(R − Rᵀ)/2
-    return (theta / (2.0 * s)) * a
 
 
 class MujocoPlant:
@@ -217,7 +160,7 @@ class MujocoPlant:
         self.friction_on = friction
         self.integrator = integrator
         self.n, self.r = system.n, system.r
-        n, r = self.n, self.r
+        n = self.n
         self.xml = system_mjcf(
             system,
             grasp=grasp,
@@ -232,31 +175,9 @@ class MujocoPlant:
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         self._aux = mujoco.MjData(self.model)
-        m = self.model
-        if m.nq != n + 7 or m.nv != n + 6:
-            raise AssertionError("unexpected MuJoCo layout")
-        names = MjcfNames(r)
-        self._obj_body = m.body(names.object_body).id
-        self._obj_site = m.site(names.object_site).id
-        self._hand_sites = [m.site(names.hand(i)).id for i in range(r)]
-        self._grasp_sites = [m.site(names.grasp(i)).id for i in range(r)]
-        self._last_bodies = [m.body(names.link(i, mt.arm.n)).id for i, mt in enumerate(system.arms)]
-        jo = m.joint(names.object_joint)
-        if int(jo.qposadr[0]) != n or int(jo.dofadr[0]) != n:
-            raise AssertionError("the object's free joint must come after the arms")
-        self.nq, self.nv = n + 7, n + 6
-        self.chain = SimpleNamespace(
-            object_q=slice(n, n + 7),
-            object_v=slice(n, n + 6),
-            arm_v=list(system.slices),
-            arm_q=list(system.slices),
-        )
+        self._index_model()
         joints = [j for mt in system.arms for j in mt.arm.joints]
         self._viscous = np.array([j.viscous for j in joints]) if friction else np.zeros(n)
-        split = (
-            np.array([coulomb_split(j.coulomb) for j in joints]) if friction else np.zeros((n, 2))
-        )
-        self._coulomb_mean, self._coulomb_bias = split[:, 0], split[:, 1]
         self._tc_plus = np.array([j.coulomb[0] for j in joints]) if friction else np.zeros(n)
         self._tc_minus = np.array([j.coulomb[1] for j in joints]) if friction else np.zeros(n)
         self.bias_width = COULOMB_BIAS_WIDTH
@@ -269,52 +190,51 @@ class MujocoPlant:
             self.physics_step = self.timestep / math.ceil(
                 self.timestep / self.compliant_stable_step() - 1e-9
             )
-            m.opt.timestep = self.physics_step
+            self.model.opt.timestep = self.physics_step
         else:
             self.compliance = None
         # the weld's constraint rows are found per solve (efc_type, efc_id)
-        self._tau = np.zeros(n)
+        self.forces = MujocoForces(self, joints, friction, environment, self.compliance_gains)
         self.torque_limit = None if torque_limit is None else np.asarray(torque_limit, float)
-        self._last_w_env = np.zeros(6)
-        self._last_grasp = np.zeros((r, 6))  # compliant: (F_i, M_i) on the object, world
-        self._point_jac = np.zeros((3, self.nv))
         self.step_drift = (0.0, 0.0)
         """(position m, rotation rad): the largest hand–object frame mismatch at the start
         of the last ``step`` (weld violation, or the compliant grasp's spring stretch)."""
         self.coulomb_width = self.bias_width
         self._drift_last = (0.0, 0.0)
 
+    def _index_model(self) -> None:
+        """The MjModel's ids of the sites and bodies the plant reads, its layout checked
+        (the arms' joints first, then the object's free joint), and the object's slices."""
+        m, n, r = self.model, self.n, self.r
+        if m.nq != n + 7 or m.nv != n + 6:
+            raise AssertionError("unexpected MuJoCo layout")
+        names = MjcfNames(r)
+        self.obj_body = m.body(names.object_body).id
+        self.obj_site = m.site(names.object_site).id
+        self.hand_sites = [m.site(names.hand(i)).id for i in range(r)]
+        self.grasp_sites = [m.site(names.grasp(i)).id for i in range(r)]
+        self.last_bodies = [
+            m.body(names.link(i, mt.arm.n)).id for i, mt in enumerate(self.system.arms)
+        ]
+        jo = m.joint(names.object_joint)
+        if int(jo.qposadr[0]) != n or int(jo.dofadr[0]) != n:
+            raise AssertionError("the object's free joint must come after the arms")
+        self.nq, self.nv = n + 7, n + 6
+        self.chain = SimpleNamespace(
+            object_q=slice(n, n + 7),
+            object_v=slice(n, n + 6),
+            arm_v=list(self.system.slices),
+            arm_q=list(self.system.slices),
+        )
+
     # ------------------------------------------------------------------------ conversions
     def to_mujoco(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(qpos, qvel) of MuJoCo for the plant's (q, v) (module docstring)."""
-        n = self.n
-        q = np.asarray(q, dtype=float)
-        v = np.asarray(v, dtype=float)
-        qpos = np.empty(n + 7)
-        qpos[: n + 3] = q[: n + 3]
-        x, y, z, w = q[n + 3 : n + 7]
-        qpos[n + 3 :] = (w, x, y, z)
-        R = _quat_xyzw_to_matrix(x, y, z, w)
-        qvel = np.empty(n + 6)
-        qvel[:n] = v[:n]
-        qvel[n : n + 3] = R @ v[n : n + 3]
-        qvel[n + 3 :] = v[n + 3 : n + 6]
-        return qpos, qvel
+        """(qpos, qvel) of MuJoCo for the plant's (q, v) (``mujoco_state``)."""
+        return to_mujoco(q, v, self.n)
 
     def from_mujoco(self, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The plant's (q, v) from MuJoCo's (qpos, qvel)."""
-        n = self.n
-        q = np.empty(n + 7)
-        q[: n + 3] = qpos[: n + 3]
-        w, x, y, z = qpos[n + 3 : n + 7]
-        nrm = math.sqrt(w * w + x * x + y * y + z * z)
-        q[n + 3 :] = (x / nrm, y / nrm, z / nrm, w / nrm)
-        R = _quat_xyzw_to_matrix(x, y, z, w)
-        v = np.empty(n + 6)
-        v[:n] = qvel[:n]
-        v[n : n + 3] = R.T @ qvel[n : n + 3]
-        v[n + 3 :] = qvel[n + 3 : n + 6]
-        return q, v
+        return from_mujoco(qpos, qvel, self.n)
 
     def _load(self, d: mujoco.MjData, q: np.ndarray, v: np.ndarray) -> None:
         d.qpos[:], d.qvel[:] = self.to_mujoco(q, v)
@@ -331,7 +251,7 @@ class MujocoPlant:
         d.qpos[n + 3 :] = (1.0, 0.0, 0.0, 0.0)
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
-        s = self._grasp_sites[0]
+        s = self.grasp_sites[0]
         R = d.site_xmat[s].reshape(3, 3).copy()
         p = d.site_xpos[s].copy()
         jp, jr = np.zeros((3, self.nv)), np.zeros((3, self.nv))
@@ -353,7 +273,7 @@ class MujocoPlant:
         """T_a (4, 4) from q."""
         n = self.n
         T = np.eye(4)
-        T[:3, :3] = _quat_xyzw_to_matrix(*q[n + 3 : n + 7])
+        T[:3, :3] = quat_xyzw_to_matrix(*q[n + 3 : n + 7])
         T[:3, 3] = q[n : n + 3]
         return T
 
@@ -371,7 +291,7 @@ class MujocoPlant:
     def object_twist(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """s_a = [v_a; ω_a], world axes."""
         n = self.n
-        R = _quat_xyzw_to_matrix(*q[n + 3 : n + 7])
+        R = quat_xyzw_to_matrix(*q[n + 3 : n + 7])
         return np.concatenate([R @ v[n : n + 3], R @ v[n + 3 : n + 6]])
 
     # ------------------------------------------------------------------------------ forces
@@ -393,57 +313,6 @@ class MujocoPlant:
             self.environment.wrench(self.object_pose(q), self.object_twist(q, v)), dtype=float
         )
 
-    def _site_velocity(self, d: mujoco.MjData, site: int) -> tuple[np.ndarray, np.ndarray]:
-        """(v, ω) of a site's origin, world axes (MuJoCo's mj_objectVelocity)."""
-        res = np.zeros(6)
-        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_SITE, site, res, 0)
-        return res[3:], res[:3]
-
-    def _apply_forces(self, d: mujoco.MjData) -> None:
-        """qfrc_applied at d's current state (kinematics and velocities computed)."""
-        m = self.model
-        qf = d.qfrc_applied
-        qf[:] = 0.0
-        qf[: self.n] = self._tau
-        if self.friction_on:
-            dq = d.qvel[: self.n]
-            qf[: self.n] -= self._coulomb_bias * np.abs(np.tanh(dq / self.bias_width))
-        if self.environment is not None:
-            b = self._obj_body
-            R = d.xmat[b].reshape(3, 3)
-            T = np.eye(4)
-            T[:3, :3], T[:3, 3] = R, d.xpos[b]
-            res = np.zeros(6)
-            mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, b, res, 0)
-            w_env = np.asarray(
-                self.environment.wrench(T, np.concatenate([res[3:], res[:3]])), dtype=float
-            )
-            p_e = d.xpos[b] + R @ np.asarray(self.environment.contact_point, dtype=float)
-            mujoco.mj_applyFT(m, d, w_env[:3].copy(), w_env[3:].copy(), p_e, b, qf)
-            self._last_w_env = w_env
-        if self.grasp == "compliant":
-            k_t, k_r, c_t, c_r = self.compliance_gains
-            sa = self._obj_site
-            p_A = d.site_xpos[sa].copy()
-            R_A = d.site_xmat[sa].reshape(3, 3)
-            v_A, w_A = self._site_velocity(d, sa)
-            for i, sg in enumerate(self._grasp_sites):
-                R_G = d.site_xmat[sg].reshape(3, 3)
-                v_G, w_G = self._site_velocity(d, sg)
-                F = k_t * (d.site_xpos[sg] - p_A) + c_t * (v_G - v_A)
-                M = k_r * _log3(R_G @ R_A.T) + c_r * (w_G - w_A)
-                mujoco.mj_applyFT(m, d, F, M, p_A, self._obj_body, qf)
-                mujoco.mj_applyFT(m, d, -F, -M, p_A, self._last_bodies[i], qf)
-                self._last_grasp[i, :3], self._last_grasp[i, 3:] = F, M
-
-    @property
-    def _needs_step_forces(self) -> bool:
-        return (
-            self.environment is not None
-            or self.grasp == "compliant"
-            or bool(np.any(self._coulomb_bias != 0.0))
-        )
-
     # ------------------------------------------------------------------------------ dynamics
     def step(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float
@@ -456,16 +325,17 @@ class MujocoPlant:
         if n_sub < 1 or abs(ratio - n_sub) > 1e-6 * ratio:
             raise ValueError(f"h = {h} is not a multiple of the physics step {self.physics_step}")
         self._load(d, q, v)
-        self._tau = self.applied_torque(np.asarray(tau, dtype=float).reshape(self.n))
+        forces = self.forces
+        forces.tau = self.applied_torque(np.asarray(tau, dtype=float).reshape(self.n))
         mujoco.mj_kinematics(m, d)
         self.step_drift = self._frame_mismatch(d)
-        if self._needs_step_forces:
+        if forces.needs_step_forces:
             for _ in range(n_sub):
                 mujoco.mj_step1(m, d)
-                self._apply_forces(d)
+                forces.apply(d)
                 mujoco.mj_step2(m, d)
         else:
-            self._apply_forces(d)
+            forces.apply(d)
             mujoco.mj_step(m, d, n_sub)
         return self.from_mujoco(d.qpos, d.qvel)
 
@@ -474,12 +344,12 @@ class MujocoPlant:
         return float(pos.max()), float(rot.max())
 
     def _mismatch_per_arm(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        sa = self._obj_site
+        sa = self.obj_site
         p_A, R_A = d.site_xpos[sa], d.site_xmat[sa].reshape(3, 3)
         pos, rot = np.zeros(self.r), np.zeros(self.r)
-        for i, sg in enumerate(self._grasp_sites):
+        for i, sg in enumerate(self.grasp_sites):
             pos[i] = np.linalg.norm(d.site_xpos[sg] - p_A)
-            rot[i] = np.linalg.norm(_log3(d.site_xmat[sg].reshape(3, 3) @ R_A.T))
+            rot[i] = np.linalg.norm(log3(d.site_xmat[sg].reshape(3, 3) @ R_A.T))
         return pos, rot
 
     def last_drift(self) -> tuple[float, float]:
@@ -500,40 +370,25 @@ class MujocoPlant:
         """MuJoCo's forward dynamics at (q, v, τ) and the wrenches of the grasps."""
         m, d = self.model, self.data
         self._load(d, q, v)
-        self._tau = self.applied_torque(np.asarray(tau, dtype=float).reshape(self.n))
+        self.forces.tau = self.applied_torque(np.asarray(tau, dtype=float).reshape(self.n))
         mujoco.mj_fwdPosition(m, d)
         mujoco.mj_fwdVelocity(m, d)
-        self._apply_forces(d)
+        self.forces.apply(d)
         mujoco.mj_forward(m, d)
         self._drift_last = self._frame_mismatch(d)
-        b = self._obj_body
+        b = self.obj_body
         o_a = d.xpos[b].copy()
         R_a = d.xmat[b].reshape(3, 3).copy()
-        r, n = self.r, self.n
-        f_b = np.zeros((r, 6))
+        n = self.n
         if self.grasp == "weld":
-            nefc = d.nefc
-            types = d.efc_type[:nefc]
-            ids = d.efc_id[:nefc]
-            J = d.efc_J[: nefc * self.nv].reshape(nefc, self.nv)
-            force = d.efc_force[:nefc]
-            for i in range(r):
-                rows = np.flatnonzero((types == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (ids == i))
-                gen = J[rows][:, n : n + 6].T @ force[rows]
-                f_b[i, :3], f_b[i, 3:] = gen[:3], R_a @ gen[3:]
+            f_b = weld_wrenches(d, self.r, n, self.nv, R_a)
         else:
             # spring–damper (F_i at p_A = O_a, M_i): hand i's wrench on the object at O_a
-            f_b[:] = self._last_grasp
-        f_h, f_hw = np.zeros(6 * r), np.zeros((r, 6))
-        for i, sh in enumerate(self._hand_sites):
-            Rh, oh = d.site_xmat[sh].reshape(3, 3), d.site_xpos[sh]
-            F = f_b[i, :3]
-            M_h = f_b[i, 3:] + cross3(o_a - oh, F)
-            f_hw[i] = np.concatenate([F, M_h])
-            f_h[6 * i : 6 * i + 6] = np.concatenate([Rh.T @ F, Rh.T @ M_h])
+            f_b = self.forces.last_grasp.copy()
+        f_h, f_hw = hand_wrenches(d, self.hand_sites, f_b, o_a)
         acc = d.qacc.copy()
         acc[n : n + 3] = R_a.T @ acc[n : n + 3]  # world linear acceleration of O_a → body axes
-        w_env = self._last_w_env.copy() if self.environment is not None else np.zeros(6)
+        w_env = self.forces.last_w_env.copy() if self.environment is not None else np.zeros(6)
         return Measurement.of(f_h, f_hw, f_b, w_env, acc)
 
     # ------------------------------------------------------------------------------ helpers
@@ -569,7 +424,7 @@ class MujocoPlant:
         g = d.qfrc_bias[:n].copy()
         tau = np.zeros(n)
         for i, sl in enumerate(self.system.slices):
-            sh = self._hand_sites[i]
+            sh = self.hand_sites[i]
             jp, jr = np.zeros((3, self.nv)), np.zeros((3, self.nv))
             mujoco.mj_jacSite(m, d, jp, jr, sh)
             o_h = d.site_xpos[sh]
