@@ -7,10 +7,10 @@ poles, noise transmission, and its stability region in (K_f, K_i, filter cutoff)
 margins of the shipped gains, read from ``gains.GAINS`` (``CHOSEN``). numpy only.
 
 Sampling and delay (what "d samples" means here)
-    The controller samples at t_k and computes τ_k. A sample of the plant's output at t_k is
-    taken just before the new command (``experiments.run``: the sensors at t_k see τ_{k−1}).
-    ``latency`` d is the number of samples from a measurement to the first measurement that
-    its torque affects:
+    The controller samples at t_k and computes τ_k. A sample of the plant's output at t_k is taken
+    just before the new command (``experiments.harness.run_cell``: the sensors at t_k see τ_{k−1}).
+    ``latency`` d is the number of samples from a measurement to the first measurement that its
+    torque affects:
         d = 1: τ_k held over [t_k, t_{k+1}) (today's ideal plant, no computation delay);
         d = 2: τ_k held over [t_{k+1}, t_{k+2}) (the realistic profile: one sample of
                computation/communication delay). The issue's "two samples of delay".
@@ -72,7 +72,7 @@ unit-gain crossings (the smallest), on a dense grid of ω ∈ (0, π/T]; stabili
 closed-loop poles (spectral radius < 1). Noise: white wrist noise of σ per component (per
 hand) through the filter and loop to the TRUE force, RMS = σ ‖T_n‖₂ (discrete Lyapunov).
 
-Results (``python -m generator.simulation.force_loop`` writes results/gains/: margins.md,
+Results (``python -m generator.simulation.control.force_loop`` writes results/gains/: margins.md,
 margins.json, region.png; tests/test_force_loop.py pins the claims)
     - Today's gains (K_i T = 1.4 internal, K_p = 4900) are unstable on the compliant grasp at
       d = 2: the grasp modes ω T = 1.1 … 3.4 sit where z^{−2} and the ZOH have turned the
@@ -1151,6 +1151,6 @@ def write_results(folder="results/gains") -> dict:
     return data
 
 
-if __name__ == "__main__":  # python -m generator.simulation.force_loop
+if __name__ == "__main__":  # python -m generator.simulation.control.force_loop
     print(margins_table())
     write_results()

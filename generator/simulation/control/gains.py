@@ -1,6 +1,6 @@
 """The runtime's gains and selection per experiment, and the tables designed on the dual PUMA.
 
-``Gains`` holds what ``closed_loop.RuntimeController`` writes into the runtime's parameter
+``Gains`` holds what ``runtime_controller.RuntimeController`` writes into the runtime's parameter
 views for one experiment. ``GAINS`` (the shipped ones) and ``IDEAL_GAINS`` are tables by
 experiment, designed and measured on the paper's dual PUMA 560 rod; ``gain_rule`` derives the
 gains of any other system from them (and gives these tables back for the dual PUMA).

@@ -11,9 +11,10 @@ the same tare, payload identification, seeds and generated C.
 ``CASES`` lists them (name, group, the profile change, the gains change, the scene);
 ``attribution(system, plant)`` runs them in order (one at a time: a run is single-threaded
 and the sweep is meant to be re-run rarely) and ``write`` puts the table in
-``results/attribution/`` (attribution.md, attribution.json). ``python -m
-generator.simulation.attribution [--system S] [--plant P] [--cases NAME ...] [--out DIR]``
-does both; a full table is about 22 runs, 8 minutes on the Pinocchio plant.
+``results/attribution/`` (attribution.md, attribution.json).
+``python -m generator.simulation.experiments.attribution [--system S] [--plant P]
+[--cases NAME ...] [--out DIR]`` does both; a full table is about 22 runs, 8 minutes on the
+Pinocchio plant.
 """
 
 from __future__ import annotations
@@ -208,7 +209,8 @@ def write(rows: Sequence[dict], system: SystemDescription, plant: str, folder: P
     head = (
         f"# Attribution on {system.name}, {plant} plant, realistic profile\n\n"
         "One change per row to `PlantProfile.realistic()` or to the rule's gains "
-        "(`python -m generator.simulation.attribution`; docs/puma_cell.md). track: the whole "
+        "(`python -m generator.simulation.experiments.attribution`; docs/puma_cell.md). "
+        "track: the whole "
         f"experiment; at rest: the object held still for {REST_DURATION_S:g} s, figures after "
         f"{REST_SETTLE_S:g} s.\n\n"
     )
@@ -221,7 +223,7 @@ def write(rows: Sequence[dict], system: SystemDescription, plant: str, folder: P
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(
-        prog="python -m generator.simulation.attribution",
+        prog="python -m generator.simulation.experiments.attribution",
         description="Switch the realistic profile's effects and the controller's parts one at "
         "a time and tabulate the track's internal wrench (docs/puma_cell.md).",
     )

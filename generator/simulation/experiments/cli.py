@@ -5,12 +5,12 @@ dual_puma560_rod) under the C runtime (``closed_loop``, 7 ms zero-order hold) co
 the system's generated folder (``model_folder``: ``--generated DIR`` checked against the
 system, else the committed one or one generated into the build cache), with the gains of
 ``gain_rule`` (``gains.GAINS`` for the dual PUMA) and the experiment's moves relative to the
-system's home (``experiments.reachable``). A folder of another system, a system the rule finds
+system's home (``scenarios.reachable``). A folder of another system, a system the rule finds
 no gains for, or moves out of reach: one line on stderr, exit status 2. Writes into DIR
 (default ``results/<experiment>``; ``results/surface_rough`` with --roughness, ``+ _noise``
 with --noise):
 
-    <name>.csv         the time series of ``experiments.run`` (one row per 7 ms sample)
+    <name>.csv         the time series of ``harness.run_cell`` (one row per 7 ms sample)
     <name>.png         the figure (``plots.figure``: motion along x and z, contact force,
                        pose error, internal force and moment), as the paper's Fig. 4
     track_path.png     (track) the x–z path of the object
@@ -27,7 +27,7 @@ grasp, one sample of delay, biased noisy wrist sensors, quantised encoders with 
 velocity, joint torque limits, seeded model mismatch) or ``ideal`` (the rigid plant of before);
 ``--delay N``, ``--grasp-stiffness KT KR``, ``--seed S`` override parts of it. With the ideal
 profile the default folder gets the suffix ``_ideal``. ``--plant`` picks the simulator
-(``plants.PLANT_FACTORIES``).
+(``plant.PLANT_FACTORIES``).
 
 Prints the metrics and the targets (PASS / FAIL); exit status 1 when a target fails.
 """
@@ -53,7 +53,7 @@ from ...arguments import (
 
 EXPERIMENT_NAMES = ("track", "press", "surface", "control")
 PLANT_NAMES = ("pinocchio", "mujoco")
-"""``plants.PLANT_FACTORIES``' keys (not imported here: it loads Pinocchio at every start)."""
+"""``plant.PLANT_FACTORIES``' keys (not imported here: it loads Pinocchio at every start)."""
 NOISE = {"force_std": 0.1, "moment_std": 0.005, "seed": 1}
 """--noise: Gaussian wrist-sensor noise (N, N m per component and sample), as a 6-axis
 F/T sensor of the PUMA era (about 0.1 N resolution)."""
@@ -376,7 +376,7 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
         description="Simulate one of the paper's experiments (§5) on SYSTEM with the C "
         "runtime (law (7), sampled every 7 ms with zero-order hold) compiled with the "
         "system's generated C, with gains derived from the system "
-        "(generator.simulation.gain_rule), controlling a plant built from the same "
+        "(generator.simulation.control.gain_rule), controlling a plant built from the same "
         "description (Pinocchio or MuJoCo). Writes a CSV, PNG figures and metrics.json; "
         "prints the metrics and the targets.",
         epilog="control = track with the force terms off (K_f = K_i = K_v = 0, h_d = 0), "

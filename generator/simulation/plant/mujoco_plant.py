@@ -1,13 +1,13 @@
 """A second, independent plant: MuJoCo, on the MJCF generated from the system description.
 
-It shares no dynamics code with the Pinocchio plant (``plant.Plant``): the model is MuJoCo's
-(compiled from ``mjcf.system_mjcf``), and every pose, velocity, Jacobian, mass matrix, gravity
-term and constraint force is MuJoCo's. What it shares is the description, the environment's
-penalty law (``environment.Scale``/``SinusoidalSurface``.wrench: a spec of the experiment) and
-the interface ``experiments.run`` drives.
+It shares no dynamics code with the Pinocchio plant (``pinocchio_plant.Plant``): the model is
+MuJoCo's (compiled from ``mjcf.system_mjcf``), and every pose, velocity, Jacobian, mass matrix,
+gravity term and constraint force is MuJoCo's. What it shares is the description, the environment's
+penalty law (``environment.Scale``/``SinusoidalSurface``.wrench: a spec of the experiment) and the
+interface ``experiments.harness.run_cell`` drives (``interface.PlantInterface``).
 
-State layout (the same as ``plant.Plant``'s, so ``run``, the metrics and a comparison with the
-Pinocchio plant read it unchanged)
+State layout (the same as ``pinocchio_plant.Plant``'s, so ``run``, the metrics and a comparison with
+the Pinocchio plant read it unchanged)
     q = [θ; p_a; quat(R_a) as (x, y, z, w)]   (n + 7)
     v = [θ̇; R_aᵀ v_a; R_aᵀ ω_a]              (n + 6; the object's twist in its body frame)
     MuJoCo's own qpos/qvel differ only in the object's part: the quaternion is (w, x, y, z)
@@ -111,14 +111,15 @@ class Compliance:
 
 
 class MujocoPlant:
-    """The system as a MuJoCo plant with the interface of ``plant.Plant`` (module docstring).
+    """The system as a MuJoCo plant with the interface of ``pinocchio_plant.Plant`` (module
+    docstring).
 
     Keyword options:
         grasp: "weld" (default) or "compliant".
         compliance: the ``Compliance`` of the compliant grasp (default the issue's values).
         weld_solref, weld_solimp: MuJoCo solref (time constant s, damping ratio) and solimp
             of the welds.
-        friction, rotors, gravity: as ``plant.Plant`` (joint friction, armature, gravity).
+        friction, rotors, gravity: as ``pinocchio_plant.Plant`` (joint friction, armature, gravity).
         timestep: the physics step (s); integrator: "implicitfast", "Euler" or "implicit".
         environment: an object with ``contact_point`` and ``wrench(T_a, s_a)``, or None.
         baumgarte, coulomb_width: accepted and ignored (Pinocchio-plant options, so that

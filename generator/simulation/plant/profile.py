@@ -3,7 +3,7 @@
 A ``PlantProfile`` groups every departure, each an option with a documented default, in two
 kinds:
 
-A. Plant dynamics effects (inside the plant, ``plant.Plant``):
+A. Plant dynamics effects (inside the plant, ``pinocchio_plant.Plant``):
     grasp        ``GraspCompliance``: a 6D spring–damper between each hand and the object in
                  place of the rigid constraint (the wrist F/T sensor and the gripper). Default
                  k_t = 1e6 N/m, k_r = 1e4 N m/rad, damping ratio ζ = 0.1 (c_t = 2ζ√(k_t m_a),
@@ -20,10 +20,10 @@ A. Plant dynamics effects (inside the plant, ``plant.Plant``):
                  compliant grasp) and ``integrator`` (None: "rk4" rigid, "ros2" compliant;
                  see plant.py for why the compliant grasp needs a linearly implicit method).
 
-B. Sampling effects (in the loop ``experiments.run``, the same for every plant):
+B. Sampling effects (in the loop ``experiments.harness.run_cell``, the same for every plant):
     delay        samples of computation/communication delay: the torque computed from the
                  samples taken at t_k is applied from t_{k+delay} to t_{k+delay+1}. Default 1.
-    sensors      ``plant.SensorNoise``: wrist sensor reading = true + bias + N(0, σ²), sampled
+    sensors      ``sensors.SensorNoise``: wrist sensor reading = true + bias + N(0, σ²), sampled
                  at the control rate. Default σ = 0.5 N / 0.05 N m per component, bias of
                  magnitude 1 N and 0.1 N m in random directions (independent per hand, seeded).
                  ``ForceSensors.samples_unloaded(N)`` gives what the sensors read before the
@@ -300,7 +300,8 @@ class PlantProfile:
         return perturbed_system(system, self.mismatch)
 
     def plant_options(self, system: SystemDescription) -> dict:
-        """Keyword arguments of ``plant.Plant`` for this profile (``system``: the plant's)."""
+        """Keyword arguments of ``pinocchio_plant.Plant`` for this profile (``system``: the
+        plant's)."""
         opts: dict = {
             "grasp": self.grasp,
             "torque_limit": joint_torque_limits(system, self.torque_limit),
