@@ -16,6 +16,7 @@ from __future__ import annotations
 import pytest
 
 from generator.description.system import load_system
+from generator.simulation.control.gains import IDEAL_GAINS
 from generator.simulation.experiments import closed_loop as cl
 from generator.simulation.experiments import metrics as mt
 from generator.simulation.experiments.scenarios import Scenario
@@ -60,5 +61,5 @@ def test_press_start_is_stable(plant):
 
 def test_ideal_gains_diverge_on_the_realistic_cell():
     """The reference of the bounds above: the gains tuned on the ideal plant, same run."""
-    m, res, _ = _run("press", "pinocchio", gains=cl.IDEAL_GAINS["press"], identify=False)
+    m, res, _ = _run("press", "pinocchio", gains=IDEAL_GAINS["press"], identify=False)
     assert m["internal_force_rms_N"] > 100.0 or int(res["faults"]) > 0, m
