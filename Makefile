@@ -8,10 +8,11 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo results test lint install clean generated notebooks
 
-$(STAMP): pyproject.toml
+# The robust extra (Dask) too, so that the Dask test runs rather than skips.
+$(STAMP): pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e ".[test]"
+	$(BIN)/pip install --quiet -e ".[test,robust]"
 	touch $(STAMP)
 
 install: $(STAMP)
@@ -40,8 +41,9 @@ demo: $(STAMP)
 results:
 	$(MAKE) demo DEMO_DIR=$(CURDIR)
 
+# -rs: every skipped test is listed with its reason.
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -rs
 
 # Lint and format check (ruff, configured in pyproject.toml) and the layer contracts.
 lint: $(STAMP)

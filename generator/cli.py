@@ -42,6 +42,8 @@ def _cmd_arms(args) -> int:
 
 def _arm_report(name: str, samples: int, seed: int) -> tuple[list[str], float]:
     from .description.arm import load_arm
+    from .model.accuracy import worse
+    from .model.accuracy import worst as max_error
     from .model.symbolic_arm import ArmModelOptions, SymbolicArm, operation_count
     from .reference.agreement import agreement, header
 
@@ -67,11 +69,14 @@ def _arm_report(name: str, samples: int, seed: int) -> tuple[list[str], float]:
     for label, opts in variants:
         a = agreement(arm, opts, samples, seed, f"{arm.name} {label}")
         lines.append(a.row())
-        worst = max(worst, *a.max_error.values())
+        lines.extend(a.non_finite())
+        worst = worse(worst, max_error(a.max_error.values()))
     return lines, worst
 
 
 def _cmd_demo(args) -> int:
+    from .model.accuracy import worse
+
     print(
         "multiarm demo: per-arm symbolic model (CasADi) against Pinocchio, maximum relative "
         f"error over {args.samples} random states plus the named configurations"
@@ -80,8 +85,8 @@ def _cmd_demo(args) -> int:
     for name in ("puma560", "panda"):
         lines, w = _arm_report(name, args.samples, args.seed)
         print("\n".join(lines) + "\n")
-        worst = max(worst, w)
-    ok = worst <= 1e-10
+        worst = worse(worst, w)
+    ok = worst <= 1e-10  # False for NaN
     print(f"worst relative error {worst:.1e}: {'agrees' if ok else 'DISAGREES'} (tolerance 1e-10)")
     print(
         "\nmultiarm check dual_puma560_rod: the multi-arm model (paper §2-3) against "

@@ -217,12 +217,12 @@ class PumaFK:
 
 
 def urdf_path(rel: str) -> Path:
-    """A URDF of example-robot-data (skips the test when the package is missing)."""
+    """A URDF of example-robot-data (a dependency: its absence fails the test)."""
     for entry in sys.path:
         p = Path(entry) / "cmeel.prefix" / "share" / "example-robot-data" / "robots" / rel
         if p.is_file():
             return p
-    pytest.skip("example-robot-data is not installed")
+    pytest.fail(f"example-robot-data's {rel} not found on sys.path: a broken install")
 
 
 class UrdfFK:

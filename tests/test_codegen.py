@@ -43,7 +43,7 @@ from generator.codegen import cleanup as c_cleanup
 from generator.codegen import emit as codegen
 from generator.description.ring import ring_system
 from generator.description.system import load_system
-from generator.model.accuracy import relative_error
+from generator.model.accuracy import relative_error, worse
 from generator.model.symbolic_system import KERNELS, SymbolicSystem
 from generator.reference import ArmReference
 
@@ -106,7 +106,7 @@ def test_double_build_per_arm_equals_pinocchio(generated, models, name):
     worst: dict[str, float] = {}
 
     def check(key, got, ref):
-        worst[key] = max(worst.get(key, 0.0), relative_error(got, ref, floor=0.0))
+        worst[key] = worse(worst.get(key, 0.0), relative_error(got, ref, floor=0.0))
 
     for _ in range(SAMPLES):
         th = system.home + rng.uniform(-0.3, 0.3, system.n)
@@ -173,6 +173,7 @@ def test_float_build_within_float_bound(generated, models, name):
     bad = {k: f"{v / EPS_F:.0f} eps_f" for k, v in worst.items() if not v <= FLOAT_TOL}
     assert not bad, f"float build beyond {FLOAT_TOL:.0e}: {bad}"
     # and it is really single precision: not bit-equal to the double model
+    assert min(worst.values()) >= 0.0  # every output compared (a NaN fails the bound above)
     assert max(worst.values()) > 1e-9
 
 

@@ -236,7 +236,6 @@ def test_metrics_on_synthetic_data():
 
 
 def test_cli_writes_csv_png_and_metrics(tmp_path, capsys):
-    pytest.importorskip("matplotlib")
     import argparse
 
     from generator.simulation.experiments.cli import add_simulate_parser

@@ -26,7 +26,7 @@ from generator.codegen import binding
 from generator.codegen import emit as codegen
 from generator.description.system import load_system
 from generator.description.urdf import example_robot_data_root
-from generator.model.accuracy import relative_error
+from generator.model.accuracy import relative_error, worse
 from generator.model.symbolic_arm import ArmModelOptions, SymbolicArm
 from generator.model.symbolic_system import SystemModelOptions
 from generator.reference import ArmReference
@@ -79,9 +79,9 @@ def test_friction_smooth_reaches_the_compiled_bias(tmp_path):
             q, qd = qs[i], qds[i]
             got = getattr(lib, f"arm{i}_bias")(q, qd)
             want = np.array(smooth.bias(q, qd)).ravel()
-            worst = max(worst, relative_error(got, want))
-            worst = max(worst, relative_error(got, ref.bias(q, qd, "smooth", 0.01)))
-            friction = max(friction, relative_error(got, np.array(plain.bias(q, qd)).ravel()))
+            worst = worse(worst, relative_error(got, want))
+            worst = worse(worst, relative_error(got, ref.bias(q, qd, "smooth", 0.01)))
+            friction = worse(friction, relative_error(got, np.array(plain.bias(q, qd)).ravel()))
     assert worst <= 1e-10
     assert friction > 1e-3  # the friction term is really there
 
@@ -100,8 +100,8 @@ def test_no_rotors_reaches_the_compiled_mass_matrix(tmp_path):
         full = ArmReference(mount.arm, g)
         for qs, _ in _states(system, np.random.default_rng(6)):
             got = getattr(lib, f"arm{i}_mass_matrix")(qs[i])
-            worst = max(worst, relative_error(got, bare.mass_matrix(qs[i])))
-            rotors = max(rotors, relative_error(got, full.mass_matrix(qs[i])))
+            worst = worse(worst, relative_error(got, bare.mass_matrix(qs[i])))
+            rotors = worse(rotors, relative_error(got, full.mass_matrix(qs[i])))
     assert worst <= 1e-10
     assert rotors > 1e-2  # the PUMA's rotor inertia is a large part of D
 

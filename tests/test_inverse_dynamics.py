@@ -18,7 +18,7 @@ import pinocchio as pin
 import pytest
 
 import generator
-from generator.model.accuracy import relative_error
+from generator.model.accuracy import relative_error, worse, worst
 from generator.model.symbolic_arm import ArmModelOptions, SymbolicArm, operation_count
 from generator.reference import ArmReference
 from generator.reference.agreement import random_states
@@ -56,20 +56,20 @@ def test_inverse_dynamics_matches_pinocchio_rnea(case):
     first_half = ca.Function("half", [model.q, model.qd], [ex["trig"], ex["bias_state"]])
     fric = ca.Function("fric", [model.q, model.qd], [ex["friction"]])
     rng = np.random.default_rng(7)
-    worst = {"fused": 0.0, "split": 0.0}
+    errors = {"fused": 0.0, "split": 0.0}
     for q, qd in random_states(arm, 100, rng):
         qdd = rng.uniform(-5.0, 5.0, arm.n)
         f_h = rng.normal(scale=20.0, size=6)
         want = _reference(ref, options, q, qd, qdd)
         got = np.array(model.inverse_dynamics(q, qd, qdd)).ravel()
-        worst["fused"] = max(worst["fused"], relative_error(got, want))
+        errors["fused"] = worse(errors["fused"], relative_error(got, want))
         # the split form, with a hand wrench: + J_iᵀ [R_h f; R_h m] (Pinocchio's frame Jacobian)
         r_h = ref.fk(q)[:3, :3]
         want = want + ref.jacobian(q).T @ np.concatenate([r_h @ f_h[:3], r_h @ f_h[3:]])
         trig, state = first_half(q, qd)
         got = np.array(model.rnea(trig, state, qdd, f_h) + fric(q, qd)).ravel()
-        worst["split"] = max(worst["split"], relative_error(got, want))
-    assert max(worst.values()) <= TOL, worst
+        errors["split"] = worse(errors["split"], relative_error(got, want))
+    assert worst(errors.values()) <= TOL, errors
 
 
 OPS = {"puma560": 478, UR5: 470, "panda": 824}

@@ -26,21 +26,20 @@ two simulators on one physical model. Tolerances, and why:
 
 from __future__ import annotations
 
+import mujoco  # a dependency: a broken install fails here, it does not skip
 import numpy as np
 import pytest
 
-mujoco = pytest.importorskip("mujoco")
-
-from generator.description.system import load_system  # noqa: E402
-from generator.simulation.experiments import harness as experiments  # noqa: E402
-from generator.simulation.plant.mjcf import (  # noqa: E402
+from generator.description.system import load_system
+from generator.simulation.experiments import harness as experiments
+from generator.simulation.plant.mjcf import (
     DEFAULT_WELD_SOLIMP,
     realizable,
     realizable_system,
     system_mjcf,
 )
-from generator.simulation.plant.mujoco_plant import Compliance, MujocoPlant  # noqa: E402
-from generator.simulation.plant.pinocchio_plant import Plant  # noqa: E402
+from generator.simulation.plant.mujoco_plant import Compliance, MujocoPlant
+from generator.simulation.plant.pinocchio_plant import Plant
 
 H = 1e-3  # the loop's plant step (run's dt_plant)
 

@@ -23,6 +23,7 @@ import pytest
 
 from generator.description.spatial import rpy_matrix
 from generator.description.system import ObjectDescription, load_system
+from generator.model.accuracy import worse
 from generator.model.symbolic_system import SymbolicSystem
 from generator.reference.check import alternate_payload
 from generator.reference.closed_chain import home_object_pose, state_from_object
@@ -147,7 +148,7 @@ def _plant_samples(plant_system, poses, noise=None, repeats=1, seed=0):
     for q_arms in poses:
         q, v = plant.state(q_arms, np.zeros(plant_system.n))
         meas = plant.measure(q, v, plant.hold_torque(q_arms))
-        worst_acc = max(worst_acc, float(np.abs(meas.acceleration).max()))
+        worst_acc = worse(worst_acc, float(np.abs(meas.acceleration).max()))
         for _ in range(repeats):
             f_h = meas.f_h.copy()
             if noise is not None:

@@ -312,7 +312,6 @@ def test_realistic_profile_open_loop_run_and_cli(tmp_path, capsys):
     assert np.all(np.isfinite(res["p_a"]))
     assert np.abs(res["f_h"] - res["f_h_true"]).max() > 0.3  # noise and bias
     assert float(res["max_drift_position"]) < 1e-4  # grasp deflection, µm scale
-    pytest.importorskip("matplotlib")
     import argparse
     import json
 

@@ -31,6 +31,7 @@ from generator.description.arm import load_arm
 from generator.description.system import ArmMount, ObjectDescription, load_system
 from generator.model import forward_dynamics
 from generator.model import grasp_matrices as gm
+from generator.model.accuracy import worse
 from generator.model.forward_dynamics import closed_chain_dynamics
 from generator.model.symbolic_system import SymbolicSystem
 from generator.reference.closed_chain import ClosedChain, place_bases, random_state, wrench_at
@@ -289,7 +290,7 @@ def test_posture_term_keeps_the_panda_pair_near_home_in_closed_loop(systems, gen
         for ref, s in zip(refs, system.slices, strict=True):
             jac = ref.jacobian(theta[s])
             null = np.eye(jac.shape[1]) - np.linalg.pinv(jac) @ jac
-            worst = max(worst, float(np.linalg.norm(null @ (theta[s] - home[s]))))
+            worst = worse(worst, float(np.linalg.norm(null @ (theta[s] - home[s]))))
         return worst
 
     results = {}

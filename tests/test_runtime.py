@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from generator.model.accuracy import worse
+
 from helpers import ROOT, STRICT_C, needs_cmake, needs_gcc
 
 RUNTIME = ROOT / "runtime_c"
@@ -451,7 +453,7 @@ def test_disturbance_observer_matches_pinocchio():
                     - tau_app[sl]
                 )
             est = est + b * (raw - est)
-            worst = max(worst, float(np.abs(out["tau_d"] - est).max()))
+            worst = worse(worst, float(np.abs(out["tau_d"] - est).max()))
         else:
             assert np.all(out["tau_d"] == 0.0)
         sent.append(out["tau"].copy())

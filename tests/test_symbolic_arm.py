@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import generator
+from generator.model.accuracy import worse, worst
 from generator.model.symbolic_arm import ArmModelOptions, SymbolicArm, operation_count
 from generator.reference import ArmReference
 from generator.reference.agreement import QUANTITIES, evaluate, named_states, random_states
@@ -37,11 +38,11 @@ def case(request):
 def test_random_states_match_pinocchio(case):
     arm, model, ref = case
     rng = np.random.default_rng(1)
-    worst = dict.fromkeys(QUANTITIES, 0.0)
+    errors = dict.fromkeys(QUANTITIES, 0.0)
     for q, qd in random_states(arm, SAMPLES, rng):
         for k, e in evaluate(model, ref, q, qd).items():
-            worst[k] = max(worst[k], e)
-    assert max(worst.values()) <= TOL, worst
+            errors[k] = worse(errors[k], e)
+    assert worst(errors.values()) <= TOL, errors
 
 
 def test_named_configurations_match_pinocchio(case):
@@ -50,7 +51,7 @@ def test_named_configurations_match_pinocchio(case):
     assert states, "every preset ships named configurations"
     for name, q, qd in states:
         errors = evaluate(model, ref, q, qd)
-        assert max(errors.values()) <= TOL, (name, errors)
+        assert worst(errors.values()) <= TOL, (name, errors)
 
 
 def test_individual_functions_equal_the_bundle():

@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.accuracy import relative_error
+from ..model.accuracy import relative_error, worse
 from ..model.forward_dynamics import ChainDynamics, closed_chain_dynamics
 from ..model.symbolic_system import OBJECT_TERMS
 from ..resources import build_cache
@@ -379,5 +379,5 @@ def agreement(
                 # floor 0: the C and the CasADi model evaluate one expression graph, so their
                 # difference is round-off relative to each value, however small.
                 e = relative_error(g, _as_numpy(r_, spec), floor=0.0)
-                worst[key] = max(worst.get(key, 0.0), e)
+                worst[key] = worse(worst.get(key, 0.0), e)
     return worst

@@ -5,12 +5,13 @@ Used by ``multiarm demo`` and the tests: both report the same maximum relative e
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..description.arm import ArmDescription
-from ..model.accuracy import relative_error
+from ..model.accuracy import WorstError, relative_error
 from ..model.symbolic_arm import ArmModelOptions, SymbolicArm
 from .models import ArmReference
 
@@ -64,11 +65,26 @@ class Agreement:
     label: str
     states: int
     max_error: dict
+    """Quantity -> the worst relative error (NaN when the model gave NaN at some state)."""
+    where: dict = field(default_factory=dict)
+    """Quantity -> the state (q, qd) of its worst error."""
 
     def row(self) -> str:
         return f"{self.label:<34} {self.states:>6} " + " ".join(
             f"{self.max_error[k]:>9.1e}" for k in QUANTITIES
         )
+
+    def non_finite(self) -> list[str]:
+        """One line per quantity whose worst error is not a number, naming the state."""
+        lines = []
+        for k in QUANTITIES:
+            if not math.isfinite(self.max_error[k]):
+                q, qd = self.where[k]
+                lines.append(
+                    f"  {k}: {self.max_error[k]} at q = {np.round(q, 6).tolist()}, "
+                    f"qd = {np.round(qd, 6).tolist()}"
+                )
+        return lines
 
 
 def agreement(
@@ -79,11 +95,16 @@ def agreement(
     ref = ArmReference(arm, options.gravity, options.rotors)
     rng = np.random.default_rng(seed)
     states = random_states(arm, samples, rng) + [(q, qd) for _, q, qd in named_states(arm, rng)]
-    worst = dict.fromkeys(QUANTITIES, 0.0)
+    worst = {k: WorstError() for k in QUANTITIES}
     for q, qd in states:
         for k, e in evaluate(model, ref, q, qd).items():
-            worst[k] = max(worst[k], e)
-    return Agreement(label, len(states), worst)
+            worst[k].add(e, (q, qd))
+    return Agreement(
+        label,
+        len(states),
+        {k: w.value for k, w in worst.items()},
+        {k: w.where for k, w in worst.items()},
+    )
 
 
 def header() -> str:

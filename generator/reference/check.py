@@ -29,7 +29,7 @@ import numpy as np
 from ..description.spatial import rpy_matrix
 from ..description.system import ObjectDescription, SystemDescription
 from ..model import grasp_matrices as gm
-from ..model.accuracy import relative_error
+from ..model.accuracy import relative_error, worse
 from ..model.symbolic_system import SymbolicSystem, SystemModelOptions
 from .closed_chain import ClosedChain, InverseKinematicsError, random_state
 from .models import ArmReference
@@ -285,9 +285,8 @@ def check_system(
 
 
 def _worse(worst: dict, key: str, error: float) -> None:
-    # NaN is the worst error of all (max() would keep the old value)
     old = worst[key]
-    worst[key] = error if old is None or not error <= old else old
+    worst[key] = float(error) if old is None else worse(old, error)
 
 
 def passed(errors: CheckErrors) -> bool:
