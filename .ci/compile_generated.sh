@@ -11,7 +11,7 @@
 #     fprintf, puts, ...), no mutable data (no .data/.bss symbols), and every defined
 #     external symbol carries the prefix.
 # A folder written by `multiarm generate --runtime` also has the control runtime's sources
-# (runtime/src/multiarm_runtime.c): it is compiled and checked with the model in every
+# (runtime/src/*.c): they are compiled and checked with the model in every
 # configuration above (its example, example/main.c, prints and is not checked here).
 #
 # Usage: .ci/compile_generated.sh [DIR]       (DIR default: generated/dual_puma560_rod)
@@ -33,8 +33,8 @@ prefix=$(basename "${headers[0]}" .h)
 macro=$(printf '%s' "$prefix" | tr '[:lower:]' '[:upper:]')_SINGLE_PRECISION
 sources=("$dir"/*.c)
 runtime_flags=()
-if [ -f "$dir/runtime/src/multiarm_runtime.c" ]; then
-    sources+=("$dir/runtime/src/multiarm_runtime.c")
+if [ -d "$dir/runtime/src" ]; then
+    sources+=("$dir"/runtime/src/*.c)
     runtime_flags=(-I"$dir" -I"$dir/runtime/include" -DMULTIARM_PREFIX="$prefix"
                    -DMULTIARM_PREFIX_UPPER="${macro%_SINGLE_PRECISION}"
                    "-DMULTIARM_MODEL_HEADER=\"$prefix.h\"")

@@ -5,7 +5,7 @@
 #   2. ASan + UBSan build: ctest, then the seeded fuzz driver for FUZZ_STEPS steps
 #      (default 1 000 000); with clang also a libFuzzer run of FUZZ_SECONDS (default 20);
 #   3. Cortex-M4F (float) and Cortex-M7 (double) cross-compiles of the runtime + generated code
-#      with the same strict flags (arm-none-eabi-gcc -Os), nm checks of the runtime object (no
+#      with the same strict flags (arm-none-eabi-gcc -Os), nm checks of the runtime objects (no
 #      heap / stdio, no mutable data, prefixed symbols, float build: single-precision libm
 #      only), arm-none-eabi-size of the objects and of a linked firmware image
 #      (examples/embedded_step.c, --gc-sections);
@@ -67,14 +67,17 @@ else
     echo "runtime_checks: clang not found, libFuzzer run skipped"
 fi
 
+runtime_sources=("$root"/runtime_c/src/*.c)
 section "host compiles of the runtime with the strict flags (${strict[*]})"
 for cc in gcc clang; do
     command -v "$cc" >/dev/null 2>&1 || { echo "SKIP  $cc not found"; continue; }
     for sp in 0 1; do
-        "$cc" "${strict[@]}" -O2 -DMULTIARM_PREFIX="$prefix" -DMULTIARM_PREFIX_UPPER="$PREFIX" \
-            "-DMULTIARM_MODEL_HEADER=\"$header\"" -I"$gen" -I"$root/runtime_c/include" "-D$macro=$sp" \
-            -c "$root/runtime_c/src/multiarm_runtime.c" -o "$build/runtime_host.o"
-        echo "OK    $cc, $macro=$sp"
+        for src in "${runtime_sources[@]}"; do
+            "$cc" "${strict[@]}" -O2 -DMULTIARM_PREFIX="$prefix" -DMULTIARM_PREFIX_UPPER="$PREFIX" \
+                "-DMULTIARM_MODEL_HEADER=\"$header\"" -I"$gen" -I"$root/runtime_c/include" \
+                "-D$macro=$sp" -c "$src" -o "$build/runtime_host.o"
+        done
+        echo "OK    $cc, $macro=$sp (${#runtime_sources[@]} sources)"
     done
 done
 
@@ -98,25 +101,29 @@ else
         out="$build/$label"
         mkdir -p "$out"
         objs=()
-        for src in "$root/runtime_c/src/multiarm_runtime.c" "${gen_sources[@]/#/$gen/}"; do
+        rt=()
+        for src in "${runtime_sources[@]}" "${gen_sources[@]/#/$gen/}"; do
             obj="$out/$(basename "$src" .c).o"
             arm-none-eabi-gcc "${strict[@]}" -Os -ffunction-sections -fdata-sections \
                 "${arch[@]}" "${defs[@]}" -c "$src" -o "$obj"
             objs+=("$obj")
+            case "$src" in "$root"/runtime_c/src/*) rt+=("$obj") ;; esac
         done
-        rt="$out/multiarm_runtime.o"
-        bad=$(arm-none-eabi-nm -u "$rt" | awk '{print $NF}' | grep -E "$forbidden" || true)
+        # the runtime's objects together (undefined: what they need from outside the runtime)
+        rt_undefined=$(comm -23 <(arm-none-eabi-nm -u "${rt[@]}" | awk 'NF == 2 {print $2}' | sort -u) \
+                                <(arm-none-eabi-nm --defined-only "${rt[@]}" | awk 'NF == 3 {print $3}' | sort -u))
+        bad=$(printf '%s\n' "$rt_undefined" | grep -E "$forbidden" || true)
         [ -z "$bad" ] || { echo "FAIL  $label: runtime references $bad" >&2; failures=$((failures + 1)); }
-        bad=$(arm-none-eabi-nm "$rt" | awk 'NF == 3 && $2 ~ /^[dDbBcCgGsS]$/ {print $3}' || true)
+        bad=$(arm-none-eabi-nm "${rt[@]}" | awk 'NF == 3 && $2 ~ /^[dDbBcCgGsS]$/ {print $3}' || true)
         [ -z "$bad" ] || { echo "FAIL  $label: runtime has mutable data $bad" >&2; failures=$((failures + 1)); }
-        bad=$(arm-none-eabi-nm -g --defined-only "$rt" | awk 'NF == 3 {print $3}' | grep -v "^${prefix}_" || true)
+        bad=$(arm-none-eabi-nm -g --defined-only "${rt[@]}" | awk 'NF == 3 {print $3}' | grep -v "^${prefix}_" || true)
         [ -z "$bad" ] || { echo "FAIL  $label: unprefixed symbols $bad" >&2; failures=$((failures + 1)); }
         if [ "$label" = cortex-m4f-float ]; then
             bad=$(arm-none-eabi-nm -u "${objs[@]}" | awk '{print $NF}' \
                   | grep -E '^(sin|cos|tan|asin|acos|atan|atan2|exp|log|sqrt|pow|fabs|fmax|fmin|fmod|floor|ceil|hypot)$' | sort -u || true)
             [ -z "$bad" ] || { echo "FAIL  float build calls double libm: $bad" >&2; failures=$((failures + 1)); }
         fi
-        echo "OK    $label: runtime undefined: $(arm-none-eabi-nm -u "$rt" | awk '{print $NF}' | sort -u | tr '\n' ' ')"
+        echo "OK    $label: runtime undefined: $(printf '%s\n' "$rt_undefined" | tr '\n' ' ')"
         echo "      arm-none-eabi-size ($label, -Os, objects):"
         arm-none-eabi-size "${objs[@]}" | sed "s|$out/||"
         arm-none-eabi-gcc "${strict[@]}" -Os -ffunction-sections -fdata-sections "${arch[@]}" \

@@ -45,6 +45,11 @@ CXX ?= c++
 
 SRC := $(CURDIR)
 RUNTIME := $(abspath $(SRC)/../runtime_c)
+# The runtime: every src/*.c (as generator.resources.runtime_sources), compiled per system into
+# $(OBJ)/<prefix>_<source>.o, and the headers they read.
+RUNTIME_SRCS = $(sort $(wildcard $(RUNTIME)/src/*.c))
+RUNTIME_HDRS = $(RUNTIME)/include/multiarm_runtime.h $(wildcard $(RUNTIME)/src/*.h)
+runtime_objs = $(patsubst $(RUNTIME)/src/%.c,$(OBJ)/$(1)_%.o,$(RUNTIME_SRCS))
 CSTD := -std=c99
 WARN := -Wall -Wextra
 PIN_DEFS := -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 \
@@ -84,11 +89,10 @@ define SYSTEM_RULES
 $(OBJ)/$(1).o: $(GEN)/$(1)/$(1).c $(GEN)/$(1)/$(1).h $(FLAGS_STAMP)
 	$(CC) $(CSTD) $(OPT) -c $(GEN)/$(1)/$(1).c -o $$@
 
-$(OBJ)/$(1)_runtime.o: $(RUNTIME)/src/multiarm_runtime.c $(RUNTIME)/include/multiarm_runtime.h \
-                      $(GEN)/$(1)/$(1).h $(FLAGS_STAMP)
+$(call runtime_objs,$(1)): $(OBJ)/$(1)_%.o: $(RUNTIME)/src/%.c $(RUNTIME_HDRS) \
+                          $(GEN)/$(1)/$(1).h $(FLAGS_STAMP)
 	$(CC) $(CSTD) $(OPT) -DMULTIARM_PREFIX=$(1) -DMULTIARM_PREFIX_UPPER=$(call upper,$(1)) \
-	  '-DMULTIARM_MODEL_HEADER="$(1).h"' -I$(GEN)/$(1) -I$(RUNTIME)/include \
-	  -c $(RUNTIME)/src/multiarm_runtime.c -o $$@
+	  '-DMULTIARM_MODEL_HEADER="$(1).h"' -I$(GEN)/$(1) -I$(RUNTIME)/include -c $$< -o $$@
 
 $(call glue_obj,$(1)): $(SRC)/bench_system.c $(SRC)/bench.h $(RUNTIME)/include/multiarm_runtime.h \
                    $(GEN)/$(1)/$(1).h $(FLAGS_STAMP) \
@@ -116,7 +120,7 @@ endef
 
 $(foreach k,$(KSETS),$(eval $(call KSET_RULES,$(k))))
 
-SYSTEM_OBJS := $(foreach s,$(SYSTEMS),$(OBJ)/$(s).o $(OBJ)/$(s)_runtime.o $(call glue_obj,$(s))) \
+SYSTEM_OBJS := $(foreach s,$(SYSTEMS),$(OBJ)/$(s).o $(call runtime_objs,$(s)) $(call glue_obj,$(s))) \
                $(foreach s,$(XSYSTEMS),$(OBJ)/$(s)_x.o) \
                $(foreach k,$(KSETS),$(OBJ)/kset_$(k).o $(OBJ)/kset_$(k)_glue.o)
 

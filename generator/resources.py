@@ -46,8 +46,24 @@ def _data(name: str) -> Path:
 
 
 def runtime_dir() -> Path:
-    """The C runtime's folder: ``include/multiarm_runtime.h`` and ``src/multiarm_runtime.c``."""
+    """The C runtime's folder: its API ``include/multiarm_runtime.h`` and its sources ``src/``
+    (the ``.c`` files and their private header)."""
     return _data("runtime_c")
+
+
+def runtime_sources(root: Path | None = None) -> list[Path]:
+    """The C runtime's translation units, ``src/*.c`` of ``root`` (default ``runtime_dir()``),
+    sorted: every build of the runtime compiles all of them, with ``include/`` on the include
+    path. The one list of them in Python; CMake and the shell scripts glob the same folder."""
+    return sorted((Path(root) if root is not None else runtime_dir()).joinpath("src").glob("*.c"))
+
+
+def runtime_files(root: Path | None = None) -> list[str]:
+    """Every file a build of the runtime reads, relative to ``root`` (default ``runtime_dir()``):
+    ``include/*.h``, then ``src/``'s private headers and ``runtime_sources``."""
+    root = Path(root) if root is not None else runtime_dir()
+    files = sorted(root.joinpath("include").glob("*.h")) + sorted(root.joinpath("src").glob("*.h"))
+    return [p.relative_to(root).as_posix() for p in files + runtime_sources(root)]
 
 
 def generated_dir(system: str = DEFAULT_SYSTEM) -> Path:

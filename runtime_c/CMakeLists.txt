@@ -79,7 +79,10 @@ message(STATUS "multiarm runtime: model ${MULTIARM_PREFIX} from ${MULTIARM_GENER
 if(TARGET ${MULTIARM_PREFIX}_runtime)
   message(STATUS "multiarm runtime: using the target ${MULTIARM_PREFIX}_runtime defined before")
 else()
-  add_library(${MULTIARM_PREFIX}_runtime STATIC src/multiarm_runtime.c)
+  # every src/*.c (the list generator.resources.runtime_sources gives Python); src/ holds the
+  # runtime's private header beside them
+  file(GLOB _runtime_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/src/*.c")
+  add_library(${MULTIARM_PREFIX}_runtime STATIC ${_runtime_sources})
   add_library(${MULTIARM_PREFIX}::runtime ALIAS ${MULTIARM_PREFIX}_runtime)
   target_include_directories(${MULTIARM_PREFIX}_runtime PUBLIC
                              "${CMAKE_CURRENT_SOURCE_DIR}/include")

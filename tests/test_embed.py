@@ -32,10 +32,11 @@ import pytest
 
 from generator import cli, load_arm
 from generator.codegen import emit
-from generator.codegen.embed import RUNTIME_SOURCES, runtime_source_dir
+from generator.codegen.embed import runtime_source_dir
 from generator.description.kinematics import hand_pose
 from generator.description.system import load_system
 from generator.description.urdf import example_robot_data_root
+from generator.resources import runtime_files
 
 from helpers import (
     ROOT,
@@ -79,21 +80,32 @@ def _cmake(source: Path, build: Path, *args: str, cc: str = "gcc") -> str:
 def test_runtime_folder_contents(folders, tmp_path):
     d = folders["alpha"]
     files = sorted(p.relative_to(d).as_posix() for p in d.rglob("*") if p.is_file())
-    assert files == [
-        "CMakeLists.txt",
-        "README.md",
-        "alpha.c",
-        "alpha.h",
-        "example/main.c",
-        "manifest.json",
-        "runtime/include/multiarm_runtime.h",
-        "runtime/src/multiarm_runtime.c",
-    ]
-    for rel in RUNTIME_SOURCES:
+    runtime = runtime_files(RUNTIME_C)
+    assert runtime[0] == "include/multiarm_runtime.h" and "src/runtime_internal.h" in runtime
+    assert {"src/runtime_law.c", "src/runtime_board.c"} <= set(runtime)
+    # the whole runtime: every header and source of runtime_c/include and runtime_c/src
+    assert set(runtime) == {
+        p.relative_to(RUNTIME_C).as_posix()
+        for sub in ("include", "src")
+        for p in (RUNTIME_C / sub).iterdir()
+        if p.suffix in (".c", ".h")
+    }
+    assert files == sorted(
+        [
+            "CMakeLists.txt",
+            "README.md",
+            "alpha.c",
+            "alpha.h",
+            "example/main.c",
+            "manifest.json",
+        ]
+        + [f"runtime/{rel}" for rel in runtime]
+    )
+    for rel in runtime:
         assert (d / "runtime" / rel).read_bytes() == (RUNTIME_C / rel).read_bytes(), rel
     assert runtime_source_dir().resolve() == RUNTIME_C.resolve()
     m = json.loads((d / "manifest.json").read_text())
-    assert m["files"]["runtime"] == [f"runtime/{rel}" for rel in RUNTIME_SOURCES]
+    assert m["files"]["runtime"] == [f"runtime/{rel}" for rel in runtime]
     assert m["files"]["example"] == "example/main.c" and m["files"]["sources"] == ["alpha.c"]
     cmake = (d / "CMakeLists.txt").read_text()
     for line in (
@@ -104,7 +116,7 @@ def test_runtime_folder_contents(folders, tmp_path):
         assert line in cmake
     assert "alpha::runtime" in (d / "README.md").read_text()
     # only the example prints: no stdio in the libraries
-    for lib in ("alpha.c", "runtime/src/multiarm_runtime.c", "runtime/include/multiarm_runtime.h"):
+    for lib in ["alpha.c"] + [f"runtime/{rel}" for rel in runtime]:
         assert "<stdio.h>" not in (d / lib).read_text(), lib
     assert "#include <stdio.h>" in (d / "example" / "main.c").read_text()
     # without --runtime the folder is as before: the model files only
@@ -134,10 +146,12 @@ def test_compile_script_builds_the_runtime_folder(folders):
         env=env,
     )
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "undefined in multiarm_runtime.o" in proc.stdout
+    objects = [Path(rel).stem + ".o" for rel in runtime_files(RUNTIME_C) if rel.endswith(".c")]
+    for obj in objects:
+        assert f"undefined in {obj}" in proc.stdout, obj
     if shutil.which("arm-none-eabi-gcc"):
         cross = proc.stdout.split("arm-none-eabi-size (cortex-m4f-float", 1)
-        assert len(cross) == 2 and "multiarm_runtime.o" in cross[1]
+        assert len(cross) == 2 and all(obj in cross[1] for obj in objects)
 
 
 # ---- an out-of-tree app -----------------------------------------------------------------------

@@ -93,6 +93,9 @@ def test_wheel_holds_the_package_runtime_and_generated_folder(wheel):
         if f.startswith(("runtime_c/include/", "runtime_c/src/", "generated/dual_puma560_rod/"))
     }
     assert "generator/_data/runtime_c/include/multiarm_runtime.h" in data
+    # every source of the runtime and its private header (runtime_c/src/*.c, *.h)
+    assert "generator/_data/runtime_c/src/runtime_internal.h" in data
+    assert "generator/_data/runtime_c/src/runtime_law.c" in data
     assert "generator/_data/generated/dual_puma560_rod/manifest.json" in data
     assert package | data <= names, sorted((package | data) - names)
     # the runtime's tests and CMake project, and the repository's other folders, stay out

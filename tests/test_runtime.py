@@ -25,6 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from generator.resources import runtime_sources
+
 from helpers import ROOT, STRICT_C, needs_cmake, needs_gcc
 
 RUNTIME = ROOT / "runtime_c"
@@ -268,7 +270,7 @@ def test_runtime_refuses_another_generated_api_version(tmp_path):
                 "-DMULTIARM_PREFIX=dual_puma560_rod",
                 "-DMULTIARM_PREFIX_UPPER=DUAL_PUMA560_ROD",
                 '-DMULTIARM_MODEL_HEADER="dual_puma560_rod.h"',
-                str(RUNTIME / "src" / "multiarm_runtime.c"),
+                *[str(s) for s in runtime_sources(RUNTIME)],
             ],
             capture_output=True,
             text=True,

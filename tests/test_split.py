@@ -74,7 +74,7 @@ def _driver(folder, tmp_path) -> str:
             f"-DMULTIARM_PREFIX_UPPER={prefix.upper()}",
             f'-DMULTIARM_MODEL_HEADER="{prefix}.h"',
             str(RUNTIME / "tests" / "split_boards.c"),
-            str(RUNTIME / "src" / "multiarm_runtime.c"),
+            *[str(s) for s in resources.runtime_sources(RUNTIME)],
             str(folder / f"{prefix}.c"),
             "-lm",
             "-o",

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from ..codegen.binding import read_manifest
-from ..resources import runtime_dir
+from ..resources import runtime_dir, runtime_sources
 
 FIRMWARE_DIR = runtime_dir() / "firmware"
 STRICT = (
@@ -143,7 +143,7 @@ def build(
     prefix = manifest["prefix"]
     single = "1" if target.precision == "float" else "0"
     sources = [generated / s for s in manifest["files"]["sources"]]
-    sources += [runtime_dir() / "src" / "multiarm_runtime.c"]
+    sources += runtime_sources()
     sources += [FIRMWARE_DIR / s for s in ("main.c", "startup.c", "semihosting.c")]
     elf = out_dir / f"{prefix}_{target.name}.elf"
     cmd = [

@@ -17,7 +17,7 @@ from ..codegen.emit import generate_system
 from ..description.ring import ring_system
 from ..model.operations import executed_operation_count
 from ..model.symbolic_system import SymbolicSystem
-from ..resources import runtime_dir
+from ..resources import runtime_dir, runtime_sources
 
 
 def model_cost(r: int) -> dict:
@@ -131,8 +131,8 @@ def step_text_size(
     runtime = Path(runtime) if runtime else runtime_dir()
     manifest = json.loads((folder / "manifest.json").read_text())
     prefix = manifest["prefix"]
-    sources = [str(folder / s) for s in manifest["files"]["sources"]]
-    sources.append(str(runtime / "src" / "multiarm_runtime.c"))
+    model_sources = [str(folder / s) for s in manifest["files"]["sources"]]
+    sources = model_sources + [str(s) for s in runtime_sources(runtime)]
     flags = [
         "-std=c99",
         "-O2",
@@ -161,7 +161,10 @@ def step_text_size(
                 check=True,
             )
             sizes[key] = text_size(["size", str(exe)])
-        parts = _step_symbols(Path(tmp) / "with", Path(tmp) / "without", objs[-1], folder, prefix)
+        runtime_objs = objs[len(model_sources) :]
+        parts = _step_symbols(
+            Path(tmp) / "with", Path(tmp) / "without", runtime_objs, folder, prefix
+        )
     return {"step": sizes["with"] - sizes["without"], **sizes, **parts}
 
 
@@ -204,13 +207,13 @@ def _symbols(binary: Path) -> dict[str, int]:
     return syms
 
 
-def _step_symbols(with_: Path, without: Path, runtime_obj: str, folder: Path, prefix: str):
+def _step_symbols(with_: Path, without: Path, runtime_objs: list[str], folder: Path, prefix: str):
     """The symbols only the main calling ctrl_step has, named and grouped (``STEP_PARTS``):
     {"parts": {group: bytes}, "symbols": [[name, bytes, group], ...] largest first}. The
     symbols do not add up to the text size: ``size`` also counts unwinding tables and
     alignment."""
     base, own = _symbols(without), _symbols(with_)
-    runtime = set(_symbols(Path(runtime_obj)))
+    runtime = {sym for obj in runtime_objs for sym in _symbols(Path(obj))}
     names = kernel_names(folder / f"{prefix}.c")
     rows = []
     for sym, size in own.items():

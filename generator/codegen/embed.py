@@ -12,13 +12,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .. import __version__
+from .. import __version__, resources
 from ..resources import runtime_dir
 
 RUNTIME_FOLDER = "runtime"
-"""Where the runtime's sources go in a generated folder (its include/ and src/ below it)."""
-RUNTIME_SOURCES = ("include/multiarm_runtime.h", "src/multiarm_runtime.c")
-"""The runtime's files, relative to runtime_c/ (and to RUNTIME_FOLDER in a generated folder)."""
+"""Where the runtime's sources go in a generated folder (its include/ and src/ below it); which
+files they are, relative to runtime_c/ and to this folder, is ``resources.runtime_files``."""
 EXAMPLE = "example/main.c"
 """The example program, relative to the generated folder."""
 CMAKE_MINIMUM = "3.21"
@@ -36,13 +35,14 @@ def runtime_files() -> dict[str, str]:
     root = runtime_source_dir()
     return {
         f"{RUNTIME_FOLDER}/{rel}": (root / rel).read_text(encoding="utf-8")
-        for rel in RUNTIME_SOURCES
+        for rel in resources.runtime_files(root)
     }
 
 
 def manifest_files() -> dict:
     """The manifest ``files`` entries of the runtime and the example."""
-    return {"runtime": [f"{RUNTIME_FOLDER}/{rel}" for rel in RUNTIME_SOURCES], "example": EXAMPLE}
+    runtime = [f"{RUNTIME_FOLDER}/{rel}" for rel in resources.runtime_files(runtime_source_dir())]
+    return {"runtime": runtime, "example": EXAMPLE}
 
 
 CMAKE_RUNTIME = """
@@ -51,7 +51,7 @@ CMAKE_RUNTIME = """
 if(TARGET {prefix}_runtime)
   message(STATUS "{prefix}: using the runtime target {prefix}_runtime defined before")
 else()
-  add_library({prefix}_runtime STATIC runtime/src/multiarm_runtime.c)
+  add_library({prefix}_runtime STATIC{sources})
   add_library({prefix}::runtime ALIAS {prefix}_runtime)
   target_include_directories({prefix}_runtime PUBLIC ${{CMAKE_CURRENT_SOURCE_DIR}}/runtime/include)
   target_compile_definitions({prefix}_runtime PUBLIC
@@ -76,7 +76,12 @@ endif()
 
 def render_cmake_runtime(ctx: dict) -> str:
     p = ctx["prefix"]
-    return CMAKE_RUNTIME.format(prefix=p, P=p.upper())
+    root = runtime_source_dir()
+    sources = "".join(
+        f"\n              {RUNTIME_FOLDER}/{src.relative_to(root).as_posix()}"
+        for src in resources.runtime_sources(root)
+    )
+    return CMAKE_RUNTIME.format(prefix=p, P=p.upper(), sources=sources)
 
 
 EXAMPLE_TEMPLATE = """/* example/main.c: one step of the control runtime on the model of system
@@ -144,8 +149,8 @@ README_RUNTIME = """
 ## Embedding with the runtime (`multiarm generate --runtime`)
 
 This folder is self-contained: the model library above, a copy of multiarm's control runtime
-(`runtime/include/multiarm_runtime.h`, whose comments document its API, and
-`runtime/src/multiarm_runtime.c`: the hybrid law (7), safe under bad input), an example
+(`runtime/include/multiarm_runtime.h`, whose comments document its API, and `runtime/src/`, a
+few `.c` files and their private header: the hybrid law (7), safe under bad input), an example
 `example/main.c` (one control step at the home configuration `{P}_HOME`) and one
 `CMakeLists.txt` with the targets `{prefix}::model` and `{prefix}::runtime` (ALIASes of
 `{prefix}_model` and `{prefix}_runtime`; CMake >= {cmake}):
@@ -160,7 +165,7 @@ is built when this folder is the top-level project, or with `-D{P}_BUILD_EXAMPLE
 Folders generated with other prefixes, and multiarm's `runtime_c/`, can be added to the same
 project; `runtime_c/` with this folder as its `MULTIARM_GENERATED_DIR` and this folder share
 the model and runtime targets (whichever is added first defines them).
-Without CMake: compile `{prefix}.c` and `runtime/src/multiarm_runtime.c` (C99, libm) with
+Without CMake: compile `{prefix}.c` and every `runtime/src/*.c` (C99, libm) with
 `-I. -Iruntime/include -DMULTIARM_PREFIX={prefix} -DMULTIARM_PREFIX_UPPER={P}
 -DMULTIARM_MODEL_HEADER='"{prefix}.h"'` and the same `{P}_SINGLE_PRECISION` for both.
 The header also gives `{P}_GENERATOR_VERSION`, `{P}_DESCRIPTION_SHA256`, `{P}_BASE_POSES` and

@@ -1,13 +1,13 @@
 """Python binding to the C control runtime (runtime_c/, issue 5) compiled with a generated folder.
 
-``Controller(dir)`` compiles ``runtime_c/src/multiarm_runtime.c`` together with the folder's
-generated sources (gcc ``-std=c99 -O2 -shared -fPIC``, MULTIARM_PREFIX / MULTIARM_PREFIX_UPPER /
-MULTIARM_MODEL_HEADER from its manifest.json) into the same cache as ``generator.codegen.binding``
-(``<build cache>/<hash>``; the hash covers the sources and the flags; the runtime's sources and
-the default folder come from ``generator.resources``) and mirrors the C structs with ctypes; a
-small layout probe compiled in with the runtime checks sizes and offsets against the C
-compiler's, so a drift between this file and multiarm_runtime.h fails loudly instead of
-corrupting memory.
+``Controller(dir)`` compiles the runtime's sources (``runtime_c/src/*.c``) together with the
+folder's generated sources (gcc ``-std=c99 -O2 -shared -fPIC``, MULTIARM_PREFIX /
+MULTIARM_PREFIX_UPPER / MULTIARM_MODEL_HEADER from its manifest.json) into the same cache as
+``generator.codegen.binding`` (``<build cache>/<hash>``; the hash covers the sources, the
+runtime's headers and the flags; the runtime's files and the default folder come from
+``generator.resources``) and mirrors the C structs with ctypes; a small layout probe compiled in
+with the runtime checks sizes and offsets against the C compiler's, so a drift between this file
+and multiarm_runtime.h fails loudly instead of corrupting memory.
 
     ctrl = Controller("generated/dual_puma560_rod")     # ctrl_init: defaults
     ctrl.kp[:] = 100.0                                   # parameters are numpy views of the C
@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..resources import build_cache, generated_dir, runtime_dir
+from ..resources import build_cache, generated_dir, runtime_dir, runtime_files, runtime_sources
 from .binding import load, read_manifest
 
 RUNTIME_DIR = runtime_dir()
@@ -219,10 +219,10 @@ def build(
         ]
         + list(extra_flags)
     )
-    sources = [directory / s for s in files["sources"]] + [
-        RUNTIME_DIR / "src" / "multiarm_runtime.c"
+    sources = [directory / s for s in files["sources"]] + runtime_sources(RUNTIME_DIR)
+    headers = [directory / files["header"]] + [
+        RUNTIME_DIR / rel for rel in runtime_files(RUNTIME_DIR) if rel.endswith(".h")
     ]
-    headers = [directory / files["header"], RUNTIME_DIR / "include" / "multiarm_runtime.h"]
     h = hashlib.sha256()
     h.update(json.dumps(["runtime", cc, [f for f in flags if not f.startswith("-I")]]).encode())
     for s in headers + sources:

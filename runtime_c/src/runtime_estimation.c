@@ -1,0 +1,217 @@
+/* runtime_estimation.c: what the controller measures about its own setup at rest: the wrist
+ * sensors' bias (tare) and the payload's mass and centre of mass (payload identification). */
+#include "runtime_internal.h"
+
+static const real gravity[3] = MA_DIM(GRAVITY);
+
+/* ---- tare ------------------------------------------------------------------------------------ */
+
+int MA(ctrl_tare_begin)(MA(controller) *c) {
+  int i;
+  if (!c) return MA_CTRL_ERR_NULL;
+  for (i = 0; i < MA_NU; ++i) c->tare_mean[i] = C_(0.0);
+  c->tare_count = 0;
+  c->tare_active = 1;
+  return MA_CTRL_OK;
+}
+
+int MA(ctrl_tare_add)(MA(controller) *c, const real f_h_raw[MA_NU],
+                      const real f_h_expected[MA_NU]) {
+  static const real zeros[MA_NU] = {0};
+  const real *e = f_h_expected ? f_h_expected : zeros;
+  real k;
+  int i;
+  if (!c || !f_h_raw) return MA_CTRL_ERR_NULL;
+  if (!c->tare_active || c->tare_count >= 0x7fffffff) return MA_CTRL_ERR_TARE;
+  if (!all_finite(f_h_raw, MA_NU, c->f_max) || !all_finite(e, MA_NU, c->f_max))
+    return MA_CTRL_ERR_TARE;
+  /* running mean (no growing sum to lose precision in float) */
+  c->tare_count += 1;
+  k = (real)c->tare_count;
+  for (i = 0; i < MA_NU; ++i) c->tare_mean[i] += ((f_h_raw[i] - e[i]) - c->tare_mean[i]) / k;
+  return MA_CTRL_OK;
+}
+
+int MA(ctrl_tare_end)(MA(controller) *c) {
+  int i, was_active, n;
+  if (!c) return MA_CTRL_ERR_NULL;
+  was_active = c->tare_active;
+  n = c->tare_count;
+  c->tare_active = 0;
+  c->tare_count = 0;
+  if (!was_active || n <= 0) return MA_CTRL_ERR_TARE;
+  if (!all_finite(c->tare_mean, MA_NU, c->f_max)) return MA_CTRL_ERR_BIAS;
+  for (i = 0; i < MA_NU; ++i) c->f_h_bias[i] = c->tare_mean[i];
+  c->filter_primed = 0;
+  return MA_CTRL_OK;
+}
+
+/* ---- payload identification ----------------------------------------------------------------- */
+
+int MA(ctrl_payload_begin)(MA(controller) *c) {
+  int i;
+  if (!c) return MA_CTRL_ERR_NULL;
+  for (i = 0; i < 16; ++i) c->ident_ata[i] = C_(0.0);
+  for (i = 0; i < 4; ++i) c->ident_atb[i] = C_(0.0);
+  c->ident_btb[0] = c->ident_btb[1] = C_(0.0);
+  c->ident_count = 0;
+  c->ident_active = 1;
+  return MA_CTRL_OK;
+}
+
+/* One sample at rest: b = f_a (world, at O_a) from f_h - f_h_bias through the sensor map, R_a
+ * from z; A = [-g 0; 0 [g]x R_a] (6 x 4, unknowns x = (m, m c)); running means of A^T A,
+ * A^T b and |b|^2 (force and moment rows apart). */
+int MA(ctrl_payload_add)(MA(controller) *c, const real theta[MA_N], const real f_h[MA_NU]) {
+  static const real zeros[MA_N > 6 ? MA_N : 6] = {0};
+  real f_corr[MA_NU], f_a[6], R_a[9], a[24], ata[16], atb[4], k;
+  int i, j, m;
+  if (!c || !theta || !f_h) return MA_CTRL_ERR_NULL;
+  if (!c->ident_active || c->ident_count >= 0x7fffffff) return MA_CTRL_ERR_IDENT;
+  for (i = 0; i < MA_N; ++i)
+    if (!isfinite(theta[i]) || theta[i] < c->q_min[i] || theta[i] > c->q_max[i])
+      return MA_CTRL_ERR_IDENT;
+  if (!all_finite(f_h, MA_NU, c->f_max)) return MA_CTRL_ERR_IDENT;
+  for (i = 0; i < MA_NU; ++i) f_corr[i] = f_h[i] - c->f_h_bias[i];
+  /* f_a does not depend on the payload given to the sensor map (only h does) */
+  MA(sensor)(theta, zeros, f_corr, zeros, c->payload, NULL, f_a, &c->work);
+  MA(z)(theta, NULL, R_a, NULL, &c->work);
+  /* A, column-major 6 x 4: column 0 = [-g; 0], columns 1..3 = [0; [g]x R_a] */
+  for (i = 0; i < 24; ++i) a[i] = C_(0.0);
+  for (i = 0; i < 3; ++i) a[i] = -gravity[i];
+  for (j = 0; j < 3; ++j) {
+    const real *r = R_a + 3 * j; /* column j of R_a; [g]x r = g x r */
+    a[6 * (j + 1) + 3] = gravity[1] * r[2] - gravity[2] * r[1];
+    a[6 * (j + 1) + 4] = gravity[2] * r[0] - gravity[0] * r[2];
+    a[6 * (j + 1) + 5] = gravity[0] * r[1] - gravity[1] * r[0];
+  }
+  for (i = 0; i < 6; ++i) if (!isfinite(f_a[i])) return MA_CTRL_ERR_IDENT;
+  for (j = 0; j < 4; ++j) {
+    real acc = C_(0.0);
+    for (m = 0; m < 6; ++m) acc += a[m + 6 * j] * f_a[m];
+    atb[j] = acc;
+    for (i = 0; i < 4; ++i) {
+      acc = C_(0.0);
+      for (m = 0; m < 6; ++m) acc += a[m + 6 * i] * a[m + 6 * j];
+      ata[i + 4 * j] = acc;
+    }
+  }
+  c->ident_count += 1;
+  k = (real)c->ident_count;
+  for (i = 0; i < 16; ++i) c->ident_ata[i] += (ata[i] - c->ident_ata[i]) / k;
+  for (i = 0; i < 4; ++i) c->ident_atb[i] += (atb[i] - c->ident_atb[i]) / k;
+  c->ident_btb[0] += ((f_a[0] * f_a[0] + f_a[1] * f_a[1] + f_a[2] * f_a[2]) - c->ident_btb[0]) / k;
+  c->ident_btb[1] += ((f_a[3] * f_a[3] + f_a[4] * f_a[4] + f_a[5] * f_a[5]) - c->ident_btb[1]) / k;
+  return MA_CTRL_OK;
+}
+
+/* Eigen-decomposition of a symmetric 4 x 4 (column-major, overwritten) by cyclic Jacobi
+ * rotations: eigenvalues lam, eigenvectors in the columns of v. A' = J^T A J with
+ * J(:,p) = c e_p - s e_q, J(:,q) = s e_p + c e_q, t = tan = sgn(th) / (|th| + sqrt(th^2 + 1)),
+ * th = (a_qq - a_pp) / (2 a_pq), which zeros a_pq. Converges quadratically; 50 sweeps bound. */
+static void sym_eig4(real *a, real *v, real *lam) {
+  int sweep, p, q, k;
+  for (k = 0; k < 16; ++k) v[k] = (k % 5 == 0) ? C_(1.0) : C_(0.0);
+  for (sweep = 0; sweep < 50; ++sweep) {
+    real off = C_(0.0), diag = C_(0.0);
+    for (p = 0; p < 4; ++p) {
+      diag += a[5 * p] * a[5 * p];
+      for (q = p + 1; q < 4; ++q) off += a[p + 4 * q] * a[p + 4 * q];
+    }
+    if (!(off > C_(1e-30) * diag)) break;
+    for (p = 0; p < 3; ++p) {
+      for (q = p + 1; q < 4; ++q) {
+        real apq = a[p + 4 * q], th, t, cs, sn;
+        if (apq == C_(0.0)) continue;
+        th = (a[5 * q] - a[5 * p]) / (C_(2.0) * apq);
+        t = C_(1.0) / (M_(fabs)(th) + M_(sqrt)(th * th + C_(1.0)));
+        if (th < C_(0.0)) t = -t;
+        cs = C_(1.0) / M_(sqrt)(t * t + C_(1.0));
+        sn = t * cs;
+        for (k = 0; k < 4; ++k) { /* columns p, q */
+          real akp = a[k + 4 * p], akq = a[k + 4 * q];
+          a[k + 4 * p] = cs * akp - sn * akq;
+          a[k + 4 * q] = sn * akp + cs * akq;
+        }
+        for (k = 0; k < 4; ++k) { /* rows p, q */
+          real apk = a[p + 4 * k], aqk = a[q + 4 * k];
+          a[p + 4 * k] = cs * apk - sn * aqk;
+          a[q + 4 * k] = sn * apk + cs * aqk;
+        }
+        for (k = 0; k < 4; ++k) {
+          real vkp = v[k + 4 * p], vkq = v[k + 4 * q];
+          v[k + 4 * p] = cs * vkp - sn * vkq;
+          v[k + 4 * q] = sn * vkp + cs * vkq;
+        }
+      }
+    }
+  }
+  for (p = 0; p < 4; ++p) lam[p] = a[5 * p];
+}
+
+#define RANK_TOL C_(1e-9) /* eigenvalues below RANK_TOL * lambda_max count as zero */
+
+int MA(ctrl_payload_end)(MA(controller) *c, MA(payload_estimate) *estimate) {
+  real a[16], v[16], lam[4], x[4], lmax = C_(0.0), lmin, res_f, res_m, p_new[MA_NPAYLOAD], ratio;
+  int i, j, n, rank = 0, was_active;
+  MA(payload_estimate) est;
+  if (!c) return MA_CTRL_ERR_NULL;
+  was_active = c->ident_active;
+  n = c->ident_count;
+  c->ident_active = 0;
+  c->ident_count = 0;
+  est.mass = C_(0.0);
+  for (i = 0; i < 3; ++i) est.com[i] = C_(0.0);
+  est.condition = (real)INFINITY;
+  est.rank = 0;
+  est.samples = n;
+  est.residual_force = est.residual_moment = C_(0.0);
+  if (!was_active || n <= 0) {
+    if (estimate) *estimate = est;
+    return MA_CTRL_ERR_IDENT;
+  }
+  for (i = 0; i < 16; ++i) a[i] = c->ident_ata[i];
+  sym_eig4(a, v, lam);
+  for (i = 0; i < 4; ++i) if (lam[i] > lmax) lmax = lam[i];
+  lmin = lmax;
+  for (i = 0; i < 4; ++i) {
+    if (lam[i] < lmin) lmin = lam[i];
+    if (lam[i] > RANK_TOL * lmax) ++rank;
+  }
+  est.rank = rank;
+  est.condition = (lmin > C_(0.0) && rank == 4) ? lmax / lmin : (real)INFINITY;
+  /* x = sum over the non-zero eigenvalues of (v_k . A^T b / lam_k) v_k (minimum-norm) */
+  for (i = 0; i < 4; ++i) x[i] = C_(0.0);
+  for (j = 0; j < 4; ++j) {
+    real proj = C_(0.0);
+    if (!(lam[j] > RANK_TOL * lmax)) continue;
+    for (i = 0; i < 4; ++i) proj += v[i + 4 * j] * c->ident_atb[i];
+    for (i = 0; i < 4; ++i) x[i] += proj / lam[j] * v[i + 4 * j];
+  }
+  /* the mass alone: the force rows, -g m = F (the blocks of A^T A decouple) */
+  est.mass = c->ident_ata[0] > C_(0.0) ? c->ident_atb[0] / c->ident_ata[0] : C_(0.0);
+  /* mean squared residuals: |b|^2 - 2 x^T A^T b + x^T A^T A x, force and moment blocks */
+  res_f = c->ident_btb[0] - C_(2.0) * x[0] * c->ident_atb[0] + x[0] * x[0] * c->ident_ata[0];
+  res_m = c->ident_btb[1];
+  for (i = 1; i < 4; ++i) {
+    res_m -= C_(2.0) * x[i] * c->ident_atb[i];
+    for (j = 1; j < 4; ++j) res_m += x[i] * c->ident_ata[i + 4 * j] * x[j];
+  }
+  est.residual_force = M_(sqrt)((res_f > C_(0.0) ? res_f : C_(0.0)) / C_(3.0));
+  est.residual_moment = M_(sqrt)((res_m > C_(0.0) ? res_m : C_(0.0)) / C_(3.0));
+  if (rank < 4 || !(est.condition <= C_(MA_PAYLOAD_COND_MAX))) {
+    if (estimate) *estimate = est;
+    return MA_CTRL_ERR_IDENT;
+  }
+  est.mass = x[0];
+  for (i = 0; i < 3; ++i) est.com[i] = x[0] != C_(0.0) ? x[i + 1] / x[0] : C_(0.0);
+  if (estimate) *estimate = est;
+  /* the new payload: m, c; the inertia scaled by the mass ratio (not identifiable at rest) */
+  ratio = x[0] / c->payload[0];
+  p_new[0] = x[0];
+  for (i = 0; i < 3; ++i) p_new[i + 1] = est.com[i];
+  for (i = 4; i < MA_NPAYLOAD; ++i) p_new[i] = c->payload[i] * ratio;
+  if (!isfinite(ratio) || !MA(ctrl_payload_valid)(p_new)) return MA_CTRL_ERR_PAYLOAD;
+  for (i = 0; i < MA_NPAYLOAD; ++i) c->payload[i] = p_new[i];
+  return MA_CTRL_OK;
+}

@@ -1,0 +1,234 @@
+/* runtime_law.c: the hybrid control law (7) around a generated model and the step: the wrist
+ * wrench filter, the checks of the state, the law's object-space part, saturation, the safe
+ * output and ctrl_step. */
+#include "runtime_internal.h"
+
+/* ---- the pieces (shared with the board split) ------------------------------------------------ */
+
+/* The wrench the sensor map uses: x = raw - bias, then the first-order low-pass per component,
+ * y = y_prev + a (x - y_prev), a = 1 - exp(-2 pi f_c dt) (y = x when unprimed or f_c = 0), for
+ * the count components from first (f_raw and y hold those only). Writes y; the controller's
+ * filter state is committed by the caller. Returns 0 when a value is not finite. */
+int MA(rt_filter_wrench)(const MA(controller) *c, int first, int count, const real *f_raw,
+                         real *y) {
+  int j;
+  for (j = 0; j < count; ++j) {
+    const int i = first + j;
+    real x = f_raw[j] - c->f_h_bias[i];
+    real fc = c->f_h_cutoff[i];
+    if (!c->filter_primed || fc == C_(0.0)) {
+      y[j] = x;
+    } else {
+      real a = -M_(expm1)(-TWO_PI * fc * c->dt);
+      real prev = c->f_h_filtered[i];
+      y[j] = prev + a * (x - prev);
+    }
+    if (!isfinite(y[j])) return 0;
+  }
+  return 1;
+}
+
+/* tau = sat(tau_pm + tau_f - tau_d) for n joints with limits tau_max (*saturated set when one
+ * is clipped). 0 at the first sum that is not finite (tau written up to it). */
+int MA(rt_saturate_torque)(const real *tau_max, int n, const real *tau_pm, const real *tau_f,
+                           const real *tau_d, real *tau, int *saturated) {
+  int i;
+  for (i = 0; i < n; ++i) {
+    real t = tau_pm[i] + tau_f[i] - tau_d[i];
+    if (!isfinite(t)) return 0;
+    if (t > tau_max[i]) { t = tau_max[i]; *saturated = 1; }
+    if (t < -tau_max[i]) { t = -tau_max[i]; *saturated = 1; }
+    tau[i] = t;
+  }
+  return 1;
+}
+
+/* theta within [q_min, q_max] and |dtheta| <= qd_max, all finite, for the count joints from
+ * first (theta and dtheta hold those only); with trusted = 0 against the model's joint limits
+ * and the default speed limit instead of the controller's. */
+int MA(rt_state_usable)(const MA(controller) *c, int first, int count, const real *theta,
+                        const real *dtheta, int trusted) {
+  int j;
+  for (j = 0; j < count; ++j) {
+    const int i = first + j;
+    const real lo = trusted ? c->q_min[i] : MA(rt_q_lower)[i];
+    const real hi = trusted ? c->q_max[i] : MA(rt_q_upper)[i];
+    const real qd = trusted ? c->qd_max[i] : default_qd_max(i);
+    if (!isfinite(theta[j]) || theta[j] < lo || theta[j] > hi) return 0;
+    if (!isfinite(dtheta[j]) || M_(fabs)(dtheta[j]) > qd) return 0;
+  }
+  return 1;
+}
+
+/* Psi x (position part) into xp and Psi_bar x into xf, block by block
+ * (docs/model.md#selection-matrices). */
+static void apply_psi(const MA(controller) *c, const real *R_a, const real *x, real *psi_x) {
+  int k;
+  MA(rt_select3)(c->R_e, c->s_e, x, psi_x);
+  MA(rt_select3)(c->R_e, c->s_e + 3, x + 3, psi_x + 3);
+  for (k = 0; k < 2 * (MA_R - 1); ++k)
+    MA(rt_select3)(R_a, c->s_i + 3 * k, x + 6 + 3 * k, psi_x + 6 + 3 * k);
+}
+
+/* The law's object-space part (equation 7, between the measurement and the torques): the
+ * errors (rotation-error vectors, B_a = I), the force integral (clamped, frozen while the
+ * output saturated: anti-windup) into integral_new, x_p = Psi [K_p e_z + K_d e_u + du_d] and
+ * x_f = Psi_bar [K_f e_h + K_i int + K_v e_u + h_d]. Sets the integral's status flags. */
+void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, const real *du_d,
+                       const real *h_d, const real *z_c, const real *u_c, const real *h_c,
+                       const real *R_a, int saturated_last, real *integral_new, real *x_p,
+                       real *x_f) {
+  real e_z[MA_NU], e_u[MA_NU], e_h[MA_NU], x[MA_NU];
+  int i, k;
+  for (k = 0; k < MA_R; ++k) {
+    for (i = 0; i < 3; ++i) e_z[6 * k + i] = z_d[6 * k + i] - z_c[6 * k + i];
+    MA(rt_rotation_error)(z_d + 6 * k + 3, z_c + 6 * k + 3, e_z + 6 * k + 3);
+  }
+  for (i = 0; i < MA_NU; ++i) {
+    e_u[i] = u_d[i] - u_c[i];
+    e_h[i] = h_d[i] - h_c[i];
+  }
+  for (i = 0; i < MA_NU; ++i) {
+    real v = c->integral[i];
+    if (!saturated_last) v += e_h[i] * c->dt;
+    if (v > c->integral_max[i]) { v = c->integral_max[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
+    if (v < -c->integral_max[i]) { v = -c->integral_max[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
+    integral_new[i] = v;
+  }
+  if (saturated_last) c->status |= MA_CTRL_INTEGRAL_FROZEN;
+  for (i = 0; i < MA_NU; ++i) x[i] = c->kp[i] * e_z[i] + c->kd[i] * e_u[i] + du_d[i];
+  apply_psi(c, R_a, x, x_p);
+  for (i = 0; i < MA_NU; ++i)
+    x[i] = c->kf[i] * e_h[i] + c->ki[i] * integral_new[i] + c->kv[i] * e_u[i] + h_d[i];
+  apply_psi(c, R_a, x, x_f);
+  for (i = 0; i < MA_NU; ++i) x_f[i] = x[i] - x_f[i];
+}
+
+/* ---- the step -------------------------------------------------------------------------------- */
+
+/* The safe output. With a usable state: gravity hold, tau = L(theta, 0, 0) (arm gravity and
+ * the object's weight shared through the closed chain) - hold_damping * dtheta, saturated.
+ * Otherwise zero torque. Never non-finite. trusted = 0 (the parameters fail ctrl_validate):
+ * the hold uses the model's own defaults (description payload and torque limits, default
+ * damping), none of the controller's parameters. */
+static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_ok, int trusted,
+                        MA(ctrl_output) *out) {
+  static const real zeros[MA_NU > MA_N ? MA_NU : MA_N] = {0};
+  const real *payload = trusted ? c->payload : MA(rt_payload_default);
+  const real hold = trusted ? c->hold_damping : DEFAULT_HOLD_DAMPING;
+  real damping = trusted ? c->damping : DEFAULT_DAMPING;
+  int i, ok = state_ok;
+  if (!trusted) {
+    const real floor_ = MA(ctrl_damping_min)();
+    if (damping < floor_) damping = floor_;
+  }
+  clear(out->tau_pm, MA_N);
+  clear(out->tau_f, MA_N);
+  if (ok) {
+    /* The damped inverse: at dtheta = 0 and sigma = 0 the inverse only meets zero vectors, so
+     * L is the same, but it stays finite at an exactly singular J, where the exact inverse
+     * gives 0 * Inf = NaN (and so zero torque instead of the hold). */
+    MA(measure)(in->theta, zeros, zeros, zeros, payload, NULL, NULL, NULL, NULL, NULL,
+                c->terms, &c->work);
+    MA(control_dls)(c->terms, zeros, zeros, zeros, &damping, payload, out->tau_pm, NULL,
+                    &c->work);
+    for (i = 0; i < MA_N; ++i) {
+      real t = out->tau_pm[i] - hold * in->dtheta[i];
+      real lim = trusted ? c->tau_max[i] : default_tau_max(i);
+      if (!isfinite(t)) { ok = 0; break; }
+      if (t > lim) t = lim;
+      if (t < -lim) t = -lim;
+      out->tau[i] = t;
+    }
+  }
+  if (!ok) {
+    clear(out->tau, MA_N);
+    clear(out->tau_pm, MA_N);
+    c->status |= MA_CTRL_ZERO;
+  } else {
+    c->status |= MA_CTRL_HOLD;
+  }
+}
+
+int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *out) {
+  static const int offset[MA_R] = MA_DIM(ARM_OFFSETS);
+  static const int nterms[MA_R] = MA_DIM(ARM_NTERMS);
+  real sigma[MA_N];
+  real x_p[MA_NU], x_f[MA_NU];
+  real integral_new[MA_NU], dob_new[MA_N];
+  int i, k, t, state_ok, trusted, damped = 0, saturated = 0, measured = 0;
+  if (!c || !in || !out) return MA_CTRL_ERR_NULL;
+  c->status = 0u;
+  /* parameters changed since (or never passed) ctrl_validate never reach the law */
+  trusted = MA(ctrl_validate)(c) == MA_CTRL_OK;
+  state_ok = MA(rt_state_usable)(c, 0, MA_N, in->theta, in->dtheta, trusted);
+  if (c->fault == MA_CTRL_FAULT_NONE) {
+    if (!trusted) c->fault = MA_CTRL_FAULT_PARAMS;
+    else if (!state_ok) c->fault = MA_CTRL_FAULT_STATE;
+    else if (!all_finite(in->f_h, MA_NU, c->f_max)) c->fault = MA_CTRL_FAULT_SENSOR;
+    else if (!all_finite(in->z_d, MA_NU, c->ref_max) || !all_finite(in->u_d, MA_NU, c->ref_max) ||
+             !all_finite(in->du_d, MA_NU, c->ref_max) || !all_finite(in->h_d, MA_NU, c->ref_max))
+      c->fault = MA_CTRL_FAULT_REFERENCE;
+  }
+  /* the wrist wrenches: raw - bias, low-pass filtered (the state is committed at the end) */
+  if (c->fault == MA_CTRL_FAULT_NONE && !MA(rt_filter_wrench)(c, 0, MA_NU, in->f_h, out->f_h))
+    c->fault = MA_CTRL_FAULT_SENSOR;
+  if (c->fault == MA_CTRL_FAULT_NONE) {
+    /* measured z, R_a, u, h, manipulability (the sensor map uses the desired acceleration) */
+    MA(measure)(in->theta, in->dtheta, out->f_h, in->du_d, c->payload, out->z_c, out->R_a,
+                out->u_c, out->h_c, out->manipulability, c->terms, &c->work);
+    measured = 1;
+    for (i = 0; i < MA_R; ++i) damped |= !(out->manipulability[i] >= c->manipulability_min);
+    MA(rt_object_law)(c, in->z_d, in->u_d, in->du_d, in->h_d, out->z_c, out->u_c, out->h_c,
+                      out->R_a, c->saturated_last, integral_new, x_p, x_f);
+    MA(rt_posture_sigma)(c, 0, MA_N, in->theta, in->dtheta, sigma);
+    if (damped) {
+      MA(control_dls)(c->terms, sigma, x_p, x_f, &c->damping, c->payload, out->tau_pm,
+                      out->tau_f, &c->work);
+      c->status |= MA_CTRL_DAMPED;
+    } else {
+      MA(control)(c->terms, sigma, x_p, x_f, c->payload, out->tau_pm, out->tau_f, &c->work);
+    }
+    /* the disturbance observer: estimate from the previous interval, then compensate (no
+     * arm's estimate moves when one is not finite) */
+    for (k = 0, t = 0; k < MA_R && c->fault == MA_CTRL_FAULT_NONE; t += nterms[k], ++k) {
+      const int o = offset[k];
+      if (!MA(rt_observe_arm)(c, k, c->terms + t, in->dtheta + o, dob_new + o))
+        c->fault = MA_CTRL_FAULT_NUMERIC;
+    }
+    if (c->fault != MA_CTRL_FAULT_NONE)
+      for (i = 0; i < MA_N; ++i) dob_new[i] = c->dob_estimate[i];
+    for (i = 0; i < MA_N; ++i) out->tau_d[i] = c->dob_cutoff > C_(0.0) ? dob_new[i] : C_(0.0);
+    if (c->fault == MA_CTRL_FAULT_NONE &&
+        !MA(rt_saturate_torque)(c->tau_max, MA_N, out->tau_pm, out->tau_f, out->tau_d,
+                                out->tau, &saturated))
+      c->fault = MA_CTRL_FAULT_NUMERIC;
+    if (c->fault == MA_CTRL_FAULT_NONE) {
+      for (i = 0; i < MA_NU; ++i) {
+        c->integral[i] = integral_new[i];
+        c->f_h_filtered[i] = out->f_h[i];
+      }
+      c->filter_primed = 1;
+      MA(rt_commit_observer_joints)(c, 0, MA_N, out->tau, dob_new, in->dtheta);
+      for (i = 0; i < MA_NU; ++i) c->dob_f_prev[i] = in->f_h[i] - c->f_h_bias[i];
+      if (c->dob_steps < MA_DOB_HISTORY) ++c->dob_steps;
+      c->saturated_last = saturated;
+      if (saturated) c->status |= MA_CTRL_SATURATED;
+    }
+  }
+  if (c->fault != MA_CTRL_FAULT_NONE) {
+    if (!measured) {
+      clear(out->z_c, MA_NU);
+      clear(out->u_c, MA_NU);
+      clear(out->h_c, MA_NU);
+      clear(out->f_h, MA_NU);
+      clear(out->R_a, 9);
+      clear(out->manipulability, MA_R);
+      clear(out->tau_d, MA_N);
+    }
+    safe_output(c, in, state_ok, trusted, out);
+  }
+  out->status = c->status;
+  out->fault = c->fault;
+  return c->fault == MA_CTRL_FAULT_NONE ? MA_CTRL_OK : MA_CTRL_FAULT;
+}

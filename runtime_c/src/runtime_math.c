@@ -1,0 +1,102 @@
+/* runtime_math.c: rotations (exp and log on SO(3), the rotation error) and the selection of
+ * one 3-vector by a frame, for the law's object-space part. */
+#include "runtime_internal.h"
+
+/* R (column-major 3x3) times x, or its transpose. */
+static void rot(const real *R, const real *x, real *y) {
+  int i;
+  for (i = 0; i < 3; ++i) y[i] = R[i] * x[0] + R[i + 3] * x[1] + R[i + 6] * x[2];
+}
+
+static void rot_t(const real *R, const real *x, real *y) {
+  int i;
+  for (i = 0; i < 3; ++i) y[i] = R[3 * i] * x[0] + R[3 * i + 1] * x[1] + R[3 * i + 2] * x[2];
+}
+
+/* exp([phi]x), Rodrigues, column-major. */
+static void exp_so3(const real *phi, real *R) {
+  real t2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2];
+  real t = M_(sqrt)(t2), a, b;
+  real k[9];
+  int i, j, m;
+  if (t < C_(1e-6)) {
+    a = C_(1.0) - t2 / C_(6.0);
+    b = C_(0.5) - t2 / C_(24.0);
+  } else {
+    a = M_(sin)(t) / t;
+    b = (C_(1.0) - M_(cos)(t)) / t2;
+  }
+  /* k = [phi]x, column-major */
+  k[0] = C_(0.0); k[1] = phi[2]; k[2] = -phi[1];
+  k[3] = -phi[2]; k[4] = C_(0.0); k[5] = phi[0];
+  k[6] = phi[1]; k[7] = -phi[0]; k[8] = C_(0.0);
+  for (j = 0; j < 3; ++j) {
+    for (i = 0; i < 3; ++i) {
+      real kk = C_(0.0);
+      for (m = 0; m < 3; ++m) kk += k[i + 3 * m] * k[m + 3 * j];
+      R[i + 3 * j] = (i == j ? C_(1.0) : C_(0.0)) + a * k[i + 3 * j] + b * kk;
+    }
+  }
+}
+
+/* Rotation vector of R (angle < pi). */
+static void log_so3(const real *R, real *phi) {
+  real v[3], s, c, theta, k;
+  int i;
+  v[0] = C_(0.5) * (R[5] - R[7]);
+  v[1] = C_(0.5) * (R[6] - R[2]);
+  v[2] = C_(0.5) * (R[1] - R[3]);
+  s = M_(sqrt)(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+  c = C_(0.5) * (R[0] + R[4] + R[8] - C_(1.0));
+  if (c > C_(1.0)) c = C_(1.0);
+  if (c < C_(-1.0)) c = C_(-1.0);
+  theta = M_(atan2)(s, c);
+  if (c >= C_(0.0)) {
+    /* theta <= pi/2: the axis from the antisymmetric part, theta / sin(theta) by its series
+     * near 0 (where s -> 0 and v carries the whole rotation) */
+    k = s < C_(1e-6) ? C_(1.0) + theta * theta / C_(6.0) : theta / s;
+    for (i = 0; i < 3; ++i) phi[i] = k * v[i];
+    return;
+  }
+  {
+    /* theta > pi/2: v = sin(theta) a loses the axis as theta -> pi, but the symmetric part
+     * does not: (R + R^T) / 2 = c I + (1 - c) a a^T. Take the largest diagonal entry for the
+     * pivot a_p, the other components from the off-diagonal entries, and the sign of a from v
+     * (either sign is right at theta = pi exactly). */
+    real a[3], n2, dot;
+    int p = 0, j;
+    for (i = 1; i < 3; ++i) if (R[4 * i] > R[4 * p]) p = i;
+    a[p] = M_(sqrt)(M_(fmax)((R[4 * p] - c) / (C_(1.0) - c), C_(0.0)));
+    for (j = 0; j < 3; ++j)
+      if (j != p) a[j] = (R[p + 3 * j] + R[j + 3 * p]) / (C_(2.0) * (C_(1.0) - c) * a[p]);
+    n2 = M_(sqrt)(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    dot = a[0] * v[0] + a[1] * v[1] + a[2] * v[2];
+    k = (dot < C_(0.0) ? -theta : theta) / n2;
+    for (i = 0; i < 3; ++i) phi[i] = k * a[i];
+  }
+}
+
+/* Rotation-error vector log(exp(phi_d) exp(phi_c)^T) (world axes). */
+void MA(rt_rotation_error)(const real *phi_d, const real *phi_c, real *e) {
+  real Rd[9], Rc[9], Re[9];
+  int i, j, m;
+  exp_so3(phi_d, Rd);
+  exp_so3(phi_c, Rc);
+  for (j = 0; j < 3; ++j) {
+    for (i = 0; i < 3; ++i) {
+      real acc = C_(0.0);
+      for (m = 0; m < 3; ++m) acc += Rd[i + 3 * m] * Rc[j + 3 * m];
+      Re[i + 3 * j] = acc;
+    }
+  }
+  log_so3(Re, e);
+}
+
+/* y = R diag(s) R^T x for one 3-vector; selected = 1 keeps the direction. */
+void MA(rt_select3)(const real *R, const int *s, const real *x, real *y) {
+  real t[3];
+  int i;
+  rot_t(R, x, t);
+  for (i = 0; i < 3; ++i) t[i] = s[i] ? t[i] : C_(0.0);
+  rot(R, t, y);
+}

@@ -1,0 +1,184 @@
+/* runtime_params.c: the parameters: ctrl_init (the defaults), ctrl_validate (every check the
+ * law relies on), ctrl_reset (the state), ctrl_payload_valid and ctrl_damping_min; and the
+ * model's default tables the other files read. */
+#include "runtime_internal.h"
+
+const real MA(rt_q_lower)[MA_N] = MA_DIM(JOINT_LOWER);
+const real MA(rt_q_upper)[MA_N] = MA_DIM(JOINT_UPPER);
+/* The descriptions' joint torque and speed limits; 1e9 stands for "none given". */
+const real MA(rt_tau_limit)[MA_N] = MA_DIM(TAU_MAX);
+const real MA(rt_qd_limit)[MA_N] = MA_DIM(QD_MAX);
+static const real home_default[MA_N] = MA_DIM(HOME);
+const real MA(rt_payload_default)[MA_NPAYLOAD] = MA_DIM(PAYLOAD_DEFAULT);
+
+int MA(ctrl_init)(MA(controller) *c) {
+  int i;
+  if (!c) return MA_CTRL_ERR_NULL;
+  for (i = 0; i < MA_NU; ++i) {
+    c->kp[i] = C_(400.0);
+    c->kd[i] = C_(40.0);
+    c->kf[i] = C_(1.0);
+    c->ki[i] = C_(5.0);
+    c->kv[i] = C_(0.0);
+    c->integral_max[i] = C_(50.0);
+    c->f_h_bias[i] = C_(0.0);
+    c->f_h_cutoff[i] = C_(0.0);
+    c->tare_mean[i] = C_(0.0);
+  }
+  c->tare_count = 0;
+  c->tare_active = 0;
+  c->dob_cutoff = C_(0.0);
+  c->dob_delay = 0;
+  for (i = 0; i < MA_NPAYLOAD; ++i) c->payload[i] = MA(rt_payload_default)[i];
+  for (i = 0; i < 16; ++i) c->ident_ata[i] = C_(0.0);
+  for (i = 0; i < 4; ++i) c->ident_atb[i] = C_(0.0);
+  c->ident_btb[0] = c->ident_btb[1] = C_(0.0);
+  c->ident_count = 0;
+  c->ident_active = 0;
+  for (i = 0; i < 6; ++i) c->s_e[i] = (i == 2) ? 0 : 1;
+  for (i = 0; i < (int)(sizeof c->s_i / sizeof c->s_i[0]); ++i) c->s_i[i] = 0;
+  for (i = 0; i < 9; ++i) c->R_e[i] = (i % 4 == 0) ? C_(1.0) : C_(0.0);
+  c->dt = C_(0.007);
+  for (i = 0; i < MA_N; ++i) {
+    c->tau_max[i] = default_tau_max(i);
+    c->q_min[i] = MA(rt_q_lower)[i];
+    c->q_max[i] = MA(rt_q_upper)[i];
+    c->qd_max[i] = default_qd_max(i);
+    c->dob_max[i] = C_(0.5) * c->tau_max[i];
+    c->ns_kp[i] = C_(0.0);
+    c->ns_kd[i] = C_(0.0);
+    c->ns_home[i] = home_default[i];
+  }
+  c->manipulability_min = C_(0.01);
+  c->damping = DEFAULT_DAMPING;
+  c->f_max = C_(5000.0);
+  c->ref_max = C_(1e6);
+  c->hold_damping = DEFAULT_HOLD_DAMPING;
+  MA(ctrl_reset)(c);
+  return MA_CTRL_OK;
+}
+
+static int is_rotation(const real *R) {
+  int i, j, m;
+  real det;
+  for (i = 0; i < 3; ++i) {
+    for (j = 0; j < 3; ++j) {
+      real dotp = C_(0.0);
+      for (m = 0; m < 3; ++m) dotp += R[m + 3 * i] * R[m + 3 * j];
+      if (!isfinite(dotp) || M_(fabs)(dotp - (i == j ? C_(1.0) : C_(0.0))) > C_(1e-4)) return 0;
+    }
+  }
+  det = R[0] * (R[4] * R[8] - R[7] * R[5]) - R[3] * (R[1] * R[8] - R[7] * R[2])
+      + R[6] * (R[1] * R[5] - R[4] * R[2]);
+  return det > C_(0.0);
+}
+
+/* The payload checks: finite; m > 0; |c| <= MA_PAYLOAD_COM_MAX; the inertia I (about the
+ * centre of mass) positive definite by Sylvester's criterion (leading minors > 0) and within
+ * the triangle inequality, which holds exactly when S = tr(I)/2 I3 - I (the second moment of
+ * the mass distribution, integral of r r^T dm) is positive semi-definite: its eigenvalues are
+ * (I_2 + I_3 - I_1)/2 etc. for principal moments I_k. S is checked by all its principal
+ * minors (>= -tol s^k, s = tr(I)/2, tol = MA_PAYLOAD_TRIANGLE_TOL). */
+int MA(ctrl_payload_valid)(const real p[MA_NPAYLOAD]) {
+  real m[9], sm[9], s, tol, c2, d2, d3;
+  int i, j;
+  if (!p) return 0;
+  for (i = 0; i < MA_NPAYLOAD; ++i) if (!isfinite(p[i])) return 0;
+  if (!(p[0] > C_(0.0))) return 0;
+  c2 = p[1] * p[1] + p[2] * p[2] + p[3] * p[3];
+  if (!(c2 <= C_(MA_PAYLOAD_COM_MAX) * C_(MA_PAYLOAD_COM_MAX))) return 0;
+  /* column-major [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]] */
+  m[0] = p[4]; m[4] = p[5]; m[8] = p[6];
+  m[1] = m[3] = p[7];
+  m[2] = m[6] = p[8];
+  m[5] = m[7] = p[9];
+  d2 = m[0] * m[4] - m[1] * m[1];
+  d3 = m[0] * (m[4] * m[8] - m[5] * m[5]) - m[3] * (m[1] * m[8] - m[5] * m[2])
+     + m[6] * (m[1] * m[5] - m[4] * m[2]);
+  if (!(m[0] > C_(0.0)) || !(d2 > C_(0.0)) || !(d3 > C_(0.0))) return 0;
+  s = C_(0.5) * (m[0] + m[4] + m[8]);
+  for (j = 0; j < 3; ++j)
+    for (i = 0; i < 3; ++i) sm[i + 3 * j] = (i == j ? s : C_(0.0)) - m[i + 3 * j];
+  tol = C_(MA_PAYLOAD_TRIANGLE_TOL);
+  for (i = 0; i < 3; ++i) {
+    if (sm[4 * i] < -tol * s) return 0;
+    for (j = i + 1; j < 3; ++j)
+      if (sm[4 * i] * sm[4 * j] - sm[i + 3 * j] * sm[i + 3 * j] < -tol * s * s) return 0;
+  }
+  d3 = sm[0] * (sm[4] * sm[8] - sm[5] * sm[5]) - sm[3] * (sm[1] * sm[8] - sm[5] * sm[2])
+     + sm[6] * (sm[1] * sm[5] - sm[4] * sm[2]);
+  if (d3 < -tol * s * s * s) return 0;
+  return 1;
+}
+
+MA(real) MA(ctrl_damping_min)(void) {
+#if MA_DIM(SINGLE_PRECISION)
+  const real u = C_(0.5) * FLT_EPSILON;
+#else
+  const real u = C_(0.5) * DBL_EPSILON;
+#endif
+  const real c = C_(294.0);
+  return M_(sqrt)((c + (real)MA_DIM(N_ARM_MAX)) * u * MA_DIM(JJT_NORM_MAX) / (C_(1.0) - c * u));
+}
+
+int MA(ctrl_validate)(const MA(controller) *c) {
+  int i;
+  if (!c) return MA_CTRL_ERR_NULL;
+  if (!finite_nonneg(c->kp, MA_NU) || !finite_nonneg(c->kd, MA_NU) ||
+      !finite_nonneg(c->kf, MA_NU) || !finite_nonneg(c->ki, MA_NU) ||
+      !finite_nonneg(c->kv, MA_NU) || !finite_nonneg(&c->hold_damping, 1) ||
+      !finite_nonneg(c->ns_kp, MA_N) || !finite_nonneg(c->ns_kd, MA_N))
+    return MA_CTRL_ERR_GAIN;
+  if (!finite_positive(&c->dt, 1)) return MA_CTRL_ERR_PERIOD;
+  if (!finite_positive(c->tau_max, MA_N) || !finite_positive(c->integral_max, MA_NU) ||
+      !finite_positive(c->qd_max, MA_N) || !finite_positive(&c->f_max, 1) ||
+      !finite_positive(&c->ref_max, 1))
+    return MA_CTRL_ERR_LIMIT;
+  for (i = 0; i < MA_N; ++i) {
+    if (!isfinite(c->q_min[i]) || !isfinite(c->q_max[i]) || c->q_min[i] >= c->q_max[i])
+      return MA_CTRL_ERR_LIMIT;
+    /* the posture must be reachable where the term acts (a narrowed range keeps the default
+     * valid while the term is off) */
+    if (!isfinite(c->ns_home[i]) ||
+        ((c->ns_kp[i] != C_(0.0) || c->ns_kd[i] != C_(0.0)) &&
+         !(c->ns_home[i] >= c->q_min[i] && c->ns_home[i] <= c->q_max[i])))
+      return MA_CTRL_ERR_LIMIT;
+  }
+  for (i = 0; i < 6; ++i) if (c->s_e[i] != 0 && c->s_e[i] != 1) return MA_CTRL_ERR_SELECTION;
+  for (i = 0; i < MA_NU - 6; ++i) if (c->s_i[i] != 0 && c->s_i[i] != 1) return MA_CTRL_ERR_SELECTION;
+  if (!is_rotation(c->R_e)) return MA_CTRL_ERR_FRAME;
+  if (!finite_nonneg(&c->manipulability_min, 1) || !finite_positive(&c->damping, 1) ||
+      c->damping < MA(ctrl_damping_min)())
+    return MA_CTRL_ERR_SINGULAR;
+  /* cutoff: 0 (off) up to the Nyquist frequency 1 / (2 dt); dt is valid here */
+  if (!finite_nonneg(c->f_h_cutoff, MA_NU)) return MA_CTRL_ERR_FILTER;
+  for (i = 0; i < MA_NU; ++i)
+    if (c->f_h_cutoff[i] * c->dt > C_(0.5)) return MA_CTRL_ERR_FILTER;
+  if (!all_finite(c->f_h_bias, MA_NU, c->f_max)) return MA_CTRL_ERR_BIAS;
+  if (!finite_nonneg(&c->dob_cutoff, 1) || c->dob_cutoff * c->dt > C_(0.5) ||
+      c->dob_delay < 0 || c->dob_delay > MA_DOB_HISTORY - 2 || !finite_positive(c->dob_max, MA_N))
+    return MA_CTRL_ERR_OBSERVER;
+  if (!MA(ctrl_payload_valid)(c->payload)) return MA_CTRL_ERR_PAYLOAD;
+  return MA_CTRL_OK;
+}
+
+void MA(ctrl_reset)(MA(controller) *c) {
+  int i;
+  if (!c) return;
+  for (i = 0; i < MA_NU; ++i) {
+    c->integral[i] = C_(0.0);
+    c->f_h_filtered[i] = C_(0.0);
+  }
+  c->filter_primed = 0;
+  for (i = 0; i < MA_N; ++i) {
+    int k;
+    c->dob_estimate[i] = C_(0.0);
+    c->dob_dtheta_prev[i] = C_(0.0);
+    for (k = 0; k < MA_DOB_HISTORY; ++k) c->dob_tau_sent[k][i] = C_(0.0);
+  }
+  for (i = 0; i < MA_NU; ++i) c->dob_f_prev[i] = C_(0.0);
+  c->dob_steps = 0;
+  c->saturated_last = 0;
+  c->fault = MA_CTRL_FAULT_NONE;
+  c->status = 0u;
+}
