@@ -179,7 +179,7 @@ def reference(model, case: dict) -> dict:
 
 
 def default_params(model) -> dict:
-    """The defaults of <prefix>_ctrl_init (multiarm_runtime.c)."""
+    """The defaults of <prefix>_ctrl_init (runtime_c/src/runtime_params.c)."""
     r, n = model.r, model.n
     nu = 6 * r
     return {
