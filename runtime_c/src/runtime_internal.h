@@ -34,7 +34,6 @@ extern const real MA(rt_q_upper)[MA_N];
 extern const real MA(rt_tau_limit)[MA_N];
 extern const real MA(rt_qd_limit)[MA_N];
 extern const real MA(rt_payload_default)[MA_NPAYLOAD];
-extern const real MA(rt_gravity)[3];
 #define LIMIT_NONE C_(1e9)
 #define TAU_MAX_FALLBACK C_(500.0)
 #define QD_MAX_FALLBACK C_(20.0)
