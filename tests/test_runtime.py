@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 from generator.model.accuracy import worse
+from generator.resources import runtime_sources
 
 from helpers import ROOT, STRICT_C, needs_cmake, needs_gcc
 
@@ -270,7 +271,7 @@ def test_runtime_refuses_another_generated_api_version(tmp_path):
                 "-DMULTIARM_PREFIX=dual_puma560_rod",
                 "-DMULTIARM_PREFIX_UPPER=DUAL_PUMA560_ROD",
                 '-DMULTIARM_MODEL_HEADER="dual_puma560_rod.h"',
-                str(RUNTIME / "src" / "multiarm_runtime.c"),
+                *[str(s) for s in runtime_sources(RUNTIME)],
             ],
             capture_output=True,
             text=True,
