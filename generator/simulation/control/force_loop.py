@@ -18,11 +18,11 @@ Sampling and delay (what "d samples" means here)
     continuous plant, strictly proper (no feedthrough: a mass behind a spring–damper). So the
     realistic plant is ONE sample of pure delay z⁻¹ in front of the ZOH plant; relative to the
     measurement the command acts two samples later, and in the rigid (algebraic) limit
-    G(z) → z⁻¹ the loop is z^{−d} exactly: d = 1 gives closed_loop.py's
+    G(z) → z⁻¹ the loop is z^{−d} exactly: d = 1 gives the runtime's
     z² + (K_f + K_i T − 1) z − K_f (``rigid_characteristic``, tested), d = 2 gives
     z³ − z² + (K_f + K_i T) z − K_f.
 
-Controller pieces, as the runtime computes them (runtime_c/src/multiarm_runtime.c)
+Controller pieces, as the runtime computes them (runtime_c/src/runtime_law.c)
     - Integral: backward Euler, I_k = I_{k−1} + e_k T (the current error is included), so the
       force term K_f e_k + K_i I_k is  K_f + K_i T z/(z − 1).  Anti-windup (not in the linear
       analysis): the update is skipped in a step whose PREVIOUS output saturated, and I is
