@@ -18,3 +18,11 @@ def puma():
 def panda():
     """The Franka Panda preset arm (a frozen description, shared: do not modify its arrays)."""
     return load_arm("panda")
+
+
+def pytest_configure(config):
+    """Apply the mutant ``$MULTIARM_MUTANT`` names, if any (``tests/mutants.py``: the mutation
+    check of the core comparisons); without it nothing changes."""
+    from mutants import apply_from_environment
+
+    apply_from_environment()

@@ -327,6 +327,11 @@ CLI_CASES = [
         ["--roughness applies to surface only"],
     ),
     (
+        "simulate-short-on-press",
+        ["simulate", "press", "--short"],
+        ["--short applies to track and control only"],
+    ),
+    (
         "simulate-system-corpus-file",
         ["simulate", "track", "--system", "{corpus}/systems/nan_gravity.toml"],
         ["gravity[1]", "must be finite"],

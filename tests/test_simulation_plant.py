@@ -493,3 +493,24 @@ def test_quintic_blend():
     assert quintic(3.0, 0.0, 2.0) == (1.0, 0.0, 0.0)
     s, ds, dds = quintic(1.0, 0.0, 2.0)
     assert s == pytest.approx(0.5) and ds == pytest.approx(30 / 16 / 2) and dds == 0.0
+
+
+def test_compressed_track_keeps_every_segment_and_its_accelerations():
+    """``Track.compressed(k)``: the reference at k·t has the full track's accelerations at t
+    (linear and angular, exactly: A k² / (k T)²), k times its speeds, and every segment in
+    k times the time."""
+    full = Track()
+    k = 0.4
+    short = full.compressed(k)
+    assert short.duration == pytest.approx(k * full.duration)
+    T0 = np.eye(4)
+    for t in np.linspace(0.0, full.duration, 401):
+        a, b = full.motion(t, T0), short.motion(k * t, T0)
+        np.testing.assert_allclose(b.a, a.a, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(b.alpha, a.alpha, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(b.v, k * a.v, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(b.w, k * a.w, rtol=1e-9, atol=1e-12)
+    moving = [bool(np.linalg.norm(short.motion(t, T0).v) > 0) for t in np.linspace(0, 4, 81)]
+    assert moving[0] is False and any(moving)  # starts at rest, then moves
+    with pytest.raises(ValueError, match="compression factor"):
+        full.compressed(0.0)

@@ -8,7 +8,7 @@ system, else the committed one or one generated into the build cache), with the 
 system's home (``scenarios.reachable``). A folder of another system, a system the rule finds
 no gains for, or moves out of reach: one line on stderr, exit status 2. Writes into DIR
 (default ``results/<experiment>``; ``results/surface_rough`` with --roughness, ``+ _noise``
-with --noise):
+with --noise, ``track_short`` with --short, the track compressed to 4 s):
 
     <name>.csv         the time series of ``harness.run_cell`` (one row per 7 ms sample)
     <name>.png         the figure (``plots.figure``: motion along x and z, contact force,
@@ -150,6 +150,7 @@ def _profile(args):
 def _label(args) -> str:
     return (
         args.experiment
+        + ("_short" if args.short else "")
         + ("_rough" if args.roughness else "")
         + ("_noise" if args.noise else "")
         + ("_ideal" if args.plant_profile == "ideal" else "")
@@ -177,8 +178,13 @@ def _assemble(args) -> _Job:
         if base != "surface":
             raise _Refused("--roughness applies to surface only")
         overrides["roughness"] = Roughness()
+    experiment = experiment_by_name(base, **overrides)
+    if args.short:
+        if base != "track":
+            raise _Refused("--short applies to track and control only")
+        experiment = experiment.compressed()
     try:
-        config, move_scale = reachable(system, experiment_by_name(base, **overrides))
+        config, move_scale = reachable(system, experiment)
         rule = derive(system, base, profile)
         cell = cell_for(
             system,
@@ -402,6 +408,12 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
         "--roughness",
         action="store_true",
         help="surface: a rough surface (±0.2 mm, wavelengths 5-12 mm)",
+    )
+    p.add_argument(
+        "--short",
+        action="store_true",
+        help="track, control: every segment in 4 s instead of 10 (times x 0.4, moves x 0.16: "
+        "the same accelerations)",
     )
     p.add_argument(
         "--noise",

@@ -78,6 +78,8 @@ from ..plant.environment import (
     contact_kinematics,
 )
 
+SHORT_TRACK = 0.4
+"""``Track.compressed``'s default factor: the 10 s track in 4 s, every segment kept."""
 MIN_SINGULAR = 0.05
 """Smallest singular value of every hand Jacobian (world-aligned, [v; ω], m and rad) accepted
 along an experiment's path."""
@@ -232,6 +234,23 @@ class Track:
             line=tuple(s * float(x) for x in self.line),
             circle_radius=s * self.circle_radius,
             rotation_angle=s * self.rotation_angle,
+        )
+
+    def compressed(self, k: float = SHORT_TRACK) -> Track:
+        """Every segment (rest, line, rest, circle, rest, rotation out, rest, back, rest) k
+        times as long and its move k² times as large, so the reference's accelerations — what
+        the position loop and the model's feedforward answer to — are the full track's, its
+        speeds k times theirs. At the default k = 0.4 the track takes 4 s instead of 10: the
+        closed-loop tests run every segment type at the real targets in that time."""
+        if not 0.0 < k <= 1.0:
+            raise ValueError(f"compression factor must be in (0, 1], got {k}")
+        moves = self.scaled(k * k)
+        return dataclasses.replace(
+            moves,
+            line_time=k * self.line_time,
+            circle_time=k * self.circle_time,
+            rotation_time=k * self.rotation_time,
+            rest=k * self.rest,
         )
 
     def environment(self, system: SystemDescription, T0: np.ndarray):
