@@ -32,6 +32,7 @@ static double compare(const char *cname, const char *what, const real *got, cons
 int main(void) {
   int k, i;
   double worst = 0.0;
+  CHECK(MV_NCASES > 0, "%d reference cases: nothing to compare", MV_NCASES);
   for (k = 0; k < MV_NCASES; ++k) {
     const mv_case *v = &mv_cases[k];
     int rc;
@@ -76,7 +77,7 @@ int main(void) {
     e[8] = compare(v->name, "integral", c.integral, v->integral, MA_NU, 1e-3);
     printf("%-30s z_c %.1e R_a %.1e u_c %.1e h_c %.1e w %.1e tau_pm %.1e tau_f %.1e "
            "tau %.1e int %.1e\n", v->name, e[0], e[1], e[2], e[3], e[4], e[5], e[6], e[7], e[8]);
-    for (i = 0; i < 9; ++i) worst = e[i] > worst ? e[i] : worst;
+    for (i = 0; i < 9; ++i) worst = (e[i] > worst || e[i] != e[i]) ? e[i] : worst; /* NaN sticks */
   }
   printf("worst relative error %.2e (tolerance %.0e)\n", worst, T_TOL);
   return t_report("test_law");

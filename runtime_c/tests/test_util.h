@@ -37,9 +37,11 @@ static int t_checks = 0, t_failures = 0;
     }                                                                      \
   } while (0)
 
+/* A test that ran no check has shown nothing (e.g. zero reference vectors): it fails. */
 static inline int t_report(const char *name) {
   printf("%s: %d checks, %d failures\n", name, t_checks, t_failures);
-  return t_failures == 0 ? 0 : 1;
+  if (t_checks == 0) fprintf(stderr, "FAIL %s: no check ran\n", name);
+  return t_failures == 0 && t_checks > 0 ? 0 : 1;
 }
 
 static inline int t_all_finite(const real *x, int n) {
