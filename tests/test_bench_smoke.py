@@ -2,11 +2,12 @@
 
 Nothing here checks how fast anything is. The run is `multiarm bench --quick`: r = 2, 3, a few
 repetitions, one callgrind run when valgrind is installed, operation counts, code size and
-generation time without the cross compilers. The Pinocchio C++ library side takes about two
-minutes per translation unit to compile, so the quick run includes it only when its objects are
-already cached in <build cache>/bench/obj (after a full `python -m generator.bench` run); then
-the test also checks that Pinocchio and the generated C agree. Pinocchio's own code generation
-(issue 15) is always in the quick run; its contestants are checked below.
+generation time without the cross compilers. The run asks for the Pinocchio C++ library side
+(``--pinocchio``: its one translation unit, about two minutes to compile, is cached in <build
+cache>/bench/obj), so the test always checks that Pinocchio and the generated C agree: Pinocchio
+is a dependency and Eigen comes with CasADi, so nothing here may skip it (issue 30).
+Pinocchio's own code generation (issue 15) is always in the quick run; its contestants are
+checked below.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ pytestmark = needs("make", "gcc", "g++", reason="the benchmark harness needs mak
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "results.json"
-    code = bench.main(["--quick", "--json", "--save", str(out)])
+    code = bench.main(["--quick", "--pinocchio", "--json", "--save", str(out)])
     assert code == 0
     return json.loads(out.read_text())
 
@@ -80,9 +81,8 @@ def test_expanded_kernels_agree(results):
         assert chk["max_rel_diff"] < 1e-9, name
 
 
-def test_pinocchio_side_when_built(results):
-    if not results["pinocchio_builds"]:
-        pytest.skip("Pinocchio C++ objects not cached (run python -m generator.bench once)")
+def test_pinocchio_side_agrees(results):
+    assert results["pinocchio_builds"], "the Pinocchio C++ side was not built"
     checks = results["timing"]["checks"]
     assert any(k.startswith("bundle_pin") for k in checks)
     for name, chk in checks.items():

@@ -47,7 +47,7 @@ from generator.model.accuracy import relative_error, worse
 from generator.model.symbolic_system import KERNELS, SymbolicSystem
 from generator.reference import ArmReference
 
-from helpers import ROOT, STRICT_C
+from helpers import GENERATED, ROOT, STRICT_C
 
 COMMITTED = ROOT / "generated" / "dual_puma560_rod"
 TOL = 1e-10
@@ -718,3 +718,32 @@ def test_bindings_refuse_another_api_version(tmp_path):
         read_manifest(d)
     with pytest.raises(APIVersionError):
         binding.load(d)
+
+
+def test_every_emitted_macro_is_checked_before_generation():
+    """``names.MACRO_SUFFIXES`` (what ``prefix_problem`` checks up front) covers every macro the
+    committed header defines, so a prefix that would clash is refused before the symbolic
+    work; the per-arm macros are the suffixes with an arm index."""
+    from generator.description.names import MACRO_SUFFIXES
+
+    header = (GENERATED / "dual_puma560_rod" / "dual_puma560_rod.h").read_text("utf-8")
+    defined = set(re.findall(r"^#define DUAL_PUMA560_ROD_([A-Z0-9_]+)", header, re.MULTILINE))
+    per_arm = {d for d in defined if re.fullmatch(r"(N_ARM|OFFSET_ARM|NTERMS_ARM)\d+", d)}
+    assert per_arm and defined - per_arm <= set(MACRO_SUFFIXES), defined - set(MACRO_SUFFIXES)
+
+
+def test_generated_names_that_redefine_the_library_or_the_runtime_are_refused():
+    """The last check of ``generate`` (``emit._check_names``) over the rendered files: a
+    macro the C library or the runtime defines is refused, naming it; the dual PUMA's own
+    files pass."""
+    from generator.codegen.emit import _check_names
+
+    folder = GENERATED / "dual_puma560_rod"
+    files = {p.name: p.read_text("utf-8") for p in folder.iterdir() if p.is_file()}
+    _check_names(files, "dual_puma560_rod")
+    with pytest.raises(ValueError, match=r"would define INT8_C, which <stdint.h> defines"):
+        _check_names({"int8.h": "#define INT8_C(x) ((double)(x))\n"}, "int8")
+    with pytest.raises(ValueError, match=r"would define TWO_PI, which the runtime defines"):
+        _check_names({"two.h": "#define TWO_PI 6.28\n"}, "two")
+    with pytest.raises(ValueError, match=r"would define size_t"):
+        _check_names({"size.h": "typedef int size_t;\n"}, "size")

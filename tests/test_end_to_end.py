@@ -10,8 +10,9 @@ profile with the closed file and the generated folder.
 The numbers checked are independent of the code under test where it matters: ``check`` compares
 with Pinocchio; the app's torques with the Python binding of the same C (``STEP_RTOL``); the
 simulated track is Pinocchio's closed chain on the realistic cell, against the realistic-cell
-targets of ``simulation.metrics.targets`` over the run's first ``TRACK_S`` seconds (the full
-10 s runs are in the README; the whole run is too long for the test suite)."""
+targets of ``simulation.experiments.metrics.targets`` at their real values, over the whole
+compressed track (``simulate track --short``: every segment — rest, line, circle, rotation out
+and back — in 4 s, with the full track's accelerations; the 10 s runs are in the README)."""
 
 from __future__ import annotations
 
@@ -25,9 +26,6 @@ import pytest
 from generator.description.system import load_system
 
 from helpers import ROOT, assert_example_step_is_the_bindings, multiarm, needs_cmake, run
-
-TRACK_S = 2.5
-"""Simulated seconds of track: the start, the first line and the turn into the circle."""
 
 SYSTEMS = ["ur5_pair_box", "ur5_panda_plate"]
 
@@ -106,8 +104,7 @@ def test_simulated_track_meets_the_realistic_targets(closed):
             system,
             "--generated",
             "model",
-            "--duration",
-            str(TRACK_S),
+            "--short",
             "--out",
             "track",
             "--json",
@@ -115,5 +112,6 @@ def test_simulated_track_meets_the_realistic_targets(closed):
         )
     )
     assert report["system"]["name"] == name
+    assert report["duration_s"] == pytest.approx(4.0, abs=0.007)  # the whole compressed track
     failed = [t for t in report["targets"] if not t["passed"]]
     assert not failed, failed

@@ -42,6 +42,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import re
 import sys
 import time
 from dataclasses import dataclass
@@ -53,10 +54,12 @@ import numpy as np
 
 from ..description.fields import excerpt
 from ..description.kinematics import jacobian_gram_bound
-from ..description.names import prefix_problem
+from ..description.names import prefix_problem, reserved_clash
 from ..description.system import load_system, system_presets
 from ..model.symbolic_arm import FRICTION_MODES
 from ..model.symbolic_system import SymbolicSystem, SystemModelOptions
+from ..resources import runtime_dir
+from ..resources import runtime_files as runtime_paths
 from .api import ARM_KERNELS, SYSTEM_DOCS, build_specs
 from .cleanup import clean_casadi_source
 from .embed import render_example, runtime_files
@@ -236,6 +239,36 @@ def _check_prefix(prefix: str) -> None:
         raise ValueError(f"prefix {excerpt(prefix)} {problem}")
 
 
+_DEFINE = re.compile(r"^\s*#\s*define\s+([A-Za-z_][A-Za-z0-9_]*)", re.MULTILINE)
+
+
+def _runtime_macros() -> set[str]:
+    """Every macro the runtime's sources define (its private ones share a translation unit
+    with the generated header)."""
+    root = runtime_dir()
+    return {
+        m for rel in runtime_paths(root) for m in _DEFINE.findall((root / rel).read_text("utf-8"))
+    }
+
+
+def _check_names(files: dict, prefix: str) -> None:
+    """Refuse C whose macros or identifiers redefine the C library's or the runtime's
+    (``description.names.reserved_clash``): the generated header shares translation units
+    with both. Raises ValueError naming the clash, before anything is written."""
+    ours = re.compile(rf"\b(?:{prefix}|{prefix.upper()})_[A-Za-z0-9_]+\b")
+    runtime = _runtime_macros()
+    for name, text in files.items():
+        if not name.endswith((".h", ".c")) or name.startswith("runtime/"):
+            continue
+        for ident in sorted(set(ours.findall(text)) | set(_DEFINE.findall(text))):
+            where = reserved_clash(ident) or ("the runtime" if ident in runtime else None)
+            if where:
+                raise ValueError(
+                    f"prefix {excerpt(prefix)}: the generated {name} would define {ident}, "
+                    f"which {where} defines too; choose another prefix (--prefix)"
+                )
+
+
 @dataclass
 class GenerationResult:
     out_dir: Path
@@ -337,6 +370,7 @@ def generate_system(
         files.update(runtime_files())
         files["example/main.c"] = render_example(ctx)
     timings["render_s"] = time.perf_counter() - t2
+    _check_names(files, prefix)
     if out is not None:
         _progress(f"[4/4] writing {len(files)} files to {out}", quiet)
         write_output(out, files)
