@@ -248,45 +248,14 @@ CLI_CASES = [
         ["must be a non-empty string"],
     ),
     ("generate-prefix-macro", ["generate", "dual_puma560_rod", "--prefix", "flt"], ["FLT_"]),
-    (
-        "generate-prefix-int8",
-        ["generate", "dual_puma560_rod", "--prefix", "int8"],
-        ["would emit the macro INT8_C", "<stdint.h>"],
-    ),
-    (
-        "generate-prefix-int16",
-        ["generate", "dual_puma560_rod", "--prefix", "int16"],
-        ["would emit the macro INT16_C", "<stdint.h>"],
-    ),
-    (
-        "generate-prefix-int32",
-        ["generate", "dual_puma560_rod", "--prefix", "int32"],
-        ["would emit the macro INT32_C", "<stdint.h>"],
-    ),
-    (
-        "generate-prefix-int64",
-        ["generate", "dual_puma560_rod", "--prefix", "int64"],
-        ["would emit the macro INT64_C", "<stdint.h>"],
-    ),
-    (
-        "generate-prefix-uint8",
-        ["generate", "dual_puma560_rod", "--prefix", "uint8"],
-        ["would emit the macro UINT8_C", "<stdint.h>"],
-    ),
-    (
-        "generate-prefix-uint16",
-        ["generate", "dual_puma560_rod", "--prefix", "uint16"],
-        ["would emit the macro UINT16_C", "<stdint.h>"],
-    ),
-    (
-        "generate-prefix-uint32",
-        ["generate", "dual_puma560_rod", "--prefix", "uint32"],
-        ["would emit the macro UINT32_C", "<stdint.h>"],
-    ),
-    (
-        "generate-prefix-uint64",
-        ["generate", "dual_puma560_rod", "--prefix", "uint64"],
-        ["would emit the macro UINT64_C", "<stdint.h>"],
+    # <stdint.h> defines INTn_C / UINTn_C: the generated <PREFIX>_C would redefine them
+    *(
+        (
+            f"generate-prefix-{w}",
+            ["generate", "dual_puma560_rod", "--prefix", w],
+            [f"would emit the macro {w.upper()}_C", "<stdint.h>"],
+        )
+        for w in ("int8", "int16", "int32", "int64", "uint8", "uint16", "uint32", "uint64")
     ),
     (
         "generate-output-empty",
