@@ -32,3 +32,25 @@ endif()
 if(NOT MSVC)
   target_link_libraries(dual_puma560_rod_model PUBLIC m)
 endif()
+
+# Every source compiled here is the file multiarm generated (its SHA-256 as in manifest.json):
+# an edited file stops the configure, and editing one re-runs it. Regenerate instead.
+foreach(_dual_puma560_rod_entry
+  dual_puma560_rod.c=8c62973ca55094c959a0b5ba79ea8348a86324c51903b3d336121bf58f5f0427
+  dual_puma560_rod.h=9dd3eb9786d3381491f2917e21c4cd059c4cc0c919865d71ec5ec29a3dd2e1d8)
+  string(REPLACE "=" ";" _dual_puma560_rod_pair "${_dual_puma560_rod_entry}")
+  list(GET _dual_puma560_rod_pair 0 _dual_puma560_rod_file)
+  list(GET _dual_puma560_rod_pair 1 _dual_puma560_rod_want)
+  set(_dual_puma560_rod_path "${CMAKE_CURRENT_SOURCE_DIR}/${_dual_puma560_rod_file}")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${_dual_puma560_rod_path}")
+  if(NOT EXISTS "${_dual_puma560_rod_path}")
+    message(FATAL_ERROR "dual_puma560_rod: ${_dual_puma560_rod_file} is missing; "
+                        "regenerate the folder (multiarm generate)")
+  endif()
+  file(SHA256 "${_dual_puma560_rod_path}" _dual_puma560_rod_got)
+  if(NOT _dual_puma560_rod_got STREQUAL _dual_puma560_rod_want)
+    message(FATAL_ERROR "dual_puma560_rod: ${_dual_puma560_rod_file} is not the file multiarm "
+                        "generated (SHA-256 ${_dual_puma560_rod_got}, manifest "
+                        "${_dual_puma560_rod_want}); regenerate the folder instead of editing it")
+  endif()
+endforeach()

@@ -54,8 +54,13 @@ class APIVersionError(RuntimeError):
     """A generated folder of another C API version than this multiarm's."""
 
 
+class FolderIntegrityError(ValueError):
+    """A generated folder whose files are not the ones its manifest vouches for."""
+
+
 def read_manifest(directory: str | Path) -> dict:
-    """The folder's manifest.json, refused unless its API version is this package's."""
+    """The folder's manifest.json, refused unless its API version is this package's and every
+    file it lists under ``sha256`` is there with that digest (``verify_files``)."""
     path = Path(directory) / "manifest.json"
     manifest = json.loads(path.read_text(encoding="utf-8"))
     got = manifest.get("api_version", 1)
@@ -64,7 +69,32 @@ def read_manifest(directory: str | Path) -> dict:
             f"{path}: generated C API version {got}, this multiarm binds "
             f"version {API_VERSION}; regenerate the folder (multiarm generate)"
         )
+    verify_files(Path(directory), manifest)
     return manifest
+
+
+def verify_files(directory: Path, manifest: dict) -> None:
+    """Every file of the manifest's ``sha256`` exists with its digest; ``FolderIntegrityError``
+    naming the first that does not (or the manifest, when it has no digests)."""
+    digests = manifest.get("sha256")
+    if not isinstance(digests, dict) or not digests:
+        raise FolderIntegrityError(
+            f"{directory / 'manifest.json'} lists no file digests (an older multiarm wrote it); "
+            "regenerate the folder (multiarm generate)"
+        )
+    for name, want in digests.items():
+        path = directory / name
+        try:
+            got = hashlib.sha256(path.read_bytes()).hexdigest()
+        except OSError as exc:
+            raise FolderIntegrityError(
+                f"{path}: {exc.strerror or exc}; regenerate the folder (multiarm generate)"
+            ) from None
+        if got != want:
+            raise FolderIntegrityError(
+                f"{path} is not the file multiarm generated (its SHA-256 differs from the "
+                "manifest's); regenerate the folder (multiarm generate) instead of editing it"
+            )
 
 
 def _sources(directory: Path, manifest: dict) -> list[Path]:

@@ -63,7 +63,7 @@ from ..resources import runtime_files as runtime_paths
 from .api import ARM_KERNELS, SYSTEM_DOCS, build_specs
 from .cleanup import clean_casadi_source
 from .embed import render_example, runtime_files
-from .output import prepare_output, write_output
+from .output import prepare_output, sha256_text, write_output
 from .render import render_cmake, render_header, render_manifest, render_readme, render_source
 
 PRECISIONS = ("double", "float")
@@ -359,16 +359,21 @@ def generate_system(
         "description_sha256": description_digest(inputs, model_options),
         "model_options": model_options,
     }
-    files = {
-        f"{prefix}.h": render_header(ctx),
-        f"{prefix}.c": render_source(ctx, clean),
-        "CMakeLists.txt": render_cmake(ctx),
-        "manifest.json": render_manifest(ctx),
-        "README.md": render_readme(ctx),
-    }
+    # The C that is compiled (the model, and the runtime's copy) is digested first, so that
+    # the CMakeLists.txt can check it at configure time and the manifest can list every
+    # digest, its own file excepted (README.md and example/main.c are the user's to read and
+    # adapt: not digested).
+    files = {f"{prefix}.h": render_header(ctx), f"{prefix}.c": render_source(ctx, clean)}
     if runtime:
         files.update(runtime_files())
+    ctx["compiled_sha256"] = {name: sha256_text(text) for name, text in files.items()}
+    files["CMakeLists.txt"] = render_cmake(ctx)
+    cmake_sha = sha256_text(files["CMakeLists.txt"])
+    ctx["file_sha256"] = {**ctx["compiled_sha256"], "CMakeLists.txt": cmake_sha}
+    files["README.md"] = render_readme(ctx)
+    if runtime:
         files["example/main.c"] = render_example(ctx)
+    files["manifest.json"] = render_manifest(ctx)
     timings["render_s"] = time.perf_counter() - t2
     _check_names(files, prefix)
     if out is not None:

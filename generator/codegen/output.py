@@ -1,12 +1,33 @@
 """Where ``multiarm generate`` writes: an output folder is new, empty, or one it wrote before
 (its manifest.json names multiarm as the generator); anything else is a user's folder, which is
 never overwritten without ``force``. Every problem is an ``OutputError`` with one line naming the
-path, never an OSError traceback."""
+path, never an OSError traceback.
+
+How it writes (``write_output``): the manifest goes first and comes back last. Before any file
+changes, manifest.json is replaced by ``PARTIAL`` (a marker that names multiarm, so a rerun may
+write there again, but no reader trusts the folder: they all read the manifest); each file is
+written to a temporary file in the same folder and renamed over its name (``os.replace``: a
+reader sees the old file or the new one, never half of one); the new manifest, with the
+SHA-256 of the files it vouches for, is the last file renamed into place. A generation killed
+or out of space at any point leaves a folder without a manifest (refused by every reader, and
+its old files still whole) or the complete new one.
+"""
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import tempfile
 from pathlib import Path
+
+PARTIAL = ".multiarm-partial"
+"""The marker of a folder multiarm is writing (or was, when a generation was interrupted)."""
+
+
+def sha256_text(text: str) -> str:
+    """The SHA-256 (hex) of ``text`` as written, UTF-8."""
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 class OutputError(ValueError):
@@ -14,10 +35,15 @@ class OutputError(ValueError):
 
 
 def _ours(folder: Path) -> dict | None:
-    """The manifest of a folder multiarm generated, or None."""
-    try:
-        manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    """The manifest of a folder multiarm generated (or the marker of one it was writing), or
+    None."""
+    for name in ("manifest.json", PARTIAL):
+        try:
+            manifest = json.loads((folder / name).read_text(encoding="utf-8"))
+            break
+        except (OSError, ValueError):
+            continue
+    else:
         return None
     return (
         manifest if isinstance(manifest, dict) and manifest.get("generator") == "multiarm" else None
@@ -50,20 +76,44 @@ def _prepare(out: Path, force: bool) -> Path:
     return out
 
 
+def _replace(path: Path, data: bytes) -> None:
+    """``data`` into ``path`` through a temporary file in its folder and ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def write_output(out: Path, files: dict[str, str]) -> None:
-    """Write ``files`` (name -> text) into ``out`` and delete the files an earlier generation
-    there listed in its manifest that this one no longer writes (e.g. a renamed prefix's .h)."""
+    """Write ``files`` (name -> text) into ``out`` (module docstring: manifest.json last) and
+    delete the files an earlier generation there listed in its manifest that this one no longer
+    writes (e.g. a renamed prefix's .h)."""
     old = _ours(out)
     stale = set()
     if old is not None and isinstance(old.get("files"), dict):
         listed = old["files"]
         names = [listed.get("header"), listed.get("cmake"), *(listed.get("sources") or [])]
         stale = {n for n in names if isinstance(n, str) and "/" not in n} - set(files)
-    for name, text in files.items():
-        try:
-            (out / name).parent.mkdir(parents=True, exist_ok=True)
-            (out / name).write_bytes(text.encode("utf-8"))
-        except OSError as exc:
-            raise OutputError(f"cannot write {out / name}: {exc.strerror or exc}") from None
-    for name in stale:
-        (out / name).unlink(missing_ok=True)
+    order = [n for n in files if n != "manifest.json"]
+    order += ["manifest.json"] if "manifest.json" in files else []
+    try:
+        _replace(out / PARTIAL, json.dumps({"generator": "multiarm", "writing": order}).encode())
+        (out / "manifest.json").unlink(missing_ok=True)
+        for name in order:
+            target = out / name
+            try:
+                _replace(target, files[name].encode("utf-8"))
+            except OSError as exc:
+                raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+        for name in stale:
+            (out / name).unlink(missing_ok=True)
+        (out / PARTIAL).unlink(missing_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot write into {out}: {exc.strerror or exc}") from None

@@ -531,7 +531,34 @@ def render_cmake(ctx: dict) -> str:
         precision=ctx["precision"],
         default_onoff="ON" if ctx["precision"] == "float" else "OFF",
     )
+    text += CMAKE_VERIFY.format(
+        prefix=p, entries="\n".join(f"  {n}={d}" for n, d in sorted(ctx["compiled_sha256"].items()))
+    )
     return text + embed.render_cmake_runtime(ctx) if runtime else text
+
+
+CMAKE_VERIFY = """
+# Every source compiled here is the file multiarm generated (its SHA-256 as in manifest.json):
+# an edited file stops the configure, and editing one re-runs it. Regenerate instead.
+foreach(_{prefix}_entry
+{entries})
+  string(REPLACE "=" ";" _{prefix}_pair "${{_{prefix}_entry}}")
+  list(GET _{prefix}_pair 0 _{prefix}_file)
+  list(GET _{prefix}_pair 1 _{prefix}_want)
+  set(_{prefix}_path "${{CMAKE_CURRENT_SOURCE_DIR}}/${{_{prefix}_file}}")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${{_{prefix}_path}}")
+  if(NOT EXISTS "${{_{prefix}_path}}")
+    message(FATAL_ERROR "{prefix}: ${{_{prefix}_file}} is missing; "
+                        "regenerate the folder (multiarm generate)")
+  endif()
+  file(SHA256 "${{_{prefix}_path}}" _{prefix}_got)
+  if(NOT _{prefix}_got STREQUAL _{prefix}_want)
+    message(FATAL_ERROR "{prefix}: ${{_{prefix}_file}} is not the file multiarm "
+                        "generated (SHA-256 ${{_{prefix}_got}}, manifest "
+                        "${{_{prefix}_want}}); regenerate the folder instead of editing it")
+  endif()
+endforeach()
+"""
 
 
 def render_manifest(ctx: dict) -> str:
@@ -565,6 +592,7 @@ def render_manifest(ctx: dict) -> str:
         },
         "work": dict(ctx["work"]),
         "functions": [s.as_dict(p) for s in ctx["specs"]],
+        "sha256": dict(sorted(ctx["file_sha256"].items())),
     }
     text = json.dumps(m, indent=2, ensure_ascii=True)
     # short lists of numbers on one line: "shape": [12, 1]

@@ -25,6 +25,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ...codegen.api import API_VERSION
+from ...codegen.binding import read_manifest
 from ...codegen.emit import generate_system, model_options_record
 from ...codegen.provenance import GeneratedFolderError, check_folder, system_digest
 from ...codegen.runtime_binding import DEFAULT_GENERATED
@@ -55,7 +56,11 @@ def cached_folder(system: SystemDescription, progress: Callable[[str], None] = _
     # the C API version too: a folder of an older multiarm in the cache is not this one's
     target = root / f"{prefix}-{digest[:16]}-api{API_VERSION}"
     if (target / "manifest.json").is_file():
-        return target
+        try:
+            read_manifest(target)  # its files are the ones its manifest vouches for
+            return target
+        except (ValueError, RuntimeError):  # edited, truncated or an older multiarm's
+            shutil.rmtree(target, ignore_errors=True)
     progress(
         f"generating the C model of {system.name} into {target} (once per description; "
         "compiling it takes a minute or two)"
