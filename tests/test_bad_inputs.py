@@ -310,6 +310,21 @@ CLI_CASES = [
     ("simulate-duration-text", ["simulate", "track", "--duration", "abc"], ["expected a number"]),
     ("simulate-delay-negative", ["simulate", "track", "--delay", "-1"], ["must be >= 0"]),
     ("simulate-seed-negative", ["simulate", "track", "--seed", "-1"], ["must be >= 0"]),
+    (
+        "simulate-duration-huge",
+        ["simulate", "track", "--duration", "1e9"],
+        ["more than 10 x the track experiment's 10 s", "at most 100 s"],
+    ),
+    (
+        "simulate-delay-beyond-the-observer",
+        ["simulate", "track", "--delay", "7"],
+        ["the runtime's disturbance observer knows delays of 0 to 6 samples"],
+    ),
+    (
+        "simulate-delay-huge",
+        ["simulate", "track", "--delay", "100000"],
+        ["--delay 100000 samples is the whole run or more (1429 samples"],
+    ),
     ("simulate-stiffness-zero", ["simulate", "track", "--grasp-stiffness", "0", "1"], ["> 0"]),
     ("simulate-stiffness-nan", ["simulate", "track", "--grasp-stiffness", "nan", "1"], ["> 0"]),
     ("simulate-experiment", ["simulate", "trak"], ["invalid choice: 'trak'"]),
@@ -352,7 +367,10 @@ CLI_CASES = [
     ),
     # robustness
     ("robustness-jobs-zero", ["robustness", "--jobs", "0"], ["must be >= 1"]),
-    ("robustness-samples-negative", ["robustness", "--samples", "-1"], ["must be >= 0"]),
+    ("robustness-samples-negative", ["robustness", "--samples", "-1"], ["must be >= 1"]),
+    ("robustness-samples-zero", ["robustness", "--samples", "0"], ["must be >= 1"]),
+    ("robustness-samples-huge", ["robustness", "--samples", "100000"], ["at most 10000 draws"]),
+    ("robustness-duration-huge", ["robustness", "--duration", "1e9"], ["at most 600 s"]),
     ("robustness-duration-zero", ["robustness", "--duration", "0"], ["> 0"]),
     ("robustness-duration-nan", ["robustness", "--duration", "nan"], ["> 0"]),
     ("robustness-seed-negative", ["robustness", "--seed", "-1"], ["must be >= 0"]),

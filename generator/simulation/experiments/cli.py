@@ -52,6 +52,8 @@ from ...arguments import (
 )
 
 EXPERIMENT_NAMES = ("track", "press", "surface", "control")
+DT_CTRL = 0.007
+"""The control period of ``multiarm simulate`` (s), the paper's."""
 PLANT_NAMES = ("pinocchio", "mujoco")
 """``plant.PLANT_FACTORIES``' keys (not imported here: it loads Pinocchio at every start)."""
 NOISE = {"force_std": 0.1, "moment_std": 0.005, "seed": 1}
@@ -183,6 +185,7 @@ def _assemble(args) -> _Job:
         if base != "track":
             raise _Refused("--short applies to track and control only")
         experiment = experiment.compressed()
+    _check_run_length(args, experiment, profile.delay)  # before the gain rule sizes its loops
     try:
         config, move_scale = reachable(system, experiment)
         rule = derive(system, base, profile)
@@ -206,6 +209,41 @@ def _assemble(args) -> _Job:
 
 class _Refused(Exception):
     """A request ``multiarm simulate`` refuses: one line on stderr, exit status 2."""
+
+
+MAX_DURATION_FACTOR = 10
+"""--duration is at most this many times the experiment's own duration (the references hold
+still after it; every sample costs memory for its series)."""
+MAX_DURATION_S = 600.0
+"""robustness --duration: at most this many simulated seconds per run."""
+MAX_SAMPLES = 10_000
+"""robustness --samples: at most this many Monte-Carlo draws."""
+
+
+def _check_run_length(args, experiment, delay: int) -> None:
+    """--duration within ``MAX_DURATION_FACTOR`` times the experiment; a delay shorter than
+    the run (a command applied after the run's end controls nothing) and one the runtime's
+    observer can compensate (its ``ctrl_validate`` refuses more)."""
+    limit = MAX_DURATION_FACTOR * experiment.duration
+    duration = experiment.duration if args.duration is None else args.duration
+    if duration > limit:
+        raise _Refused(
+            f"--duration {duration:g} s is more than {MAX_DURATION_FACTOR} x the "
+            f"{experiment.name} experiment's {experiment.duration:g} s; at most {limit:g} s"
+        )
+    samples = int(round(duration / DT_CTRL))
+    if delay >= samples:
+        raise _Refused(
+            f"--delay {delay} samples is the whole run or more ({samples} samples of "
+            f"{1e3 * DT_CTRL:g} ms); a delay must be shorter than the run"
+        )
+    from ...codegen.runtime_binding import DOB_HISTORY
+
+    if delay > DOB_HISTORY - 2:
+        raise _Refused(
+            f"--delay {delay}: the runtime's disturbance observer knows delays of 0 to "
+            f"{DOB_HISTORY - 2} samples (MA_DOB_HISTORY = {DOB_HISTORY} in multiarm_runtime.h)"
+        )
 
 
 def _compare_force_on(job: _Job, args, m: dict, report: dict, files: list) -> tuple:
@@ -501,8 +539,22 @@ def _cmd_robustness(args) -> int:
         scheduler=args.scheduler,
         progress=progress,
     )
+    if args.samples is not None and args.samples > MAX_SAMPLES:
+        print(
+            f"multiarm robustness: error: --samples {args.samples}: at most {MAX_SAMPLES} "
+            "draws (each runs every experiment)",
+            file=sys.stderr,
+        )
+        return 2
+    if args.duration is not None and args.duration > MAX_DURATION_S:
+        print(
+            f"multiarm robustness: error: --duration {args.duration:g} s: at most "
+            f"{MAX_DURATION_S:g} s per run",
+            file=sys.stderr,
+        )
+        return 2
     try:
-        if args.samples:
+        if args.samples is not None:
             report = rb.run_montecarlo(args.samples, **common)
             files = rb.write_montecarlo(report, out)
         else:
@@ -514,7 +566,7 @@ def _cmd_robustness(args) -> int:
     report["files"] = [str(f) for f in files]
     if args.json:
         print(rb._dumps({k: v for k, v in report.items() if k != "runs"}), end="")
-    elif args.samples:
+    elif args.samples is not None:
         print(rb.montecarlo_markdown(report))
         print("wrote " + ", ".join(report["files"]))
     else:
@@ -570,10 +622,11 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--samples",
-        type=nonnegative_int,
+        type=positive_int,
         metavar="N",
-        default=0,
-        help="Monte-Carlo mode: N random draws, each on every experiment",
+        default=None,
+        help=f"Monte-Carlo mode: N random draws (1 to {MAX_SAMPLES}), each on every experiment; "
+        "without it, the grid",
     )
     p.add_argument(
         "--seed",
