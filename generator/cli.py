@@ -214,7 +214,8 @@ def _cmd_close(args) -> int:
 
     from .description import closure
     from .description.system import load_partial_system, system_presets
-    from .description.system_file import write_closed_system
+    from .description.system_file import HEADER, write_closed_system
+    from .files import NotOurs, check_ours
 
     partial = load_partial_system(args.partial)
     source = Path(args.partial)
@@ -246,7 +247,23 @@ def _cmd_close(args) -> int:
         + (["--place-bases"] if args.place_bases else ["--seed", str(args.seed)])
     )
     provenance = f"written by `{command}` (multiarm {__version__})"
-    _, lines = write_closed_system(partial, closures, out, provenance, method)
+    if source.is_file() and out.exists() and out.resolve() == source.resolve():
+        print(
+            f"multiarm close: error: -o {out} is the partial system it reads; write the closed "
+            "system to another file",
+            file=sys.stderr,
+        )
+        return 2
+    try:
+        check_ours(out, lambda head: head.startswith(HEADER.encode()), "multiarm close", args.force)
+    except NotOurs as exc:
+        print(f"multiarm close: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        _, lines = write_closed_system(partial, closures, out, provenance, method)
+    except OSError as exc:  # a full disk, no permission: the old file stays whole
+        print(f"multiarm close: error: cannot write {out}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     print(f"wrote {out}")
     print("\n".join(lines[len(method) + 1 :]))
     return 0
@@ -306,6 +323,11 @@ def main(argv: list[str] | None = None) -> int:
         "--place-bases",
         action="store_true",
         help="keep the given homes and move the bases instead of solving the homes",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace OUT even if multiarm close did not write it",
     )
     p.add_argument(
         "--seed", type=nonnegative_int, default=0, help="seed of the random starts (default 0)"

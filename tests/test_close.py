@@ -329,3 +329,41 @@ def test_rotation_helpers_against_pinocchio():
         np.testing.assert_allclose(pin.rpy.rpyToMatrix(rpy), R, atol=1e-12)
     gimbal = pin.rpy.rpyToMatrix(0.3, np.pi / 2, -0.4)
     np.testing.assert_allclose(pin.rpy.rpyToMatrix(spatial.matrix_rpy(gimbal)), gimbal, atol=1e-12)
+
+
+def test_close_never_replaces_what_it_did_not_write(tmp_path, capsys):
+    """-o onto the partial file itself, or onto a file without the ``# multiarm close:``
+    header, is refused (exit 2, the file untouched) unless --force; its own output is
+    replaced; a write that fails (a full disk) leaves the old file whole (issue 27)."""
+    partial = examples(tmp_path) / "ur5_pair_box.toml"
+    original = partial.read_bytes()
+    rc, _, err = close(capsys, partial, "-o", partial)
+    assert rc == 2 and "is the partial system it reads" in err and partial.read_bytes() == original
+    mine = partial.with_name("mine.toml")
+    mine.write_text("a user's notes\n", encoding="utf-8")
+    rc, _, err = close(capsys, partial, "-o", mine)
+    assert rc == 2 and "was not written by multiarm close" in err and "--force" in err
+    assert mine.read_text(encoding="utf-8") == "a user's notes\n"
+    assert close(capsys, partial, "-o", mine, "--force")[0] == 0
+    assert mine.read_text(encoding="utf-8").startswith(HEADER)
+    assert close(capsys, partial, "-o", mine)[0] == 0  # its own file: replaced
+
+    closed = mine.read_bytes()
+
+    def disk_full(src, dst):
+        raise OSError(28, "No space left on device")
+
+    import os
+
+    real = os.replace
+    os.replace = disk_full
+    try:
+        rc, _, err = close(capsys, partial, "-o", mine, "--seed", "3")
+    finally:
+        os.replace = real
+    assert (
+        rc == 2
+        and err.strip() == f"multiarm close: error: cannot write {mine}: No space left on device"
+    )
+    assert mine.read_bytes() == closed
+    assert not [p for p in mine.parent.iterdir() if p.name.endswith(".tmp")]

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
+
+from ..files import replace_atomically
 
 PARTIAL = ".multiarm-partial"
 """The marker of a folder multiarm is writing (or was, when a generation was interrupted)."""
@@ -77,18 +77,8 @@ def _prepare(out: Path, force: bool) -> Path:
 
 
 def _replace(path: Path, data: bytes) -> None:
-    """``data`` into ``path`` through a temporary file in its folder and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """``data`` into ``path`` atomically (``files.replace_atomically``)."""
+    replace_atomically(path, data)
 
 
 def write_output(out: Path, files: dict[str, str]) -> None:

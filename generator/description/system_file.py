@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
+from ..files import replace_atomically
 from . import spatial
 from .arm import preset_names as arm_presets
 from .closure import ArmClosure, conditioning, nearest_limit
@@ -132,7 +133,7 @@ def write_closed_system(
     ]
     comments = leading_comments(partial.text)
     text = "\n".join(header + (["#"] + comments if comments else [])) + "\n" + body
-    out.write_text(text, encoding="utf-8")
+    replace_atomically(out, text.encode("utf-8"))  # the old file stays whole if this fails
     return closed, lines
 
 

@@ -1,0 +1,53 @@
+"""Writing a file a user may own: atomically, and never over one the tool did not write.
+
+``replace_atomically`` writes through a temporary file in the target's folder, flushed to disk,
+then ``os.replace``: a reader (or a crash, a full disk, a kill) sees the old file or the new
+one, never part of one, and a failed write leaves the old file as it was. ``check_ours`` is the
+rule for overwriting: a file is replaced only when it carries the tool's own mark (e.g. the
+``# multiarm close:`` header) or the user says ``--force``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+
+class NotOurs(ValueError):
+    """An existing file that the tool did not write, which it will not replace."""
+
+
+def replace_atomically(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` (module docstring); OSError on failure, ``path`` untouched."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def check_ours(path: str | Path, is_ours: Callable[[bytes], bool], what: str, force: bool) -> None:
+    """Raise ``NotOurs`` when ``path`` exists, ``is_ours(its first 4 kB)`` is false and not
+    ``force``; ``what`` names the writer in the message."""
+    path = Path(path)
+    if force or not path.exists():
+        return
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(4096)
+    except OSError:
+        head = b""
+    if not path.is_file() or not is_ours(head):
+        raise NotOurs(
+            f"{path} exists and was not written by {what}; choose another output, or pass "
+            "--force to replace it"
+        )
