@@ -132,3 +132,20 @@ def test_a_generation_that_fails_part_way_leaves_no_trusted_folder(tmp_path, mon
     generate(SYSTEM, out, options=smooth)  # the marker says it is ours: no --force needed
     assert not (out / PARTIAL).exists()
     assert binding.read_manifest(out)["model_options"]["friction"] == "smooth"
+
+
+def test_an_edited_example_is_kept_and_the_new_one_written_beside_it(tmp_path, capsys):
+    """``generate --runtime`` over a folder whose example/main.c the user edited keeps their
+    file and writes the new one as example/main.c.new; an unedited example is replaced."""
+    out = tmp_path / "app"
+    generate(SYSTEM, out, runtime=True)
+    example = out / "example" / "main.c"
+    generated = example.read_text("utf-8")
+    generate(SYSTEM, out, runtime=True)  # unedited: replaced in place, nothing beside it
+    assert example.read_text("utf-8") == generated and not example.with_name("main.c.new").exists()
+    example.write_text(generated + "/* my changes */\n", encoding="utf-8")
+    generate(SYSTEM, out, runtime=True)
+    assert example.read_text("utf-8").endswith("/* my changes */\n")
+    assert example.with_name("main.c.new").read_text("utf-8") == generated
+    assert "kept your edited" in capsys.readouterr().err
+    binding.read_manifest(out)  # the folder is still whole and verified

@@ -373,6 +373,7 @@ def generate_system(
     files["README.md"] = render_readme(ctx)
     if runtime:
         files["example/main.c"] = render_example(ctx)
+        ctx["template_sha256"] = {"example/main.c": sha256_text(files["example/main.c"])}
     files["manifest.json"] = render_manifest(ctx)
     timings["render_s"] = time.perf_counter() - t2
     _check_names(files, prefix)

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import sys
 from pathlib import Path
 
 from ..files import replace_atomically
@@ -81,6 +82,31 @@ def _replace(path: Path, data: bytes) -> None:
     replace_atomically(path, data)
 
 
+def _keep_edited_templates(out: Path, old: dict | None, files: dict[str, str]) -> dict:
+    """``files`` with every template the user edited (``example/main.c``: its content is not
+    what the last generation recorded under ``templates``, or there is no record) written
+    beside it as ``<name>.new`` instead of over it."""
+    recorded = (old or {}).get("templates") or {}
+    kept = dict(files)
+    for name in TEMPLATES:
+        path = out / name
+        if name not in files or not path.is_file():
+            continue
+        current = hashlib.sha256(path.read_bytes()).hexdigest()
+        if current in (recorded.get(name), sha256_text(files[name])):
+            continue  # as generated (or already the new one): replace it
+        kept[f"{name}.new"] = kept.pop(name)
+        print(
+            f"multiarm generate: kept your edited {path}; the new one is {path}.new",
+            file=sys.stderr,
+        )
+    return kept
+
+
+TEMPLATES = ("example/main.c",)
+"""Files a user is expected to adapt: never replaced once edited (``_keep_edited_templates``)."""
+
+
 def write_output(out: Path, files: dict[str, str]) -> None:
     """Write ``files`` (name -> text) into ``out`` (module docstring: manifest.json last) and
     delete the files an earlier generation there listed in its manifest that this one no longer
@@ -91,6 +117,7 @@ def write_output(out: Path, files: dict[str, str]) -> None:
         listed = old["files"]
         names = [listed.get("header"), listed.get("cmake"), *(listed.get("sources") or [])]
         stale = {n for n in names if isinstance(n, str) and "/" not in n} - set(files)
+    files = _keep_edited_templates(out, old, files)
     order = [n for n in files if n != "manifest.json"]
     order += ["manifest.json"] if "manifest.json" in files else []
     try:

@@ -593,6 +593,7 @@ def render_manifest(ctx: dict) -> str:
         "work": dict(ctx["work"]),
         "functions": [s.as_dict(p) for s in ctx["specs"]],
         "sha256": dict(sorted(ctx["file_sha256"].items())),
+        **({"templates": ctx["template_sha256"]} if ctx.get("template_sha256") else {}),
     }
     text = json.dumps(m, indent=2, ensure_ascii=True)
     # short lists of numbers on one line: "shape": [12, 1]
