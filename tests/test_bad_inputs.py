@@ -502,3 +502,21 @@ def test_simulate_plant_names_are_the_plants():
     from generator.simulation.plant import PLANT_FACTORIES
 
     assert PLANT_NAMES == tuple(PLANT_FACTORIES)
+
+
+def test_simulate_does_not_write_over_a_users_csv(tmp_path, capsys):
+    """--out holding a file the run would write, without a metrics.json of multiarm simulate,
+    is refused (the file untouched) unless --force (issue 27)."""
+    from generator.cli import main
+
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "press.csv").write_text("my measurements\n", encoding="utf-8")
+    args = ["simulate", "press", "--duration", "0.014", "-q", "--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "was not written by multiarm simulate" in err[0], err
+    assert (out / "press.csv").read_text(encoding="utf-8") == "my measurements\n"
+    assert main([*args, "--force"]) in (0, 1)  # written (a 14 ms press fails its targets)
+    assert main(args) in (0, 1)  # now ours: rewritten without --force
+    assert json.loads((out / "metrics.json").read_text(encoding="utf-8"))["experiment"] == "press"

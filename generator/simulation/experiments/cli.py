@@ -342,7 +342,28 @@ FORCE_ON_SUMMARY = (
 """The metrics of the force-on run the control experiment prints."""
 
 
+def _check_out(out: Path, name: str, force: bool) -> None:
+    """Refuse (``_Refused``) an output folder holding a file this run would write but no
+    metrics.json of ``multiarm simulate`` (a user's CSV or figure), unless ``force``."""
+    if force or not out.is_dir():
+        return
+    ours = False
+    try:
+        report = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
+        ours = isinstance(report, dict) and {"experiment", "plant_profile"} <= set(report)
+    except (OSError, ValueError):
+        pass
+    mine = [f"{name}.csv", f"{name}.png", "track_force_on.csv", "track_path.png", "metrics.json"]
+    clash = [f for f in mine if (out / f).exists()]
+    if clash and not ours:
+        raise _Refused(
+            f"{out / clash[0]} exists and {out} was not written by multiarm simulate (no "
+            "metrics.json of ours); choose another --out, or pass --force to replace it"
+        )
+
+
 def _cmd_simulate(args) -> int:
+    from ...files import replace_atomically
     from . import metrics as mt
     from .closed_loop import simulate_cell
     from .harness import write_csv
@@ -354,7 +375,13 @@ def _cmd_simulate(args) -> int:
         print(f"multiarm simulate: error: {exc}", file=sys.stderr)
         return 2
     name, out = job.name, job.out
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        _check_out(out, name, args.force)
+        out.mkdir(parents=True, exist_ok=True)
+    except (_Refused, OSError) as exc:
+        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
+        print(f"multiarm simulate: error: {why}", file=sys.stderr)
+        return 2
     res, ctrl = simulate_cell(
         job.cell,
         job.scenario,
@@ -386,7 +413,7 @@ def _cmd_simulate(args) -> int:
     if name == "track":
         path_title = f"track on {_who(job.system)}: path of O_a"
         files.append(track_path_figure(res, out / "track_path.png", title=path_title))
-    (out / "metrics.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    replace_atomically(out / "metrics.json", (json.dumps(report, indent=2) + "\n").encode())
     files.append(out / "metrics.json")
     ok = all(t.passed for t in targets)
     report["passed"] = ok
@@ -503,6 +530,11 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
         help="generated folder the runtime is compiled with, checked against the system "
         "(description hash and dimensions); default: generated/<system> when it matches, else "
         "the system's C generated once into the build cache",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into --out even if it holds files multiarm simulate did not write",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_simulate)
