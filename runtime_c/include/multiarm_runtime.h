@@ -116,7 +116,8 @@
 enum {
   MA_CTRL_OK = 0,
   MA_CTRL_ERR_NULL = 1,        /* a NULL pointer */
-  MA_CTRL_ERR_GAIN = 2,        /* a gain negative or not finite */
+  MA_CTRL_ERR_GAIN = 2,        /* a gain negative, not finite or beyond its bound (MA_LOOP_GAIN_MAX,
+                                  MA_PARAM_MAX) */
   MA_CTRL_ERR_PERIOD = 3,      /* dt not positive and finite */
   MA_CTRL_ERR_LIMIT = 4,       /* a torque, integral or input limit not positive and finite */
   MA_CTRL_ERR_SELECTION = 5,   /* a selection flag not 0 or 1 */
@@ -140,11 +141,33 @@ enum {
 
 /* Bounds of the payload checks (ctrl_validate, ctrl_payload_end). */
 #define MA_PAYLOAD_COM_MAX 10.0      /* |c| <= 10 m: beyond it a "payload" is a data error */
+#ifndef MA_PAYLOAD_MASS_FACTOR
+#define MA_PAYLOAD_MASS_FACTOR 3.0   /* mass and inertia trace <= 3 x the description's object
+                                        (<PREFIX>_PAYLOAD_DEFAULT): an identified or set payload
+                                        beyond is a data error; -D to hold another object */
+#endif
 #define MA_PAYLOAD_TRIANGLE_TOL 1e-6 /* triangle inequality to 1e-6 of the trace (float-safe) */
 #define MA_PAYLOAD_COND_MAX 1e3      /* largest accepted condition number of the 4 x 4 normal
                                         matrix: two poses whose gravity directions in the object
                                         frame differ by d have cond ~ 4 / d^2, so 1e3 asks for
                                         d >= ~3.6 degrees */
+
+/* Plausibility bounds of ctrl_validate: beyond them a parameter is a data error whatever the
+ * plant (MA_CTRL_ERR_GAIN, _OBSERVER). A sampled loop at period dt is unstable for any plant
+ * once kp dt^2 or kd dt (ki dt, ns_kp dt^2, ns_kd dt) exceeds 4, the real-axis limit of the
+ * discrete double integrator; kf, kv, hold_damping and dob_max have no such scale and are
+ * bounded absolutely. Each may be overridden with -D. */
+#ifndef MA_LOOP_GAIN_MAX
+#define MA_LOOP_GAIN_MAX 4.0
+#endif
+#ifndef MA_PARAM_MAX
+#define MA_PARAM_MAX 1e6
+#endif
+/* The safe output's gravity hold is saturated at this fraction of tau_max: a hold that needs
+ * more (a payload far heavier than the model) is not commanded at the actuators' limit. */
+#ifndef MA_HOLD_TORQUE_FRACTION
+#define MA_HOLD_TORQUE_FRACTION 0.8
+#endif
 
 /* Status flags of the last step (bit set = condition present). */
 enum {

@@ -107,7 +107,8 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
 /* ---- the step -------------------------------------------------------------------------------- */
 
 /* The safe output. With a usable state: gravity hold, tau = L(theta, 0, 0) (arm gravity and
- * the object's weight shared through the closed chain) - hold_damping * dtheta, saturated.
+ * the object's weight shared through the closed chain) - hold_damping * dtheta, saturated at
+ * MA_HOLD_TORQUE_FRACTION of the torque limits.
  * Otherwise zero torque. Never non-finite. trusted = 0 (the parameters fail ctrl_validate):
  * the hold uses the model's own defaults (description payload and torque limits, default
  * damping), none of the controller's parameters. */
@@ -134,7 +135,7 @@ static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_o
                     &c->work);
     for (i = 0; i < MA_N; ++i) {
       real t = out->tau_pm[i] - hold * in->dtheta[i];
-      real lim = trusted ? c->tau_max[i] : default_tau_max(i);
+      real lim = C_(MA_HOLD_TORQUE_FRACTION) * (trusted ? c->tau_max[i] : default_tau_max(i));
       if (!isfinite(t)) { ok = 0; break; }
       if (t > lim) t = lim;
       if (t < -lim) t = -lim;

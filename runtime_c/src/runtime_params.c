@@ -87,6 +87,12 @@ int MA(ctrl_payload_valid)(const real p[MA_NPAYLOAD]) {
   if (!(p[0] > C_(0.0))) return 0;
   c2 = p[1] * p[1] + p[2] * p[2] + p[3] * p[3];
   if (!(c2 <= C_(MA_PAYLOAD_COM_MAX) * C_(MA_PAYLOAD_COM_MAX))) return 0;
+  /* within MA_PAYLOAD_MASS_FACTOR of the description's object, in mass and inertia trace */
+  if (!(p[0] <= C_(MA_PAYLOAD_MASS_FACTOR) * MA(rt_payload_default)[0])) return 0;
+  if (!(p[4] + p[5] + p[6] <= C_(MA_PAYLOAD_MASS_FACTOR) * (MA(rt_payload_default)[4] +
+                                                            MA(rt_payload_default)[5] +
+                                                            MA(rt_payload_default)[6])))
+    return 0;
   /* column-major [[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]] */
   m[0] = p[4]; m[4] = p[5]; m[8] = p[6];
   m[1] = m[3] = p[7];
@@ -121,6 +127,20 @@ MA(real) MA(ctrl_damping_min)(void) {
   return M_(sqrt)((c + (real)MA_DIM(N_ARM_MAX)) * u * MA_DIM(JJT_NORM_MAX) / (C_(1.0) - c * u));
 }
 
+/* The gains within MA_LOOP_GAIN_MAX (per sample: kp dt^2, kd dt, ki dt and the null-space
+ * pair) and MA_PARAM_MAX (kf, kv, hold_damping); dt is valid here. */
+static int loop_gains_plausible(const MA(controller) *c) {
+  const real g = C_(MA_LOOP_GAIN_MAX), big = C_(MA_PARAM_MAX), dt = c->dt;
+  int i;
+  for (i = 0; i < MA_NU; ++i)
+    if (c->kp[i] * dt * dt > g || c->kd[i] * dt > g || c->ki[i] * dt > g || c->kf[i] > big ||
+        c->kv[i] > big)
+      return 0;
+  for (i = 0; i < MA_N; ++i)
+    if (c->ns_kp[i] * dt * dt > g || c->ns_kd[i] * dt > g) return 0;
+  return c->hold_damping <= big;
+}
+
 int MA(ctrl_validate)(const MA(controller) *c) {
   int i;
   if (!c) return MA_CTRL_ERR_NULL;
@@ -130,6 +150,7 @@ int MA(ctrl_validate)(const MA(controller) *c) {
       !finite_nonneg(c->ns_kp, MA_N) || !finite_nonneg(c->ns_kd, MA_N))
     return MA_CTRL_ERR_GAIN;
   if (!finite_positive(&c->dt, 1)) return MA_CTRL_ERR_PERIOD;
+  if (!loop_gains_plausible(c)) return MA_CTRL_ERR_GAIN;
   if (!finite_positive(c->tau_max, MA_N) || !finite_positive(c->integral_max, MA_NU) ||
       !finite_positive(c->qd_max, MA_N) || !finite_positive(&c->f_max, 1) ||
       !finite_positive(&c->ref_max, 1))
@@ -158,6 +179,7 @@ int MA(ctrl_validate)(const MA(controller) *c) {
   if (!finite_nonneg(&c->dob_cutoff, 1) || c->dob_cutoff * c->dt > C_(0.5) ||
       c->dob_delay < 0 || c->dob_delay > MA_DOB_HISTORY - 2 || !finite_positive(c->dob_max, MA_N))
     return MA_CTRL_ERR_OBSERVER;
+  for (i = 0; i < MA_N; ++i) if (c->dob_max[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_OBSERVER;
   if (!MA(ctrl_payload_valid)(c->payload)) return MA_CTRL_ERR_PAYLOAD;
   return MA_CTRL_OK;
 }

@@ -181,15 +181,31 @@ static void test_payload(void) {
     const char *what[7] = {"SPD inertia", "triangle equality", "singular inertia",
                            "negative moment", "indefinite inertia", "triangle inequality",
                            "triangle inequality, rotated"};
+    /* scaled to the description's inertia (its trace / 6), within MA_PAYLOAD_MASS_FACTOR of
+     * it: the shape checks are scale-free */
+    const real scale = (def[4] + def[5] + def[6]) / (real)6;
     int k;
     cases[0] = ok1; cases[1] = ok2; cases[2] = notpd; cases[3] = neg; cases[4] = indefinite;
     cases[5] = tri; cases[6] = tri_rot;
     for (k = 0; k < 7; ++k) {
-      for (i = 0; i < 6; ++i) c.payload[4 + i] = cases[k][i];
+      for (i = 0; i < 6; ++i) c.payload[4 + i] = scale * cases[k][i];
       CHECK(MA(ctrl_payload_valid)(c.payload) == (want[k] == MA_CTRL_OK), "%s", what[k]);
       EXPECT_CODE(want[k], what[k]);
     }
   }
+  /* plausibility: mass and inertia trace within MA_PAYLOAD_MASS_FACTOR of the description's */
+  for (i = 0; i < MA_NPAYLOAD; ++i) c.payload[i] = def[i];
+  c.payload[0] = (real)(0.99 * MA_PAYLOAD_MASS_FACTOR) * def[0];
+  EXPECT_CODE(MA_CTRL_OK, "mass just within the factor");
+  c.payload[0] = (real)(1.01 * MA_PAYLOAD_MASS_FACTOR) * def[0];
+  EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "mass beyond the factor");
+  c.payload[0] = (real)1e30;
+  EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "mass 1e30");
+  c.payload[0] = def[0];
+  for (i = 4; i < 7; ++i) c.payload[i] = (real)(1.01 * MA_PAYLOAD_MASS_FACTOR) * def[i];
+  EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "inertia beyond the factor");
+  for (i = 0; i < MA_NPAYLOAD; ++i) c.payload[i] = def[i];
+  EXPECT_CODE(MA_CTRL_OK, "the description's payload");
   CHECK(MA(ctrl_payload_valid)(NULL) == 0, "payload_valid NULL");
   /* reset keeps the payload */
   c.payload[0] = (real)2;

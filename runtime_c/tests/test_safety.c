@@ -167,19 +167,26 @@ static void test_numeric_fault(void) {
   real before[MA_NU];
   int i, rc;
   fresh();
+  for (i = 0; i < MA_NU; ++i) c.kp[i] = (real)(T_REAL_MAX / 2);
+  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_GAIN, "huge gains are refused (MA_LOOP_GAIN_MAX)");
+  fresh();
+  /* valid parameters that still overflow: the largest force gain on wrenches near the
+   * largest finite number (f_max raised to let them through) */
+  c.f_max = (real)T_REAL_MAX;
   for (i = 0; i < MA_NU; ++i) {
-    c.kp[i] = (real)(T_REAL_MAX / 2);
+    c.kf[i] = (real)MA_PARAM_MAX;
     c.integral[i] = (real)0.25;
     before[i] = c.integral[i];
+    in.f_h[i] = (real)(T_REAL_MAX / 4);
   }
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "huge finite gains are valid");
-  for (i = 0; i < MA_NU; ++i) in.z_d[i] += (real)1;
+  for (i = 0; i < 6; ++i) c.s_e[i] = 0; /* every object direction force-controlled */
+  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "the largest finite parameters are valid");
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_NUMERIC, "overflow -> numeric fault "
         "(rc %d fault %d)", rc, out.fault);
   check_hold("numeric fault");
   for (i = 0; i < MA_NU; ++i) CHECK(c.integral[i] == before[i], "integral untouched on a fault");
-  for (i = 0; i < MA_NU; ++i) c.kp[i] = (real)400;
+  for (i = 0; i < MA_NU; ++i) c.kf[i] = (real)0;
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_NUMERIC, "numeric fault latched");
   MA(ctrl_reset)(&c);
