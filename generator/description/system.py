@@ -238,7 +238,10 @@ def parse_system(data: dict, r: Reader, base_dir: Path | None = None) -> SystemD
     partial = parse_partial_system(data, r, base_dir)
     for k, given in enumerate(partial.given_home):
         if not given:
-            raise r.fail(f"arms[{k}].home", "missing required key")
+            raise r.fail(
+                f"arms[{k}].home",
+                f"missing required key: this is a partial system; {_CLOSE_HINT}",
+            )
     _check_closure(r, partial.system)
     _check_home_regular(r, partial.system)
     return partial.system
@@ -377,6 +380,11 @@ def pose_mismatch(pose: np.ndarray, reference: np.ndarray) -> tuple[float, float
     return dp, float(np.linalg.norm(spatial.rotation_vector(rel)))
 
 
+_CLOSE_HINT = (
+    "`multiarm close FILE` solves the homes (or --place-bases the bases) and writes a closed file"
+)
+
+
 def _check_closure(r: Reader, system: SystemDescription) -> None:
     where = "arm 0" if system.object_pose is None else "object.pose"
     for k, (dp, angle) in enumerate(closure_residuals(system)):
@@ -385,7 +393,8 @@ def _check_closure(r: Reader, system: SystemDescription) -> None:
                 f"arms[{k}].grasp",
                 f"the grasps do not close at the home "
                 f"configurations: arm {k} puts the object {dp:.3g} m and "
-                f"{np.degrees(angle):.3g} deg away from where {where} puts it",
+                f"{np.degrees(angle):.3g} deg away from where {where} puts it; "
+                f"{_CLOSE_HINT}",
             )
 
 
