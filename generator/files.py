@@ -41,12 +41,14 @@ def check_ours(path: str | Path, is_ours: Callable[[bytes], bool], what: str, fo
     path = Path(path)
     if force or not path.exists():
         return
-    try:
-        with path.open("rb") as fh:
-            head = fh.read(4096)
-    except OSError:
-        head = b""
-    if not path.is_file() or not is_ours(head):
+    head = b""
+    if path.is_file():
+        try:
+            with path.open("rb") as fh:
+                head = fh.read(4096)
+        except OSError:
+            pass  # unreadable: not known to be ours
+    if not head or not is_ours(head):
         raise NotOurs(
             f"{path} exists and was not written by {what}; choose another output, or pass "
             "--force to replace it"

@@ -353,14 +353,9 @@ def test_close_never_replaces_what_it_did_not_write(tmp_path, capsys):
     def disk_full(src, dst):
         raise OSError(28, "No space left on device")
 
-    import os
-
-    real = os.replace
-    os.replace = disk_full
-    try:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("os.replace", disk_full)  # files.replace_atomically's last step
         rc, _, err = close(capsys, partial, "-o", mine, "--seed", "3")
-    finally:
-        os.replace = real
     assert (
         rc == 2
         and err.strip() == f"multiarm close: error: cannot write {mine}: No space left on device"

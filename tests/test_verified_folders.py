@@ -108,7 +108,7 @@ def test_a_generation_that_fails_part_way_leaves_no_trusted_folder(tmp_path, mon
     new = {name: text.encode() for name, text in fresh.items()}
     assert new[SOURCE] != before[SOURCE]
 
-    real, calls = codegen_output._replace, []
+    real, calls = codegen_output.replace_atomically, []
 
     def disk_full_at_the_third_file(path, data):
         calls.append(path.name)
@@ -116,10 +116,10 @@ def test_a_generation_that_fails_part_way_leaves_no_trusted_folder(tmp_path, mon
             raise OSError(errno.ENOSPC, "No space left on device")
         real(path, data)
 
-    monkeypatch.setattr(codegen_output, "_replace", disk_full_at_the_third_file)
+    monkeypatch.setattr(codegen_output, "replace_atomically", disk_full_at_the_third_file)
     with pytest.raises(OutputError, match="No space left on device"):
         generate(SYSTEM, out, options=smooth)
-    monkeypatch.setattr(codegen_output, "_replace", real)
+    monkeypatch.setattr(codegen_output, "replace_atomically", real)
 
     assert not (out / "manifest.json").exists() and (out / PARTIAL).exists()
     for p in out.iterdir():  # every file is whole: the old one or the new one

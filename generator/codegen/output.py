@@ -77,11 +77,6 @@ def _prepare(out: Path, force: bool) -> Path:
     return out
 
 
-def _replace(path: Path, data: bytes) -> None:
-    """``data`` into ``path`` atomically (``files.replace_atomically``)."""
-    replace_atomically(path, data)
-
-
 def _keep_edited_templates(out: Path, old: dict | None, files: dict[str, str]) -> dict:
     """``files`` with every template the user edited (``example/main.c``: its content is not
     what the last generation recorded under ``templates``, or there is no record) written
@@ -121,12 +116,14 @@ def write_output(out: Path, files: dict[str, str]) -> None:
     order = [n for n in files if n != "manifest.json"]
     order += ["manifest.json"] if "manifest.json" in files else []
     try:
-        _replace(out / PARTIAL, json.dumps({"generator": "multiarm", "writing": order}).encode())
+        replace_atomically(
+            out / PARTIAL, json.dumps({"generator": "multiarm", "writing": order}).encode()
+        )
         (out / "manifest.json").unlink(missing_ok=True)
         for name in order:
             target = out / name
             try:
-                _replace(target, files[name].encode("utf-8"))
+                replace_atomically(target, files[name].encode("utf-8"))
             except OSError as exc:
                 raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
         for name in stale:

@@ -104,8 +104,7 @@ static void board_safe_output(MA(board) *b, const MA(board_input) *in, MA(board_
                            NULL, &c->work);
     for (i = 0; i < n; ++i) {
       real t = out->tau_pm[i] - hold * in->dtheta[i];
-      real lim =
-          C_(MA_HOLD_TORQUE_FRACTION) * (trusted ? c->tau_max[o + i] : default_tau_max(o + i));
+      real lim = hold_limit(c, o + i, trusted);
       if (!isfinite(t)) { ok = 0; break; }
       if (t > lim) t = lim;
       if (t < -lim) t = -lim;

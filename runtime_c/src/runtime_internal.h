@@ -51,6 +51,13 @@ static inline real default_qd_max(int i) {
   return MA(rt_qd_limit)[i] < LIMIT_NONE ? MA(rt_qd_limit)[i] : QD_MAX_FALLBACK;
 }
 
+/* The safe output's bound on joint i's torque: MA_HOLD_TORQUE_FRACTION of the controller's
+ * tau_max, or of the model's own when the parameters are not trusted (ctrl_step and the board
+ * step hold alike). */
+static inline real hold_limit(const MA(controller) *c, int i, int trusted) {
+  return C_(MA_HOLD_TORQUE_FRACTION) * (trusted ? c->tau_max[i] : default_tau_max(i));
+}
+
 /* ---- small helpers --------------------------------------------------------------------------- */
 
 static inline int all_finite(const real *x, int n, real bound) {

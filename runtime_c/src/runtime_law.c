@@ -135,7 +135,7 @@ static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_o
                     &c->work);
     for (i = 0; i < MA_N; ++i) {
       real t = out->tau_pm[i] - hold * in->dtheta[i];
-      real lim = C_(MA_HOLD_TORQUE_FRACTION) * (trusted ? c->tau_max[i] : default_tau_max(i));
+      real lim = hold_limit(c, i, trusted);
       if (!isfinite(t)) { ok = 0; break; }
       if (t > lim) t = lim;
       if (t < -lim) t = -lim;

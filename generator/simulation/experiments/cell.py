@@ -72,9 +72,7 @@ class Cell:
         if n_sub < 1 or abs(ratio - n_sub) > 1e-9 * max(1.0, ratio):
             raise ValueError(f"dt_ctrl / dt_plant must be a positive integer, got {ratio}")
         if self.plant not in PLANT_FACTORIES:
-            raise ValueError(
-                f"unknown plant {self.plant!r}; known: {sorted(PLANT_FACTORIES)}"
-            ) from None
+            raise ValueError(f"unknown plant {self.plant!r}; known: {sorted(PLANT_FACTORIES)}")
         if int(self.profile.delay) < 0:
             raise ValueError(f"delay must be >= 0 samples, got {int(self.profile.delay)}")
 
