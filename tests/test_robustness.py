@@ -101,7 +101,9 @@ def test_profile_variations_start_from_the_realistic_profile():
     assert sorted(c.experiment for c in cases) == ["press", "track"]
     assert all(c.variation == () and c.duration == rb.QUICK_DURATION for c in cases)
     full = rb.grid_cases(rb.axes())
-    assert len(full) == len({c.key for c in full}) <= 32
+    # per experiment 6 delays + 7 grasps + 6 noise (track) or payload (press) points, the
+    # realistic profile shared by the three axes: 17 each
+    assert len(full) == len({c.key for c in full}) == 34
 
 
 def test_quick_grid_through_the_process_pool(tmp_path, capsys, monkeypatch):

@@ -648,13 +648,29 @@ def _cmd_robustness(args) -> int:
     from . import robustness as rb
 
     exps = tuple(e.strip() for e in args.experiments.split(",") if e.strip())
-    bad = [e for e in exps if e not in ("track", "press")]
+    bad = [e for e in exps if e not in ("track", "press", "surface")]
     if bad or not exps:
         print(
-            f"multiarm robustness: error: --experiments takes track and/or press, not {bad}",
+            "multiarm robustness: error: --experiments takes track, press and/or surface, "
+            f"not {bad}",
             file=sys.stderr,
         )
         return 2
+    try:
+        from ...description.system import load_system
+
+        load_system(args.system)
+    except Exception as exc:  # a clear one-line refusal before any worker starts
+        print(f"multiarm robustness: error: --system {args.system}: {exc}", file=sys.stderr)
+        return 2
+    axis_names = None
+    if args.axes is not None:
+        axis_names = [a.strip() for a in args.axes.split(",") if a.strip()]
+        try:
+            rb.axes(False, exps, axis_names)
+        except ValueError as exc:
+            print(f"multiarm robustness: error: --axes: {exc}", file=sys.stderr)
+            return 2
     if args.jobs is not None and args.jobs < 1:
         print("multiarm robustness: --jobs must be >= 1", file=sys.stderr)
         return 2
@@ -674,6 +690,8 @@ def _cmd_robustness(args) -> int:
         scheduler=args.scheduler,
         progress=progress,
         period=args.period,
+        system=args.system,
+        axis_names=axis_names,
     )
     if args.samples is not None and args.samples > MAX_SAMPLES:
         print(
@@ -742,14 +760,27 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
         "--experiments",
         default="track,press",
         metavar="LIST",
-        help="comma-separated, of track and press (default track,press)",
+        help="comma-separated, of track, press and surface (default track,press)",
+    )
+    p.add_argument(
+        "--system",
+        default="dual_puma560_rod",
+        metavar="NAME|FILE",
+        help="a system preset or a closed system file (default the paper's dual PUMA 560)",
+    )
+    p.add_argument(
+        "--axes",
+        default=None,
+        metavar="LIST",
+        help="grid: comma-separated axes of delay, grasp, noise, payload (default all)",
     )
     p.add_argument(
         "--duration",
         type=positive_float,
         metavar="S",
         default=None,
-        help="simulated seconds per run (default: track 3 s, press the full 3 s; --quick 0.5 s)",
+        help="simulated seconds per run (default the whole experiment: track 10 s, press 3 s, "
+        "surface 7 s; --quick 0.5 s)",
     )
     p.add_argument(
         "--jobs",

@@ -75,6 +75,16 @@ STABLE_FORCE_RMS_N = 50.0
 """N: an internal force RMS at or above this is unbounded for the stability predicate."""
 STABLE_POSITION_RMS_MM = 20.0
 """mm: a position RMS error at or above this is unbounded for the stability predicate."""
+WINDOW_S = 1.0
+"""s: the windows over which the growth check takes RMS values (after ``TRANSIENT_S``)."""
+GROWTH_FACTOR = 3.0
+"""The last window's RMS (internal force, internal moment, position error) may be at most this
+times the median window's. Why 3: on the nominal dual PUMA track (full 10 s, Pinocchio) the
+largest window is 2.2 times the median (the circle's second, 2.7 N against 1.2 N) and the last
+0.8 times; a loop that grows doubles its oscillation within a few of its periods."""
+BURST_FACTOR = 10.0
+"""No window's RMS may exceed this times the median window's (an oscillation that bursts and
+decays, e.g. a grasp mode excited by the circle: 155 N RMS in one second at 0.1 x grasp)."""
 
 NOISE_TARGET_N = 1.0
 """N: the track internal force RMS the noise axis looks for (the issue's target)."""
@@ -84,8 +94,10 @@ PRESS_HOLD_S = 1.5
 """s: the press error is taken over t ≥ this (the issue's "mean over the hold after 1.5 s")
 when ``metrics.compute`` does not provide ``contact_hold_mean_abs_N`` itself."""
 
-DEFAULT_DURATION = {"track": 3.0, "press": None}
-"""Simulated seconds per experiment in the sweep (None: the whole experiment, press 3 s)."""
+DEFAULT_DURATION = {"track": None, "press": None, "surface": None}
+"""Simulated seconds per experiment in the sweep (None: the whole experiment: track 10 s, press
+3 s, surface 7 s). A margin is only claimed from whole experiments: the first 3 s of the track
+(rest, the line, the start of the circle) miss the rotation where the grasp modes burst."""
 QUICK_DURATION = 0.5
 
 KEPT_METRICS = (
@@ -145,7 +157,7 @@ AXES: tuple[Axis, ...] = (
     Axis(
         "grasp",
         "grasp_scale",
-        (1.0, 0.3, 0.1, 0.03, 0.01),
+        (1.0, 0.5, 0.3, 0.2, 0.1, 0.05, 0.02),
         ("track", "press"),
         "stable",
         "softest grasp that stays stable",
@@ -184,12 +196,24 @@ QUICK_VALUES = {"delay": (0,), "grasp": (1.0,), "noise": (1.0,), "payload": (Non
 means the profile's own object-mass error."""
 
 
-def axes(quick: bool = False, experiments: Iterable[str] = ("track", "press")) -> list[Axis]:
-    """The axes of the grid restricted to ``experiments`` (quick: ``QUICK_VALUES``)."""
+def axes(
+    quick: bool = False,
+    experiments: Iterable[str] = ("track", "press"),
+    names: Iterable[str] | None = None,
+) -> list[Axis]:
+    """The axes of the grid restricted to ``experiments`` and to the axes ``names`` (None: all;
+    an unknown name is a ValueError; quick: ``QUICK_VALUES``)."""
     exps = tuple(experiments)
+    known = [ax.name for ax in AXES]
+    wanted = known if names is None else list(names)
+    unknown = [n for n in wanted if n not in known]
+    if unknown or not wanted:
+        raise ValueError(f"unknown axes {unknown}: the grid's axes are {', '.join(known)}")
     base = base_profile()
     out = []
     for ax in AXES:
+        if ax.name not in wanted:
+            continue
         run_on = tuple(e for e in ax.experiments if e in exps)
         if not run_on:
             continue
@@ -311,6 +335,37 @@ def _variation(d: dict) -> tuple[tuple[str, float], ...]:
 # Stability and metrics of one run
 
 
+def windows(result: dict) -> dict[str, np.ndarray]:
+    """RMS over consecutive ``WINDOW_S`` windows from ``TRANSIENT_S`` (the last partial window
+    dropped unless it is the only one) of |f_r| and |m_r| summed over the internal blocks and
+    of the position error |p_a − p_d|: {"force", "moment", "position"} arrays."""
+    t = np.asarray(result.get("t", ()), dtype=float)
+    out = {"force": np.zeros(0), "moment": np.zeros(0), "position": np.zeros(0)}
+    if t.size == 0 or "f_r" not in result:
+        return out
+    f_r = np.asarray(result["f_r"], dtype=float)
+
+    def norms(start):
+        blocks = range(start, f_r.shape[1], 6)
+        return np.sqrt(sum(np.sum(f_r[:, j : j + 3] ** 2, axis=1) for j in blocks))
+
+    series = {"force": norms(0), "moment": norms(3)}
+    if "p_a" in result and "z_d" in result:
+        series["position"] = np.linalg.norm(
+            np.asarray(result["p_a"], dtype=float) - np.asarray(result["z_d"], dtype=float)[:, :3],
+            axis=1,
+        )
+    n = max(1, int((t[-1] - TRANSIENT_S) // WINDOW_S))
+    edges = TRANSIENT_S + WINDOW_S * np.arange(n + 1)
+    for name, x in series.items():
+        vals = []
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            w = (t >= a) & (t < b) if n > 1 else t >= a
+            vals.append(float(np.sqrt(np.mean(x[w] ** 2))) if w.any() else math.nan)
+        out[name] = np.asarray(vals)
+    return out
+
+
 def stability(result: dict, m: dict) -> tuple[bool, list[str]]:
     """(stable, reasons): the stability predicate of a closed-loop run.
 
@@ -319,7 +374,11 @@ def stability(result: dict, m: dict) -> tuple[bool, list[str]]:
       - no saturated control step (runtime status bit SATURATED) at t ≥ ``TRANSIENT_S``
         (``result["ctrl_status"]``, ``result["ctrl_t"]``);
       - bounded errors: internal force RMS < ``STABLE_FORCE_RMS_N`` (50 N) and position RMS
-        < ``STABLE_POSITION_RMS_MM`` (20 mm), both finite.
+        < ``STABLE_POSITION_RMS_MM`` (20 mm), both finite;
+      - no growth and no burst (``windows``; runs of three windows or more): the last
+        window's RMS of the internal force, the internal moment and the position error at
+        most ``GROWTH_FACTOR`` times the median window's, and no window above
+        ``BURST_FACTOR`` times it.
     reasons lists what failed (empty when stable)."""
     from .metrics import SATURATED_BIT
 
@@ -339,6 +398,25 @@ def stability(result: dict, m: dict) -> tuple[bool, list[str]]:
         reasons.append(f"internal force RMS {f:.3g} N (bound {STABLE_FORCE_RMS_N:g})")
     if not (math.isfinite(p) and p < STABLE_POSITION_RMS_MM):
         reasons.append(f"position RMS {p:.3g} mm (bound {STABLE_POSITION_RMS_MM:g})")
+    for name, w in windows(result).items():
+        if w.size < 3:
+            continue
+        if not np.all(np.isfinite(w)):
+            reasons.append(f"{name} not finite in a window")
+            continue
+        med = float(np.median(w))
+        if w[-1] > GROWTH_FACTOR * med:
+            reasons.append(
+                f"{name} grows: last {WINDOW_S:g} s RMS {w[-1]:.3g} > {GROWTH_FACTOR:g} x the "
+                f"median window's {med:.3g}"
+            )
+        if w.max() > BURST_FACTOR * med:
+            k = int(np.argmax(w))
+            reasons.append(
+                f"{name} bursts: RMS {w[k]:.3g} over [{TRANSIENT_S + k * WINDOW_S:g}, "
+                f"{TRANSIENT_S + (k + 1) * WINDOW_S:g}) s > {BURST_FACTOR:g} x the median "
+                f"window's {med:.3g}"
+            )
     return not reasons, reasons
 
 
@@ -396,6 +474,7 @@ def _verdict(case: Case, scenario, res: dict, m: dict, gains, delay: int) -> dic
             k: (list(x) if isinstance(x, tuple) else x)
             for k, x in dataclasses.asdict(gains).items()
         },
+        windows={k: [_float(x) for x in w] for k, w in windows(res).items()},
         profile_delay=delay,
     )
 
@@ -425,10 +504,10 @@ def run_case(case: Case) -> dict:
         from ..control.runtime_controller import RuntimeController
         from . import metrics as mt
         from .closed_loop import simulate
-        from .scenarios import Scenario, experiment_by_name
+        from .scenarios import Scenario, reachable
 
         system = load_system(case.system)
-        scenario = Scenario(system, experiment_by_name(case.experiment))
+        scenario = Scenario(system, reachable(system, case.experiment)[0])
         profile = timed(make_profile(dict(case.variation), case.seed), case.period)
         gains = system_gains(
             system, case.experiment, timed(PlantProfile.realistic(), case.period), case.period
@@ -541,6 +620,7 @@ def grid_cases(
     duration: float | None = None,
     quick: bool = False,
     period: float = PERIOD,
+    system: str = SYSTEM,
 ) -> list[Case]:
     """The distinct cases of the axes (a point shared by several axes runs once)."""
     seen: dict[tuple, Case] = {}
@@ -554,17 +634,25 @@ def grid_cases(
             )
             for v in ax.values:
                 var = {} if v == _nominal(ax, base) else {ax.key: v}
-                c = Case(exp, _variation(var), plant, dur, seed, period=period)
+                c = Case(exp, _variation(var), plant, dur, seed, system, period=period)
                 seen.setdefault(c.key, c)
     return list(seen.values())
 
 
 def _point(
-    ax: Axis, exp: str, v: float, results: dict, plant: str, seed: int, duration, period=PERIOD
+    ax: Axis,
+    exp: str,
+    v: float,
+    results: dict,
+    plant: str,
+    seed: int,
+    duration,
+    period=PERIOD,
+    system: str = SYSTEM,
 ) -> dict:
     base = base_profile(seed)
     var = {} if v == _nominal(ax, base) else {ax.key: v}
-    return results[Case(exp, _variation(var), plant, duration, seed, period=period).key]
+    return results[Case(exp, _variation(var), plant, duration, seed, system, period=period).key]
 
 
 def _fmt(x: float) -> str:
@@ -685,6 +773,7 @@ def margins(
     duration: float | None,
     quick: bool,
     period: float = PERIOD,
+    system: str = SYSTEM,
 ) -> dict:
     """The margin of every axis (per experiment, and the smallest over them)."""
     base = base_profile(seed)
@@ -697,7 +786,7 @@ def margins(
                 if quick and duration is None
                 else (duration if duration is not None else DEFAULT_DURATION.get(exp))
             )
-            pts = [_point(ax, exp, v, results, plant, seed, dur, period) for v in ax.values]
+            pts = [_point(ax, exp, v, results, plant, seed, dur, period, system) for v in ax.values]
             stable = [bool(p["stable"]) for p in pts]
             runnable = [p.get("status") != "rejected" for p in pts]
             metric = [p["metrics"].get(ax.metric) for p in pts]
@@ -779,11 +868,20 @@ def run_grid(
     scheduler: str | None = None,
     progress=None,
     period: float = PERIOD,
+    system: str = SYSTEM,
+    axis_names: Iterable[str] | None = None,
 ) -> dict:
-    """Grid mode: run the cases and return the report (``margins`` and every run)."""
-    ax_list = axes(quick, experiments)
+    """Grid mode: run the cases and return the report (``margins`` and every run); ``system``
+    a preset name or a system file's path, ``axis_names`` a subset of the axes (default all)."""
+    ax_list = axes(quick, experiments, axis_names)
     cases = grid_cases(
-        ax_list, plant=plant, seed=seed, duration=duration, quick=quick, period=period
+        ax_list,
+        plant=plant,
+        seed=seed,
+        duration=duration,
+        quick=quick,
+        period=period,
+        system=system,
     )
     t0 = time.perf_counter()
     res = run_cases(cases, jobs=jobs, scheduler=scheduler, progress=progress)
@@ -797,7 +895,7 @@ def run_grid(
         "mode": "grid",
         "plant": plant,
         "period_s": period,
-        "system": SYSTEM,
+        "system": system,
         "seed": seed,
         "quick": quick,
         "experiments": list(experiments),
@@ -827,6 +925,7 @@ def run_grid(
             duration=duration,
             quick=quick,
             period=period,
+            system=system,
         ),
         "runs": res,
     }
@@ -838,10 +937,15 @@ def stability_definition() -> dict:
         "saturated_steps_after_s": TRANSIENT_S,
         "internal_force_rms_below_N": STABLE_FORCE_RMS_N,
         "position_rms_below_mm": STABLE_POSITION_RMS_MM,
+        "window_s": WINDOW_S,
+        "growth_factor": GROWTH_FACTOR,
+        "burst_factor": BURST_FACTOR,
         "text": (
             f"no runtime fault, no saturated step after {TRANSIENT_S:g} s, internal "
             f"force RMS < {STABLE_FORCE_RMS_N:g} N, position RMS < "
-            f"{STABLE_POSITION_RMS_MM:g} mm (finite), no exception"
+            f"{STABLE_POSITION_RMS_MM:g} mm (finite), no exception, and no growth: over "
+            f"{WINDOW_S:g} s windows the last RMS (internal force, moment, position error) "
+            f"<= {GROWTH_FACTOR:g} x the median window's and none > {BURST_FACTOR:g} x it"
         ),
     }
 
@@ -866,6 +970,7 @@ def montecarlo_cases(
     duration: float | None = None,
     quick: bool = False,
     period: float = PERIOD,
+    system: str = SYSTEM,
 ) -> list[Case]:
     """``samples`` draws (numpy Generator seeded with ``seed``), each on every experiment."""
     rng = np.random.default_rng(seed)
@@ -886,7 +991,16 @@ def montecarlo_cases(
                 else (duration if duration is not None else DEFAULT_DURATION.get(exp))
             )
             cases.append(
-                Case(exp, _variation(var), plant, dur, seed, period=period, tags=(("sample", i),))
+                Case(
+                    exp,
+                    _variation(var),
+                    plant,
+                    dur,
+                    seed,
+                    system,
+                    period=period,
+                    tags=(("sample", i),),
+                )
             )
     return cases
 
@@ -903,8 +1017,11 @@ def run_montecarlo(
     scheduler: str | None = None,
     progress=None,
     period: float = PERIOD,
+    system: str = SYSTEM,
+    axis_names: Iterable[str] | None = None,
 ) -> dict:
-    """Monte-Carlo mode: the fraction of runs meeting each target and the fraction stable."""
+    """Monte-Carlo mode: the fraction of runs meeting each target and the fraction stable
+    (``axis_names`` is the grid's and ignored here)."""
     cases = montecarlo_cases(
         samples,
         plant=plant,
@@ -913,6 +1030,7 @@ def run_montecarlo(
         duration=duration,
         quick=quick,
         period=period,
+        system=system,
     )
     t0 = time.perf_counter()
     res = run_cases(cases, jobs=jobs, scheduler=scheduler, progress=progress)
@@ -946,7 +1064,7 @@ def run_montecarlo(
         "mode": "montecarlo",
         "plant": plant,
         "period_s": period,
-        "system": SYSTEM,
+        "system": system,
         "seed": seed,
         "samples": samples,
         "experiments": list(experiments),
