@@ -645,6 +645,9 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _cmd_robustness(args) -> int:
+    """``multiarm robustness``. Long because: one flat sequence of argument checks, each with
+    its one-line refusal, then the run and its report; split, the order of the refusals
+    would be spread over helpers."""
     from . import robustness as rb
 
     exps = tuple(e.strip() for e in args.experiments.split(",") if e.strip())
@@ -743,7 +746,8 @@ def _cmd_robustness(args) -> int:
 
 
 def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``multiarm robustness`` on an argparse subparsers object."""
+    """Register ``multiarm robustness`` on an argparse subparsers object. Long because: one
+    ``add_argument`` per option, each with its help."""
     p = subparsers.add_parser(
         "robustness",
         help="robustness margins of track and press on the realistic profile (grid or Monte-Carlo)",
