@@ -3,7 +3,15 @@ editing, poses) are in ``helpers.py``."""
 
 from __future__ import annotations
 
-import pytest
+import os
+
+# One BLAS thread per test process: the tests run beside each other and beside the
+# simulations' workers, and a second OpenBLAS thread spinning on a busy core made a 170 x 170
+# eigenvalue problem 20 times slower (0.86 s against 0.04 s, measured on this machine).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import pytest  # noqa: E402
 
 from generator.description.arm import load_arm
 

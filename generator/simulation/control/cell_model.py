@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import force_loop as fl
-from .loop_model import CellDirections, Operating, probed
+from .loop_model import CellDirections, Operating
 
 
 def _lever_map(l: np.ndarray) -> np.ndarray:
@@ -120,6 +120,8 @@ class CellLoop:
     contact_lever: np.ndarray = field(default_factory=lambda: np.zeros(3))
     """l_e, O_a → O_e (world), for the environment and J_e."""
     environment: bool = False
+    controller: tuple | None = None
+    """``controller_matrices`` of an equal law (same gains, period, delay, inertias), reused."""
 
     def __post_init__(self):
         op, cd = self.op, self.cd
@@ -175,8 +177,8 @@ class CellLoop:
             else -math.expm1(-2.0 * math.pi * self.law.wrist_hz * op.T)
         )
         n6 = 6 * r
+        self.n_plant, self.n_outputs = G.A.shape[0], G.C.shape[0]
         sizes = {
-            "plant": G.A.shape[0],
             "u": n6 * (self.delay + 2),
             "filter": n6,
             "integral": n6,
@@ -185,16 +187,17 @@ class CellLoop:
             "f_prev": n6,
             "dob": n6,
         }
-        self._layout, i = {}, 0
+        self._layout, i = {"plant": slice(0, self.n_plant)}, self.n_plant
         for name, n in sizes.items():
             self._layout[name] = slice(i, i + n)
             i += n
         self.n = i
+        self.n_controller = i - self.n_plant
 
-    def _command(self, s: np.ndarray):
-        """(the new tip forces F (r, 6), the state parts the step keeps)."""
+    def _command(self, y: np.ndarray, s: np.ndarray):
+        """(the new tip forces F (r, 6), the state parts the step keeps) from the plant's
+        outputs y and the state s (only its controller parts are read)."""
         L, r, law, T = self._layout, self.r, self.law, self.T
-        y = self._C @ s[L["plant"]]
         f, x, v = (y[k * 6 * r : (k + 1) * 6 * r].reshape(r, 6) for k in range(3))
         x_prev = s[L["x_prev"]].reshape(r, 6)
         v_prev = s[L["v_prev"]].reshape(r, 6)
@@ -248,12 +251,19 @@ class CellLoop:
         """(next state, the tip forces applied over this period (6r)); with ``w`` (6r) the
         plant takes w instead (the loop broken at its input)."""
         L = self._layout
-        u, k = self._command(s)
+        out, applied = self._controller_update(self._C @ s[L["plant"]], s)
+        p = applied if w is None else w
+        out[L["plant"]] = self._Ad @ s[L["plant"]] + self._Bd @ p
+        return out, applied
+
+    def _controller_update(self, y: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the next state with its plant part zero, the applied tip forces) from the plant's
+        outputs y and the controller parts of s: the runtime's step."""
+        L = self._layout
+        u, k = self._command(y, s)
         uh = k["uh"]
         applied = (uh[self.delay - 1] if self.delay >= 1 else u).reshape(-1)
-        p = applied if w is None else w
         out = np.zeros_like(s)
-        out[L["plant"]] = self._Ad @ s[L["plant"]] + self._Bd @ p
         out[L["u"]] = np.concatenate([u[None], uh[:-1]]).reshape(-1)
         out[L["filter"]] = k["filt"].reshape(-1)
         out[L["integral"]] = k["integral"]
@@ -263,8 +273,30 @@ class CellLoop:
         out[L["dob"]] = k["dob"].reshape(-1)
         return out, applied
 
+    def controller_matrices(self) -> tuple[np.ndarray, ...]:
+        """(K_cy, K_cc, K_ay, K_ac): the law's next controller state and applied forces,
+        linear in the plant outputs y and the controller state c, probed off the step once
+        (they do not depend on the plant: friction, grasp and object change only Ad, Bd)."""
+        if self.controller is None:
+            ny, nc, npl = self.n_outputs, self.n_controller, self.n_plant
+            M = np.zeros((nc + 6 * self.r, ny + nc))
+            for j in range(ny + nc):
+                y, s = np.zeros(ny), np.zeros(self.n)
+                if j < ny:
+                    y[j] = 1.0
+                else:
+                    s[npl + j - ny] = 1.0
+                nxt, applied = self._controller_update(y, s)
+                M[:, j] = np.r_[nxt[npl:], applied]
+            self.controller = (M[:nc, :ny], M[:nc, ny:], M[nc:, :ny], M[nc:, ny:])
+        return self.controller
+
     def closed_A(self) -> np.ndarray:
-        return self._pin_unused(probed(lambda s: self.step(s)[0], self.n))
+        """The closed loop's matrix [[Ad + Bd K_ay C, Bd K_ac], [K_cy C, K_cc]]."""
+        Kcy, Kcc, Kay, Kac = self.controller_matrices()
+        C = self._C
+        A = np.block([[self._Ad + self._Bd @ Kay @ C, self._Bd @ Kac], [Kcy @ C, Kcc]])
+        return self._pin_unused(A)
 
     def _pin_unused(self, A: np.ndarray) -> np.ndarray:
         """Integrals of components the selection never uses do not feed back; they are
@@ -288,10 +320,13 @@ class CellLoop:
         return self.radius() < 1.0 - 1e-9
 
 
-def cell_loop(system, gains, op: Operating, environment: bool | None = None, cd=None) -> CellLoop:
+def cell_loop(
+    system, gains, op: Operating, environment: bool | None = None, cd=None, controller=None
+) -> CellLoop:
     """The ``CellLoop`` of a system description with ``gains`` at the operating point ``op``;
     the environment (a scale under the description's contact point O_e) when the gains push
-    (any K_f, K_i, K_v or a force-controlled S_e row), unless ``environment`` says."""
+    (any K_f, K_i, K_v or a force-controlled S_e row), unless ``environment`` says;
+    ``controller`` the ``controller_matrices`` of a loop with the same law and period."""
     from ...reference.closed_chain import home_object_pose
     from .loop_model import cell_directions
 
@@ -308,6 +343,7 @@ def cell_loop(system, gains, op: Operating, environment: bool | None = None, cd=
         plant_object=object_inertia(system, op.object_factor),
         contact_lever=lever,
         environment=env,
+        controller=controller,
     )
 
 

@@ -53,6 +53,7 @@ crossings, PM at the unit-gain crossings); stability from the closed loop's spec
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -340,13 +341,27 @@ class Operating:
         return out
 
     @classmethod
-    def of_profile(cls, profile, period: float = fl.T_S, extra_delay: int = 0, grasp_scale=1.0):
+    def of_profile(
+        cls,
+        profile,
+        period: float = fl.T_S,
+        extra_delay: int = 0,
+        grasp_scale: float = 1.0,
+        grasp_stiffness: tuple[float, float] | None = None,
+    ):
         """The operating point of a ``profile.PlantProfile`` with a compliant grasp at
         ``period``, ``extra_delay`` more samples of delay, the grasp stiffness × ``grasp_scale``
-        (its damping from ζ, as ``robustness.make_profile`` scales it)."""
+        (its damping from ζ, as ``robustness.make_profile`` scales it); ``grasp_stiffness``
+        (k_t, k_r) replaces the scaled stiffness (a plant whose grasp is not the profile's
+        spring: ``plant.mujoco_weld``), the damping then from ζ."""
         g = profile.grasp
         if g is None:
             raise ValueError("the loop model needs a compliant grasp (a rigid one is algebraic)")
+        if grasp_stiffness is not None:
+            g = dataclasses.replace(
+                g, k_t=grasp_stiffness[0], k_r=grasp_stiffness[1], c_t=None, c_r=None
+            )
+            grasp_scale = 1.0
         enc = profile.encoders
         tau = None if enc is None or enc.velocity == "plant" else float(enc.filter_time)
         mm = profile.mismatch
