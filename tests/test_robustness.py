@@ -129,6 +129,35 @@ def test_quick_grid_through_the_process_pool(tmp_path, capsys, monkeypatch):
         assert {"experiment", "stable", "reasons", "metrics", "targets", "wall_s"} <= set(r)
         assert "error" not in r, r.get("error")
         assert r["metrics"]["duration_s"] == pytest.approx(rb.QUICK_DURATION, abs=0.007)
+    # merging a report with itself keeps its runs once and its margins
+    merged = rb.merge_grids([saved, saved])
+    assert merged["cases"] == 2 and merged["margins"] == saved["margins"]
+    with pytest.raises(ValueError, match="differ in"):
+        rb.merge_grids([saved, {**saved, "plant": "mujoco"}])
+
+
+def _run(force_of_t, t_end=10.0, dt=0.007):
+    """A fake run's result: internal force |f_r| = force_of_t(t) along x, no faults."""
+    t = np.arange(0.0, t_end, dt)
+    f_r = np.zeros((t.size, 6))
+    f_r[:, 0] = force_of_t(t)
+    z = np.zeros((t.size, 6))
+    return {"t": t, "f_r": f_r, "p_a": z[:, :3] + 1e-4, "z_d": z, "faults": 0}
+
+
+def test_the_strict_predicate_flags_growth_and_bursts_and_passes_a_steady_run():
+    """A steady oscillation with a doubled second (the nominal track's shape) is stable; one
+    growing by e^(0.3 t) (x 20 over the run: the last window > 3 x the median) is not; a
+    burst of 20 x the median in one window is not; the 50 N bound is not what decides."""
+    m = {"internal_force_rms_N": 1.0, "position_rms_mm": 0.1}
+    steady = _run(lambda t: np.sin(40 * t) * (1.0 + ((t > 4) & (t < 5))))
+    growing = _run(lambda t: np.sin(40 * t) * np.exp(0.3 * t))
+    burst = _run(lambda t: np.sin(40 * t) * (1.0 + 19.0 * ((t > 6) & (t < 7))))
+    assert rb.stability(steady, m) == (True, [])
+    ok, why = rb.stability(growing, m)
+    assert not ok and any("force grows" in w for w in why)
+    ok, why = rb.stability(burst, m)
+    assert not ok and any("force bursts" in w for w in why)
 
 
 def test_dask_branch_without_dask_gives_a_clear_error(monkeypatch, capsys):

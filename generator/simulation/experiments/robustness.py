@@ -931,6 +931,65 @@ def run_grid(
     }
 
 
+def merge_grids(reports: list[dict]) -> dict:
+    """One grid report from several of the same system, plant, seed and period run on
+    different axes (``run_grid(axis_names=...)``): the runs pooled (a point two reports share
+    kept once, the first's) and the margins recomputed over every axis the runs cover."""
+    first = reports[0]
+    same = ("system", "plant", "seed", "period_s", "quick")
+    for r in reports[1:]:
+        if any(r[k] != first[k] for k in same):
+            differ = [k for k in same if r[k] != first[k]]
+            raise ValueError(f"merge_grids: the reports differ in {differ}")
+    explicit = any(d is not None for rep in reports for d in rep["durations_s"].values())
+    if explicit and not first["quick"]:
+        raise ValueError("merge_grids: reports of whole experiments (or --quick) only")
+    by_key, runs = {}, []
+    for rep in reports:
+        for run in rep["runs"]:
+            case = Case(
+                run["experiment"],
+                _variation(run["variation"]),
+                run["plant"],
+                run["duration"],
+                run["seed"],
+                first["system"],
+                period=run["period"],
+            )
+            if case.key not in by_key:
+                by_key[case.key] = run
+                runs.append(run)
+    covered = {name for rep in reports for name in rep["margins"]}
+    names = [ax.name for ax in AXES if ax.name in covered]
+    exps = sorted({r["experiment"] for r in runs}, key=["track", "press", "surface"].index)
+    out = dict(first)
+    out.update(
+        experiments=exps,
+        cases=len(runs),
+        wall_s=float(sum(r["wall_s"] for r in reports)),
+        cpu_s=float(sum(r["wall_s"] for r in runs)),
+        commit=", ".join(sorted({str(r.get("commit") or "?") for r in reports})),
+        engine=", ".join(sorted({str(r["engine"]) for r in reports})),
+        runs=runs,
+        durations_s={e: (QUICK_DURATION if first["quick"] else None) for e in exps},
+    )
+    values = {n: rep["margins"][n]["values"] for rep in reversed(reports) for n in rep["margins"]}
+    ax_list = [
+        dataclasses.replace(ax, values=tuple(values[ax.name])) for ax in axes(False, exps, names)
+    ]
+    out["margins"] = margins(
+        ax_list,
+        by_key,
+        plant=first["plant"],
+        seed=first["seed"],
+        duration=None,
+        quick=first["quick"],
+        period=first["period_s"],
+        system=first["system"],
+    )
+    return out
+
+
 def stability_definition() -> dict:
     return {
         "faults": 0,
