@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo results test lint install clean generated notebooks
+.PHONY: demo results test lint install clean generated notebooks robustness-results
 
 # The robust extra (Dask) too, so that the Dask test runs rather than skips.
 $(STAMP): pyproject.toml Makefile
@@ -41,6 +41,16 @@ demo: $(STAMP)
 # The demo into the repository's results/ (the committed snapshot): run it deliberately.
 results:
 	$(MAKE) demo DEMO_DIR=$(CURDIR) IGNORE_VERDICT=-
+
+# The robustness snapshot (results/robustness*, hours on 2 cores): whole experiments, both plants,
+# the grid and 8 Monte-Carlo draws, then the loop model's boundaries against full-length runs of
+# three systems (results/robustness/boundaries; --run runs the grids it does not find).
+robustness-results: $(STAMP)
+	$(MULTIARM) robustness --plant pinocchio --out results/robustness
+	$(MULTIARM) robustness --plant mujoco --out results/robustness_mujoco
+	$(MULTIARM) robustness --plant pinocchio --samples 8 --out results/robustness
+	$(MULTIARM) robustness --plant mujoco --samples 8 --out results/robustness_mujoco
+	$(BIN)/python -m generator.simulation.experiments.boundaries --run
 
 # -rs: every skipped test is listed with its reason.
 test: $(STAMP)

@@ -26,10 +26,12 @@ AGREE = [
     ("dual_panda_rod", "mujoco"),
 ]
 """(system, plant) whose every boundary the model predicts within one grid step."""
-KNOWN_GAPS = {("dual_panda_rod", "pinocchio", "grasp"), ("dual_panda_rod", "mujoco", "grasp")}
-"""Boundaries the model does not yet predict (README, "Robustness": the Panda's coupled
-rotation about the rod's axis under the pose PD, unstable in the model from 0.3 x grasp and
-not in the runs); each is asserted to be listed as such in boundaries.md."""
+KNOWN_GAPS = {("dual_panda_rod", "pinocchio", "grasp"), ("triple_puma560_plate", "mujoco", "delay")}
+"""Boundaries the model does not predict within one grid step (docs/loop_model.md): the Panda's
+coupled rotation about the rod's axis under the pose PD, unstable in the model from 0.3 x grasp
+and not in the runs; the triple PUMA on MuJoCo, whose track saturates 11 steps at one extra
+sample of delay in dry-friction bursts (13 N of internal force RMS already at the nominal
+delay), which a linear model does not describe. Each is asserted to be listed as a gap."""
 
 
 @pytest.mark.parametrize("system,plant", AGREE)
