@@ -207,3 +207,23 @@ def test_a_period_the_command_cannot_run_is_refused(capsys):
 
     assert main(["robustness", "--quick", "--period", "1e-7", "-q"]) == 2
     assert "--period" in capsys.readouterr().err
+
+
+def test_system_and_axes_options(tmp_path, capsys, monkeypatch):
+    """--system runs the cases on another system (its reachable moves, its gain rule), --axes
+    keeps only the named axes; an unknown axis or system is one line and exit 2."""
+    from generator.cli import main
+
+    monkeypatch.setattr(sys, "argv", ["multiarm"])
+    out = ["--quick", "--jobs", "1", "--out", str(tmp_path), "--json", "-q"]
+    rc = main(["robustness", "--system", "dual_panda_rod", "--axes", "delay", *out])
+    assert rc == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["system"] == "dual_panda_rod" and set(report["margins"]) == {"delay"}
+    saved = json.loads((tmp_path / "margins.json").read_text())
+    assert all(r["stable"] for r in saved["runs"]), [r["reasons"] for r in saved["runs"]]
+    assert main(["robustness", "--axes", "delay,stiffness", *out]) == 2
+    assert "unknown axes ['stiffness']" in capsys.readouterr().err
+    assert main(["robustness", "--system", "no_such_system", *out]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no_such_system" in err
