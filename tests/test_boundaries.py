@@ -83,8 +83,6 @@ def test_short_runs_at_and_just_past_the_predicted_boundary():
     gains = system_gains(system, "press", profile)
     b = bd.boundary(system, gains, profile, "press", "grasp", (0.05, 0.02))
     assert b.visible == 0.05
-    at, past = (
-        rb.run_case(rb.Case("press", (("grasp_scale", x),))) for x in (0.05, 0.02)
-    )
+    at, past = (rb.run_case(rb.Case("press", (("grasp_scale", x),))) for x in (0.05, 0.02))
     assert at["stable"], at["reasons"]
     assert not past["stable"]
