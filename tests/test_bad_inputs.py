@@ -376,8 +376,13 @@ CLI_CASES = [
     ("robustness-seed-negative", ["robustness", "--seed", "-1"], ["must be >= 0"]),
     (
         "robustness-experiments",
-        ["robustness", "--experiments", "surface"],
-        ["--experiments takes track and/or press"],
+        ["robustness", "--experiments", "stroll"],
+        ["--experiments takes track, press and/or surface"],
+    ),
+    (
+        "robustness-axes-on-no-experiment",
+        ["robustness", "--experiments", "surface", "--axes", "noise"],
+        ["no axis of --axes runs on --experiments"],
     ),
     ("robustness-plant", ["robustness", "--plant", "bogus"], ["invalid choice: 'bogus'"]),
     (

@@ -670,9 +670,17 @@ def _cmd_robustness(args) -> int:
     if args.axes is not None:
         axis_names = [a.strip() for a in args.axes.split(",") if a.strip()]
         try:
-            rb.axes(False, exps, axis_names)
+            chosen = rb.axes(False, exps, axis_names)
         except ValueError as exc:
             print(f"multiarm robustness: error: --axes: {exc}", file=sys.stderr)
+            return 2
+        if not chosen and args.samples is None:
+            print(
+                f"multiarm robustness: error: no axis of --axes runs on --experiments "
+                f"{','.join(exps)} (delay and grasp run on every experiment, noise on the "
+                "track, payload on the press)",
+                file=sys.stderr,
+            )
             return 2
     if args.jobs is not None and args.jobs < 1:
         print("multiarm robustness: --jobs must be >= 1", file=sys.stderr)
