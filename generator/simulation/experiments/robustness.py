@@ -756,7 +756,10 @@ def _physical(ax: Axis, x: float | None, base) -> str:
             "after its sample)"
         )
     if ax.key == "grasp_scale":
-        return f"k_t = {base.grasp.k_t * x:.3g} N/m, k_r = {base.grasp.k_r * x:.3g} N m/rad"
+        return (
+            f"the profile's k_t = {base.grasp.k_t * x:.3g} N/m, k_r = {base.grasp.k_r * x:.3g} "
+            "N m/rad (MuJoCo's weld is stiffer: plant.mujoco_weld)"
+        )
     if ax.key == "noise_scale":
         return f"sigma = {base.sensors.force_std * x:.3g} N, {base.sensors.moment_std * x:.3g} N m"
     if ax.key == "object_mass":
