@@ -57,7 +57,7 @@ typedef double dual_puma560_rod_real;
  * `inputs`) and the model options (`model_options`: rotors = true, friction = "none", smooth_width
  * = 0.01); manifest.json `description_sha256`. A string literal (empty for a system built in
  * memory). */
-#define DUAL_PUMA560_ROD_DESCRIPTION_SHA256 "1bd20bd5254abc31823e97bd8fb9e6af43bc07766fedf599234ee2dd759b3df4"
+#define DUAL_PUMA560_ROD_DESCRIPTION_SHA256 "97963c6125b9044e9eded644f4996c31dc06cd3b9da76cd26230fa969c54d597"
 
 /* ---- dimensions ------------------------------------------------------------------------ */
 #define DUAL_PUMA560_ROD_R 2 /* number of arms */

@@ -114,6 +114,16 @@ def parse_arm(data: dict, reader: Reader, base_dir: Path = Path(".")) -> ArmDesc
         configs[key] = np.array(
             [math.radians(v) if j.kind == "revolute" else v for v, j in zip(q, joints, strict=True)]
         )
+        for k, (x, j) in enumerate(zip(configs[key], joints, strict=True)):
+            # a named configuration is where the arm is put (home, a start pose): inside the
+            # joint's range, as the plant and the path check require of every pose
+            if not j.lower - 1e-12 <= x <= j.upper + 1e-12:
+                unit, scale = ("deg", math.degrees) if j.kind == "revolute" else ("m", float)
+                raise r.fail(
+                    f"{f}[{k}]",
+                    f"{q[k]:g} {unit} lies outside the limits [{scale(j.lower):g}, "
+                    f"{scale(j.upper):g}] {unit} of joint {excerpt(j.name)}",
+                )
     return ArmDescription(
         name=name,
         joints=tuple(joints),
