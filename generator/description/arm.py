@@ -101,6 +101,16 @@ def parse_arm(data: dict, reader: Reader, base_dir: Path = Path(".")) -> ArmDesc
     for k, nm in enumerate(names):
         if names.index(nm) != k:
             raise r.fail(f"joints[{k}].name", f"duplicate joint name {excerpt(nm)}")
+    bare = [k for k, j in enumerate(joints) if j.armature == 0.0]
+    if bare and not any(j.link.mass > 0.0 or np.any(j.link.inertia) for j in joints):
+        # D is then zero on that joint: every model built on the arm is singular (a single
+        # massless link, e.g. a URDF flange without <inertial>, is left to the check)
+        raise r.fail(
+            f"joints[{bare[0]}]",
+            f"every link is massless and inertia-free and joint {excerpt(joints[bare[0]].name)} "
+            "has no armature: the joint-space inertia D is singular; give the links their "
+            "masses or every joint an armature",
+        )
     configs = {}
     cfg = data.get("configurations", {})
     r.table(cfg, "configurations", optional=cfg.keys() if isinstance(cfg, dict) else ())
