@@ -133,10 +133,12 @@ def _demo_generated(args) -> bool:
 def _check(
     system_name: str, samples: int, seed: int, generated: str | None = None
 ) -> tuple[str, dict, bool]:
-    from .description.system import load_system
+    from .description.system import base_warnings, load_system
     from .reference.check import check_system, passed, table
 
     system = load_system(system_name)
+    for line in base_warnings(system):
+        print(f"multiarm check: {line}", file=sys.stderr)
     model = None
     if generated is not None:
         from .codegen.binding import load
@@ -213,11 +215,13 @@ def _cmd_close(args) -> int:
     from pathlib import Path
 
     from .description import closure
-    from .description.system import load_partial_system, system_presets
+    from .description.system import base_warnings, load_partial_system, system_presets
     from .description.system_file import HEADER, write_closed_system
     from .files import NotOurs, check_ours
 
     partial = load_partial_system(args.partial)
+    for line in base_warnings(partial.system):
+        print(f"multiarm close: {line}", file=sys.stderr)
     source = Path(args.partial)
     if args.output is not None:
         out = Path(args.output)

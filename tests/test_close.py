@@ -362,3 +362,31 @@ def test_close_never_replaces_what_it_did_not_write(tmp_path, capsys):
     )
     assert mine.read_bytes() == closed
     assert not [p for p in mine.parent.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_coincident_bases_are_warned_about(tmp_path, capsys):
+    """Two arms on one base (a copied base): ``close`` (and ``check``) say so on stderr, naming
+    the arms, before anything else they report."""
+    data = dual_puma()
+    data = edited(
+        data,
+        ("arms.1.base", dict(data["arms"][0]["base"])),
+        ("arms.0.home", DELETE),
+        ("arms.1.home", DELETE),
+        ("object.pose", {"xyz": [0, 0, 0], "rpy": [0, 0, 0]}),
+    )
+    partial = write_toml(tmp_path, data, "same_base.toml")
+    out = tmp_path / "same_base.closed.toml"
+    rc, _, err = close(capsys, partial, "-o", out)
+    assert "multiarm close: warning: arms[0] and arms[1] have bases 0 mm apart" in err
+    assert rc == 2 and "cannot reach its grasp" in err  # the warning comes first, then why
+    # check warns from the same function, on a closed system whose bases coincide
+    import dataclasses
+
+    from generator.description.system import base_warnings
+
+    system = load_system("dual_puma560_rod")
+    assert base_warnings(system) == []
+    moved = dataclasses.replace(system.arms[1], base=system.arms[0].base.copy())
+    lines = base_warnings(dataclasses.replace(system, arms=(system.arms[0], moved)))
+    assert len(lines) == 1 and "arms[0] and arms[1] have bases 0 mm apart" in lines[0]

@@ -416,6 +416,32 @@ def _load_member_arm(r: Reader, spec: str, field: str, base_dir: Path | None) ->
     return load_arm(path)
 
 
+BASE_CLEARANCE = 0.05
+"""m: bases closer than this are coincident — two arms standing in one place (a copy-paste
+of a base, most often); ``close`` and ``check`` warn, the model itself does not mind."""
+
+
+def coincident_bases(system: SystemDescription) -> list[tuple[int, int, float]]:
+    """(i, j, distance m) of every pair of arms whose base origins are closer than
+    ``BASE_CLEARANCE``."""
+    out = []
+    for i in range(system.r):
+        for j in range(i + 1, system.r):
+            d = float(np.linalg.norm(system.arms[i].base[:3, 3] - system.arms[j].base[:3, 3]))
+            if d < BASE_CLEARANCE:
+                out.append((i, j, d))
+    return out
+
+
+def base_warnings(system: SystemDescription) -> list[str]:
+    """One line per pair of coincident bases (``coincident_bases``)."""
+    return [
+        f"warning: arms[{i}] and arms[{j}] have bases {d * 1e3:.3g} mm apart (closer than "
+        f"{BASE_CLEARANCE * 1e3:g} mm): the two arms stand in one place; is one base a copy?"
+        for i, j, d in coincident_bases(system)
+    ]
+
+
 def object_pose_through(mount: ArmMount, q: np.ndarray) -> np.ndarray:
     """The object pose in Σ0 that arm ``mount`` implies at joint configuration q."""
     return mount.base @ hand_pose(mount.arm, q) @ mount.grasp
