@@ -10,10 +10,11 @@ function, so a process pool or a Dask worker can pickle it — returns a small d
 the stability verdict and the issue's targets.
 
 Grid mode (default)
-    One parameter at a time, everything else at the realistic defaults, on track and press:
+    One parameter at a time, everything else at the realistic defaults, on track and press
+    (surface when asked), each case the WHOLE experiment (``DEFAULT_DURATION``):
       delay    extra samples of computation delay on top of the profile's (0 … 5): the largest
                extra delay that stays stable (contiguously from 0).
-      grasp    k_t and k_r of the grasp spring–damper scaled together (1 … 0.01; the damping
+      grasp    k_t and k_r of the grasp spring–damper scaled together (1 … 0.02; the damping
                follows from ζ): the softest grasp that stays stable (contiguously from 1).
       noise    (track) the wrist sensors' σ (force and moment) scaled (0 … 8): the factor at
                which the track's internal force RMS reaches ``NOISE_TARGET_N`` (1 N).
@@ -33,7 +34,9 @@ Monte-Carlo mode (``--samples N``)
 
 Stability (``stability``): no runtime fault, no saturated control step after the first
 ``TRANSIENT_S`` s, finite metrics, internal force RMS < ``STABLE_FORCE_RMS_N`` and position RMS
-< ``STABLE_POSITION_RMS_MM``; a run that raises is unstable.
+< ``STABLE_POSITION_RMS_MM``, and no growth or burst over ``WINDOW_S`` windows
+(``GROWTH_FACTOR``, ``BURST_FACTOR``); a run that raises is unstable. The loop model predicts
+the delay and grasp boundaries before they are run (``experiments.boundaries``).
 
 Engines: the standard library's ``concurrent.futures.ProcessPoolExecutor`` (``jobs`` workers,
 default ``os.cpu_count()``; ``jobs=1`` runs in this process), or a Dask cluster
