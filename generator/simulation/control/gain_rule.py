@@ -72,6 +72,11 @@ The rule (``derive(system, experiment, profile)``; ``system_gains`` its gains)
        self-motion, ``tests/test_redundant.py``).
     The rigid (ideal) plant has no such check: its internal loop is algebraic (``gains``,
     "Gains on the ideal plant"), the same for every system.
+    Caveat: ``force_loop``'s loops place each hand's grasp spring at the hand origin and leave
+    out the observer and the joint friction; the loop model that has them
+    (``cell_model``, docs/loop_model.md) predicts the simulated stability boundaries and finds
+    the shipped gains short of these margins (dual PUMA: pose PM 22°, internal GM 0.9 dB on
+    the hands' rotational grasp modes at O_a). Gains synthesised from it replace this step next.
 
 On the dual PUMA at the realistic profile every loop meets its margins unscaled (internal GM
 9.1 dB / PM 64°, contact 22 dB / 88°, position 7.0 dB / 33°), M = M_ref and ω_min = ω_min,ref:
