@@ -61,9 +61,7 @@ def test_cell_plant_has_the_simulators_modes(name):
     op = lm.Operating(
         object_factor=1.0,
         friction_factor=1.0,
-        k_t=grasp.k_t,
-        k_r=grasp.k_r,
-        zeta=grasp.zeta,
+        grasp=grasp,
         joint_speeds=tuple(np.full(m.arm.n, 1e-300) for m in system.arms),
     )
     got = _sorted(np.linalg.eigvals(cm.cell_loop(system, GAINS["track"], op).A_plant))

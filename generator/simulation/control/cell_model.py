@@ -106,9 +106,9 @@ class Law:
 
 @dataclass
 class CellLoop:
-    """The cell's closed loop (module docstring). ``step`` is one period in the runtime's order;
-    ``closed_A`` its matrix; ``radius`` / ``stable``; ``open_loop(channel)`` the loop broken at
-    one plant-input channel (hand i, component c) for loop-at-a-time margins."""
+    """The cell's closed loop (module docstring). ``step`` is one period in the runtime's order
+    (with ``w``, the loop broken at the plant input); ``closed_A`` its matrix; ``radius`` /
+    ``stable``."""
 
     cd: CellDirections
     law: Law
@@ -130,7 +130,7 @@ class CellLoop:
         self.delay = op.latency - 1
         lam = [np.asarray(L) for L in cd.cell.tip]
         B = cd.tip_damping(op.joint_damping(cd))
-        K = np.diag([op.k_t] * 3 + [op.k_r] * 3)
+        K = np.diag([op.grasp.k_t] * 3 + [op.grasp.k_r] * 3)
         c_t, c_r = op.grasp_damping(cd.cell)
         C = np.diag([c_t] * 3 + [c_r] * 3)
         nb = 6 * (r + 1)

@@ -435,6 +435,10 @@ class CellInertia:
     """Per arm: l (3,), hand origin → O_a, world."""
     object_mass: float
     object_inertia: np.ndarray
+    tip_jacobian: tuple = ()
+    """Per arm: J_b (6, n), the tip's twist at O_a from θ̇ (world axes)."""
+    mass_matrix: tuple = ()
+    """Per arm: D (n, n) at home (rotor inertia included when ``rotors``)."""
 
 
 def _skew(v):
@@ -457,7 +461,7 @@ def _named_cell_inertia(name: str, rotors: bool) -> CellInertia:
 
 
 def _cell_inertia(system: SystemDescription, rotors: bool) -> CellInertia:
-    hands, tips, levers = [], [], []
+    hands, tips, levers, jacobians, masses = [], [], [], [], []
     for m in system.arms:
         ref = ArmReference(m.arm, rotors=rotors)
         T = m.base @ ref.fk(m.home)
@@ -472,6 +476,8 @@ def _cell_inertia(system: SystemDescription, rotors: bool) -> CellInertia:
         Jb = P @ J
         tips.append(np.linalg.inv(Jb @ np.linalg.solve(Dm, Jb.T)))
         levers.append(l)
+        jacobians.append(Jb)
+        masses.append(Dm)
     return CellInertia(
         tuple(hands),
         tuple(tips),
@@ -480,6 +486,8 @@ def _cell_inertia(system: SystemDescription, rotors: bool) -> CellInertia:
         np.diag(np.asarray(system.object.inertia, dtype=float))
         if np.ndim(system.object.inertia) == 1
         else np.asarray(system.object.inertia),
+        tuple(jacobians),
+        tuple(masses),
     )
 
 

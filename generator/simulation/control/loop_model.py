@@ -60,6 +60,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ...description.system import ObjectDescription
+from ..plant.profile import GraspCompliance
 from . import force_loop as fl
 
 
@@ -285,22 +287,19 @@ class CellDirections:
 
 
 def cell_directions(system) -> CellDirections:
-    """``CellDirections`` of a system description (home state, rotor inertia in D)."""
-    from ...reference import ArmReference
-
+    """``CellDirections`` of a system description (home state, rotor inertia in D), from
+    ``force_loop.cell_inertia``'s tip Jacobians and mass matrices."""
     cell = fl.cell_inertia(system)
-    Xs, visc, coul = [], [], []
-    for m, lam, lever in zip(system.arms, cell.tip, cell.lever, strict=True):
-        ref = ArmReference(m.arm, rotors=True)
-        Rb = m.base[:3, :3]
-        J = ref.jacobian(m.home)
-        J = np.vstack([Rb @ J[:3], Rb @ J[3:]])
-        P = np.eye(6)
-        P[:3, 3:] = -fl._skew(lever)
-        Xs.append(lam @ (P @ J) @ np.linalg.inv(ref.mass_matrix(m.home)))
-        visc.append(np.array([float(j.viscous) for j in m.arm.joints]))
-        coul.append(np.array([[abs(j.coulomb[0]), abs(j.coulomb[1])] for j in m.arm.joints]).T)
-    return CellDirections(cell, tuple(Xs), tuple(visc), tuple(coul))
+    Xs = tuple(
+        lam @ Jb @ np.linalg.inv(D)
+        for lam, Jb, D in zip(cell.tip, cell.tip_jacobian, cell.mass_matrix, strict=True)
+    )
+    visc = tuple(np.array([float(j.viscous) for j in m.arm.joints]) for m in system.arms)
+    coul = tuple(
+        np.array([[abs(j.coulomb[0]), abs(j.coulomb[1])] for j in m.arm.joints]).T
+        for m in system.arms
+    )
+    return CellDirections(cell, Xs, visc, coul)
 
 
 @dataclass(frozen=True)
@@ -309,12 +308,8 @@ class Operating:
 
     T: float = fl.T_S
     latency: int = 2
-    k_t: float = fl.GRASP_KT
-    k_r: float = fl.GRASP_KR
-    c_t: float | None = None
-    """N s/m; None: 2ζ√(k_t m_a) with the PLANT's object (the profile's rule)."""
-    c_r: float | None = None
-    zeta: float = fl.GRASP_ZETA
+    grasp: GraspCompliance = field(default_factory=GraspCompliance)
+    """The grasp spring–damper (its damping by the profile's rule on the PLANT's object)."""
     object_factor: float = fl.OBJECT_MASS_FACTOR
     friction_factor: float = 2.0
     """The plant's viscous friction relative to the description's."""
@@ -361,30 +356,35 @@ class Operating:
             g = dataclasses.replace(
                 g, k_t=grasp_stiffness[0], k_r=grasp_stiffness[1], c_t=None, c_r=None
             )
-            grasp_scale = 1.0
+        else:
+            root = math.sqrt(grasp_scale)
+            g = dataclasses.replace(
+                g,
+                k_t=g.k_t * grasp_scale,
+                k_r=g.k_r * grasp_scale,
+                c_t=None if g.c_t is None else g.c_t * root,
+                c_r=None if g.c_r is None else g.c_r * root,
+            )
         enc = profile.encoders
         tau = None if enc is None or enc.velocity == "plant" else float(enc.filter_time)
         mm = profile.mismatch
         return cls(
             T=float(period),
             latency=int(profile.delay) + 1 + int(extra_delay),
-            k_t=float(g.k_t) * grasp_scale,
-            k_r=float(g.k_r) * grasp_scale,
-            c_t=None if g.c_t is None else float(g.c_t) * math.sqrt(grasp_scale),
-            c_r=None if g.c_r is None else float(g.c_r) * math.sqrt(grasp_scale),
-            zeta=float(g.zeta),
+            grasp=g,
             object_factor=1.0 + (mm.object_mass if mm is not None else 0.0),
             friction_factor=float(mm.friction) if mm is not None else 1.0,
             velocity_tau=tau,
         )
 
     def grasp_damping(self, cell: fl.CellInertia) -> tuple[float, float]:
-        """(c_t, c_r) of one hand's grasp spring, as the plant computes them."""
-        m = cell.object_mass * self.object_factor
-        i_mean = float(np.trace(cell.object_inertia)) * self.object_factor / 3.0
-        c_t = 2 * self.zeta * math.sqrt(self.k_t * m) if self.c_t is None else self.c_t
-        c_r = 2 * self.zeta * math.sqrt(self.k_r * i_mean) if self.c_r is None else self.c_r
-        return c_t, c_r
+        """(c_t, c_r) of one hand's grasp spring: ``GraspCompliance.damping`` on the plant's
+        object (the description's × ``object_factor``)."""
+        plant_object = ObjectDescription(
+            mass=cell.object_mass * self.object_factor,
+            inertia=np.asarray(cell.object_inertia) * self.object_factor,
+        )
+        return self.grasp.damping(plant_object)
 
 
 def _feedback(op: Operating, gains, **kw) -> Feedback:
@@ -407,10 +407,10 @@ def internal_loops(cd: CellDirections, gains, op: Operating) -> list[SampledLoop
     loops = []
     tip_b = cd.tip_damping(op.joint_damping(cd))
     for i, (lam, B) in enumerate(zip(cd.cell.tip, tip_b, strict=True)):
-        w, Phi = fl.grasp_modes(op.k_t, op.k_r, lam)
+        w, Phi = fl.grasp_modes(op.grasp.k_t, op.grasp.k_r, lam)
         for j in range(6):
             phi = Phi[:, j]
-            share = float(op.k_t * phi[:3] @ phi[:3]) / float(w[j] ** 2)
+            share = float(op.grasp.k_t * phi[:3] @ phi[:3]) / float(w[j] ** 2)
             direction = Direction(
                 *_mode_matrices(w[j], float(phi @ C @ phi), float(phi @ B @ phi)),
                 label=f"internal arm {i} mode {w[j]:.0f} rad/s",
@@ -444,10 +444,10 @@ def _chain(cd: CellDirections, op: Operating, i: int, env: bool) -> Direction:
     bh = float(sum(B[i, i] for B in cd.tip_damping(op.joint_damping(cd))))
     c_t, c_r = op.grasp_damping(cell)
     if i < 3:
-        mo, k, c = cell.object_mass * op.object_factor, r * op.k_t, r * c_t
+        mo, k, c = cell.object_mass * op.object_factor, r * op.grasp.k_t, r * c_t
     else:
         mo = float(cell.object_inertia[i - 3, i - 3]) * op.object_factor
-        k, c = r * op.k_r, r * c_r
+        k, c = r * op.grasp.k_r, r * c_r
     ke, ce = (op.k_env, op.c_env) if env else (0.0, 0.0)
     name = "x y z rx ry rz".split()[i]
     return chain_direction(Mh, mo, k, c, bh, ke, ce, label=name)

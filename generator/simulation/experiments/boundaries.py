@@ -37,13 +37,10 @@ import numpy as np
 
 from ..control import loop_model as lm
 from ..control.cell_model import cell_loop
+from .robustness import GROWTH_FACTOR, TRANSIENT_S, WINDOW_S
 
 SAMPLES = 31
 """Instants along the experiment at which the loop is frozen."""
-GROWTH_FACTOR = 3.0
-"""The strict predicate's growth factor (``experiments.robustness.GROWTH_FACTOR``)."""
-TRANSIENT_S = 0.3
-WINDOW_S = 1.0
 
 
 def reference_speeds(system, experiment, samples: int = SAMPLES) -> tuple[np.ndarray, list]:
@@ -174,7 +171,7 @@ def boundary(
     return Boundary(
         axis,
         experiment,
-        _last(pts, lambda p: p.growth < 0.0),
+        _last(pts, lambda p: p.stable),
         _last(pts, lambda p: p.growth < rate),
         rate,
         tuple(pts),

@@ -702,7 +702,6 @@ def _cmd_robustness(args) -> int:
         progress=progress,
         period=args.period,
         system=args.system,
-        axis_names=axis_names,
     )
     if args.samples is not None and args.samples > MAX_SAMPLES:
         print(
@@ -731,7 +730,7 @@ def _cmd_robustness(args) -> int:
             report = rb.run_montecarlo(args.samples, **common)
             files = rb.write_montecarlo(report, out)
         else:
-            report = rb.run_grid(**common)
+            report = rb.run_grid(**common, axis_names=axis_names)
             files = rb.write_grid(report, out)
     except rb.EngineError as exc:
         print(f"multiarm robustness: {exc}", file=sys.stderr)

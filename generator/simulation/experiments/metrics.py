@@ -77,7 +77,7 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x * x))) if x.size else 0.0
 
 
-def _block_norms(f_r: np.ndarray, start: int) -> np.ndarray:
+def block_norms(f_r: np.ndarray, start: int) -> np.ndarray:
     """|f| per sample over the 3-blocks start, start + 6, ... (force 0, moment 3)."""
     blocks = [f_r[:, j : j + 3] for j in range(start, f_r.shape[1], 6)]
     return np.sqrt(sum(np.sum(b * b, axis=1) for b in blocks))
@@ -112,7 +112,7 @@ def compute(result: dict, scenario: Scenario) -> dict[str, float]:
             for a, d in zip(result["phi_a"], result["z_d"][:, 3:6], strict=True)
         ]
     )
-    fr, mr = _block_norms(result["f_r"], 0), _block_norms(result["f_r"], 3)
+    fr, mr = block_norms(result["f_r"], 0), block_norms(result["f_r"], 3)
     m = {
         "duration_s": float(t[-1] + float(result["dt_ctrl"])) if t.size else 0.0,
         "position_rms_mm": 1e3 * _rms(pe),

@@ -346,13 +346,10 @@ def windows(result: dict) -> dict[str, np.ndarray]:
     out = {"force": np.zeros(0), "moment": np.zeros(0), "position": np.zeros(0)}
     if t.size == 0 or "f_r" not in result:
         return out
+    from .metrics import block_norms
+
     f_r = np.asarray(result["f_r"], dtype=float)
-
-    def norms(start):
-        blocks = range(start, f_r.shape[1], 6)
-        return np.sqrt(sum(np.sum(f_r[:, j : j + 3] ** 2, axis=1) for j in blocks))
-
-    series = {"force": norms(0), "moment": norms(3)}
+    series = {"force": block_norms(f_r, 0), "moment": block_norms(f_r, 3)}
     if "p_a" in result and "z_d" in result:
         series["position"] = np.linalg.norm(
             np.asarray(result["p_a"], dtype=float) - np.asarray(result["z_d"], dtype=float)[:, :3],
@@ -1083,10 +1080,8 @@ def run_montecarlo(
     progress=None,
     period: float = PERIOD,
     system: str = SYSTEM,
-    axis_names: Iterable[str] | None = None,
 ) -> dict:
-    """Monte-Carlo mode: the fraction of runs meeting each target and the fraction stable
-    (``axis_names`` is the grid's and ignored here)."""
+    """Monte-Carlo mode: the fraction of runs meeting each target and the fraction stable."""
     cases = montecarlo_cases(
         samples,
         plant=plant,
