@@ -689,6 +689,29 @@ def internal_noise_rms(
     return float(math.sqrt(d[:3].sum())), float(math.sqrt(d[3:].sum()))
 
 
+def two_mass_dynamics(
+    m_hands: float,
+    m_object: float,
+    k: float,
+    c: float,
+    k_env: float = 0.0,
+    c_env: float = 0.0,
+    b_hands: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of the hands (mass m_hands, friction b_hands) on the grasp springs (k, c)
+    holding the object (m_object), which an environment (k_env, c_env) may push on; input the
+    force on the hands, state [x_h, v_h, x_o, v_o]."""
+    A = np.array(
+        [
+            [0.0, 1.0, 0.0, 0.0],
+            [-k / m_hands, -(c + b_hands) / m_hands, k / m_hands, c / m_hands],
+            [0.0, 0.0, 0.0, 1.0],
+            [k / m_object, c / m_object, -(k + k_env) / m_object, -(c + c_env) / m_object],
+        ]
+    )
+    return A, np.array([[0.0], [1.0 / m_hands], [0.0], [0.0]])
+
+
 def two_mass_plant(
     m_hands: float,
     m_object: float,
@@ -698,17 +721,9 @@ def two_mass_plant(
     c_env: float = 0.0,
     T: float = T_S,
 ) -> SS:
-    """ZOH plant, input the force on the hands; outputs [grasp force, hands' velocity, hands'
-    position, environment force]. State [x_h, v_h, x_o, v_o]."""
-    A = np.array(
-        [
-            [0, 1, 0, 0],
-            [-k / m_hands, -c / m_hands, k / m_hands, c / m_hands],
-            [0, 0, 0, 1],
-            [k / m_object, c / m_object, -(k + k_env) / m_object, -(c + c_env) / m_object],
-        ]
-    )
-    B = np.array([[0.0], [1.0 / m_hands], [0.0], [0.0]])
+    """ZOH of ``two_mass_dynamics`` (no friction); outputs [grasp force, hands' velocity,
+    hands' position, environment force]."""
+    A, B = two_mass_dynamics(m_hands, m_object, k, c, k_env, c_env)
     C = np.array([[k, c, -k, -c], [0, 1, 0, 0], [1, 0, 0, 0], [0, 0, k_env, c_env]])
     return zoh(A, B, C, T)
 

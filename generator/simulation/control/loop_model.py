@@ -122,18 +122,9 @@ def chain_direction(
     c_env: float = 0.0,
     label: str = "",
 ) -> Direction:
-    """Hands (mass m_hands, friction b_hands) on the grasp springs (k, c) holding the object
-    (m_object), which an environment (k_env, c_env) may push on. State [x_h, v_h, x_o, v_o]."""
-    mh, mo = m_hands, m_object
-    A = np.array(
-        [
-            [0.0, 1.0, 0.0, 0.0],
-            [-k / mh, -(c + b_hands) / mh, k / mh, c / mh],
-            [0.0, 0.0, 0.0, 1.0],
-            [k / mo, c / mo, -(k + k_env) / mo, -(c + c_env) / mo],
-        ]
-    )
-    B = np.array([[0.0], [1.0 / mh], [0.0], [0.0]])
+    """``force_loop.two_mass_dynamics`` (hands with their friction, grasp springs, object,
+    environment) with this module's output rows. State [x_h, v_h, x_o, v_o]."""
+    A, B = fl.two_mass_dynamics(m_hands, m_object, k, c, k_env, c_env, b_hands)
     C = np.array([[k, c, -k, -c], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]])
     return Direction(A, B, C, label)
 
