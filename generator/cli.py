@@ -353,11 +353,13 @@ def main(argv: list[str] | None = None) -> int:
 
     add_bench_parser(sub)
     from .simulation.experiments.cli import add_robustness_parser, add_simulate_parser
+    from .simulation.experiments.gains_cli import add_gains_parser
     from .simulation.experiments.verdict import add_verdict_parser
 
     add_simulate_parser(sub)
     add_robustness_parser(sub)
     add_verdict_parser(sub)
+    add_gains_parser(sub)
     args = parser.parse_args(argv)
     from .codegen.output import OutputError
     from .codegen.provenance import GeneratedFolderError

@@ -263,12 +263,17 @@ def _checked(g: Gains, experiment: str, cell, profile, system_name: str, period:
 
 
 def derive(
-    system: SystemDescription, experiment: str, profile=None, period: float = fl.T_S
+    system: SystemDescription,
+    experiment: str,
+    profile=None,
+    period: float = fl.T_S,
+    checked: bool = True,
 ) -> Derivation:
     """The rule (module docstring) for ``experiment`` ("track", "press", "surface") on
     ``system`` and ``profile`` (a ``profile.PlantProfile``; None: the ideal plant), the loops
     of step 4 sampled at ``period`` (s; the tables' gains are continuous-time, s⁻² and s⁻¹, so
-    only the margins depend on it)."""
+    only the margins depend on it); ``checked`` False skips step 4 (``synthesis`` starts
+    from that)."""
     g = table(profile)[experiment]
     cell = fl.cell_inertia(system)
     ref_cell = fl.cell_inertia(REFERENCE_SYSTEM)
@@ -287,7 +292,8 @@ def derive(
         if ratio_w < 1.0 - 1e-9 and g.dob_hz > 0 and observer != "slow":
             g = dataclasses.replace(g, dob_hz=_round2(g.dob_hz * ratio_w))
             changed, observer = True, "scaled"
-        g, scale, margins = _checked(g, experiment, cell, profile, system.name, period)
+        if checked:
+            g, scale, margins = _checked(g, experiment, cell, profile, system.name, period)
     if changed or any(s != 1.0 for s in scale.values()):
         g = dataclasses.replace(g, note=(g.note + f" [gain_rule for {system.name}]").strip())
     return Derivation(
@@ -296,10 +302,14 @@ def derive(
 
 
 def system_gains(
-    system: SystemDescription, experiment: str, profile=None, period: float = fl.T_S
+    system: SystemDescription,
+    experiment: str,
+    profile=None,
+    period: float = fl.T_S,
+    checked: bool = True,
 ) -> Gains:
     """The gains of the rule (``derive(...).gains``)."""
-    return derive(system, experiment, profile, period).gains
+    return derive(system, experiment, profile, period, checked).gains
 
 
 def default_gains(

@@ -1,0 +1,154 @@
+"""The synthesised gains, stored: committed tables for the presets, a user cache for any other.
+
+One concept: where ``synthesis.synthesise``'s results live and how a run finds them. A result
+is keyed by everything the synthesis reads (``key``): the cell's numbers (each hand's tip
+inertia and Jacobian at O_a, the joints' mass matrices and friction, the object, the contact
+lever), the plant profile it was designed on (its seeds left out), the period,
+the experiment and ``VERSION`` (bumped whenever the search or its loop model changes). So a
+stored table is used only for the very cell it was made for: an edited preset, a user's own
+system or another profile is synthesised afresh (about a minute) and cached.
+
+    committed  generator/presets/gains/<system>.json, written by ``multiarm gains --update``
+               (the presets at the paper's 7 ms and at 1 ms, the realistic profile); a test
+               re-runs the synthesis and compares (golden files, refreshed only by that command).
+    cache      <user cache>/gains/<key>.json, written atomically on first use.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from ...files import replace_atomically
+from ...resources import user_cache
+from .gains import Gains
+from .synthesis import FIELDS
+
+VERSION = 1
+"""The synthesis' version in every key: results of another version are not reused."""
+TABLES = Path(__file__).resolve().parents[2] / "presets" / "gains"
+"""The committed tables (one JSON file per preset system)."""
+
+
+def _note(msg: str) -> None:
+    print(f"multiarm: {msg}", file=sys.stderr, flush=True)
+
+
+def _profile_record(profile) -> dict:
+    from ..plant.profile import jsonable
+
+    rec = jsonable(dataclasses.asdict(profile))
+    for part in ("mismatch", "sensors"):
+        if isinstance(rec.get(part), dict):
+            rec[part].pop("seed", None)
+    rec.pop("name", None)
+    return rec
+
+
+def key(system, experiment: str, profile, period: float) -> str:
+    """The sha256 of what the synthesis reads (module docstring)."""
+    from .loop_model import cell_directions
+
+    cd = cell_directions(system)
+    h = hashlib.sha256()
+    arrays = [
+        *cd.cell.tip,
+        *cd.cell.tip_jacobian,
+        *cd.cell.mass_matrix,
+        *cd.viscous,
+        *cd.coulomb,
+        np.asarray(cd.cell.object_inertia, dtype=float),
+        np.asarray([cd.cell.object_mass], dtype=float),
+        np.asarray(system.contact.point, dtype=float),
+    ]
+    for a in arrays:
+        h.update(np.round(np.asarray(a, dtype=float), 12).tobytes())
+    meta = {
+        "version": VERSION,
+        "experiment": experiment,
+        "period": round(float(period), 9),
+        "profile": _profile_record(profile),
+        "arms": [m.arm.n for m in system.arms],
+        "redundant": [m.arm.n > 6 for m in system.arms],
+    }
+    h.update(json.dumps(meta, sort_keys=True, default=str).encode())
+    return h.hexdigest()
+
+
+def entry(result, key_: str, experiment: str) -> dict:
+    """The stored form of a ``synthesis.Synthesis``."""
+    rec = result.record()
+    rec.pop("channels", None)
+    return {"key": key_, "experiment": experiment, "version": VERSION, **rec}
+
+
+def gains_of(entry_: dict, base: Gains) -> Gains:
+    """``base`` (the law's structure) with the stored entry's gains."""
+    g = entry_["gains"]
+    values = {k: tuple(g[k]) if isinstance(g[k], list) else g[k] for k in FIELDS}
+    note = (base.note + " [synthesised: cell_model, GM 6 dB / PM 45 deg per channel]").strip()
+    return dataclasses.replace(base, **values, note=note)
+
+
+def _committed(name: str) -> list[dict]:
+    path = TABLES / f"{name}.json"
+    if not path.is_file():
+        return []
+    return json.loads(path.read_text()).get("entries", [])
+
+
+def _cache_path(key_: str) -> Path:
+    return user_cache() / "gains" / f"{key_}.json"
+
+
+def find(system, experiment: str, profile, period: float) -> dict | None:
+    """The stored entry for this cell (committed first, then the cache), None if none."""
+    k = key(system, experiment, profile, period)
+    for e in _committed(system.name):
+        if e.get("key") == k:
+            return e
+    path = _cache_path(k)
+    if path.is_file():
+        try:
+            e = json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None  # unreadable: synthesised again and replaced
+        if e.get("key") == k:
+            return e
+    return None
+
+
+def synthesised(
+    system,
+    experiment: str,
+    profile,
+    period: float,
+    base: Gains | None = None,
+    progress: Callable[[str], None] = _note,
+) -> dict:
+    """The entry for this cell: stored, or synthesised now and cached (atomically)."""
+    found = find(system, experiment, profile, period)
+    if found is not None:
+        return found
+    from .synthesis import synthesise
+
+    progress(
+        f"synthesising the gains of {system.name} for {experiment} at {period * 1e3:g} ms "
+        "(once per cell; about a minute)"
+    )
+    k = key(system, experiment, profile, period)
+    e = entry(synthesise(system, experiment, profile, period, start=base), k, experiment)
+    try:
+        replace_atomically(_cache_path(k), json.dumps(e, indent=1).encode())
+    except OSError as exc:  # a read-only cache: the result is used, not kept
+        progress(f"could not cache the gains ({exc}); they are used for this run only")
+    return e
+
+
+__all__ = ["FIELDS", "TABLES", "VERSION", "entry", "find", "gains_of", "key", "synthesised"]

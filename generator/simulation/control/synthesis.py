@@ -1,0 +1,297 @@
+"""Gains synthesised from the whole cell's loop model, for any system and control period.
+
+One concept: a search over the law's gains on ``cell_model.CellLoop`` (every arm, the grasp
+springs, the object, the observer, the filters and the delay at the period and profile given),
+constrained by the margins of every loop (``cell_margins``, joint channels: the loop broken at
+each joint of each arm in turn, GM ≥ ``GM_MIN_DB`` and PM ≥ ``PM_MIN_DEG`` on every one; each
+such loop carries the position, internal and contact feedback together) and scored by the predicted
+RMS of what the targets measure under the profile's disturbances
+(``cell_margins.noise_rms``: internal force and moment, object position and orientation, each
+as a fraction of its target; the largest counts).
+
+The search (``synthesise``), the structure of the law kept from the profile's table (S_e, S_i,
+the contact feedforward, the anti-windup clamp, the null-space posture term of ``gain_rule``):
+    for every observer cutoff in ``DOB_HZ`` and wrist filter in ``WRIST_HZ``, one loop
+    after the other (each sized with the ones before it in the loop, the later ones off):
+        position  K_p = ω_n², K_d = 2 ζ ω_n (ζ = ``ZETA``, both blocks), ω_n the largest of
+                  ``POSITION_WN`` with which every joint channel meets the margins (bisection:
+                  the margins fall with ω_n), then it and the two grid steps below it;
+        internal  the pair (K_f, K_i) = s · ``INTERNAL_BASE``, s the largest of
+                  ``INTERNAL_SCALES`` keeping every joint channel's margins (the most
+                  rejection of the wrench's disturbances the margins allow);
+        contact   (press, surface) K_v = κ M (M the damped mass of ``gain_rule.damped_mass``)
+                  for κ in ``CONTACT_KV_PER_KG``, each with the largest K_f of
+                  ``CONTACT_KF`` keeping them; no integral;
+    and the candidate meeting every margin with the smallest score wins. When no candidate
+    meets every margin, the one whose worst shortfall (in dB and degrees, each against its
+    floor) is smallest is returned with ``met`` False and the failing channels named.
+The result's margins are read on ``force_loop.THETA`` (the search uses the coarser
+``cell_margins.SEARCH_THETA``); with them, for information, the law-coordinate channels'
+(position, contact, internal: coupled, see ``cell_margins``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+from . import cell_margins as cmg
+from . import force_loop as fl
+from .cell_model import cell_loop
+from .gains import Gains
+from .loop_model import CellDirections, Operating, cell_directions
+
+GM_MIN_DB = 6.0
+"""dB: every channel's gain margin floor."""
+PM_MIN_DEG = 45.0
+"""deg: every channel's phase margin floor (position too)."""
+DOB_HZ = (0.0, 0.5, 1.0, 2.0, 3.0)
+"""Hz: the observer cutoffs tried (0: off)."""
+WRIST_HZ = (5.0, 10.0, 20.0)
+"""Hz: the wrist filter cutoffs tried."""
+ZETA = 1.0
+"""The pose PD's damping ratio."""
+POSITION_WN = tuple(round(4.0 * 2.0 ** (k / 4.0), 3) for k in range(17))
+"""rad/s: ω_n tried, 4 … 64 in quarter-octave steps."""
+INTERNAL_BASE = ((0.1, 0.0), (30.0, 5.0))
+"""((K_f force, moment), (K_i force, moment)) at s = 1: the realistic table's pair."""
+INTERNAL_SCALES = tuple(2.0 ** (k / 2.0) for k in range(4, -9, -1))
+"""s tried for the internal pair: 4 … 1/16 in 3 dB steps (the largest meeting the internal
+channels' margins is taken: the margins fall as s grows, so by bisection)."""
+SCALES_UP = INTERNAL_SCALES[::-1]
+CONTACT_KF = (0.05, 0.1, 0.2, 0.4)
+"""K_f tried on the contact force (–)."""
+CONTACT_KV_PER_KG = (0.0, 1.0, 2.0, 4.0, 8.0)
+"""s⁻¹: K_v / M tried (the table's 300 N s/m on the dual PUMA's 38 kg is 7.8)."""
+TARGETS = {"force": 1.0, "moment": 0.1, "position": 1e-3, "orientation": math.radians(0.2)}
+"""The RMS targets the score divides by (the track's table: N, N m, m, rad)."""
+FIELDS = (
+    "kp",
+    "kd",
+    "kf",
+    "ki",
+    "kv",
+    "kf_internal",
+    "ki_internal",
+    "kv_internal",
+    "filter_hz",
+    "dob_hz",
+)
+"""The gains the synthesis chooses (the rest of ``Gains`` is the law's structure: selection,
+anti-windup, the null-space posture term)."""
+CONTACT_TARGET = 0.5
+"""N: the press's contact-force RMS target, in the score of a pushing experiment."""
+
+
+@dataclass(frozen=True)
+class Synthesis:
+    """What ``synthesise`` found for one system, experiment, profile and period."""
+
+    gains: Gains
+    met: bool
+    """Whether every joint channel meets GM ≥ ``GM_MIN_DB`` and PM ≥ ``PM_MIN_DEG``."""
+    margins: dict
+    """The worst ``force_loop.Margins`` of the joint channels ("joint") and, reported, of the
+    law's channels per kind ("position", "contact", "internal")."""
+    channels: dict
+    """Per joint channel its ``force_loop.Margins``."""
+    predicted: cmg.NoiseResponse
+    score: float
+    period: float
+    failing: tuple = ()
+    """The channels short of a floor (empty when ``met``)."""
+    evaluated: int = 0
+    """Candidates whose margins were computed."""
+    search: list = field(default_factory=list, repr=False)
+    """Per (observer, filter): the position ω_n found and the best candidate's score."""
+
+    def record(self) -> dict:
+        """JSON-able."""
+
+        def m(x: fl.Margins) -> dict:
+            return {
+                "gm_db": x.gm_db if math.isfinite(x.gm_db) else None,
+                "pm_deg": x.pm_deg if math.isfinite(x.pm_deg) else None,
+                "w_pc": x.w_pc if math.isfinite(x.w_pc) else None,
+                "w_gc": x.w_gc if math.isfinite(x.w_gc) else None,
+                "radius": x.radius,
+            }
+
+        g = self.gains
+        return {
+            "met": self.met,
+            "period_s": self.period,
+            "gains": {k: getattr(g, k) for k in FIELDS},
+            "margins": {k: m(v) for k, v in self.margins.items()},
+            "channels": {k: m(v) for k, v in self.channels.items()},
+            "predicted_rms": dataclasses.asdict(self.predicted),
+            "score": self.score,
+            "failing": list(self.failing),
+            "evaluated": self.evaluated,
+        }
+
+
+def _shortfall(ms: dict) -> float:
+    """The worst channel's distance below its floors (dB + deg/10; 0 when all meet; inf for
+    an unstable loop)."""
+    worst = 0.0
+    for x in ms.values():
+        if x.radius >= 1.0 - 1e-9:
+            return math.inf
+        worst = max(worst, max(0.0, GM_MIN_DB - x.gm_db) + max(0.0, PM_MIN_DEG - x.pm_deg) / 10)
+    return worst
+
+
+class _Evaluator:
+    """Margins and scores of candidate gains on one cell (one operating point)."""
+
+    def __init__(self, system, cd: CellDirections, op: Operating, dist: cmg.Disturbances):
+        self.system, self.cd, self.op, self.dist = system, cd, op, dist
+        self.count = 0
+
+    def loop(self, g: Gains):
+        return cell_loop(self.system, g, self.op, cd=self.cd)
+
+    def margins(self, g: Gains, theta=cmg.SEARCH_THETA) -> dict:
+        """Every joint channel's margins."""
+        self.count += 1
+        return cmg.channel_margins(self.loop(g), theta=theta)
+
+    def meets(self, g: Gains) -> bool:
+        return _shortfall(self.margins(g)) == 0.0
+
+    def score(self, g: Gains) -> tuple[float, cmg.NoiseResponse]:
+        c = self.loop(g)
+        if not c.stable():
+            return math.inf, cmg.NoiseResponse(math.inf, math.inf, math.inf, math.inf)
+        nr = cmg.noise_rms(c, self.dist)
+        targets = dict(TARGETS, contact=CONTACT_TARGET) if c.environment else TARGETS
+        return nr.score(targets), nr
+
+
+def _largest(values, ok) -> int | None:
+    """The index of the largest of ascending ``values`` with ok(value) (bisection: ok holds
+    below some point and fails above it); None when it fails at the smallest."""
+    lo, hi = 0, len(values) - 1
+    if not ok(values[lo]):
+        return None
+    if ok(values[hi]):
+        return hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if ok(values[mid]):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def _position(g: Gains, wn: float) -> Gains:
+    return dataclasses.replace(g, kp=(wn * wn,) * 2, kd=(2.0 * ZETA * wn,) * 2)
+
+
+def _internal(g: Gains, s: float) -> Gains:
+    (kf_t, kf_r), (ki_t, ki_r) = INTERNAL_BASE
+    return dataclasses.replace(
+        g, kf_internal=(kf_t * s, kf_r * s), ki_internal=(ki_t * s, ki_r * s)
+    )
+
+
+def synthesise(
+    system,
+    experiment: str,
+    profile,
+    period: float = fl.T_S,
+    start: Gains | None = None,
+) -> Synthesis:
+    """The synthesis (module docstring) for ``experiment`` on ``system`` under ``profile`` (a
+    compliant one, timed to ``period`` as ``plant.hardware.timed`` does); ``start`` the gains
+    whose structure is kept (default ``gain_rule``'s for the system, its step 4 skipped)."""
+    from .gain_rule import damped_mass, system_gains
+
+    g0 = start or system_gains(system, experiment, profile, period, checked=False)
+    cd = cell_directions(system)
+    dist = cmg.Disturbances.of_profile(profile, system)
+    ev = _Evaluator(system, cd, Operating.of_profile(profile, period), dist)
+    pushing = any(x == 0 for x in g0.s_e)
+    mass = damped_mass(cd.cell)
+    best, best_key, search = None, None, []
+    for dob in DOB_HZ:
+        for fh in WRIST_HZ:
+            # position first with the force terms off (they are sized on it next)
+            g = _internal(dataclasses.replace(g0, dob_hz=dob, filter_hz=fh), 0.0)
+            if pushing:
+                g = dataclasses.replace(g, kf=(0.0, 0.0), ki=(0.0, 0.0), kv=(0.0, 0.0))
+            i = _largest(POSITION_WN, lambda w, g=g: ev.meets(_position(g, w)))
+            top = 0 if i is None else i
+            row = {
+                "dob_hz": dob,
+                "filter_hz": fh,
+                "wn": POSITION_WN[top] if i is not None else None,
+            }
+            for j in range(top, max(-1, top - 3), -1):
+                gp = _position(g, POSITION_WN[j])
+                k = _largest(SCALES_UP, lambda s, gp=gp: ev.meets(_internal(gp, s)))
+                if k is None:
+                    continue
+                gi = _internal(gp, SCALES_UP[k])
+                for gc in _contacts(gi, mass, ev) if pushing else [gi]:
+                    ms = ev.margins(gc)
+                    short = _shortfall(ms)
+                    sc = ev.score(gc)[0] if short == 0.0 else math.inf
+                    if best_key is None or (short, sc) < best_key:
+                        best, best_key = gc, (short, sc)
+                        row["score"] = sc
+            search.append(row)
+    if best is None:  # no internal pair met the margins anywhere: the gentlest candidate
+        best = _internal(_position(g0, POSITION_WN[0]), SCALES_UP[0])
+    return _result(best, ev, period, search)
+
+
+def _contacts(g: Gains, mass: float, ev: _Evaluator) -> list[Gains]:
+    """Per K_v of the grid the largest K_f keeping every joint channel's margins."""
+    out = []
+    for kv in CONTACT_KV_PER_KG:
+
+        def with_kf(kf: float, kv=kv) -> Gains:
+            kv_ns = float(f"{kv * mass:.2g}") if kv > 0 else 0.0
+            return dataclasses.replace(g, kf=(kf, 0.0), ki=(0.0, 0.0), kv=(kv_ns, 0.0))
+
+        k = _largest(CONTACT_KF, lambda kf: ev.meets(with_kf(kf)))
+        if k is not None:
+            out.append(with_kf(CONTACT_KF[k]))
+    return out or [g]
+
+
+def _result(g: Gains, ev: _Evaluator, period: float, search: list) -> Synthesis:
+    ms = ev.margins(g, fl.THETA)
+    law = cmg.channel_margins(ev.loop(g), theta=fl.THETA, basis="law")
+    short = {k: v for k, v in ms.items() if _shortfall({k: v}) > 0.0}
+    sc, nr = ev.score(g)
+    note = (g.note + " [synthesised: cell_model, GM 6 dB / PM 45 deg per joint]").strip()
+    return Synthesis(
+        dataclasses.replace(g, note=note),
+        met=not short,
+        margins={"joint": cmg.by_kind(ms)["joint"], **cmg.by_kind(law)},
+        channels=ms,
+        predicted=nr,
+        score=sc,
+        period=period,
+        failing=tuple(sorted(short)),
+        evaluated=ev.count,
+        search=search,
+    )
+
+
+__all__ = [
+    "DOB_HZ",
+    "FIELDS",
+    "GM_MIN_DB",
+    "PM_MIN_DEG",
+    "POSITION_WN",
+    "Synthesis",
+    "TARGETS",
+    "WRIST_HZ",
+    "synthesise",
+]
