@@ -107,7 +107,7 @@ def test_noise_rms_matches_a_simulation_of_the_loop(cell):
     prediction. Why 10 %: the model error's correlation time (1/(2π 0.5 Hz) = 45 samples)
     leaves ~650 independent samples, a 4 % standard error on an RMS: 10 % is 2.5 σ."""
     profile = PlantProfile.realistic()
-    dist = cmg.Disturbances.of_profile(profile, load_system(SYSTEM))
+    dist = dataclasses.replace(cmg.Disturbances.of_profile(profile, load_system(SYSTEM)), bias=())
     pred = cmg.noise_rms(cell, dist)
     Kcy, Kcc, Kay, Kac = cell.controller_matrices()
     A = cell.closed_A()
@@ -143,6 +143,29 @@ def test_noise_rms_matches_a_simulation_of_the_loop(cell):
     n = steps - skip
     assert np.sqrt(acc_f / n) == pytest.approx(pred.force, rel=0.10)
     assert np.sqrt(acc_m / n) == pytest.approx(pred.moment, rel=0.10)
+
+
+def test_the_bias_is_the_steady_state_and_only_an_integral_removes_it(cell):
+    """The constant bias alone: noise_rms equals the state the loop settles to when iterated
+    from rest under that constant input; the pose keeps a static error without the observer,
+    and the observer removes it."""
+    full = cmg.Disturbances.of_profile(PlantProfile.realistic(), load_system(SYSTEM))
+    only = cmg.Disturbances(bias=full.bias)
+    A = cell.closed_A()
+    d0 = np.concatenate([X @ b for X, b in zip(cell.cd.X, full.bias, strict=True)])
+    u = np.r_[cell._Bd @ d0, np.zeros(A.shape[0] - cell.n_plant)]
+    x = np.zeros(A.shape[0])
+    for _ in range(30_000):  # ρ 0.962 at 7 ms: 30 000 steps leave ρ^30000 ≈ 0
+        x = A @ x + u
+    r = cell.r
+    pose = x[6 * r : 6 * r + 6]
+    got = cmg.noise_rms(cell, only)
+    assert got.position == pytest.approx(np.linalg.norm(pose[:3]), rel=1e-6, abs=1e-12)
+    assert got.orientation == pytest.approx(np.linalg.norm(pose[3:]), rel=1e-6, abs=1e-12)
+    law = cell.law
+    off = dataclasses.replace(cell, law=dataclasses.replace(law, dob_hz=0.0), controller=None)
+    assert cmg.noise_rms(off, only).position > 1e-5  # a static sag of more than 10 µm
+    assert got.position < 1e-3 * cmg.noise_rms(off, only).position
 
 
 def test_stationary_covariance_equals_scipy():

@@ -39,7 +39,11 @@ differences, what the targets measure) from the discrete Lyapunov equation:
     model    the profile's link-mass mismatch as a slowly varying joint torque: σ = μ |g(θ)|
              per joint (μ the link-mass mismatch, g the gravity torques at home), low-passed at
              ``MODEL_ERROR_HZ`` (the presets' motions: a 0.5 Hz circle), acting at the tips
-             as X τ (X = Λ_b J_b D⁻¹, the same map as the joints' friction).
+             as X τ (X = Λ_b J_b D⁻¹, the same map as the joints' friction);
+    bias     and as a constant: the links μ heavier and the object's weight error (the
+             profile's object-mass mismatch) shared by the hands, its steady state added in
+             quadrature: only an integral removes it, so a law without the observer keeps a
+             static pose error.
 These are stated equivalents, not the plant's exact disturbances (the sensor bias is constant
 and rejected by the integrals; the friction the runtime identifies is a feedforward).
 """
@@ -237,23 +241,35 @@ class Disturbances:
     """rad: the encoders' quantum q."""
     joint_torque_std: tuple = ()
     """Per arm (n,): σ of the model-error torque (N m), low-passed at ``MODEL_ERROR_HZ``."""
+    bias: tuple = ()
+    """Per arm (n,): a constant joint torque the model misses (N m): the links μ heavier
+    (μ g(θ) at home) and the object's weight error carried by each hand (J_bᵀ of
+    (0, 0, −Δm_o g / r) at O_a). Only an integral (the observer's, the force PI's) removes
+    it; a loop without one keeps a static error."""
 
     @classmethod
     def of_profile(cls, profile, system) -> Disturbances:
         """The profile's wrist noise, encoder resolution and link-mass mismatch on ``system``."""
         from ...reference.models import ArmReference
+        from .force_loop import cell_inertia
 
         s, enc, mm = profile.sensors, profile.encoders, profile.mismatch
-        torques = []
+        torques, bias = [], []
         mu = float(mm.link_mass) if mm is not None else 0.0
-        for m in system.arms:
+        dm = float(system.object.mass) * (float(mm.object_mass) if mm is not None else 0.0)
+        cell = cell_inertia(system)
+        for m, Jb in zip(system.arms, cell.tip_jacobian, strict=True):
             ref = ArmReference(m.arm, gravity=tuple(m.base[:3, :3].T @ [0.0, 0.0, -9.81]))
-            torques.append(mu * np.abs(ref.bias(m.home, np.zeros(m.arm.n))))
+            g = ref.bias(m.home, np.zeros(m.arm.n))
+            torques.append(mu * np.abs(g))
+            weight = np.array([0.0, 0.0, -9.81 * dm / len(system.arms), 0.0, 0.0, 0.0])
+            bias.append(mu * g + Jb.T @ weight)
         return cls(
             force_std=float(s.force_std) if s is not None else 0.0,
             moment_std=float(s.moment_std) if s is not None else 0.0,
             encoder_resolution=float(enc.resolution) if enc is not None else 0.0,
             joint_torque_std=tuple(torques),
+            bias=tuple(bias),
         )
 
 
@@ -294,9 +310,10 @@ def stationary_covariance(A: np.ndarray, Q: np.ndarray, tol: float = 1e-13) -> n
 
 
 def noise_rms(cell: CellLoop, dist: Disturbances) -> NoiseResponse:
-    """The internal wrench's RMS under ``dist`` (module docstring): the closed loop with the
-    noise entering at the law's measurements and the model error at the plant input, its
-    stationary covariance from the discrete Lyapunov equation."""
+    """The RMS under ``dist`` (module docstring): the closed loop with the noise entering at
+    the law's measurements and the model error at the plant input, its stationary covariance
+    from the discrete Lyapunov equation, and the constant bias's steady state added in
+    quadrature (the RMS of a constant is its size)."""
     Kcy, Kcc, Kay, Kac = cell.controller_matrices()
     r, n6 = cell.r, 6 * cell.r
     A = cell.closed_A()
@@ -332,6 +349,15 @@ def noise_rms(cell: CellLoop, dist: Disturbances) -> NoiseResponse:
     var = np.diag(Ci @ P @ Ci.T).reshape(r, 6)
     # the object's pose: plant coordinates 6r … 6r + 6 (docs of cell_model)
     po = np.diag(P)[6 * r : 6 * r + 6]
+    # the constant bias: the steady state x = (I − A)⁻¹ B_d d₀, added in quadrature
+    if dist.bias:
+        d0 = np.concatenate([X @ np.asarray(b) for X, b in zip(cell.cd.X, dist.bias, strict=True)])
+        xs = np.linalg.solve(np.eye(A.shape[0]) - A, Bd_full @ d0)
+        fs = (D @ Cf @ xs[:npl]).reshape(r, 6)
+        var = var + fs**2
+        po = po + xs[6 * r : 6 * r + 6] ** 2
+        P = P.copy()
+        P[: A.shape[0], : A.shape[0]] += np.outer(xs, xs)  # for the contact row below
     contact = 0.0
     if cell.environment:
         nb = 6 * (r + 1)

@@ -97,6 +97,9 @@ from ...description.system import SystemDescription
 from . import force_loop as fl
 from .gains import Gains, is_ideal, table
 
+DESIGNS = ("rule", "synthesis")
+"""How ``derive`` sizes the gains of a compliant profile: this rule, or the whole-cell
+synthesis (``synthesis``)."""
 REFERENCE_SYSTEM = "dual_puma560_rod"
 """The system the tables were designed and measured on."""
 DOB_SLOW_HZ = 1.0
@@ -131,6 +134,10 @@ class Derivation:
     """Per checked loop: {"gm_db", "pm_deg", "latency"} with the gains returned."""
     period: float = fl.T_S
     """s: the sample period the loops were checked at."""
+    design: str = "rule"
+    """"rule" (this module's steps) or "synthesis" (``synthesis``'s gains, by ``gain_tables``)."""
+    synthesis: dict | None = None
+    """With design "synthesis": its stored entry (margins per joint, predicted RMS, met)."""
 
     def record(self) -> dict:
         """A JSON-able summary (metrics.json ``gain_rule``)."""
@@ -144,6 +151,8 @@ class Derivation:
             "observer": self.observer,
             "loop_scale": dict(self.scale),
             "period_s": self.period,
+            "design": self.design,
+            **({"synthesis": self.synthesis} if self.synthesis is not None else {}),
             "margins": {  # inf (no crossing, e.g. |L| < 1 everywhere) as None: plain JSON
                 k: {q: (x if math.isfinite(x) else None) for q, x in v.items()}
                 for k, v in self.margins.items()
@@ -268,12 +277,17 @@ def derive(
     profile=None,
     period: float = fl.T_S,
     checked: bool = True,
+    design: str = "rule",
 ) -> Derivation:
     """The rule (module docstring) for ``experiment`` ("track", "press", "surface") on
     ``system`` and ``profile`` (a ``profile.PlantProfile``; None: the ideal plant), the loops
     of step 4 sampled at ``period`` (s; the tables' gains are continuous-time, s⁻² and s⁻¹, so
     only the margins depend on it); ``checked`` False skips step 4 (``synthesis`` starts
-    from that)."""
+    from that). ``design`` "synthesis": on a compliant profile the gains are
+    ``synthesis.synthesise``'s for the cell (stored or cached by ``gain_tables``; surface
+    takes press's), the law's structure (selection, null-space term) kept from steps 1-5."""
+    if design not in DESIGNS:
+        raise ValueError(f"design: one of {', '.join(DESIGNS)}, not {design!r}")
     g = table(profile)[experiment]
     cell = fl.cell_inertia(system)
     ref_cell = fl.cell_inertia(REFERENCE_SYSTEM)
@@ -292,6 +306,16 @@ def derive(
         if ratio_w < 1.0 - 1e-9 and g.dob_hz > 0 and observer != "slow":
             g = dataclasses.replace(g, dob_hz=_round2(g.dob_hz * ratio_w))
             changed, observer = True, "scaled"
+        if design == "synthesis":
+            from . import gain_tables
+
+            exp = "press" if experiment == "surface" else experiment
+            entry = gain_tables.synthesised(system, exp, profile, period, base=g)
+            g = gain_tables.gains_of(entry, g)
+            return Derivation(
+                g, mass, ref, ratio_w, observer="synthesis", period=period,
+                design=design, synthesis=entry,
+            )  # fmt: skip
         if checked:
             g, scale, margins = _checked(g, experiment, cell, profile, system.name, period)
     if changed or any(s != 1.0 for s in scale.values()):
@@ -307,9 +331,10 @@ def system_gains(
     profile=None,
     period: float = fl.T_S,
     checked: bool = True,
+    design: str = "rule",
 ) -> Gains:
     """The gains of the rule (``derive(...).gains``)."""
-    return derive(system, experiment, profile, period, checked).gains
+    return derive(system, experiment, profile, period, checked, design).gains
 
 
 def default_gains(
@@ -326,6 +351,7 @@ def default_gains(
 
 
 __all__ = [
+    "DESIGNS",
     "Derivation",
     "GainRuleError",
     "REFERENCE_SYSTEM",

@@ -30,7 +30,7 @@ from ...resources import user_cache
 from .gains import Gains
 from .synthesis import FIELDS
 
-VERSION = 1
+VERSION = 2
 """The synthesis' version in every key: results of another version are not reused."""
 TABLES = Path(__file__).resolve().parents[2] / "presets" / "gains"
 """The committed tables (one JSON file per preset system)."""
@@ -144,8 +144,10 @@ def synthesised(
     )
     k = key(system, experiment, profile, period)
     e = entry(synthesise(system, experiment, profile, period, start=base), k, experiment)
+    text = json.dumps(e, indent=1)
+    e = json.loads(text)  # the stored form: a fresh entry and a cached one are alike
     try:
-        replace_atomically(_cache_path(k), json.dumps(e, indent=1).encode())
+        replace_atomically(_cache_path(k), text.encode())
     except OSError as exc:  # a read-only cache: the result is used, not kept
         progress(f"could not cache the gains ({exc}); they are used for this run only")
     return e

@@ -51,6 +51,7 @@ from ...arguments import (
     positive_int,
 )
 from ...description.system import HARDWARE_NAMES
+from ..control.gain_rule import DESIGNS
 from ..control.gains import FRICTION
 
 EXPERIMENT_NAMES = ("track", "press", "surface", "control")
@@ -196,7 +197,7 @@ def _assemble(args) -> _Job:
     _check_run_length(args, experiment, profile.delay, hardware.period)
     try:
         config, move_scale = reachable(system, experiment)
-        rule = derive(system, base, profile, period=hardware.period)
+        rule = derive(system, base, profile, period=hardware.period, design=args.gains)
         cell = cell_for(
             system,
             base,
@@ -638,6 +639,14 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
         help="what the runtime compensates of the joints' friction: identified by a "
         "calibration motion before the run (default on the realistic profile), the "
         "description's (default on the ideal one), the plant's exact friction, or none",
+    )
+    p.add_argument(
+        "--gains",
+        choices=DESIGNS,
+        default="rule",
+        help="how the gains are sized on a compliant profile: the gain rule (default) or "
+        "the whole-cell synthesis (multiarm gains: GM 6 dB / PM 45 deg at every joint; "
+        "synthesised once per cell and cached)",
     )
     p.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=_cmd_simulate)

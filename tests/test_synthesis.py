@@ -1,0 +1,115 @@
+"""The gain synthesis (control.synthesis) and its store (control.gain_tables).
+
+The synthesis claims two things of the gains it returns: every joint channel of the whole
+cell meets GM ≥ 6 dB and PM ≥ 45° (read again here on the fine grid, channel by channel), and
+its position bandwidth is the largest of its grid that does (one grid step up, a channel
+falls short). The search runs here on one observer cutoff and one wrist filter (the grid's
+other points repeat the same search); tests/test_cell_margins.py checks the margins
+themselves against eigenvalues and direct solves."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import pytest
+
+from generator.description.system import load_system
+from generator.simulation.control import cell_margins as cmg
+from generator.simulation.control import gain_tables, synthesis
+from generator.simulation.control import loop_model as lm
+from generator.simulation.control.cell_model import cell_loop
+from generator.simulation.control.gain_rule import derive
+from generator.simulation.plant.profile import PlantProfile
+
+
+@pytest.fixture
+def one_point(monkeypatch):
+    monkeypatch.setattr(synthesis, "DOB_HZ", (1.0,))
+    monkeypatch.setattr(synthesis, "WRIST_HZ", (10.0,))
+
+
+def _joint_margins(system, gains, profile):
+    op = lm.Operating.of_profile(profile)
+    return cmg.channel_margins(cell_loop(system, gains, op))
+
+
+@pytest.mark.parametrize("name", ["dual_puma560_rod", "triple_puma560_plate"])
+def test_synthesis_meets_its_margins_and_no_more(one_point, name):
+    system, profile = load_system(name), PlantProfile.realistic()
+    res = synthesis.synthesise(system, "track", profile)
+    assert res.met, res.failing
+    ms = _joint_margins(system, res.gains, profile)
+    assert len(ms) == sum(m.arm.n for m in system.arms)
+    for label, m in ms.items():
+        assert m.radius < 1.0
+        assert m.gm_db >= synthesis.GM_MIN_DB - 1e-6, label
+        assert m.pm_deg >= synthesis.PM_MIN_DEG - 1e-6, label
+    # the next ω_n of the grid, everything else equal: some joint falls short
+    wn = res.gains.kd[0] / (2.0 * synthesis.ZETA)
+    k = min(range(len(synthesis.POSITION_WN)), key=lambda i: abs(synthesis.POSITION_WN[i] - wn))
+    if k + 1 < len(synthesis.POSITION_WN):
+        up = synthesis._position(res.gains, synthesis.POSITION_WN[k + 1])
+        worse = _joint_margins(system, up, profile)
+        assert any(
+            m.gm_db < synthesis.GM_MIN_DB or m.pm_deg < synthesis.PM_MIN_DEG
+            for m in worse.values()
+        )
+
+
+def test_synthesis_is_deterministic_and_recorded(one_point):
+    system, profile = load_system("dual_puma560_rod"), PlantProfile.realistic()
+    a = synthesis.synthesise(system, "track", profile)
+    b = synthesis.synthesise(system, "track", profile)
+    assert a.gains == b.gains
+    rec = a.record()
+    json.dumps(rec)  # plain JSON
+    assert set(rec["gains"]) == set(synthesis.FIELDS)
+    assert rec["margins"]["joint"]["gm_db"] >= synthesis.GM_MIN_DB
+    assert {"position", "internal"} <= set(rec["margins"])  # the law's channels, reported
+    assert rec["predicted_rms"]["force"] > 0.0
+
+
+def test_key_follows_what_the_synthesis_reads():
+    system = load_system("dual_puma560_rod")
+    p = PlantProfile.realistic()
+    k = gain_tables.key(system, "track", p, 0.007)
+    assert k == gain_tables.key(system, "track", PlantProfile.realistic(seed=5), 0.007)
+    assert k != gain_tables.key(system, "press", p, 0.007)
+    assert k != gain_tables.key(system, "track", p, 0.001)
+    stiffer = dataclasses.replace(p, grasp=dataclasses.replace(p.grasp, k_t=2e6))
+    assert k != gain_tables.key(system, "track", stiffer, 0.007)
+    heavier = dataclasses.replace(
+        system, object=dataclasses.replace(system.object, mass=system.object.mass * 1.1)
+    )
+    assert k != gain_tables.key(heavier, "track", p, 0.007)
+
+
+def test_cache_is_written_once_and_a_bad_file_is_replaced(monkeypatch, tmp_path):
+    system, profile = load_system("dual_puma560_rod"), PlantProfile.realistic()
+    monkeypatch.setattr(gain_tables, "user_cache", lambda: tmp_path)
+    monkeypatch.setattr(gain_tables, "TABLES", tmp_path / "none")
+    calls = []
+    real = synthesis.synthesise
+
+    def counted(*a, **kw):
+        calls.append(1)
+        monkeypatch.setattr(synthesis, "DOB_HZ", (1.0,))
+        monkeypatch.setattr(synthesis, "WRIST_HZ", (10.0,))
+        return real(*a, **kw)
+
+    monkeypatch.setattr(synthesis, "synthesise", counted)
+    e1 = gain_tables.synthesised(system, "track", profile, 0.007, progress=lambda m: None)
+    e2 = gain_tables.synthesised(system, "track", profile, 0.007, progress=lambda m: None)
+    assert e1 == e2 and len(calls) == 1
+    (path,) = (tmp_path / "gains").glob("*.json")
+    assert not list((tmp_path / "gains").glob(".*.tmp"))  # the atomic write left no temp file
+    path.write_text("{ not json")
+    e3 = gain_tables.synthesised(system, "track", profile, 0.007, progress=lambda m: None)
+    assert e3["gains"] == e1["gains"] and len(calls) == 2
+    # derive with design="synthesis" takes them (and keeps the law's structure)
+    d = derive(system, "track", profile, design="synthesis")
+    assert d.design == "synthesis" and d.synthesis["key"] == e1["key"]
+    assert d.gains.kp == tuple(e1["gains"]["kp"]) and d.gains.s_e == (1, 1, 1, 1, 1, 1)
+    with pytest.raises(ValueError, match="design"):
+        derive(system, "track", profile, design="guess")
