@@ -52,8 +52,7 @@ def test_synthesis_meets_its_margins_and_no_more(one_point, name):
         up = synthesis._position(res.gains, synthesis.POSITION_WN[k + 1])
         worse = _joint_margins(system, up, profile)
         assert any(
-            m.gm_db < synthesis.GM_MIN_DB or m.pm_deg < synthesis.PM_MIN_DEG
-            for m in worse.values()
+            m.gm_db < synthesis.GM_MIN_DB or m.pm_deg < synthesis.PM_MIN_DEG for m in worse.values()
         )
 
 
@@ -88,7 +87,6 @@ def test_key_follows_what_the_synthesis_reads():
 def test_cache_is_written_once_and_a_bad_file_is_replaced(monkeypatch, tmp_path):
     system, profile = load_system("dual_puma560_rod"), PlantProfile.realistic()
     monkeypatch.setattr(gain_tables, "user_cache", lambda: tmp_path)
-    monkeypatch.setattr(gain_tables, "TABLES", tmp_path / "none")
     calls = []
     real = synthesis.synthesise
 
@@ -113,3 +111,16 @@ def test_cache_is_written_once_and_a_bad_file_is_replaced(monkeypatch, tmp_path)
     assert d.gains.kp == tuple(e1["gains"]["kp"]) and d.gains.s_e == (1, 1, 1, 1, 1, 1)
     with pytest.raises(ValueError, match="design"):
         derive(system, "track", profile, design="guess")
+
+
+def test_multiarm_gains_prints_what_it_synthesised(one_point, monkeypatch, tmp_path, capsys):
+    from generator.cli import main
+
+    monkeypatch.setattr(gain_tables, "user_cache", lambda: tmp_path)
+    rc = main(["gains", "--experiments", "track", "--json"])
+    (entry,) = json.loads(capsys.readouterr().out)
+    assert rc == (0 if entry["met"] else 1)
+    assert entry["experiment"] == "track" and entry["period_s"] == 0.007
+    assert main(["gains", "--experiments", "track"]) == rc  # cached: the same, as text
+    text = capsys.readouterr().out
+    assert "margins: joint" in text and "predicted RMS" in text

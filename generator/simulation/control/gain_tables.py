@@ -1,4 +1,4 @@
-"""The synthesised gains, stored: committed tables for the presets, a user cache for any other.
+"""The synthesised gains, stored: a user cache, one file per cell.
 
 One concept: where ``synthesis.synthesise``'s results live and how a run finds them. A result
 is keyed by everything the synthesis reads (``key``): the cell's numbers (each hand's tip
@@ -6,12 +6,10 @@ inertia and Jacobian at O_a, the joints' mass matrices and friction, the object,
 lever), the plant profile it was designed on (its seeds left out), the period,
 the experiment and ``VERSION`` (bumped whenever the search or its loop model changes). So a
 stored table is used only for the very cell it was made for: an edited preset, a user's own
-system or another profile is synthesised afresh (about a minute) and cached.
+system or another profile is synthesised afresh (a minute or two) and cached.
 
-    committed  generator/presets/gains/<system>.json, written by ``multiarm gains --update``
-               (the presets at the paper's 7 ms and at 1 ms, the realistic profile); a test
-               re-runs the synthesis and compares (golden files, refreshed only by that command).
-    cache      <user cache>/gains/<key>.json, written atomically on first use.
+    cache      <user cache>/gains/<key>.json, written atomically on first use; an unreadable
+               file is synthesised again and replaced.
 """
 
 from __future__ import annotations
@@ -32,8 +30,6 @@ from .synthesis import FIELDS
 
 VERSION = 2
 """The synthesis' version in every key: results of another version are not reused."""
-TABLES = Path(__file__).resolve().parents[2] / "presets" / "gains"
-"""The committed tables (one JSON file per preset system)."""
 
 
 def _note(msg: str) -> None:
@@ -96,23 +92,13 @@ def gains_of(entry_: dict, base: Gains) -> Gains:
     return dataclasses.replace(base, **values, note=note)
 
 
-def _committed(name: str) -> list[dict]:
-    path = TABLES / f"{name}.json"
-    if not path.is_file():
-        return []
-    return json.loads(path.read_text()).get("entries", [])
-
-
 def _cache_path(key_: str) -> Path:
     return user_cache() / "gains" / f"{key_}.json"
 
 
 def find(system, experiment: str, profile, period: float) -> dict | None:
-    """The stored entry for this cell (committed first, then the cache), None if none."""
+    """The cached entry for this cell, None if none."""
     k = key(system, experiment, profile, period)
-    for e in _committed(system.name):
-        if e.get("key") == k:
-            return e
     path = _cache_path(k)
     if path.is_file():
         try:
@@ -153,4 +139,4 @@ def synthesised(
     return e
 
 
-__all__ = ["FIELDS", "TABLES", "VERSION", "entry", "find", "gains_of", "key", "synthesised"]
+__all__ = ["FIELDS", "VERSION", "entry", "find", "gains_of", "key", "synthesised"]

@@ -1,11 +1,11 @@
-"""``multiarm gains``: the synthesised gains of a system, their margins and predicted RMS; with
-``--update`` the presets' committed tables rewritten (``control.gain_tables``).
+"""``multiarm gains``: the synthesised gains of a system, their margins and predicted RMS.
 
 The synthesis (``control.synthesis``) searches the law's gains on the whole cell's loop model
-(``control.cell_model``) for GM ≥ 6 dB and PM ≥ 45° on every channel and the smallest
-predicted RMS of the targets' quantities. The tables shipped for the presets are its output at
-the paper's 7 ms and at 1 ms on the realistic profile; any other system, period or profile is
-synthesised on first use and cached.
+(``control.cell_model``) for GM ≥ 6 dB and PM ≥ 45° on the loop broken at every joint and the
+smallest predicted RMS of the targets' quantities, on the realistic profile at the period
+given; synthesised once per cell and cached (``control.gain_tables``). ``multiarm simulate
+--gains synthesis`` runs with them (the default stays the gain rule: see docs/loop_model.md,
+"Gain synthesis", for what each does on which system).
 """
 
 from __future__ import annotations
@@ -13,15 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
-from pathlib import Path
-
-PRESETS = ("dual_puma560_rod", "dual_panda_rod", "triple_puma560_plate", "quad_puma560_plate")
-"""The systems whose tables are committed."""
-PERIODS = (0.007, 0.001)
-"""s: the periods of the committed tables (the paper's cell, today's torque-controlled arms)."""
-EXPERIMENTS = ("track", "press")
-"""The experiments synthesised (surface takes press's: the same law on the same cell)."""
 
 
 def design_profile(period: float):
@@ -63,8 +54,6 @@ def _cmd_gains(args) -> int:
     from ...description.system import load_system
     from ..control import gain_tables
 
-    if args.update:
-        return _update(args)
     system = load_system(args.system)
     entries = []
     for exp in args.experiments:
@@ -79,37 +68,6 @@ def _cmd_gains(args) -> int:
         print(f"{system.name}: gains synthesised on the whole cell's loop model")
         print("\n".join(_row(e) for e in entries))
     return 0 if all(e["met"] for e in entries) else 1
-
-
-def _update(args) -> int:
-    """Rewrite the committed tables (every preset, period and experiment)."""
-    from ...description.system import load_system
-    from ...files import replace_atomically
-    from ..control import gain_tables
-    from ..control.gain_rule import system_gains
-    from ..control.synthesis import synthesise
-
-    for name in args.presets or PRESETS:
-        system = load_system(name)
-        entries = []
-        for period in PERIODS:
-            profile = design_profile(period)
-            for exp in EXPERIMENTS:
-                base = system_gains(system, exp, profile, period, checked=False)
-                res = synthesise(system, exp, profile, period, start=base)
-                k = gain_tables.key(system, exp, profile, period)
-                entries.append(gain_tables.entry(res, k, exp))
-                print(_row(entries[-1]), flush=True)
-        doc = {
-            "system": name,
-            "written_by": "multiarm gains --update (generator.simulation.control.synthesis)",
-            "version": gain_tables.VERSION,
-            "entries": entries,
-        }
-        path = Path(gain_tables.TABLES) / f"{name}.json"
-        replace_atomically(path, (json.dumps(doc, indent=1) + "\n").encode())
-        print(f"wrote {path}", file=sys.stderr)
-    return 0
 
 
 def add_gains_parser(subparsers) -> argparse.ArgumentParser:
@@ -129,21 +87,15 @@ def add_gains_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--experiments",
         type=lambda s: [x.strip() for x in s.split(",") if x.strip()],
-        default=list(EXPERIMENTS),
+        default=["track", "press"],
         help="comma-separated: track, press (default both)",
     )
     p.add_argument(
         "--period", type=positive_float, default=0.007, help="control period in s (default 0.007)"
     )
     p.add_argument("--json", action="store_true", help="print the entries as JSON")
-    p.add_argument(
-        "--update",
-        action="store_true",
-        help="re-synthesise the presets' committed tables (generator/presets/gains)",
-    )
-    p.add_argument("--presets", nargs="*", help="with --update: only these presets (default all)")
     p.set_defaults(func=_cmd_gains)
     return p
 
 
-__all__ = ["EXPERIMENTS", "PERIODS", "PRESETS", "add_gains_parser", "design_profile"]
+__all__ = ["add_gains_parser", "design_profile"]
