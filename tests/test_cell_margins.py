@@ -102,10 +102,10 @@ def test_gain_margin_is_where_the_cell_loses_stability(cell):
 
 
 def test_noise_rms_matches_a_simulation_of_the_loop(cell):
-    """The closed loop x⁺ = A x + B_y n + (the model error) simulated with seeded Gaussian
-    noise for 60 000 samples; the internal force and moment RMS within 10 % of the Lyapunov
-    prediction. Why 10 %: the model error's correlation time (1/(2π 0.5 Hz) = 45 samples)
-    leaves ~650 independent samples, a 4 % standard error on an RMS: 10 % is 2.5 σ."""
+    """The closed loop x⁺ = A x + B_y n simulated with seeded Gaussian wrist and encoder
+    noise for 40 000 samples; the internal force and moment RMS within 5 % of the Lyapunov
+    prediction. Why 5 %: the loop's slowest poles (ρ 0.962: 26 samples) leave ~750
+    independent samples, a 2.6 % standard error on an RMS: 5 % is 2 σ."""
     profile = PlantProfile.realistic()
     dist = dataclasses.replace(cmg.Disturbances.of_profile(profile, load_system(SYSTEM)), bias=())
     pred = cmg.noise_rms(cell, dist)
@@ -119,30 +119,22 @@ def test_noise_rms_matches_a_simulation_of_the_loop(cell):
     for i, Jb in enumerate(cell.cd.cell.tip_jacobian):
         cov = dist.encoder_resolution**2 / 12.0 * Jb @ Jb.T
         Lx[6 * i : 6 * i + 6, 6 * i : 6 * i + 6] = np.linalg.cholesky(cov + 1e-30 * np.eye(6))
-    a = np.exp(-2.0 * np.pi * cmg.MODEL_ERROR_HZ * cell.T)
-    Ld = np.zeros((n6, n6))
-    for i, (X, sd) in enumerate(zip(cell.cd.X, dist.joint_torque_std, strict=True)):
-        S = X @ np.diag(np.asarray(sd) ** 2) @ X.T
-        w, V = np.linalg.eigh(S)
-        Ld[6 * i : 6 * i + 6, 6 * i : 6 * i + 6] = V @ np.diag(np.sqrt(np.clip(w, 0, None)))
-    x, d = np.zeros(A.shape[0]), np.zeros(n6)
+    x = np.zeros(A.shape[0])
     D = np.kron(np.eye(r) - np.ones((r, r)) / r, np.eye(6)) @ cell._C[:n6]
-    steps, skip = 60_000, 2_000
+    steps, skip = 40_000, 1_000
     acc_f = acc_m = 0.0
     for k in range(steps):
         y = np.zeros(cell.n_outputs)
         y[:n6] = sd_f * rng.standard_normal(n6)
         y[n6 : 2 * n6] = Lx @ rng.standard_normal(n6)
         x = A @ x + By @ y
-        x[:npl] += cell._Bd @ d
-        d = a * d + np.sqrt(1 - a * a) * (Ld @ rng.standard_normal(n6))
         if k >= skip:
             f = (D @ x[:npl]).reshape(r, 6)
             acc_f += float((f[:, :3] ** 2).sum()) / r
             acc_m += float((f[:, 3:] ** 2).sum()) / r
     n = steps - skip
-    assert np.sqrt(acc_f / n) == pytest.approx(pred.force, rel=0.10)
-    assert np.sqrt(acc_m / n) == pytest.approx(pred.moment, rel=0.10)
+    assert np.sqrt(acc_f / n) == pytest.approx(pred.force, rel=0.05)
+    assert np.sqrt(acc_m / n) == pytest.approx(pred.moment, rel=0.05)
 
 
 def test_the_bias_is_the_steady_state_and_only_an_integral_removes_it(cell):

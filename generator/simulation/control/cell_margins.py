@@ -36,14 +36,19 @@ differences, what the targets measure) from the discrete Lyapunov equation:
              moment_std;
     encoders the quantisation of each joint, uniform of width q (variance q²/12, white), at O_a
              through the tip Jacobian J_b;
-    model    the profile's link-mass mismatch as a slowly varying joint torque: σ = μ |g(θ)|
-             per joint (μ the link-mass mismatch, g the gravity torques at home), low-passed at
-             ``MODEL_ERROR_HZ`` (the presets' motions: a 0.5 Hz circle), acting at the tips
-             as X τ (X = Λ_b J_b D⁻¹, the same map as the joints' friction);
-    bias     and as a constant: the links μ heavier and the object's weight error (the
-             profile's object-mass mismatch) shared by the hands, its steady state added in
-             quadrature: only an integral removes it, so a law without the observer keeps a
-             static pose error.
+    bias     the profile's model error as a constant joint torque: the links μ heavier (μ g(θ)
+             at home, μ the link-mass mismatch) and the object's weight error (the
+             profile's object-mass mismatch) shared by the hands, at the tips as X τ (X =
+             Λ_b J_b D⁻¹, the map of the joints' friction); its steady state is added in
+             quadrature: only an integral removes it, so a law without the observer keeps
+             a static pose error.
+What varies along an experiment (the mismatch's inertial and gravity terms as the arms move,
+the friction the identification misses) is not in it: checked against full runs (the gain
+rule's gains, track), the prediction is the floor the sensors leave, 0.4-0.9 × the simulated
+internal moment on the friction-free systems (UR10 pair 0.093 / 0.117 N m, dual Panda
+0.084 / 0.091), less on the PUMA whose Coulomb friction dominates (0.110 / 0.187). A slowly
+varying torque sized by μ g (0.5 Hz) was tried and over-predicted five-fold (UR10 pair
+0.69 N m): its size is not the mismatch's change along a motion.
 These are stated equivalents, not the plant's exact disturbances (the sensor bias is constant
 and rejected by the integrals; the friction the runtime identifies is a feedforward).
 """
@@ -58,9 +63,6 @@ import scipy.linalg
 
 from . import force_loop as fl
 from .cell_model import CellLoop, _lever_map
-
-MODEL_ERROR_HZ = 0.5
-"""Hz: the bandwidth of the model-error torque (the experiments' motions)."""
 
 
 @dataclass(frozen=True)
@@ -239,8 +241,6 @@ class Disturbances:
     """N m per wrist moment component."""
     encoder_resolution: float = 0.0
     """rad: the encoders' quantum q."""
-    joint_torque_std: tuple = ()
-    """Per arm (n,): σ of the model-error torque (N m), low-passed at ``MODEL_ERROR_HZ``."""
     bias: tuple = ()
     """Per arm (n,): a constant joint torque the model misses (N m): the links μ heavier
     (μ g(θ) at home) and the object's weight error carried by each hand (J_bᵀ of
@@ -249,26 +249,24 @@ class Disturbances:
 
     @classmethod
     def of_profile(cls, profile, system) -> Disturbances:
-        """The profile's wrist noise, encoder resolution and link-mass mismatch on ``system``."""
+        """The profile's wrist noise, encoder resolution and model error on ``system``."""
         from ...reference.models import ArmReference
         from .force_loop import cell_inertia
 
         s, enc, mm = profile.sensors, profile.encoders, profile.mismatch
-        torques, bias = [], []
+        bias = []
         mu = float(mm.link_mass) if mm is not None else 0.0
         dm = float(system.object.mass) * (float(mm.object_mass) if mm is not None else 0.0)
         cell = cell_inertia(system)
         for m, Jb in zip(system.arms, cell.tip_jacobian, strict=True):
             ref = ArmReference(m.arm, gravity=tuple(m.base[:3, :3].T @ [0.0, 0.0, -9.81]))
             g = ref.bias(m.home, np.zeros(m.arm.n))
-            torques.append(mu * np.abs(g))
             weight = np.array([0.0, 0.0, -9.81 * dm / len(system.arms), 0.0, 0.0, 0.0])
             bias.append(mu * g + Jb.T @ weight)
         return cls(
             force_std=float(s.force_std) if s is not None else 0.0,
             moment_std=float(s.moment_std) if s is not None else 0.0,
             encoder_resolution=float(enc.resolution) if enc is not None else 0.0,
-            joint_torque_std=tuple(torques),
             bias=tuple(bias),
         )
 
@@ -311,9 +309,9 @@ def stationary_covariance(A: np.ndarray, Q: np.ndarray, tol: float = 1e-13) -> n
 
 def noise_rms(cell: CellLoop, dist: Disturbances) -> NoiseResponse:
     """The RMS under ``dist`` (module docstring): the closed loop with the noise entering at
-    the law's measurements and the model error at the plant input, its stationary covariance
-    from the discrete Lyapunov equation, and the constant bias's steady state added in
-    quadrature (the RMS of a constant is its size)."""
+    the law's measurements, its stationary covariance from the discrete Lyapunov equation, and
+    the constant bias's steady state at the plant input added in quadrature (the RMS of a
+    constant is its size)."""
     Kcy, Kcc, Kay, Kac = cell.controller_matrices()
     r, n6 = cell.r, 6 * cell.r
     A = cell.closed_A()
@@ -330,19 +328,10 @@ def noise_rms(cell: CellLoop, dist: Disturbances) -> NoiseResponse:
     cov_y = np.diag(var_y)
     cov_y[n6 : 2 * n6, n6 : 2 * n6] = cov_x
     Q = By @ cov_y @ By.T
-    # the model error: a first-order process d⁺ = a d + √(1−a²) σ ξ at the tips
-    a = math.exp(-2.0 * math.pi * MODEL_ERROR_HZ * cell.T)
-    S = np.zeros((n6, n6))
-    for i, (X, sd) in enumerate(zip(cell.cd.X, dist.joint_torque_std, strict=False)):
-        S[6 * i : 6 * i + 6, 6 * i : 6 * i + 6] = X @ np.diag(np.asarray(sd) ** 2) @ X.T
     Bd_full = np.r_[cell._Bd, np.zeros((A.shape[0] - npl, n6))]
-    Aa = np.block([[A, Bd_full], [np.zeros((n6, A.shape[0])), a * np.eye(n6)]])
-    Qa = np.zeros_like(Aa)
-    Qa[: A.shape[0], : A.shape[0]] = Q
-    Qa[A.shape[0] :, A.shape[0] :] = (1.0 - a * a) * S
-    P = stationary_covariance(Aa, Qa)
+    P = stationary_covariance(A, Q)
     # the internal wrench: hand i's spring wrench minus the mean (the true one, row block f)
-    n_aug = Aa.shape[0] - npl
+    n_aug = A.shape[0] - npl
     Cf = cell._C[:n6]
     D = np.kron(np.eye(r) - np.ones((r, r)) / r, np.eye(6))
     Ci = np.hstack([D @ Cf, np.zeros((n6, n_aug))])
@@ -356,12 +345,11 @@ def noise_rms(cell: CellLoop, dist: Disturbances) -> NoiseResponse:
         fs = (D @ Cf @ xs[:npl]).reshape(r, 6)
         var = var + fs**2
         po = po + xs[6 * r : 6 * r + 6] ** 2
-        P = P.copy()
-        P[: A.shape[0], : A.shape[0]] += np.outer(xs, xs)  # for the contact row below
+        P = P + np.outer(xs, xs)  # for the contact row below
     contact = 0.0
     if cell.environment:
         nb = 6 * (r + 1)
-        ce = np.zeros(Aa.shape[0])
+        ce = np.zeros(A.shape[0])
         lever_z = _lever_map(cell.contact_lever).T[2]  # the z displacement at O_e of x_o
         ce[6 * r : nb] = cell.op.k_env * lever_z
         ce[nb + 6 * r : 2 * nb] = cell.op.c_env * lever_z
@@ -380,7 +368,6 @@ __all__ = [
     "broken_loops",
     "Channel",
     "Disturbances",
-    "MODEL_ERROR_HZ",
     "NoiseResponse",
     "SEARCH_THETA",
     "by_kind",

@@ -28,7 +28,7 @@ from ...resources import user_cache
 from .gains import Gains
 from .synthesis import FIELDS
 
-VERSION = 2
+VERSION = 3
 """The synthesis' version in every key: results of another version are not reused."""
 
 
