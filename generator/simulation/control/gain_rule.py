@@ -73,10 +73,12 @@ The rule (``derive(system, experiment, profile)``; ``system_gains`` its gains)
     The rigid (ideal) plant has no such check: its internal loop is algebraic (``gains``,
     "Gains on the ideal plant"), the same for every system.
     Caveat: ``force_loop``'s loops place each hand's grasp spring at the hand origin and leave
-    out the observer and the joint friction; the loop model that has them
-    (``cell_model``, docs/loop_model.md) predicts the simulated stability boundaries and finds
-    the shipped gains short of these margins (dual PUMA: pose PM 22°, internal GM 0.9 dB on
-    the hands' rotational grasp modes at O_a). Gains synthesised from it replace this step next.
+    out the observer and the joint friction; the whole-cell model that has them
+    (``cell_model``, ``cell_margins``; docs/loop_model.md) predicts the simulated stability
+    boundaries and finds the rule's gains short of these margins at every joint (dual PUMA
+    track: 5.6 dB / 25°). ``derive(design="synthesis")`` takes the gains ``synthesis`` finds
+    on that model instead (``multiarm simulate --gains synthesis``); see docs/loop_model.md,
+    "Gain synthesis", for why the rule stays the default.
 
 On the dual PUMA at the realistic profile every loop meets its margins unscaled (internal GM
 9.1 dB / PM 64°, contact 22 dB / 88°, position 7.0 dB / 33°), M = M_ref and ω_min = ω_min,ref:
