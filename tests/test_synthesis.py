@@ -29,6 +29,10 @@ def one_point(monkeypatch):
     monkeypatch.setattr(synthesis, "WRIST_HZ", (10.0,))
 
 
+def _start(system, profile, experiment="track"):
+    return derive(system, experiment, profile, checked=False).gains
+
+
 def _joint_margins(system, gains, profile):
     op = lm.Operating.of_profile(profile)
     return cmg.channel_margins(cell_loop(system, gains, op))
@@ -37,7 +41,7 @@ def _joint_margins(system, gains, profile):
 @pytest.mark.parametrize("name", ["dual_puma560_rod", "triple_puma560_plate"])
 def test_synthesis_meets_its_margins_and_no_more(one_point, name):
     system, profile = load_system(name), PlantProfile.realistic()
-    res = synthesis.synthesise(system, "track", profile)
+    res = synthesis.synthesise(system, "track", profile, 0.007, _start(system, profile))
     assert res.met, res.failing
     ms = _joint_margins(system, res.gains, profile)
     assert len(ms) == sum(m.arm.n for m in system.arms)
@@ -58,8 +62,8 @@ def test_synthesis_meets_its_margins_and_no_more(one_point, name):
 
 def test_synthesis_is_deterministic_and_recorded(one_point):
     system, profile = load_system("dual_puma560_rod"), PlantProfile.realistic()
-    a = synthesis.synthesise(system, "track", profile)
-    b = synthesis.synthesise(system, "track", profile)
+    a = synthesis.synthesise(system, "track", profile, 0.007, _start(system, profile))
+    b = synthesis.synthesise(system, "track", profile, 0.007, _start(system, profile))
     assert a.gains == b.gains
     rec = a.record()
     json.dumps(rec)  # plain JSON
@@ -97,13 +101,19 @@ def test_cache_is_written_once_and_a_bad_file_is_replaced(monkeypatch, tmp_path)
         return real(*a, **kw)
 
     monkeypatch.setattr(synthesis, "synthesise", counted)
-    e1 = gain_tables.synthesised(system, "track", profile, 0.007, progress=lambda m: None)
-    e2 = gain_tables.synthesised(system, "track", profile, 0.007, progress=lambda m: None)
+    e1 = gain_tables.synthesised(
+        system, "track", profile, 0.007, _start(system, profile), progress=lambda m: None
+    )
+    e2 = gain_tables.synthesised(
+        system, "track", profile, 0.007, _start(system, profile), progress=lambda m: None
+    )
     assert e1 == e2 and len(calls) == 1
     (path,) = (tmp_path / "gains").glob("*.json")
     assert not list((tmp_path / "gains").glob(".*.tmp"))  # the atomic write left no temp file
     path.write_text("{ not json")
-    e3 = gain_tables.synthesised(system, "track", profile, 0.007, progress=lambda m: None)
+    e3 = gain_tables.synthesised(
+        system, "track", profile, 0.007, _start(system, profile), progress=lambda m: None
+    )
     assert e3["gains"] == e1["gains"] and len(calls) == 2
     # derive with design="synthesis" takes them (and keeps the law's structure)
     d = derive(system, "track", profile, design="synthesis")

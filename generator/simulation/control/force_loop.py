@@ -445,6 +445,12 @@ def _skew(v):
     return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
 
 
+def damped_mass(cell: CellInertia) -> float:
+    """M = Σ_i Λ_b,i,zz + m_a (kg): what a contact damping K_v pushes along world z (the hands'
+    tip inertias at O_a and the object)."""
+    return float(sum(L[2, 2] for L in cell.tip)) + float(cell.object_mass)
+
+
 def cell_inertia(
     system: str | SystemDescription = "dual_puma560_rod", rotors: bool = True
 ) -> CellInertia:
@@ -1123,6 +1129,7 @@ def plot_region(
 
 
 __all__ = [
+    "damped_mass",
     "CHOSEN",
     "FILTER_CUTOFF_HZ",
     "Filter",

@@ -97,6 +97,7 @@ from dataclasses import dataclass, field
 
 from ...description.system import SystemDescription
 from . import force_loop as fl
+from .force_loop import damped_mass
 from .gains import Gains, is_ideal, table
 
 DESIGNS = ("rule", "synthesis")
@@ -179,11 +180,6 @@ def mode_ratio(system: SystemDescription, profile, cell=None, ref_cell=None) -> 
     w_min = float(fl.hand_modes(cell or fl.cell_inertia(system), kt, kr)[0])
     w_ref = float(fl.hand_modes(ref_cell or fl.cell_inertia(REFERENCE_SYSTEM), kt, kr)[0])
     return min(1.0, w_min / w_ref)
-
-
-def damped_mass(cell: fl.CellInertia) -> float:
-    """M = Σ_i Λ_b,i,zz + m_a (kg): what the contact damping K_v pushes along world z."""
-    return float(sum(L[2, 2] for L in cell.tip)) + float(cell.object_mass)
 
 
 def _round2(x: float) -> float:

@@ -115,10 +115,11 @@ def synthesised(
     experiment: str,
     profile,
     period: float,
-    base: Gains | None = None,
+    base: Gains,
     progress: Callable[[str], None] = _note,
 ) -> dict:
-    """The entry for this cell: stored, or synthesised now and cached (atomically)."""
+    """The entry for this cell: cached, or synthesised now from ``base`` (the law's structure:
+    ``gain_rule.derive(..., checked=False)``'s gains) and cached (atomically)."""
     found = find(system, experiment, profile, period)
     if found is not None:
         return found

@@ -19,7 +19,7 @@ the contact feedforward, the anti-windup clamp, the null-space posture term of `
         internal  the pair (K_f, K_i) = s · ``INTERNAL_BASE``, s the largest of
                   ``INTERNAL_SCALES`` keeping every joint channel's margins (the most
                   rejection of the wrench's disturbances the margins allow);
-        contact   (press, surface) K_v = κ M (M the damped mass of ``gain_rule.damped_mass``)
+        contact   (press, surface) K_v = κ M (M the damped mass of ``force_loop.damped_mass``)
                   for κ in ``CONTACT_KV_PER_KG``, each with the largest K_f of
                   ``CONTACT_KF`` keeping them; no integral;
     and the candidate meeting every margin with the smallest score wins. When no candidate
@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 from . import cell_margins as cmg
 from . import force_loop as fl
 from .cell_model import cell_loop
+from .force_loop import damped_mass
 from .gains import Gains
 from .loop_model import CellDirections, Operating, cell_directions
 
@@ -202,15 +203,14 @@ def synthesise(
     system,
     experiment: str,
     profile,
-    period: float = fl.T_S,
-    start: Gains | None = None,
+    period: float,
+    start: Gains,
 ) -> Synthesis:
     """The synthesis (module docstring) for ``experiment`` on ``system`` under ``profile`` (a
     compliant one, timed to ``period`` as ``plant.hardware.timed`` does); ``start`` the gains
-    whose structure is kept (default ``gain_rule``'s for the system, its step 4 skipped)."""
-    from .gain_rule import damped_mass, system_gains
-
-    g0 = start or system_gains(system, experiment, profile, period, checked=False)
+    whose structure is kept (``gain_rule.derive(..., checked=False)``'s: the rule without its
+    step 4)."""
+    g0 = start
     cd = cell_directions(system)
     dist = cmg.Disturbances.of_profile(profile, system)
     ev = _Evaluator(system, cd, Operating.of_profile(profile, period), dist)
