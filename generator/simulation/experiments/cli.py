@@ -711,6 +711,7 @@ def _cmd_robustness(args) -> int:
         progress=progress,
         period=args.period,
         system=args.system,
+        design=args.gains,
     )
     if args.samples is not None and args.samples > MAX_SAMPLES:
         print(
@@ -801,6 +802,13 @@ def add_robustness_parser(subparsers) -> argparse.ArgumentParser:
         default=None,
         help="simulated seconds per run (default the whole experiment: track 10 s, press 3 s, "
         "surface 7 s; --quick 0.5 s)",
+    )
+    p.add_argument(
+        "--gains",
+        choices=DESIGNS,
+        default="rule",
+        help="how the gains of every case are sized: the gain rule (default) or the whole-cell "
+        "synthesis (multiarm gains), on the nominal realistic profile",
     )
     p.add_argument(
         "--jobs",

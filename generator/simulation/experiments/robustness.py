@@ -316,6 +316,8 @@ class Case:
     """s: the control period (the runtime's dt, the gain rule's loops, the encoders' filter)."""
     tags: tuple[tuple[str, object], ...] = field(default=(), compare=False)
     """Free labels (axis, value, sample) carried to the result; not part of the identity."""
+    design: str = "rule"
+    """How the gains are sized (``gain_rule.DESIGNS``); one per report, so not in ``key``."""
 
     @property
     def key(self) -> tuple:
@@ -510,7 +512,11 @@ def run_case(case: Case) -> dict:
         scenario = Scenario(system, reachable(system, case.experiment)[0])
         profile = timed(make_profile(dict(case.variation), case.seed), case.period)
         gains = system_gains(
-            system, case.experiment, timed(PlantProfile.realistic(), case.period), case.period
+            system,
+            case.experiment,
+            timed(PlantProfile.realistic(), case.period),
+            case.period,
+            design=case.design,
         )
     except Exception as exc:
         raise RuntimeError(f"robustness case {case}: {exc}") from exc
@@ -621,6 +627,7 @@ def grid_cases(
     quick: bool = False,
     period: float = PERIOD,
     system: str = SYSTEM,
+    design: str = "rule",
 ) -> list[Case]:
     """The distinct cases of the axes (a point shared by several axes runs once)."""
     seen: dict[tuple, Case] = {}
@@ -634,7 +641,7 @@ def grid_cases(
             )
             for v in ax.values:
                 var = {} if v == _nominal(ax, base) else {ax.key: v}
-                c = Case(exp, _variation(var), plant, dur, seed, system, period=period)
+                c = Case(exp, _variation(var), plant, dur, seed, system, period, design=design)
                 seen.setdefault(c.key, c)
     return list(seen.values())
 
@@ -873,6 +880,7 @@ def run_grid(
     period: float = PERIOD,
     system: str = SYSTEM,
     axis_names: Iterable[str] | None = None,
+    design: str = "rule",
 ) -> dict:
     """Grid mode: run the cases and return the report (``margins`` and every run); ``system``
     a preset name or a system file's path, ``axis_names`` a subset of the axes (default all)."""
@@ -885,6 +893,7 @@ def run_grid(
         quick=quick,
         period=period,
         system=system,
+        design=design,
     )
     t0 = time.perf_counter()
     res = run_cases(cases, jobs=jobs, scheduler=scheduler, progress=progress)
@@ -897,6 +906,7 @@ def run_grid(
     return {
         "mode": "grid",
         "plant": plant,
+        "design": design,
         "period_s": period,
         "system": system,
         "seed": seed,
@@ -939,10 +949,10 @@ def merge_grids(reports: list[dict]) -> dict:
     different axes (``run_grid(axis_names=...)``): the runs pooled (a point two reports share
     kept once, the first's) and the margins recomputed over every axis the runs cover."""
     first = reports[0]
-    same = ("system", "plant", "seed", "period_s", "quick")
+    same = ("system", "plant", "seed", "period_s", "quick", "design")
     for r in reports[1:]:
-        if any(r[k] != first[k] for k in same):
-            differ = [k for k in same if r[k] != first[k]]
+        if any(r.get(k, "rule") != first.get(k, "rule") for k in same):
+            differ = [k for k in same if r.get(k, "rule") != first.get(k, "rule")]
             raise ValueError(f"merge_grids: the reports differ in {differ}")
     explicit = any(d is not None for rep in reports for d in rep["durations_s"].values())
     if explicit and not first["quick"]:
@@ -1033,6 +1043,7 @@ def montecarlo_cases(
     quick: bool = False,
     period: float = PERIOD,
     system: str = SYSTEM,
+    design: str = "rule",
 ) -> list[Case]:
     """``samples`` draws (numpy Generator seeded with ``seed``), each on every experiment."""
     rng = np.random.default_rng(seed)
@@ -1062,6 +1073,7 @@ def montecarlo_cases(
                     system,
                     period=period,
                     tags=(("sample", i),),
+                    design=design,
                 )
             )
     return cases
@@ -1080,6 +1092,7 @@ def run_montecarlo(
     progress=None,
     period: float = PERIOD,
     system: str = SYSTEM,
+    design: str = "rule",
 ) -> dict:
     """Monte-Carlo mode: the fraction of runs meeting each target and the fraction stable."""
     cases = montecarlo_cases(
@@ -1091,6 +1104,7 @@ def run_montecarlo(
         quick=quick,
         period=period,
         system=system,
+        design=design,
     )
     t0 = time.perf_counter()
     res = run_cases(cases, jobs=jobs, scheduler=scheduler, progress=progress)
@@ -1123,6 +1137,7 @@ def run_montecarlo(
     return {
         "mode": "montecarlo",
         "plant": plant,
+        "design": design,
         "period_s": period,
         "system": system,
         "seed": seed,
