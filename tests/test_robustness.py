@@ -134,6 +134,20 @@ def test_quick_grid_through_the_process_pool(tmp_path, capsys, monkeypatch):
     assert merged["cases"] == 2 and merged["margins"] == saved["margins"]
     with pytest.raises(ValueError, match="differ in"):
         rb.merge_grids([saved, {**saved, "plant": "mujoco"}])
+    assert saved["design"] == "rule"
+    with pytest.raises(ValueError, match="design"):
+        rb.merge_grids([saved, {**saved, "design": "synthesis"}])
+
+
+def test_the_gains_design_reaches_every_case():
+    """--gains synthesis: every case of the grid and of the Monte-Carlo carries it (run_case
+    sizes its gains with it); one design per report, so it is not in the case's key."""
+    axes = rb.axes(False, ("track",), ["delay"])
+    cases = rb.grid_cases(axes, design="synthesis")
+    assert cases and all(c.design == "synthesis" for c in cases)
+    assert all(c.design == "rule" for c in rb.grid_cases(axes))
+    draws = rb.montecarlo_cases(2, experiments=("track",), design="synthesis")
+    assert [c.design for c in draws] == ["synthesis", "synthesis"]
 
 
 def _run(force_of_t, t_end=10.0, dt=0.007):
