@@ -26,8 +26,10 @@ def design_profile(period: float):
 
 def _row(e: dict) -> str:
     g, p = e["gains"], e["predicted_rms"]
-    marg = "  ".join(
-        f"{k} {_num(v['gm_db'])} dB / {_num(v['pm_deg'])}°" for k, v in e["margins"].items()
+    m = e["margins"]
+    marg = f"joint {_num(m['joint']['gm_db'])} dB / {_num(m['joint']['pm_deg'])}° (the floors' "
+    marg += "channel); the law's channels, coupled: " + "  ".join(
+        f"{k} {_num(v['gm_db'])} dB / {_num(v['pm_deg'])}°" for k, v in m.items() if k != "joint"
     )
     wn = math.sqrt(g["kp"][0])
     text = (
