@@ -1079,6 +1079,37 @@ def montecarlo_cases(
     return cases
 
 
+def _montecarlo_summary(res: list[dict], experiments) -> dict:
+    """Per experiment: runs, rejected, the stable fraction, the all-targets fraction and each
+    target's fraction met."""
+    summary = {}
+    for exp in experiments:
+        rs = [r for r in res if r["experiment"] == exp]
+        per_target: dict[str, list[bool]] = {}
+        for r in rs:
+            for t in r["targets"]:
+                per_target.setdefault(t["name"], []).append(bool(t["passed"]))
+        n = len(rs)
+        summary[exp] = {
+            "runs": n,
+            "rejected": sum(r.get("status") == "rejected" for r in rs),
+            "stable_fraction": sum(r["stable"] for r in rs) / n if n else None,
+            "all_targets_fraction": (
+                sum(bool(r["targets"]) and all(t["passed"] for t in r["targets"]) for r in rs) / n
+                if n
+                else None
+            ),
+            "targets": {
+                k: {
+                    "fraction": sum(v) / n,
+                    "limit": next(t["limit"] for r in rs for t in r["targets"] if t["name"] == k),
+                }
+                for k, v in per_target.items()
+            },
+        }
+    return summary
+
+
 def run_montecarlo(
     samples: int,
     *,
@@ -1109,31 +1140,7 @@ def run_montecarlo(
     t0 = time.perf_counter()
     res = run_cases(cases, jobs=jobs, scheduler=scheduler, progress=progress)
     wall = time.perf_counter() - t0
-    summary = {}
-    for exp in experiments:
-        rs = [r for r in res if r["experiment"] == exp]
-        per_target: dict[str, list[bool]] = {}
-        for r in rs:
-            for t in r["targets"]:
-                per_target.setdefault(t["name"], []).append(bool(t["passed"]))
-        n = len(rs)
-        summary[exp] = {
-            "runs": n,
-            "rejected": sum(r.get("status") == "rejected" for r in rs),
-            "stable_fraction": sum(r["stable"] for r in rs) / n if n else None,
-            "all_targets_fraction": (
-                sum(bool(r["targets"]) and all(t["passed"] for t in r["targets"]) for r in rs) / n
-                if n
-                else None
-            ),
-            "targets": {
-                k: {
-                    "fraction": sum(v) / n,
-                    "limit": next(t["limit"] for r in rs for t in r["targets"] if t["name"] == k),
-                }
-                for k, v in per_target.items()
-            },
-        }
+    summary = _montecarlo_summary(res, experiments)
     return {
         "mode": "montecarlo",
         "plant": plant,
