@@ -166,7 +166,7 @@ def test_stationary_covariance_equals_scipy():
     A *= 0.97 / np.max(np.abs(np.linalg.eigvals(A)))
     G = rng.standard_normal((20, 4))
     Q = G @ G.T
-    P = cmg.stationary_covariance(A, Q)
+    P = fl.stationary_covariance(A, Q)
     np.testing.assert_allclose(P, scipy.linalg.solve_discrete_lyapunov(A, Q), rtol=1e-8, atol=1e-10)
 
 

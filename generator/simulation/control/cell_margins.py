@@ -248,16 +248,16 @@ class Disturbances:
     it; a loop without one keeps a static error."""
 
     @classmethod
-    def of_profile(cls, profile, system) -> Disturbances:
-        """The profile's wrist noise, encoder resolution and model error on ``system``."""
+    def of_profile(cls, profile, system, cell: fl.CellInertia | None = None) -> Disturbances:
+        """The profile's wrist noise, encoder resolution and model error on ``system``;
+        ``cell`` its ``force_loop.cell_inertia`` when already computed."""
         from ...reference.models import ArmReference
-        from .force_loop import cell_inertia
 
         s, enc, mm = profile.sensors, profile.encoders, profile.mismatch
         bias = []
         mu = float(mm.link_mass) if mm is not None else 0.0
         dm = float(system.object.mass) * (float(mm.object_mass) if mm is not None else 0.0)
-        cell = cell_inertia(system)
+        cell = cell or fl.cell_inertia(system)
         for m, Jb in zip(system.arms, cell.tip_jacobian, strict=True):
             ref = ArmReference(m.arm, gravity=tuple(m.base[:3, :3].T @ [0.0, 0.0, -9.81]))
             g = ref.bias(m.home, np.zeros(m.arm.n))
@@ -293,26 +293,12 @@ class NoiseResponse:
         return max(getattr(self, k) / v for k, v in targets.items())
 
 
-def stationary_covariance(A: np.ndarray, Q: np.ndarray, tol: float = 1e-13) -> np.ndarray:
-    """P = A P Aᵀ + Q (ρ(A) < 1) by doubling, P = Σ_k A^k Q A^kᵀ summed 2^m terms at a time:
-    stays positive semidefinite where the bilinear solver loses it on a loop with poles
-    near z = 1 (a 1 ms period)."""
-    P, Ak = Q.copy(), A.copy()
-    for _ in range(64):
-        P_next = P + Ak @ P @ Ak.T
-        Ak = Ak @ Ak
-        if np.max(np.abs(P_next - P)) <= tol * max(1e-300, float(np.max(np.abs(P_next)))):
-            return P_next
-        P = P_next
-    raise ValueError("the covariance did not converge: the closed loop is not stable")
-
-
 def noise_rms(cell: CellLoop, dist: Disturbances) -> NoiseResponse:
     """The RMS under ``dist`` (module docstring): the closed loop with the noise entering at
     the law's measurements, its stationary covariance from the discrete Lyapunov equation, and
     the constant bias's steady state at the plant input added in quadrature (the RMS of a
     constant is its size)."""
-    Kcy, Kcc, Kay, Kac = cell.controller_matrices()
+    Kcy, _, Kay, _ = cell.controller_matrices()
     r, n6 = cell.r, 6 * cell.r
     A = cell.closed_A()
     npl = cell.n_plant
@@ -329,7 +315,7 @@ def noise_rms(cell: CellLoop, dist: Disturbances) -> NoiseResponse:
     cov_y[n6 : 2 * n6, n6 : 2 * n6] = cov_x
     Q = By @ cov_y @ By.T
     Bd_full = np.r_[cell._Bd, np.zeros((A.shape[0] - npl, n6))]
-    P = stationary_covariance(A, Q)
+    P = fl.stationary_covariance(A, Q)
     # the internal wrench: hand i's spring wrench minus the mean (the true one, row block f)
     n_aug = A.shape[0] - npl
     Cf = cell._C[:n6]
@@ -372,7 +358,6 @@ __all__ = [
     "SEARCH_THETA",
     "by_kind",
     "mass_weighting",
-    "stationary_covariance",
     "channel_margins",
     "channels",
     "joint_channels",

@@ -660,6 +660,20 @@ def _diag_ss(parts: Sequence[SS]) -> SS:
     return SS(A, B, C, D)
 
 
+def stationary_covariance(A: np.ndarray, Q: np.ndarray, tol: float = 1e-13) -> np.ndarray:
+    """P = A P Aᵀ + Q (ρ(A) < 1) by doubling, P = Σ_k A^k Q A^kᵀ summed 2^m terms at a time:
+    stays positive semidefinite where the bilinear solver loses it on a loop with poles
+    near z = 1 (a 1 ms period)."""
+    P, Ak = Q.copy(), A.copy()
+    for _ in range(64):
+        P_next = P + Ak @ P @ Ak.T
+        Ak = Ak @ Ak
+        if np.max(np.abs(P_next - P)) <= tol * max(1e-300, float(np.max(np.abs(P_next)))):
+            return P_next
+        P = P_next
+    raise ValueError("the covariance did not converge: the closed loop is not stable")
+
+
 def internal_noise_rms(
     kf: tuple,
     ki: tuple,
@@ -681,16 +695,8 @@ def internal_noise_rms(
         Dl = np.eye(6)
         Dl[3:, :3] = _skew(l)
         S += Dl @ np.diag([sigma_f**2] * 3 + [sigma_m**2] * 3) @ Dl.T
-    Lc = np.linalg.cholesky(S)
-    B = sys.B @ Lc
-    P = B @ B.T
-    Ak = sys.A.copy()
-    for _ in range(60):
-        P = P + Ak @ P @ Ak.T
-        Ak = Ak @ Ak
-        if np.max(np.abs(Ak)) < 1e-16:
-            break
-    cov = sys.C @ P @ sys.C.T
+    B = sys.B @ np.linalg.cholesky(S)
+    cov = sys.C @ stationary_covariance(sys.A, B @ B.T) @ sys.C.T
     d = np.diag(cov)
     return float(math.sqrt(d[:3].sum())), float(math.sqrt(d[3:].sum()))
 
@@ -1145,6 +1151,7 @@ __all__ = [
     "internal_loops",
     "internal_mimo",
     "internal_noise_rms",
+    "stationary_covariance",
     "ki_limit",
     "low_pass",
     "margins",

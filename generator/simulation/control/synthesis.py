@@ -150,9 +150,14 @@ class _Evaluator:
     def __init__(self, system, cd: CellDirections, op: Operating, dist: cmg.Disturbances):
         self.system, self.cd, self.op, self.dist = system, cd, op, dist
         self.count = 0
+        self._last: tuple[Gains, object] | None = None
 
     def loop(self, g: Gains):
-        return cell_loop(self.system, g, self.op, cd=self.cd)
+        """The cell's loop with ``g``; the last one kept (a candidate's margins, then its
+        score, then its law-coordinate margins use the same loop: built and probed once)."""
+        if self._last is None or self._last[0] != g:
+            self._last = (g, cell_loop(self.system, g, self.op, cd=self.cd))
+        return self._last[1]
 
     def margins(self, g: Gains, theta=cmg.SEARCH_THETA) -> dict:
         """Every joint channel's margins."""
@@ -212,7 +217,7 @@ def synthesise(
     step 4)."""
     g0 = start
     cd = cell_directions(system)
-    dist = cmg.Disturbances.of_profile(profile, system)
+    dist = cmg.Disturbances.of_profile(profile, system, cd.cell)
     ev = _Evaluator(system, cd, Operating.of_profile(profile, period), dist)
     pushing = any(x == 0 for x in g0.s_e)
     mass = damped_mass(cd.cell)

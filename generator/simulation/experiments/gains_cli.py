@@ -54,16 +54,14 @@ def _num(x) -> str:
 
 def _cmd_gains(args) -> int:
     from ...description.system import load_system
-    from ..control import gain_tables
+    from ..control.gain_rule import derive
 
     system = load_system(args.system)
-    entries = []
-    for exp in args.experiments:
-        from ..control.gain_rule import system_gains
-
-        profile = design_profile(args.period)
-        base = system_gains(system, exp, profile, args.period, checked=False)
-        entries.append(gain_tables.synthesised(system, exp, profile, args.period, base=base))
+    profile = design_profile(args.period)
+    entries = [
+        derive(system, exp, profile, args.period, design="synthesis").synthesis
+        for exp in args.experiments
+    ]
     if args.json:
         print(json.dumps(entries, indent=1))
     else:

@@ -1217,6 +1217,13 @@ def points_table(report: dict) -> str:
     return "\n".join(rows)
 
 
+def _gains_phrase(design: str) -> str:
+    """Which gains a report's runs held, by its ``design``."""
+    if design == "rule":
+        return "`closed_loop.GAINS`"
+    return f"of `--gains {design}` (`gain_rule.derive(design={design!r})`)"
+
+
 def grid_markdown(report: dict) -> str:
     durs = ", ".join(
         f"{e} {'full' if d is None else f'{d:g} s'}" for e, d in report["durations_s"].items()
@@ -1227,7 +1234,8 @@ def grid_markdown(report: dict) -> str:
             "",
             f"`multiarm robustness --plant {report['plant']}`: one parameter at a time departs "
             "from `PlantProfile.realistic()`, the controller (C runtime, the gains "
-            "`closed_loop.GAINS` held when the sweep ran, see margins.json) unchanged.",
+            + _gains_phrase(report.get("design", "rule"))
+            + " held when the sweep ran, see margins.json) unchanged.",
             "",
             f"Commit {report.get('commit') or '?'}; {report['cases']} runs ({durs}) on "
             f"{report['engine']}, {report['wall_s']:.0f} s wall.",
