@@ -200,6 +200,7 @@ def _cmd_check(args) -> int:
                     "samples": args.samples,
                     "seed": args.seed,
                     "redrawn": errors.redrawn,
+                    "reference": errors.reference,
                     "max_relative_error": dict(errors),
                     "passed": ok,
                 },
@@ -271,6 +272,13 @@ def _cmd_close(args) -> int:
     print(f"wrote {out}")
     print("\n".join(lines[len(method) + 1 :]))
     return 0
+
+
+def _os_error(exc: OSError) -> str:
+    """One line naming the path and the cause of an environment error."""
+    cause = exc.strerror or str(exc) or type(exc).__name__
+    paths = [p for p in (exc.filename, exc.filename2) if p is not None]
+    return f"{' -> '.join(map(str, paths))}: {cause}" if paths else cause
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -372,6 +380,15 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("multiarm: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # the machine's, not the tool's: a full disk, no permission, ...
+        print(f"multiarm: error: {_os_error(exc)}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(
+            f"multiarm: error: {args.command}: out of memory (a smaller run, or more memory)",
+            file=sys.stderr,
+        )
+        return 2
     except Exception as exc:  # the last resort: a user never sees a traceback
         if os.environ.get("MULTIARM_DEBUG"):
             raise

@@ -525,3 +525,23 @@ def test_simulate_does_not_write_over_a_users_csv(tmp_path, capsys):
     assert main([*args, "--force"]) in (0, 1)  # written (a 14 ms press fails its targets)
     assert main(args) in (0, 1)  # now ours: rewritten without --force
     assert json.loads((out / "metrics.json").read_text(encoding="utf-8"))["experiment"] == "press"
+
+
+def test_simulate_keeps_each_systems_results_apart(tmp_path, monkeypatch, capsys):
+    """simulate's default folder is results/<system>/<run> (issue 27: a run of another system
+    replaced the paper's), and --out onto another system's results is refused unless --force."""
+    from generator.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "press", "--duration", "0.014", "-q"]) in (0, 1)
+    mine = tmp_path / "results" / "dual_puma560_rod" / "press" / "metrics.json"
+    assert json.loads(mine.read_text(encoding="utf-8"))["system"]["name"] == "dual_puma560_rod"
+    before = mine.read_bytes()
+    other = ["simulate", "press", "--system", "dual_panda_rod", "--duration", "0.014", "-q"]
+    assert main([*other, "--out", str(mine.parent)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "holds the results of system 'dual_puma560_rod'" in err[0], err
+    assert mine.read_bytes() == before
+    assert main(other) in (0, 1)
+    assert (tmp_path / "results" / "dual_panda_rod" / "press" / "metrics.json").is_file()
+    assert mine.read_bytes() == before

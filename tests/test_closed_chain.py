@@ -336,3 +336,47 @@ def test_accepts_per_arm_lists():
     assert np.array_equal(a.qdd, b.qdd)
     with pytest.raises(ValueError):
         chain.forward_dynamics(st.q[:-1], st.qd, tau)
+
+
+def test_welded_object_is_the_free_flyer(name):
+    """The object as a body of arm 0's last link, the other hands tied to it (``welded``), gives
+    Pinocchio's free-flyer answer: θ̈, ṡ_a and every hand wrench (hand 0's from the object's
+    Newton-Euler equation) to TOL, with and without f_e."""
+    rng = np.random.default_rng(17)
+    welded = ClosedChain(SYSTEMS[name], welded=True)
+    for chain, state, tau, fe in _cases(name, rng):
+        ff = chain.forward_dynamics(state.q, state.qd, tau, fe)
+        we = welded.forward_dynamics(state.q, state.qd, tau, fe)
+        _close(we.qdd, ff.qdd)
+        _close(we.sdot_a, ff.sdot_a)
+        _close(we.constraint_wrenches, ff.constraint_wrenches)
+        _close(we.hand_wrenches, ff.hand_wrenches)
+
+
+def test_a_light_object_gets_the_welded_reference(tmp_path):
+    """A 1 g bead of 4e-13 kg m² (issue 27: ``check`` failed it at 1.1e-3): the free-flyer's
+    mass matrix (condition near 1e13) loses the reference's digits, the welded one keeps them,
+    so ``check`` picks it, says so, and the model passes at its tolerances. The paper's rod keeps
+    the free-flyer."""
+    from pathlib import Path
+
+    from generator.reference.check import WELDED, check_system, passed, reference_chain
+
+    text = (
+        Path(__file__).parents[1] / "generator" / "presets" / "systems" / "dual_puma560_rod.toml"
+    ).read_text()
+    text = text.replace("mass = 1.5", "mass = 0.001", 1)
+    text = text.replace("inertia = [7.5e-5, 0.18, 0.18]", "inertia = [4e-13, 4e-13, 4e-13]", 1)
+    (tmp_path / "bead.toml").write_text(text.replace('name = "dual_puma560_rod"', 'name = "bead"'))
+    bead = load_system(tmp_path / "bead.toml")
+    assert bead.object.mass == 0.001
+    rng = np.random.default_rng(3)
+    state = random_state(bead, rng)
+    tau = rng.normal(scale=10.0, size=bead.n)
+    ff = ClosedChain(bead).forward_dynamics(state.q, state.qd, tau)
+    we = ClosedChain(bead, welded=True).forward_dynamics(state.q, state.qd, tau)
+    assert np.abs(ff.sdot_a - we.sdot_a).max() > 1e-6  # the digits the free-flyer loses
+    assert reference_chain(bead, True).welded
+    assert not reference_chain(SYSTEMS["dual_puma560_rod"], True).welded
+    errors = check_system(bead, samples=3)
+    assert errors.reference == WELDED and passed(errors), dict(errors)

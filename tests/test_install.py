@@ -159,7 +159,9 @@ def test_installed_wheel_runs_every_command_outside_the_repository(wheel, tmp_pa
     # 0.3 s of press: exit 1, since the hold targets (after 1.5 s) are undefined; no fault.
     press = [multiarm, "simulate", "press", "--duration", "0.3", "-q"]
     _ok(_run(press, work, env), 1)
-    shipped = json.loads((work / "results" / "press" / "metrics.json").read_text())
+    shipped = json.loads(
+        (work / "results" / "dual_puma560_rod" / "press" / "metrics.json").read_text()
+    )
     assert shipped["metrics"]["faults"] == 0 and shipped["duration_s"] == pytest.approx(0.3, 0.01)
     _ok(_run([*press, "--generated", "out", "--out", "press_out"], work, env), 1)
     fresh = json.loads((work / "press_out" / "metrics.json").read_text())

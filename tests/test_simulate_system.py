@@ -252,7 +252,7 @@ def test_folder_is_generated_once_into_the_cache(tmp_path, monkeypatch):
 def test_dual_puma_default_is_unchanged(experiment):
     """The rule gives the tables back on the system they were designed on, the committed
     folder is the one compiled, and the paper's moves are taken unscaled: the dual PUMA runs
-    as the committed results (results/track/metrics.json: position RMS 0.72 mm)."""
+    as the committed results (results/dual_puma560_rod/track/metrics.json: position RMS 0.72 mm)."""
     system = load_system(REFERENCE_SYSTEM)
     assert derive(system, experiment, PlantProfile.realistic()).gains == GAINS[experiment]
     assert derive(system, experiment, PlantProfile.ideal()).gains == IDEAL_GAINS[experiment]

@@ -9,7 +9,7 @@ from generator.cli import main
 
 
 def _run(folder, name, passed, experiment="track", plant="pinocchio"):
-    d = folder / "results" / name
+    d = folder / "results" / "dual_puma560_rod" / name  # simulate's default folder
     d.mkdir(parents=True)
     targets = [
         {

@@ -18,6 +18,13 @@ Three groups of quantities, each as the maximum relative error over the states
   built into a second Pinocchio closed chain: (6) through H and L, the sensor map (h from
   Pinocchio's wrist wrenches) and the control step. This is what shows the run-time payload
   input is wired, the offset terms of docs/model.md#object-dynamics included.
+
+The closed chain's reference is Pinocchio's free-flyer object tied to each hand, unless the
+object is so light against the arms that the free-flyer's mass matrix costs the reference the
+digits the check tolerates (``reference_chain``: a 1 g bead of 4e-13 kg m² puts its condition
+number near 1e13 and the reference off by 1e-3, while the model is smooth in the inertia to 1e-12);
+then the object is a body of arm 0's last link and the other hands are tied to it
+(``ClosedChain(welded=True)``, which agrees with the free-flyer to 1e-11 where both are sound).
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pinocchio as pin
 
 from ..description.spatial import rpy_matrix
 from ..description.system import ObjectDescription, SystemDescription
@@ -69,13 +77,40 @@ class SamplingError(RuntimeError):
     """No consistent state in MAX_TRIES draws (every inverse kinematics failed)."""
 
 
+FREE_FLYER = "the object as a free-flyer tied to each hand"
+WELDED = (
+    "the object welded to arm 0's hand, the others tied to it (an object this light would cost "
+    "the free-flyer's mass matrix the checked digits)"
+)
+
+
 class CheckErrors(dict):
     """``check_system``'s result: quantity -> maximum relative error (None: not computed, which
-    is only right for a quantity in ``not_applicable``), and ``redrawn``, how many sampled states
-    were drawn again because their inverse kinematics failed."""
+    is only right for a quantity in ``not_applicable``), ``redrawn``, how many sampled states
+    were drawn again because their inverse kinematics failed, and ``reference``, the closed
+    chain's formulation (``reference_chain``)."""
 
     redrawn: int = 0
     not_applicable: frozenset[str] = frozenset()
+    reference: str = FREE_FLYER
+
+
+REFERENCE_DIGITS = 1e-2
+"""The free-flyer reference is used while eps · cond(its mass matrix at home) is below this
+fraction of the dynamics tolerance: its round-off then stays two digits under what is checked."""
+
+
+def reference_chain(system: SystemDescription, rotors: bool) -> ClosedChain:
+    """Pinocchio's closed chain for the check: the free-flyer object, or the object welded to
+    arm 0 when the free-flyer's conditioning would lose the tolerance's digits (module
+    docstring)."""
+    chain = ClosedChain(system, rotors=rotors)
+    home = np.concatenate([np.asarray(m.home, dtype=float) for m in system.arms])
+    q, _, _, _ = chain.full_state(home, np.zeros(system.n))
+    kappa = np.linalg.cond(pin.crba(chain.model, chain.data, q))
+    if np.finfo(float).eps * kappa <= REFERENCE_DIGITS * TOLERANCE["dynamics"]:
+        return chain
+    return ClosedChain(system, rotors=rotors, welded=True)
 
 
 def draw_state(system: SystemDescription, rng, null_speed: float, max_tries: int = MAX_TRIES):
@@ -201,13 +236,14 @@ def check_system(
     options = SystemModelOptions() if options is None else options
     model = SymbolicSystem(system, options) if model is None else model
     arms = _PinocchioArms(system, options)
-    chain = ClosedChain(system, rotors=options.rotors)
+    chain = reference_chain(system, options.rotors)
     payload = alternate_payload(system)
-    chain_p = ClosedChain(with_payload(system, payload), rotors=options.rotors)
+    chain_p = reference_chain(with_payload(system, payload), options.rotors)
     rng = np.random.default_rng(seed)
     u_mat = gm.numeric(gm.U(system.r))
     redundant = any(m.arm.n > 6 for m in system.arms)
     worst = CheckErrors({name: None for name, _ in QUANTITIES})
+    worst.reference = WELDED if chain.welded or chain_p.welded else FREE_FLYER
     if system.r == 1:  # one arm: no internal force exists to compare
         worst.not_applicable = frozenset(k for k, _ in QUANTITIES if k.startswith("f_r"))
     for _ in range(samples):
@@ -305,6 +341,7 @@ def table(system: SystemDescription, errors: dict, samples: int) -> str:
         f"{system.name}: r = {system.r}, n = {system.n}; maximum relative error against "
         f"Pinocchio over {samples} random consistent states",
         f"  states redrawn because their inverse kinematics failed: {redrawn}",
+        f"  closed-chain reference: {getattr(errors, 'reference', FREE_FLYER)}",
         f"  {'quantity':<21} {'error':>9} {'tolerance':>9}",
     ]
     skip = getattr(errors, "not_applicable", frozenset())

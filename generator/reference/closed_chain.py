@@ -15,6 +15,13 @@ The model (``ClosedChain``)
     ReferenceFrame.LOCAL) whose frame on the arm is (hand placement · grasp_i), i.e. Σa as the
     hand holds it, and on the object the identity.
 
+    ``welded=True`` is the same chain without the free-flyer: the object is a body of arm 0's
+    last link at Σa as hand 0 holds it, arms 1…r−1 are tied to it by the same constraints, f_e
+    enters through the object frame's Jacobian, and hand 0's wrench is what the object's
+    Newton–Euler equation leaves. It agrees with the free-flyer to round-off, and stays sound
+    for an object far lighter than the arms, whose free-flyer block makes the mass matrix
+    ill-conditioned (a 1 g bead: condition near 1e13, the free-flyer's answer off by 1e-3).
+
 Conventions of the results (those of docs/model.md#conventions)
     - s_a = [v_a; ω_a]: linear velocity of O_a and angular velocity, world-aligned; ṡ_a is its
       time derivative (classical accelerations, world axes).
@@ -187,6 +194,7 @@ class ClosedChain:
         rotors: bool = True,
         accuracy: float = 1e-14,
         max_iterations: int = 100,
+        welded: bool = False,
     ):
         short = [i for i, m in enumerate(system.arms) if m.arm.n < 6]
         if short:
@@ -212,35 +220,42 @@ class ClosedChain:
                 slice(model.joints[jid].idx_q - mount.arm.n + 1, model.joints[jid].idx_q + 1)
             )
         obj = system.object
-        self.object_joint = model.addJoint(
-            0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object"
+        self.welded = welded
+        self.body = pin.Inertia(obj.mass, np.asarray(obj.com, dtype=float), np.asarray(obj.inertia))
+        held = [
+            model.frames[f].placement * pin.SE3(m.grasp)
+            for f, m in zip(self.hand_frames, system.arms, strict=True)
+        ]
+        if welded:  # the object is a body of arm 0's last link, at Σa as hand 0 holds it
+            self.object_joint, on_object = self.last_joints[0], held[0]
+            self.object_q = self.object_v = slice(self.n, self.n)
+        else:
+            self.object_joint = model.addJoint(
+                0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object"
+            )
+            on_object = pin.SE3.Identity()
+            jo = model.joints[self.object_joint]
+            self.object_q = slice(jo.idx_q, jo.idx_q + 7)
+            self.object_v = slice(jo.idx_v, jo.idx_v + 6)
+        model.appendBodyToJoint(self.object_joint, self.body, on_object)
+        self.object_frame = model.addFrame(
+            pin.Frame("object", self.object_joint, on_object, pin.FrameType.OP_FRAME)
         )
-        model.appendBodyToJoint(
-            self.object_joint,
-            pin.Inertia(obj.mass, np.asarray(obj.com, dtype=float), np.asarray(obj.inertia)),
-            pin.SE3.Identity(),
-        )
-        model.addFrame(
-            pin.Frame("object", self.object_joint, pin.SE3.Identity(), pin.FrameType.OP_FRAME)
-        )
-        jo = model.joints[self.object_joint]
-        self.object_q = slice(jo.idx_q, jo.idx_q + 7)
-        self.object_v = slice(jo.idx_v, jo.idx_v + 6)
         model.gravity.linear = np.asarray(system.gravity, dtype=float)
         self.model = model
         self.data = model.createData()
         self._aux = model.createData()  # for the per-arm dynamics, untouched by the solver
         self.constraint_models = pin.StdVec_RigidConstraintModel()
-        for i, mount in enumerate(system.arms):
-            hand = model.frames[self.hand_frames[i]].placement
+        self.constrained = list(range(1 if welded else 0, system.r))
+        for i in self.constrained:
             self.constraint_models.append(
                 pin.RigidConstraintModel(
                     pin.ContactType.CONTACT_6D,
                     model,
                     self.last_joints[i],
-                    hand * pin.SE3(mount.grasp),
+                    held[i],
                     self.object_joint,
-                    pin.SE3.Identity(),
+                    on_object,
                     pin.ReferenceFrame.LOCAL,
                 )
             )
@@ -305,8 +320,9 @@ class ClosedChain:
         v_a = s_h[:3] + np.cross(w, T_a[:3, 3] - hand.translation)
         s_a = np.concatenate([v_a, w])
         R = T_a[:3, :3]
-        q[self.object_q] = pin.SE3ToXYZQUAT(pin.SE3(T_a))
-        v[self.object_v] = np.concatenate([R.T @ v_a, R.T @ w])
+        if not self.welded:
+            q[self.object_q] = pin.SE3ToXYZQUAT(pin.SE3(T_a))
+            v[self.object_v] = np.concatenate([R.T @ v_a, R.T @ w])
         return q, v, T_a, s_a
 
     def environment_generalized_force(self, T_a: np.ndarray, f_e: np.ndarray) -> np.ndarray:
@@ -333,8 +349,12 @@ class ClosedChain:
         q, v, T_a, s_a = self.full_state(q_arms, qd_arms)
         tau_full = np.zeros(self.model.nv)
         tau_full[: self.object_v.start] = _stack(tau, self.n, "tau")
-        if f_e is not None:
-            tau_full[self.object_v] = self.environment_generalized_force(T_a, f_e)
+        body_env = np.zeros(6) if f_e is None else self.environment_generalized_force(T_a, f_e)
+        if self.welded:  # −f_e through the object frame's Jacobian (body axes, at O_a)
+            J_a = pin.computeFrameJacobian(self.model, self._aux, q, self.object_frame, pin.LOCAL)
+            tau_full += J_a.T @ body_env
+        else:
+            tau_full[self.object_v] = body_env
         a = pin.constraintDynamics(
             self.model,
             self.data,
@@ -350,8 +370,13 @@ class ClosedChain:
 
         # Object: body-frame spatial acceleration -> classical, world-aligned.
         R = T_a[:3, :3]
-        vb, wb = v[self.object_v][:3], v[self.object_v][3:]
-        ab, alb = a[self.object_v][:3], a[self.object_v][3:]
+        if self.welded:
+            pin.forwardKinematics(self.model, self._aux, q, v, a)
+            twist = pin.getFrameVelocity(self.model, self._aux, self.object_frame, pin.LOCAL)
+            spatial = pin.getFrameAcceleration(self.model, self._aux, self.object_frame, pin.LOCAL)
+        else:
+            twist, spatial = pin.Motion(v[self.object_v]), pin.Motion(a[self.object_v])
+        vb, wb, ab, alb = twist.linear, twist.angular, spatial.linear, spatial.angular
         sdot_a = np.concatenate([R @ (ab + np.cross(wb, vb)), R @ alb])
 
         # Hand wrenches from the constraint forces: lambda_c[i] is the wrench on arm i's last
@@ -360,12 +385,19 @@ class ClosedChain:
         pin.framesForwardKinematics(self.model, self._aux, q)
         origins = np.array([self._aux.oMf[f].translation for f in self.hand_frames])
         constraint = np.zeros((self.r, 6))
-        for i in range(self.r):
-            frame = self._aux.oMi[self.last_joints[i]] * self.constraint_models[i].joint1_placement
+        at_object = np.zeros((self.r, 6))  # the same wrenches about O_a
+        for k, i in enumerate(self.constrained):
+            frame = self._aux.oMi[self.last_joints[i]] * self.constraint_models[k].joint1_placement
             Rc, oc = frame.rotation, frame.translation
-            li = lam[6 * i : 6 * i + 6]
-            on_object = -np.concatenate([Rc @ li[:3], Rc @ li[3:]])  # about oc ( = O_a)
-            constraint[i] = wrench_at(on_object, oc, origins[i])
+            li = lam[6 * k : 6 * k + 6]
+            at_object[i] = -np.concatenate([Rc @ li[:3], Rc @ li[3:]])  # about oc ( = O_a)
+            constraint[i] = wrench_at(at_object[i], oc, origins[i])
+        if self.welded:  # hand 0's is what the object's Newton-Euler equation leaves
+            gravity = pin.Motion(np.concatenate([R.T @ self.model.gravity.linear, np.zeros(3)]))
+            net = (self.body * (spatial - gravity) + twist.cross(self.body * twist)).vector
+            rest = sum(at_object[1:]) + np.concatenate([R @ body_env[:3], R @ body_env[3:]])
+            hand0 = np.concatenate([R @ net[:3], R @ net[3:]]) - rest
+            constraint[0] = wrench_at(hand0, T_a[:3, 3], origins[0])
 
         # Hand wrenches from each arm's own dynamics: J_iᵀ f_hi = τ_i − D_i θ̈_i − E_i.
         M = pin.crba(self.model, self._aux, q)
@@ -377,7 +409,7 @@ class ClosedChain:
         from_arm = []
         for i, mount in enumerate(self.system.arms):
             sv = self.arm_v[i]
-            if mount.arm.n != 6:
+            if mount.arm.n != 6 or (self.welded and i == 0):  # arm 0 carries the object then
                 from_arm.append(False)
                 continue
             J = pin.getFrameJacobian(

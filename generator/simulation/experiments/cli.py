@@ -7,8 +7,10 @@ system, else the committed one or one generated into the build cache), with the 
 ``gain_rule`` (``gains.GAINS`` for the dual PUMA) and the experiment's moves relative to the
 system's home (``scenarios.reachable``). A folder of another system, a system the rule finds
 no gains for, or moves out of reach: one line on stderr, exit status 2. Writes into DIR
-(default ``results/<experiment>``; ``results/surface_rough`` with --roughness, ``+ _noise``
-with --noise, ``track_short`` with --short, the track compressed to 4 s):
+(default ``results/<system>/<experiment>``, one folder per system; ``surface_rough`` with
+--roughness, ``+ _noise`` with --noise, ``track_short`` with --short, the track compressed to
+4 s, ``+ _synthesis`` with --gains synthesis; a folder holding another system's results is
+refused without --force):
 
     <name>.csv         the time series of ``harness.run_cell`` (one row per 7 ms sample)
     <name>.png         the figure (``plots.figure``: motion along x and z, contact force,
@@ -164,6 +166,7 @@ def _label(args, hardware=None) -> str:
         + ("_ideal" if args.plant_profile == "ideal" else "")
         + ("" if args.plant == "pinocchio" else f"_{args.plant}")
         + (f"_{hardware.name.replace('+', '_')}" if custom else "")
+        + ("" if getattr(args, "gains", "rule") == "rule" else f"_{args.gains}")
     )
 
 
@@ -212,7 +215,8 @@ def _assemble(args) -> _Job:
     except (PathError, GainRuleError, GeneratedFolderError) as exc:
         raise _Refused(str(exc)) from exc
     label = _label(args, hardware)
-    out = Path(args.out) if args.out else Path("results") / label
+    # one folder per system, so that a run of another system never replaces these
+    out = Path(args.out) if args.out else Path("results") / system.name / label
     scenario = Scenario(system, config)
     return _Job(
         args.experiment, system, scenario, cell, rule, move_scale, record, label, out, hardware
@@ -408,17 +412,24 @@ FORCE_ON_SUMMARY = (
 """The metrics of the force-on run the control experiment prints."""
 
 
-def _check_out(out: Path, name: str, force: bool) -> None:
+def _check_out(out: Path, name: str, force: bool, system: str) -> None:
     """Refuse (``_Refused``) an output folder holding a file this run would write but no
-    metrics.json of ``multiarm simulate`` (a user's CSV or figure), unless ``force``."""
+    metrics.json of ``multiarm simulate`` (a user's CSV or figure), or the results of another
+    system than ``system``, unless ``force``."""
     if force or not out.is_dir():
         return
-    ours = False
+    ours, theirs = False, None
     try:
         report = json.loads((out / "metrics.json").read_text(encoding="utf-8"))
         ours = isinstance(report, dict) and {"experiment", "plant_profile"} <= set(report)
-    except (OSError, ValueError):
+        theirs = (report.get("system") or {}).get("name") if ours else None
+    except (OSError, ValueError, AttributeError):
         pass
+    if ours and isinstance(theirs, str) and theirs != system:
+        raise _Refused(
+            f"{out} holds the results of system {theirs!r}, not {system!r}; choose another "
+            "--out, or pass --force to replace them"
+        )
     mine = [f"{name}.csv", f"{name}.png", "track_force_on.csv", "track_path.png", "metrics.json"]
     clash = [f for f in mine if (out / f).exists()]
     if clash and not ours:
@@ -442,7 +453,7 @@ def _cmd_simulate(args) -> int:
         return 2
     name, out = job.name, job.out
     try:
-        _check_out(out, name, args.force)
+        _check_out(out, name, args.force, job.system.name)
         out.mkdir(parents=True, exist_ok=True)
     except (_Refused, OSError) as exc:
         why = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
@@ -539,7 +550,7 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
         metavar="DIR",
         type=output_folder,
         default=None,
-        help="output folder (default results/<experiment>[_rough][_noise])",
+        help="output folder (default results/<system>/<experiment>[_rough][_noise]...)",
     )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument(

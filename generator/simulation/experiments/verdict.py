@@ -2,9 +2,10 @@
 plant × experiment, then one line — all targets met, or which are not — and exit status 1 if any
 is not (``make demo`` ends with it).
 
-It reads the ``metrics.json`` files ``simulate`` wrote (under DIR/results/*/ or DIR/*/: the
-folders ``simulate`` names by default), never re-runs anything: the verdict is on the runs that
-were made. A folder whose metrics.json is not ``simulate``'s is skipped with a line saying so.
+It reads the ``metrics.json`` files ``simulate`` wrote (under DIR/results/<system>/*/, the
+folders ``simulate`` names by default, or DIR/*/ and DIR/*/*/), never re-runs anything: the
+verdict is on the runs that were made. A folder whose metrics.json is not ``simulate``'s is
+skipped with a line saying so.
 """
 
 from __future__ import annotations
@@ -56,8 +57,15 @@ def read_run(path: Path) -> Run | None:
 
 
 def collect(folder: Path) -> tuple[list[Run], list[Path]]:
-    """(runs, skipped): every DIR/results/*/metrics.json and DIR/*/metrics.json, sorted."""
-    paths = sorted({*folder.glob("results/*/metrics.json"), *folder.glob("*/metrics.json")})
+    """(runs, skipped): every DIR/results/*/*/metrics.json, DIR/*/metrics.json and
+    DIR/*/*/metrics.json, sorted."""
+    paths = sorted(
+        {
+            *folder.glob("results/*/*/metrics.json"),
+            *folder.glob("*/metrics.json"),
+            *folder.glob("*/*/metrics.json"),
+        }
+    )
     runs, skipped = [], []
     for p in paths:
         run = read_run(p)
@@ -128,8 +136,8 @@ def add_verdict_parser(subparsers) -> argparse.ArgumentParser:
         "folder",
         nargs="?",
         default=".",
-        help="where the runs are: DIR/results/<run>/metrics.json or DIR/<run>/metrics.json "
-        "(default .)",
+        help="where the runs are: DIR/results/<system>/<run>/metrics.json, DIR/<run>/metrics.json "
+        "or DIR/*/<run>/metrics.json (default .)",
     )
     p.set_defaults(func=_cmd_verdict)
     return p
