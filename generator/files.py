@@ -11,16 +11,52 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import IO
 
 
 class NotOurs(ValueError):
     """An existing file that the tool did not write, which it will not replace."""
 
 
-def replace_atomically(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` (module docstring); OSError on failure, ``path`` untouched."""
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@contextmanager
+def atomic_writer(path: str | Path, mode: str = "wb", **open_args) -> Iterator[IO]:
+    """A file handle whose contents replace ``path`` when the block ends without an exception
+    (module docstring); the new file gets the mode a plain ``open`` would (0666 less the
+    umask, not mkstemp's 0600). OSError on failure, naming ``path``, with ``path`` untouched."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, mode, **open_args) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+            os.fchmod(fh.fileno(), 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        if exc.filename is None:  # e.g. ENOSPC from write(): say which file
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        raise
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def staged(path: str | Path, data: bytes) -> Path:
+    """``data`` written and flushed to a temporary file beside ``path`` (its mode as
+    ``atomic_writer``'s), for the caller to ``os.replace`` over ``path`` later: several files
+    staged first and renamed together leave the old set whole if space runs out while
+    writing. OSError naming ``path`` on failure, nothing left behind."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -29,10 +65,20 @@ def replace_atomically(path: str | Path, data: bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
+            os.fchmod(fh.fileno(), 0o666 & ~_umask())
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    return Path(tmp)
+
+
+def replace_atomically(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` (``atomic_writer``); OSError on failure, ``path`` untouched."""
+    with atomic_writer(path) as fh:
+        fh.write(data)
 
 
 def check_ours(path: str | Path, is_ours: Callable[[bytes], bool], what: str, force: bool) -> None:

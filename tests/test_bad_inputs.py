@@ -545,3 +545,54 @@ def test_simulate_keeps_each_systems_results_apart(tmp_path, monkeypatch, capsys
     assert main(other) in (0, 1)
     assert (tmp_path / "results" / "dual_panda_rod" / "press" / "metrics.json").is_file()
     assert mine.read_bytes() == before
+
+
+def test_simulate_out_of_space_names_the_file_and_keeps_the_old_one(tmp_path, capsys, monkeypatch):
+    """A full disk while simulate writes its CSV (issue 27: exit 3 "internal error", a truncated
+    CSV left): one line naming the file and the cause, exit 2, the earlier CSV whole."""
+    import errno
+    import os
+
+    from generator.cli import main
+
+    out = tmp_path / "run"
+    args = ["simulate", "press", "--duration", "0.014", "-q", "--out", str(out)]
+    assert main(args) in (0, 1)
+    before = (out / "press.csv").read_bytes()
+    capsys.readouterr()
+
+    def no_space(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", no_space)
+    assert main([*args, "--seed", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"multiarm: error: {out / 'press.csv'}: No space left on device"], err
+    assert (out / "press.csv").read_bytes() == before
+    assert not list(out.glob(".*.tmp"))
+
+
+def test_a_compiler_out_of_space_is_the_machines_error(tmp_path):
+    """The build cache on a full disk (issue 27: "internal error … a bug"): the compiler's
+    "No space left on device" becomes an OSError naming the cache folder, which the command
+    prints as one line with exit 2; a real compile error stays a RuntimeError."""
+    import errno
+
+    from generator.codegen import binding
+
+    from helpers import GENERATED
+
+    folder = GENERATED / "dual_puma560_rod"
+
+    for message, kind in (
+        ("/usr/bin/ld: final link failed: No space left on device", OSError),
+        ("x.c:1:1: error: expected identifier", RuntimeError),
+    ):
+        cc = tmp_path / "cc"
+        cc.write_text(f"#!/bin/sh\necho '{message}' >&2\nexit 1\n", encoding="utf-8")
+        cc.chmod(0o755)
+        with pytest.raises(kind) as caught:
+            binding.build(folder, cc=str(cc), extra_flags=(f"-DX{kind.__name__}",))
+        if kind is OSError:
+            assert caught.value.errno == errno.ENOSPC and caught.value.filename
+            assert "No space left on device" in caught.value.strerror

@@ -14,6 +14,7 @@ from __future__ import annotations
 import errno
 import hashlib
 import json
+import os
 import shutil
 import subprocess
 
@@ -99,38 +100,63 @@ def test_cmake_configure_refuses_an_edited_source(tmp_path):
     assert f"{SOURCE} is not the file multiarm" in " ".join(bad.stderr.split()), bad.stderr[-2000:]
 
 
-def test_a_generation_that_fails_part_way_leaves_no_trusted_folder(tmp_path, monkeypatch):
+def test_a_generation_out_of_space_leaves_the_old_folder(tmp_path, monkeypatch):
+    """Disk full while writing the third file (issue 27): every file is staged before any is
+    renamed, so the old folder stays as it was, manifest and all, still verified; nothing
+    staged is left behind."""
     out = tmp_path / "model"
     generate(SYSTEM, out)  # the folder as it was
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     smooth = SystemModelOptions(friction="smooth")  # another model: other C
-    fresh = generate(SYSTEM, tmp_path / "fresh", options=smooth).files  # never generated/
-    new = {name: text.encode() for name, text in fresh.items()}
-    assert new[SOURCE] != before[SOURCE]
-
-    real, calls = codegen_output.replace_atomically, []
+    real, calls = codegen_output.staged, []
 
     def disk_full_at_the_third_file(path, data):
         calls.append(path.name)
         if len(calls) == 4:  # the marker, then two files, then ENOSPC
-            raise OSError(errno.ENOSPC, "No space left on device")
-        real(path, data)
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real(path, data)
 
-    monkeypatch.setattr(codegen_output, "replace_atomically", disk_full_at_the_third_file)
-    with pytest.raises(OutputError, match="No space left on device"):
+    monkeypatch.setattr(codegen_output, "staged", disk_full_at_the_third_file)
+    with pytest.raises(OutputError, match="No space left on device.*as it was"):
         generate(SYSTEM, out, options=smooth)
-    monkeypatch.setattr(codegen_output, "replace_atomically", real)
+    monkeypatch.setattr(codegen_output, "staged", real)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    check_folder(load_system(SYSTEM), out)  # still the verified old model
+
+
+def test_a_generation_killed_while_renaming_leaves_no_trusted_folder(tmp_path, monkeypatch):
+    """Killed among the renames (the only window left): no manifest, so no reader trusts the
+    folder, every file is whole (old or new), and a rerun writes there without --force."""
+    out = tmp_path / "model"
+    generate(SYSTEM, out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    smooth = SystemModelOptions(friction="smooth")
+    fresh = generate(SYSTEM, tmp_path / "fresh", options=smooth).files  # never generated/
+    new = {name: text.encode() for name, text in fresh.items()}
+    assert new[SOURCE] != before[SOURCE]
+    real, calls = os.replace, []
+
+    def killed_at_the_third_rename(src, dst):
+        calls.append(dst)
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # as a kill would stop it: no cleanup of the folder
+        real(src, dst)
+
+    monkeypatch.setattr(codegen_output.os, "replace", killed_at_the_third_rename)
+    with pytest.raises(KeyboardInterrupt):
+        generate(SYSTEM, out, options=smooth)
+    monkeypatch.setattr(codegen_output.os, "replace", real)
 
     assert not (out / "manifest.json").exists() and (out / PARTIAL).exists()
     for p in out.iterdir():  # every file is whole: the old one or the new one
-        if p.name != PARTIAL:
+        if p.name != PARTIAL and not p.name.endswith(".tmp"):  # staged, not yet renamed
             assert p.read_bytes() in (before.get(p.name), new.get(p.name)), p.name
-    assert not [p for p in out.iterdir() if p.name.endswith(".tmp")]
     with pytest.raises(GeneratedFolderError, match="no manifest.json"):
         check_folder(load_system(SYSTEM), out)
 
     generate(SYSTEM, out, options=smooth)  # the marker says it is ours: no --force needed
     assert not (out / PARTIAL).exists()
+    assert not [p for p in out.rglob("*.tmp")]  # what the kill left staged is gone
     assert binding.read_manifest(out)["model_options"]["friction"] == "smooth"
 
 

@@ -30,6 +30,7 @@ A GeneratedModel owns one work struct, so it is not re-entrant: use one per thre
 from __future__ import annotations
 
 import ctypes
+import errno
 import hashlib
 import json
 import os
@@ -102,6 +103,26 @@ def _sources(directory: Path, manifest: dict) -> list[Path]:
     return [directory / files["header"]] + [directory / s for s in files["sources"]]
 
 
+_ENVIRONMENT = {
+    "No space left on device": errno.ENOSPC,
+    "Disk quota exceeded": errno.EDQUOT,
+    "Read-only file system": errno.EROFS,
+    "Permission denied": errno.EACCES,
+    "Cannot allocate memory": errno.ENOMEM,
+}
+"""Compiler messages that are the machine's, not the code's."""
+
+
+def compile_failure(what: str, cmd: list[str], stderr: str, where: Path) -> Exception:
+    """The exception for a failed compile: an OSError naming ``where`` (the build cache folder)
+    when the compiler ran out of space, memory or permission — one line for the user, not a bug
+    — else a RuntimeError with the command and the compiler's messages."""
+    for text, code in _ENVIRONMENT.items():
+        if text in stderr:
+            return OSError(code, f"{text} (while compiling {what})", str(where))
+    return RuntimeError(f"compiling {what} failed:\n{' '.join(cmd)}\n{stderr}")
+
+
 def build(
     directory: str | Path,
     precision: str | None = None,
@@ -132,7 +153,7 @@ def build(
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
-            raise RuntimeError(f"compiling {directory} failed:\n{' '.join(cmd)}\n{proc.stderr}")
+            raise compile_failure(str(directory), cmd, proc.stderr, out_dir)
         os.replace(tmp, lib)
     finally:
         if os.path.exists(tmp):

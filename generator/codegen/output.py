@@ -3,24 +3,26 @@
 never overwritten without ``force``. Every problem is an ``OutputError`` with one line naming the
 path, never an OSError traceback.
 
-How it writes (``write_output``): the manifest goes first and comes back last. Before any file
-changes, manifest.json is replaced by ``PARTIAL`` (a marker that names multiarm, so a rerun may
-write there again, but no reader trusts the folder: they all read the manifest); each file is
-written to a temporary file in the same folder and renamed over its name (``os.replace``: a
-reader sees the old file or the new one, never half of one); the new manifest, with the
-SHA-256 of the files it vouches for, is the last file renamed into place. A generation killed
-or out of space at any point leaves a folder without a manifest (refused by every reader, and
-its old files still whole) or the complete new one.
+How it writes (``write_output``): every new file is first written in full to a temporary file
+beside its name (``files.staged``); a full disk or a kill while writing leaves the old folder
+as it was, manifest and all (the temporary files removed). Only then does the folder change:
+manifest.json is replaced by ``PARTIAL`` (a marker that names multiarm, so a rerun may write
+there again, but no reader trusts the folder: they all read the manifest), each staged file is
+renamed over its name (``os.replace``: a reader sees the old file or the new one, never half of
+one), and the new manifest, with the SHA-256 of the files it vouches for, is the last file
+renamed into place. Renames take no space, so only a kill inside that last step (a few
+renames) leaves a folder without a manifest, refused by every reader, its files still whole.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import os
 import sys
 from pathlib import Path
 
-from ..files import replace_atomically
+from ..files import staged
 
 PARTIAL = ".multiarm-partial"
 """The marker of a folder multiarm is writing (or was, when a generation was interrupted)."""
@@ -115,19 +117,33 @@ def write_output(out: Path, files: dict[str, str]) -> None:
     files = _keep_edited_templates(out, old, files)
     order = [n for n in files if n != "manifest.json"]
     order += ["manifest.json"] if "manifest.json" in files else []
+    marker = json.dumps({"generator": "multiarm", "writing": order}).encode()
+    if old is not None:  # what a killed generation here left staged
+        for name in [PARTIAL, *order]:
+            for tmp in (out / name).parent.glob(f".{Path(name).name}.*.tmp"):
+                tmp.unlink(missing_ok=True)
+    temps: dict[str, Path] = {}
     try:
-        replace_atomically(
-            out / PARTIAL, json.dumps({"generator": "multiarm", "writing": order}).encode()
-        )
-        (out / "manifest.json").unlink(missing_ok=True)
-        for name in order:
-            target = out / name
-            try:
-                replace_atomically(target, files[name].encode("utf-8"))
-            except OSError as exc:
-                raise OutputError(f"cannot write {target}: {exc.strerror or exc}") from None
+        for name in [PARTIAL, *order]:  # everything written before anything changes
+            data = marker if name == PARTIAL else files[name].encode("utf-8")
+            temps[name] = staged(out / name, data)
+    except OSError as exc:
+        for tmp in temps.values():
+            tmp.unlink(missing_ok=True)
+        raise OutputError(
+            f"cannot write {exc.filename or out}: {exc.strerror or exc} (the folder is as it was)"
+        ) from None
+    try:
+        for name in [PARTIAL, *order]:
+            os.replace(temps[name], out / name)
+            del temps[name]
+            if name == PARTIAL:
+                (out / "manifest.json").unlink(missing_ok=True)
         for name in stale:
             (out / name).unlink(missing_ok=True)
         (out / PARTIAL).unlink(missing_ok=True)
     except OSError as exc:
         raise OutputError(f"cannot write into {out}: {exc.strerror or exc}") from None
+    finally:
+        for tmp in temps.values():
+            tmp.unlink(missing_ok=True)

@@ -65,7 +65,7 @@ from pathlib import Path
 import numpy as np
 
 from ..resources import build_cache, generated_dir, runtime_dir, runtime_files, runtime_sources
-from .binding import load, read_manifest
+from .binding import compile_failure, load, read_manifest
 
 RUNTIME_DIR = runtime_dir()
 DEFAULT_GENERATED = generated_dir()
@@ -267,9 +267,7 @@ def build(
     try:
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
-            raise RuntimeError(
-                f"compiling the runtime with {directory} failed:\n{' '.join(cmd)}\n{proc.stderr}"
-            )
+            raise compile_failure(f"the runtime with {directory}", cmd, proc.stderr, out_dir)
         os.replace(tmp, lib)
     finally:
         if os.path.exists(tmp):

@@ -62,6 +62,7 @@ import numpy as np
 import pinocchio as pin
 
 from ...description.system import SystemDescription
+from ...files import atomic_writer
 from ...reference.closed_chain import ClosedChainState
 from ..plant.environment import contact_kinematics
 from ..plant.profile import PlantProfile
@@ -293,8 +294,7 @@ def write_csv(result: dict[str, np.ndarray], path: str | Path) -> Path:
             header.extend(f"{key}_{j}" for j in range(a.shape[1]))
         columns.append(a)
     table = np.hstack(columns) if columns else np.zeros((K, 0))
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_writer(path, "w", newline="", encoding="utf-8") as fh:  # never a half CSV
         w = csv.writer(fh)
         w.writerow(header)
         for row in table:
