@@ -8,7 +8,7 @@ import os
 import sys
 import time
 
-from . import __version__
+from . import __version__, interrupts
 from .arguments import generated_folder, nonnegative_int, output_file, positive_int
 from .description.fields import DescriptionError
 
@@ -282,7 +282,18 @@ def _os_error(exc: OSError) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The ``multiarm`` command: parse ``argv`` and run its subcommand; the exit status.
+    """The ``multiarm`` command: parse ``argv`` and run its subcommand; the exit status (130
+    after a Ctrl-C at any point, the imports and parsing included)."""
+    interrupts.install()
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("multiarm: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
+    """``main`` inside its Ctrl-C guard.
 
     Long because it is the command's table of contents: every subcommand and its options are
     declared here in the order ``--help`` lists them; the work is in the ``_cmd_*`` functions."""
@@ -373,7 +384,10 @@ def main(argv: list[str] | None = None) -> int:
     from .codegen.provenance import GeneratedFolderError
 
     try:
-        return args.func(args)
+        status = args.func(args)
+        if interrupts.interrupted():  # a Ctrl-C that a library swallowed
+            raise KeyboardInterrupt
+        return status
     except (DescriptionError, GeneratedFolderError, OutputError) as exc:  # the user's input
         print(f"multiarm: error: {exc}", file=sys.stderr)
         return 2

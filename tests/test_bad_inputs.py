@@ -596,3 +596,49 @@ def test_a_compiler_out_of_space_is_the_machines_error(tmp_path):
         if kind is OSError:
             assert caught.value.errno == errno.ENOSPC and caught.value.filename
             assert "No space left on device" in caught.value.strerror
+
+
+def test_a_ctrl_c_that_casadi_swallows_still_stops_generate(tmp_path, monkeypatch, capsys):
+    """A SIGINT delivered inside CasADi's SWIG wrappers is swallowed there (issue 27: the run
+    went on and exited 0 with its folder written). Here a stage swallows it the same way: the
+    command stops at the next stage, writes nothing and exits 130."""
+    import os
+    import signal
+    import time
+
+    from generator.cli import main
+    from generator.codegen import emit
+
+    real = emit.kernels
+
+    def swallowing(*args, **kwargs):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.5)  # the handler runs here
+        except KeyboardInterrupt:
+            pass  # as the SWIG wrapper does
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(emit, "kernels", swallowing)
+    out = tmp_path / "g"
+    assert main(["generate", "dual_puma560_rod", "-o", str(out), "-q"]) == 130
+    assert capsys.readouterr().err.strip() == "multiarm: interrupted"
+    assert not (out / "manifest.json").exists() and not list(out.glob("*.c"))
+    assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN
+
+
+def test_a_ctrl_c_during_the_symbolic_step_is_exit_130(tmp_path):
+    """SIGINT once generate says it builds the symbolic model (issue 27: ignored, exit 0):
+    "multiarm: interrupted", exit 130, no traceback, no folder."""
+    import signal
+    import sys
+
+    cmd = [sys.executable, "-m", "generator", "generate", "dual_puma560_rod", "-o", "g"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    first = proc.stderr.readline()
+    assert "[1/4] symbolic model" in first, first
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and err.strip().splitlines()[-1] == "multiarm: interrupted", err
+    assert "Traceback" not in err
+    assert not (tmp_path / "g" / "manifest.json").exists()

@@ -56,6 +56,7 @@ from ..description.fields import excerpt
 from ..description.kinematics import jacobian_gram_bound
 from ..description.names import prefix_problem, reserved_clash
 from ..description.system import load_system, system_presets
+from ..interrupts import raise_if_interrupted
 from ..model.symbolic_arm import FRICTION_MODES
 from ..model.symbolic_system import SymbolicSystem, SystemModelOptions
 from ..resources import runtime_dir
@@ -229,6 +230,7 @@ def model_options_record(options: SystemModelOptions) -> dict:
 
 
 def _progress(msg: str, quiet: bool) -> None:
+    raise_if_interrupted()  # a Ctrl-C CasADi swallowed stops the run at the next stage
     if not quiet:
         print(f"multiarm generate: {msg}", file=sys.stderr, flush=True)
 
@@ -379,6 +381,7 @@ def generate_system(
     _check_names(files, prefix)
     if out is not None:
         _progress(f"[4/4] writing {len(files)} files to {out}", quiet)
+        raise_if_interrupted()
         write_output(out, files)
     timings["total_s"] = time.perf_counter() - t0
     return GenerationResult(out, files, timings)
