@@ -139,14 +139,17 @@ def _check(
     system = load_system(system_name)
     for line in base_warnings(system):
         print(f"multiarm check: {line}", file=sys.stderr)
-    model = None
+    model = options = None
     if generated is not None:
         from .codegen.binding import load
         from .codegen.provenance import check_folder
+        from .model.symbolic_system import SystemModelOptions
 
-        check_folder(system, generated)
+        manifest = check_folder(system, generated)
         model = load(generated)
-    errors = check_system(system, samples=samples, seed=seed, model=model)
+        # the reference built as the folder's model was (e.g. --no-rotors: no rotor inertia)
+        options = SystemModelOptions(**manifest.get("model_options", {}))
+    errors = check_system(system, samples=samples, seed=seed, model=model, options=options)
     return table(system, errors, samples), errors, passed(errors)
 
 

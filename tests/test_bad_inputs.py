@@ -210,6 +210,11 @@ CLI_CASES = [
     ("check-mistyped-preset", ["check", "dual_puma560_rdo"], ["did you mean 'dual_puma560_rod'"]),
     ("check-missing-file", ["check", "nope.toml"], ["no such file"]),
     ("check-arm-file-as-system", ["check", "{corpus}/arms/ok_tiny.toml"], ["unknown key"]),
+    (
+        "generate-no-rotors-massless",
+        ["generate", "{corpus}/systems/ok_massless_rotors_only.toml", "--no-rotors", "-o", "nr"],
+        ["every link of arm 'puma560' is massless", "keep --rotors"],
+    ),
     # generate
     (
         "generate-prefix-upper",

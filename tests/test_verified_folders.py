@@ -175,3 +175,26 @@ def test_an_edited_example_is_kept_and_the_new_one_written_beside_it(tmp_path, c
     assert example.with_name("main.c.new").read_text("utf-8") == generated
     assert "kept your edited" in capsys.readouterr().err
     binding.read_manifest(out)  # the folder is still whole and verified
+
+
+def test_check_of_a_folder_uses_its_model_options(tmp_path, capsys):
+    """``check --generated`` of a --no-rotors folder compares it with a reference without
+    rotors (issue 27: it FAILed on D at 5e-1 against the default reference)."""
+    from generator.cli import main
+
+    out = tmp_path / "bare"
+    generate(SYSTEM, out, options=SystemModelOptions(rotors=False))
+    assert main(["check", SYSTEM, "--samples", "2", "--generated", str(out)]) == 0
+    assert "FAIL" not in capsys.readouterr().out
+
+
+def test_a_corrupt_manifest_is_named(tmp_path, capsys):
+    """A manifest.json that is not JSON: one line naming it (was the bare JSON error)."""
+    from generator.cli import main
+
+    out = tmp_path / "model"
+    shutil.copytree(GENERATED / SYSTEM, out)
+    (out / "manifest.json").write_text("{", encoding="utf-8")
+    assert main(["check", SYSTEM, "--samples", "1", "--generated", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{out / 'manifest.json'} is not valid JSON" in err[0], err

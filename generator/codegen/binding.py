@@ -63,7 +63,14 @@ def read_manifest(directory: str | Path) -> dict:
     """The folder's manifest.json, refused unless its API version is this package's and every
     file it lists under ``sha256`` is there with that digest (``verify_files``)."""
     path = Path(directory) / "manifest.json"
-    manifest = json.loads(path.read_text(encoding="utf-8"))
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except ValueError as exc:  # a corrupt manifest: say which file, not just the JSON error
+        raise FolderIntegrityError(
+            f"{path} is not valid JSON ({exc}); regenerate the folder (multiarm generate)"
+        ) from None
+    if not isinstance(manifest, dict):
+        raise FolderIntegrityError(f"{path} is not a manifest of multiarm generate")
     got = manifest.get("api_version", 1)
     if got != API_VERSION:
         raise APIVersionError(

@@ -52,7 +52,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from ..description.fields import excerpt
+from ..description.fields import DescriptionError, excerpt
 from ..description.kinematics import jacobian_gram_bound
 from ..description.names import prefix_problem, reserved_clash
 from ..description.system import load_system, system_presets
@@ -235,6 +235,24 @@ def _progress(msg: str, quiet: bool) -> None:
         print(f"multiarm generate: {msg}", file=sys.stderr, flush=True)
 
 
+def _check_inertia(system, options: SystemModelOptions) -> None:
+    """Refuse an arm whose links are all massless when the model leaves out the rotors: its
+    joints then carry no inertia at all and D is singular (the description loads because its
+    armatures make D regular)."""
+    if options.rotors:
+        return
+    for mount in system.arms:
+        joints = mount.arm.joints
+        if not any(j.link.mass > 0.0 or np.any(j.link.inertia) for j in joints):
+            raise DescriptionError(
+                mount.arm.path,
+                "",
+                f"every link of arm {mount.arm.name!r} is massless and inertia-free, so without "
+                "rotors (--no-rotors) its joint-space inertia D is zero; keep --rotors or give "
+                "the links their masses",
+            )
+
+
 def _check_prefix(prefix: str) -> None:
     problem = prefix_problem(prefix)
     if problem:
@@ -307,6 +325,7 @@ def generate_system(
     # refuse a bad folder before minutes of code generation
     out = prepare_output(out_dir, force) if out_dir is not None else None
     options = options or SystemModelOptions()
+    _check_inertia(system, options)
     model_options = model_options_record(options)
     inputs = description_inputs(system)
     timings = {}
