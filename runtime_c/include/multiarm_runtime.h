@@ -132,7 +132,8 @@ enum {
   MA_CTRL_ERR_GAIN = 2,        /* a gain negative, not finite or beyond its bound (MA_LOOP_GAIN_MAX,
                                   MA_PARAM_MAX) */
   MA_CTRL_ERR_PERIOD = 3,      /* dt not positive and finite */
-  MA_CTRL_ERR_LIMIT = 4,       /* a torque, integral or input limit not positive and finite */
+  MA_CTRL_ERR_LIMIT = 4,       /* a torque, integral or input limit not positive and finite, or
+                                  beyond MA_PARAM_MAX */
   MA_CTRL_ERR_SELECTION = 5,   /* a selection flag not 0 or 1 */
   MA_CTRL_ERR_FRAME = 6,       /* R_e not a rotation (orthonormal, det +1, to 1e-4) */
   MA_CTRL_ERR_SINGULAR = 7,    /* manipulability threshold or damping invalid */
@@ -156,6 +157,12 @@ enum {
 
 /* Bounds of the payload checks (ctrl_validate, ctrl_payload_end). */
 #define MA_PAYLOAD_COM_MAX 10.0      /* |c| <= 10 m: beyond it a "payload" is a data error */
+#ifndef MA_PAYLOAD_COM_FACTOR
+#define MA_PAYLOAD_COM_FACTOR 2.0    /* and |c - c_0| <= 2 x the described object's radius of
+                                        gyration sqrt(tr I / m) (a rod of length L: 0.41 L) but
+                                        at least MA_PAYLOAD_COM_MIN: within the object's extent */
+#endif
+#define MA_PAYLOAD_COM_MIN 0.1       /* m: the smallest such reach (a bead's c is noisy) */
 #ifndef MA_PAYLOAD_MASS_FACTOR
 #define MA_PAYLOAD_MASS_FACTOR 3.0   /* mass and inertia trace <= 3 x the description's object
                                         (<PREFIX>_PAYLOAD_DEFAULT): an identified or set payload
@@ -184,6 +191,11 @@ enum {
 #ifndef MA_PARAM_MAX
 #define MA_PARAM_MAX 1e6
 #endif
+/* tau_max, integral_max, ref_max and damping are bounded by MA_PARAM_MAX too
+ * (MA_CTRL_ERR_LIMIT, _SINGULAR; a manipulability threshold of any size only damps always).
+ * A tau_max above the model's own limit (<PREFIX>_TAU_MAX, 500 N m where the description gives
+ * none) is accepted for the law's clipping but never raises the safe output's hold, which
+ * stays within MA_HOLD_TORQUE_FRACTION of the smaller. */
 /* The safe output's gravity hold is saturated at this fraction of tau_max: a hold that needs
  * more (a payload far heavier than the model) is not commanded at the actuators' limit. */
 #ifndef MA_HOLD_TORQUE_FRACTION

@@ -52,11 +52,14 @@ static inline real default_qd_max(int i) {
   return MA(rt_qd_limit)[i] < LIMIT_NONE ? MA(rt_qd_limit)[i] : QD_MAX_FALLBACK;
 }
 
-/* The safe output's bound on joint i's torque: MA_HOLD_TORQUE_FRACTION of the controller's
- * tau_max, or of the model's own when the parameters are not trusted (ctrl_step and the board
+/* The safe output's bound on joint i's torque: MA_HOLD_TORQUE_FRACTION of the smaller of the
+ * controller's tau_max and the model's own limit (only the model's when the parameters are not
+ * trusted): a tau_max raised past the actuator never raises the hold (ctrl_step and the board
  * step hold alike). */
 static inline real hold_limit(const MA(controller) *c, int i, int trusted) {
-  return C_(MA_HOLD_TORQUE_FRACTION) * (trusted ? c->tau_max[i] : default_tau_max(i));
+  const real model = default_tau_max(i);
+  const real own = trusted && c->tau_max[i] < model ? c->tau_max[i] : model;
+  return C_(MA_HOLD_TORQUE_FRACTION) * own;
 }
 
 /* ---- small helpers --------------------------------------------------------------------------- */

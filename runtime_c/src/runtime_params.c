@@ -78,6 +78,17 @@ static int is_rotation(const real *R) {
   return det > C_(0.0);
 }
 
+/* |c - c_0| within MA_PAYLOAD_COM_FACTOR radii of gyration of the described object (at least
+ * MA_PAYLOAD_COM_MIN): a centre of mass the object's own extent cannot hold is a data error. */
+static int com_within_reach(const real p[MA_NPAYLOAD]) {
+  const real *d = MA(rt_payload_default);
+  real reach = C_(MA_PAYLOAD_COM_FACTOR) * M_(sqrt)((d[4] + d[5] + d[6]) / d[0]), e2 = C_(0.0);
+  int i;
+  if (!(reach >= C_(MA_PAYLOAD_COM_MIN))) reach = C_(MA_PAYLOAD_COM_MIN);
+  for (i = 1; i < 4; ++i) e2 += (p[i] - d[i]) * (p[i] - d[i]);
+  return e2 <= reach * reach;
+}
+
 /* The payload checks: finite; m > 0; |c| <= MA_PAYLOAD_COM_MAX; the inertia I (about the
  * centre of mass) positive definite by Sylvester's criterion (leading minors > 0) and within
  * the triangle inequality, which holds exactly when S = tr(I)/2 I3 - I (the second moment of
@@ -92,6 +103,7 @@ int MA(ctrl_payload_valid)(const real p[MA_NPAYLOAD]) {
   if (!(p[0] > C_(0.0))) return 0;
   c2 = p[1] * p[1] + p[2] * p[2] + p[3] * p[3];
   if (!(c2 <= C_(MA_PAYLOAD_COM_MAX) * C_(MA_PAYLOAD_COM_MAX))) return 0;
+  if (!com_within_reach(p)) return 0;
   /* within MA_PAYLOAD_MASS_FACTOR of the description's object, in mass and inertia trace */
   if (!(p[0] <= C_(MA_PAYLOAD_MASS_FACTOR) * MA(rt_payload_default)[0])) return 0;
   if (!(p[4] + p[5] + p[6] <= C_(MA_PAYLOAD_MASS_FACTOR) * (MA(rt_payload_default)[4] +
@@ -160,6 +172,11 @@ int MA(ctrl_validate)(const MA(controller) *c) {
       !finite_positive(c->qd_max, MA_N) || !finite_positive(&c->f_max, 1) ||
       !finite_positive(&c->ref_max, 1))
     return MA_CTRL_ERR_LIMIT;
+  /* f_max is the sensor's range, the integrator's to choose (and what lets the numeric-fault
+   * path be exercised); the rest have no use beyond MA_PARAM_MAX */
+  if (c->ref_max > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_LIMIT;
+  for (i = 0; i < MA_NU; ++i) if (c->integral_max[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_LIMIT;
+  for (i = 0; i < MA_N; ++i) if (c->tau_max[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_LIMIT;
   for (i = 0; i < MA_N; ++i) {
     if (!isfinite(c->q_min[i]) || !isfinite(c->q_max[i]) || c->q_min[i] >= c->q_max[i])
       return MA_CTRL_ERR_LIMIT;
@@ -174,7 +191,7 @@ int MA(ctrl_validate)(const MA(controller) *c) {
   for (i = 0; i < MA_NU - 6; ++i) if (c->s_i[i] != 0 && c->s_i[i] != 1) return MA_CTRL_ERR_SELECTION;
   if (!is_rotation(c->R_e)) return MA_CTRL_ERR_FRAME;
   if (!finite_nonneg(&c->manipulability_min, 1) || !finite_positive(&c->damping, 1) ||
-      c->damping < MA(ctrl_damping_min)())
+      c->damping < MA(ctrl_damping_min)() || c->damping > C_(MA_PARAM_MAX))
     return MA_CTRL_ERR_SINGULAR;
   /* cutoff: 0 (off) up to the Nyquist frequency 1 / (2 dt); dt is valid here */
   if (!finite_nonneg(c->f_h_cutoff, MA_NU)) return MA_CTRL_ERR_FILTER;

@@ -129,7 +129,7 @@ static void tau_p_at(double d, real *tau_p) {
   for (i = 0; i < MA_NU; ++i) c.kd[i] = c.kf[i] = c.ki[i] = c.kv[i] = (real)0;
   for (i = 0; i < MA_N; ++i) {
     in.dtheta[i] = (real)0;
-    c.tau_max[i] = (real)1e9;
+    c.tau_max[i] = (real)MA_PARAM_MAX; /* no saturation */
   }
   for (i = 0; i < MA_NU; ++i) in.u_d[i] = in.du_d[i] = in.h_d[i] = (real)0;
   MA(measure)(in.theta, in.dtheta, in.f_h, in.du_d, c.payload, z, R_a, u, h, w, c.terms, &c.work);

@@ -82,6 +82,17 @@ static void test_limits(void) {
     c.ref_max = bad[b];
     EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad ref_max");
   }
+  /* plausibility: tau_max, ref_max and integral_max within MA_PARAM_MAX */
+  for (j = 0; j < MA_N; j += MA_N - 1) {
+    c.tau_max[j] = (real)MA_PARAM_MAX;
+    EXPECT_CODE(MA_CTRL_OK, "tau_max at MA_PARAM_MAX");
+    c.tau_max[j] = (real)1e30;
+    EXPECT_CODE(MA_CTRL_ERR_LIMIT, "tau_max 1e30");
+  }
+  c.ref_max = (real)1e30;
+  EXPECT_CODE(MA_CTRL_ERR_LIMIT, "ref_max 1e30");
+  c.integral_max[0] = (real)1e30;
+  EXPECT_CODE(MA_CTRL_ERR_LIMIT, "integral_max 1e30");
   for (j = 0; j < MA_N; j += MA_N - 1) {
     c.q_min[j] = c.q_max[j];
     EXPECT_CODE(MA_CTRL_ERR_LIMIT, "q_min == q_max");
@@ -143,6 +154,8 @@ static void test_singular_params(void) {
   EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "negative damping");
   c.damping = (real)INFINITY;
   EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "Inf damping");
+  c.damping = (real)1e30;
+  EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "damping 1e30");
   c.manipulability_min = (real)0;
   EXPECT_CODE(MA_CTRL_OK, "zero threshold (never damped)");
 }
@@ -161,11 +174,22 @@ static void test_payload(void) {
     c.payload[i] = (real)NAN;
     EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "NaN payload entry");
   }
-  /* centre of mass: |c| <= MA_PAYLOAD_COM_MAX (10 m) */
-  c.payload[1] = (real)6; c.payload[2] = (real)-6; c.payload[3] = (real)5; /* |c| = 9.85 */
-  EXPECT_CODE(MA_CTRL_OK, "com within 10 m");
-  c.payload[1] = (real)6; c.payload[2] = (real)-6; c.payload[3] = (real)6; /* |c| = 10.4 */
-  EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "com beyond 10 m");
+  /* centre of mass: within MA_PAYLOAD_COM_FACTOR radii of gyration of the described object
+   * (at least MA_PAYLOAD_COM_MIN) of its described one, and |c| <= MA_PAYLOAD_COM_MAX */
+  {
+    double reach = MA_PAYLOAD_COM_FACTOR * sqrt((double)(def[4] + def[5] + def[6]) / def[0]);
+    if (reach < MA_PAYLOAD_COM_MIN) reach = MA_PAYLOAD_COM_MIN;
+    for (i = 0; i < MA_NPAYLOAD; ++i) c.payload[i] = def[i];
+    c.payload[1] = def[1] + (real)(0.6 * 0.99 * reach);
+    c.payload[3] = def[3] - (real)(0.8 * 0.99 * reach);
+    EXPECT_CODE(MA_CTRL_OK, "com within the object's reach");
+    c.payload[1] = def[1] + (real)(0.6 * 1.01 * reach);
+    c.payload[3] = def[3] - (real)(0.8 * 1.01 * reach);
+    EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "com beyond the object's reach");
+    c.payload[1] = (real)6; c.payload[2] = (real)-6; c.payload[3] = (real)6; /* |c| = 10.4 */
+    EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "com beyond 10 m");
+    c.payload[1] = def[1]; c.payload[2] = def[2]; c.payload[3] = def[3];
+  }
   /* inertia [xx, yy, zz, xy, xz, yz] */
   {
     const real ok1[6] = {1, 2, 2.5, 0.3, -0.2, 0.1};   /* SPD, triangle ok */

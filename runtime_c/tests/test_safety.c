@@ -341,7 +341,30 @@ static void test_damped(void) {
   }
 }
 
+/* A tau_max raised past the model's limit never raises the hold: with a hold that would ask
+ * for far more (fast joints, the largest hold damping), every joint holds at
+ * MA_HOLD_TORQUE_FRACTION of the model's own limit. */
+static void test_hold_within_model_limit(void) {
+  static const real limit[MA_N] = MA_DIM(TAU_MAX);
+  int i, rc;
+  fresh();
+  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)MA_PARAM_MAX;
+  c.hold_damping = (real)MA_PARAM_MAX;
+  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "tau_max at MA_PARAM_MAX is valid");
+  for (i = 0; i < MA_N; ++i) in.dtheta[i] = (real)(i % 2 ? 0.5 : -0.5);
+  in.f_h[0] = (real)NAN; /* a sensor fault: the hold */
+  rc = MA(ctrl_step)(&c, &in, &out);
+  CHECK(rc == MA_CTRL_FAULT && (out.status & MA_CTRL_HOLD), "sensor fault holds (rc %d)", rc);
+  for (i = 0; i < MA_N; ++i) {
+    const double bound = MA_HOLD_TORQUE_FRACTION * (double)(limit[i] < 1e8 ? limit[i] : 500.0);
+    CHECK(fabs(fabs((double)out.tau[i]) - bound) <= 1e-6 * bound,
+          "joint %d holds at the model's fraction: |tau| %g, bound %g", i, (double)out.tau[i],
+          bound);
+  }
+}
+
 int main(void) {
+  test_hold_within_model_limit();
   test_nominal();
   test_bad_inputs();
   test_denormal_inputs();
