@@ -390,3 +390,10 @@ def test_coincident_bases_are_warned_about(tmp_path, capsys):
     moved = dataclasses.replace(system.arms[1], base=system.arms[0].base.copy())
     lines = base_warnings(dataclasses.replace(system, arms=(system.arms[0], moved)))
     assert len(lines) == 1 and "arms[0] and arms[1] have bases 0 mm apart" in lines[0]
+    # overlapping, not coincident (issue 27: two bases 100 mm apart closed without a word)
+    for gap, warned in ((0.1, True), (0.25, False)):
+        base = system.arms[0].base.copy()
+        base[:3, 3] += [0.0, gap, 0.0]
+        near = dataclasses.replace(system.arms[1], base=base)
+        lines = base_warnings(dataclasses.replace(system, arms=(system.arms[0], near)))
+        assert bool(lines) == warned and (not warned or "bases overlap" in lines[0]), lines

@@ -416,9 +416,10 @@ def _load_member_arm(r: Reader, spec: str, field: str, base_dir: Path | None) ->
     return load_arm(path)
 
 
-BASE_CLEARANCE = 0.05
-"""m: bases closer than this are coincident — two arms standing in one place (a copy-paste
-of a base, most often); ``close`` and ``check`` warn, the model itself does not mind."""
+BASE_CLEARANCE = 0.2
+"""m: bases closer than this overlap — an arm's base is 0.15 m or more across (a UR5's is
+149 mm), so two arms this close stand in one another (a copy-paste of a base, most often);
+``close`` and ``check`` warn, the model itself does not mind."""
 
 
 def coincident_bases(system: SystemDescription) -> list[tuple[int, int, float]]:
@@ -434,10 +435,10 @@ def coincident_bases(system: SystemDescription) -> list[tuple[int, int, float]]:
 
 
 def base_warnings(system: SystemDescription) -> list[str]:
-    """One line per pair of coincident bases (``coincident_bases``)."""
+    """One line per pair of overlapping bases (``coincident_bases``)."""
     return [
         f"warning: arms[{i}] and arms[{j}] have bases {d * 1e3:.3g} mm apart (closer than "
-        f"{BASE_CLEARANCE * 1e3:g} mm): the two arms stand in one place; is one base a copy?"
+        f"{BASE_CLEARANCE * 1e3:g} mm): the two arms' bases overlap; is one base a copy?"
         for i, j, d in coincident_bases(system)
     ]
 
