@@ -353,3 +353,34 @@ def test_ur5_urdf_limits_are_the_header_macros_and_the_runtime_defaults(tmp_path
         dtheta = np.zeros(ctrl.n)
         dtheta[5] = scale * velocity[5]
         assert ctrl.step(home, dtheta, zero, z, zero, zero, zero)["fault"] == fault
+
+
+@needs_cmake
+def test_generated_cmake_defaults_to_release_only_on_its_own(tmp_path):
+    """Plain ``cmake`` on a generated folder builds Release (issue 28: it built the model
+    unoptimised); added to a parent project, the folder leaves the parent's build type alone."""
+    from helpers import GENERATED
+
+    folder = GENERATED / "dual_puma560_rod"
+
+    def cache(build):
+        text = (build / "CMakeCache.txt").read_text(encoding="utf-8")
+        return re.search(r"^CMAKE_BUILD_TYPE:STRING=(.*)$", text, re.M).group(1)
+
+    alone = tmp_path / "alone"
+    subprocess.run(["cmake", "-S", str(folder), "-B", str(alone)], check=True, capture_output=True)
+    assert cache(alone) == "Release"
+    chosen = tmp_path / "chosen"
+    cmd = ["cmake", "-S", str(folder), "-B", str(chosen), "-DCMAKE_BUILD_TYPE=Debug"]
+    subprocess.run(cmd, check=True, capture_output=True)
+    assert cache(chosen) == "Debug"
+    parent = tmp_path / "parent"
+    parent.mkdir()
+    (parent / "CMakeLists.txt").write_text(
+        "cmake_minimum_required(VERSION 3.13)\nproject(app LANGUAGES C)\n"
+        f'add_subdirectory("{folder.as_posix()}" model)\n',
+        encoding="utf-8",
+    )
+    sub = tmp_path / "sub"
+    subprocess.run(["cmake", "-S", str(parent), "-B", str(sub)], check=True, capture_output=True)
+    assert cache(sub) == ""

@@ -16,6 +16,12 @@ if(TARGET dual_puma560_rod_model)
   return()
 endif()
 project(dual_puma560_rod LANGUAGES C)
+# Built on its own with no build type, the model would compile unoptimised (several times
+# slower); as a subproject it takes the parent's choice, never this one.
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR AND NOT CMAKE_BUILD_TYPE
+   AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type (multiarm default: Release)" FORCE)
+endif()
 
 option(DUAL_PUMA560_ROD_SINGLE_PRECISION "Build dual_puma560_rod in single precision (float)" OFF)
 

@@ -386,6 +386,12 @@ if(TARGET {prefix}_model)
   return()
 endif()
 project({prefix} LANGUAGES C)
+# Built on its own with no build type, the model would compile unoptimised (several times
+# slower); as a subproject it takes the parent's choice, never this one.
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR AND NOT CMAKE_BUILD_TYPE
+   AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type (multiarm default: Release)" FORCE)
+endif()
 
 option({P}_SINGLE_PRECISION "Build {prefix} in single precision (float)" {default_onoff})
 
