@@ -241,8 +241,12 @@ def _cmd_close(args) -> int:
             f"pose each arm implies against {reference}"
         ]
     else:
+        inferred = closure.inferred_object_pose(partial)
+        if inferred is not None:
+            partial = closure.with_object_pose(partial, inferred)
         closures = closure.solve_homes(partial, seed=args.seed)
-        method = [
+        method = [] if inferred is None else [closure.inferred_line(partial)]
+        method += [
             "homes solved by inverse kinematics for the grasps at [object] pose, bases as "
             "written: each arm's given home refined onto its grasp if that passes, otherwise "
             f"the best-conditioned of {closure.STARTS} seeded starts that pass; passing is "

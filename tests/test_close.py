@@ -397,3 +397,27 @@ def test_coincident_bases_are_warned_about(tmp_path, capsys):
         near = dataclasses.replace(system.arms[1], base=base)
         lines = base_warnings(dataclasses.replace(system, arms=(system.arms[0], near)))
         assert bool(lines) == warned and (not warned or "bases overlap" in lines[0]), lines
+
+
+def test_guessed_homes_without_an_object_pose_infer_it(tmp_path, capsys):
+    """Guessed homes and no ``[object] pose`` (issue 28: refused, "needs the object pose"):
+    close infers the pose as the mean of those the homes imply, says so in the header, writes
+    it, and solves every home onto it; the file's arrays are on one line each."""
+    data = dual_puma()
+    data = edited(
+        data,
+        ("arms.0.home", [2, 28, -178, 1, 58, 0]),
+        ("arms.1.home", [-1, 31, -181, 0, 61, 2]),
+    )
+    assert "pose" not in data["object"]
+    partial = write_toml(tmp_path, data, "guessed.toml")
+    out = tmp_path / "guessed.closed.toml"
+    rc, _, err = close(capsys, partial, "-o", out)
+    assert rc == 0, err
+    text = out.read_text(encoding="utf-8")
+    header = " ".join(line.removeprefix("# multiarm close:").strip() for line in text.splitlines())
+    assert "[object] pose inferred from the guessed homes" in header
+    written = assert_closed_by_pinocchio(out)
+    pose = written["object"]["pose"]
+    assert abs(pose["xyz"][2]) < 0.1 and abs(pose["rpy"][2]) < 5.0, pose  # near the guesses
+    assert "home = [" in text and not re.search(r"^\s+-?[0-9.e+-]+,$", text, re.M)

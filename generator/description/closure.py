@@ -16,6 +16,8 @@ seeded starts that meet both, the best-conditioned home is kept.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +26,7 @@ from . import inverse_kinematics as ik
 from .arm import ArmDescription
 from .fields import DescriptionError
 from .kinematics import hand_jacobian, hand_pose
+from .spatial import matrix_rpy, transform
 from .system import ArmMount, PartialSystem, object_pose_through, pose_mismatch
 
 STARTS = 24
@@ -134,6 +137,41 @@ def wrap_to_middle(arm: ArmDescription, q: np.ndarray) -> np.ndarray:
     return out
 
 
+def inferred_object_pose(partial: PartialSystem) -> np.ndarray | None:
+    """The object pose the guessed homes imply, when the file gives no ``[object] pose`` but
+    every arm a home: the positions' mean and the chordal mean of the rotations (the rotation
+    nearest their sum, by SVD); None otherwise. The homes then need only be near their grasps:
+    ``solve_homes`` refines each onto this pose."""
+    system = partial.system
+    if system.object_pose is not None or not all(partial.given_home):
+        return None
+    poses = [object_pose_through(m, m.home) for m in system.arms]
+    u, _, vt = np.linalg.svd(sum(p[:3, :3] for p in poses))
+    rotation = u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt
+    return transform(rotation, np.mean([p[:3, 3] for p in poses], axis=0))
+
+
+def with_object_pose(partial: PartialSystem, pose: np.ndarray) -> PartialSystem:
+    """``partial`` with ``[object] pose`` set to ``pose`` (its system and its tables, so that
+    the closed file writes it)."""
+    data = copy.deepcopy(partial.data)
+    data["object"]["pose"] = {
+        "xyz": [round(float(x), 9) + 0.0 for x in pose[:3, 3]],  # + 0.0: no "-0.0"
+        "rpy": [round(float(a), 9) + 0.0 for a in np.degrees(matrix_rpy(pose[:3, :3]))],
+    }
+    system = dataclasses.replace(partial.system, object_pose=pose)
+    return dataclasses.replace(partial, system=system, data=data)
+
+
+def inferred_line(partial: PartialSystem) -> str:
+    """The closed file's header line for a pose ``with_object_pose`` wrote from the homes."""
+    pose = partial.data["object"]["pose"]
+    return (
+        "[object] pose inferred from the guessed homes (the file gives none): the mean of the "
+        f"object poses they imply, xyz {pose['xyz']} m, rpy {pose['rpy']} deg"
+    )
+
+
 def solve_homes(
     partial: PartialSystem, seed: int = 0, starts: int = STARTS
 ) -> tuple[ArmClosure, ...]:
@@ -150,7 +188,8 @@ def solve_homes(
             system.path,
             "object.pose",
             "missing: solving the homes needs the object pose in Σ0 at home, "
-            "pose = { xyz = [...], rpy = [...] } (or keep the homes and use --place-bases)",
+            "pose = { xyz = [...], rpy = [...] }, or a guessed home for every arm (the pose "
+            "is then inferred), or keep the homes and use --place-bases",
         )
     out = []
     for k, mount in enumerate(system.arms):

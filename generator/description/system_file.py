@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import os
+import re
 import textwrap
 import tomllib
 from collections.abc import Sequence
@@ -100,6 +101,20 @@ def leading_comments(text: str) -> list[str]:
     return lines
 
 
+_MULTILINE_ARRAY = re.compile(r"= \[\n((?:    [^\[\]\n]+,\n)+)\]")
+
+
+def one_line_arrays(text: str) -> str:
+    """tomli_w's TOML with every array of scalars on one line (``home = [0, 30, -180]``, as a
+    person writes them), not one element per line."""
+
+    def join(m: re.Match) -> str:
+        items = [line.strip().removesuffix(",") for line in m.group(1).splitlines()]
+        return "= [" + ", ".join(items) + "]"
+
+    return _MULTILINE_ARRAY.sub(join, text)
+
+
 def write_closed_system(
     partial: PartialSystem,
     closures: Sequence[ArmClosure],
@@ -113,7 +128,7 @@ def write_closed_system(
     (unprefixed)."""
     out = Path(out)
     data, moved = closed_data(partial, closures, out.parent)
-    body = tomli_w.dumps(data)
+    body = one_line_arrays(tomli_w.dumps(data))
     # The folder first: arm paths through it (../arms/x.toml) resolve only once it exists.
     out.parent.mkdir(parents=True, exist_ok=True)
     closed = parse_system(tomllib.loads(body), Reader(str(out)), out.parent)
