@@ -43,6 +43,14 @@ def positive_float(text: str) -> float:
     return v
 
 
+def unit_fraction(text: str) -> float:
+    """A number in (0, 1] (a ratio such as sigma_min / sigma_max)."""
+    v = positive_float(text)
+    if v > 1.0:
+        raise argparse.ArgumentTypeError(f"must be in (0, 1], got {text}")
+    return v
+
+
 def generated_folder(text: str) -> str:
     """A folder written by ``multiarm generate`` (it has a manifest.json)."""
     p = Path(text)

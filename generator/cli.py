@@ -9,7 +9,14 @@ import sys
 import time
 
 from . import __version__, interrupts
-from .arguments import generated_folder, nonnegative_int, output_file, positive_int
+from .arguments import (
+    generated_folder,
+    nonnegative_int,
+    output_file,
+    positive_int,
+    unit_fraction,
+)
+from .description.closure import MIN_CONDITIONING
 from .description.fields import DescriptionError
 
 SCALING_R_MAX = 64
@@ -244,13 +251,15 @@ def _cmd_close(args) -> int:
         inferred = closure.inferred_object_pose(partial)
         if inferred is not None:
             partial = closure.with_object_pose(partial, inferred)
-        closures = closure.solve_homes(partial, seed=args.seed)
+        closures = closure.solve_homes(
+            partial, seed=args.seed, min_conditioning=args.min_conditioning
+        )
         method = [] if inferred is None else [closure.inferred_line(partial)]
         method += [
             "homes solved by inverse kinematics for the grasps at [object] pose, bases as "
             "written: each arm's given home refined onto its grasp if that passes, otherwise "
             f"the best-conditioned of {closure.STARTS} seeded starts that pass; passing is "
-            f"{closure.criteria()}",
+            f"{closure.criteria(args.min_conditioning)}",
             "residual = the object pose each arm implies against [object] pose",
         ]
     # File names only, so that the header does not depend on the machine.
@@ -361,6 +370,14 @@ def _main(argv: list[str] | None) -> int:
     )
     p.add_argument(
         "--seed", type=nonnegative_int, default=0, help="seed of the random starts (default 0)"
+    )
+    p.add_argument(
+        "--min-conditioning",
+        type=unit_fraction,
+        default=MIN_CONDITIONING,
+        metavar="C",
+        help="least sigma_min/sigma_max of a solved home's hand Jacobian, in (0, 1] "
+        f"(default {MIN_CONDITIONING:g})",
     )
     p.set_defaults(func=_cmd_close)
     p = sub.add_parser("scaling", help="build time and operation counts of the model against r")

@@ -412,6 +412,12 @@ CLI_CASES = [
     # close
     ("close-mistyped-preset", ["close", "dual_puma560_rdo"], ["did you mean"]),
     ("close-corpus-file", ["close", "{corpus}/systems/nan_gravity.toml"], ["must be finite"]),
+    (
+        "close-min-conditioning-above-1",
+        ["close", "{partial}", "--min-conditioning", "1.5"],
+        ["must be in (0, 1]"],
+    ),
+    ("close-min-conditioning-zero", ["close", "{partial}", "--min-conditioning", "0"], ["> 0"]),
     ("close-seed-negative", ["close", "{partial}", "--seed", "-1"], ["must be >= 0"]),
     ("close-output-folder", ["close", "{partial}", "-o", "{empty}"], ["is a folder, not a file"]),
     ("close-output-empty", ["close", "{partial}", "-o", ""], ["is a folder, not a file"]),

@@ -421,3 +421,26 @@ def test_guessed_homes_without_an_object_pose_infer_it(tmp_path, capsys):
     pose = written["object"]["pose"]
     assert abs(pose["xyz"][2]) < 0.1 and abs(pose["rpy"][2]) < 5.0, pose  # near the guesses
     assert "home = [" in text and not re.search(r"^\s+-?[0-9.e+-]+,$", text, re.M)
+
+
+def test_min_conditioning_and_the_base_move_that_helps(tmp_path, capsys):
+    """``--min-conditioning`` sets the criterion (issue 28: no option); a grasp that cannot meet
+    it is refused with the base move that raises the conditioning most, and that move does."""
+    data = edited(dual_puma(), ("arms.0.home", DELETE), ("arms.1.home", DELETE))
+    data["object"]["pose"] = {"xyz": [0, 0, 0], "rpy": [0, 0, 0]}
+    partial = write_toml(tmp_path, data, "strict.toml")
+    rc, _, err = close(capsys, partial, "-o", tmp_path / "s.toml", "--min-conditioning", "0.3")
+    assert rc == 2 and "(needs >= 0.3)" in err, err
+    m = re.search(
+        r"has sigma_min/sigma_max ([0-9.]+) .*moving its base ([+-][0-9.]+) cm along "
+        r"([xyz]) \(Σ0\) raises it to ([0-9.]+)",
+        err,
+    )
+    assert m, err
+    before, step, axis, after = float(m[1]), float(m[2]) / 100, "xyz".index(m[3]), float(m[4])
+    assert after > before
+    k = int(re.search(r"arms\[(\d)\]\.grasp", err)[1])
+    data["arms"][k]["base"]["xyz"][axis] += step
+    moved = load_partial_system(write_toml(tmp_path, data, "moved.toml"))
+    solved = closure.solve_homes(moved)[k]  # the default criterion: it closes
+    assert solved.conditioning >= after - 0.0005  # as the hint said (printed to 3 digits)

@@ -73,12 +73,12 @@ class ArmClosure:
     """Where the home came from ("from the file's home", "best of 24 starts")."""
 
 
-def criteria() -> str:
+def criteria(min_conditioning: float = MIN_CONDITIONING) -> str:
     """The acceptance criteria of a solved home, in words (for the written file's header)."""
     return (
         f"every joint >= {np.degrees(LIMIT_MARGIN):g} deg (a quarter of a shorter range; "
         f"{PRISMATIC_MARGIN:g} of a prismatic travel) inside its limits and "
-        f"sigma_min/sigma_max of the hand Jacobian >= {MIN_CONDITIONING:g}"
+        f"sigma_min/sigma_max of the hand Jacobian >= {min_conditioning:g}"
     )
 
 
@@ -173,14 +173,19 @@ def inferred_line(partial: PartialSystem) -> str:
 
 
 def solve_homes(
-    partial: PartialSystem, seed: int = 0, starts: int = STARTS
+    partial: PartialSystem,
+    seed: int = 0,
+    starts: int = STARTS,
+    min_conditioning: float = MIN_CONDITIONING,
 ) -> tuple[ArmClosure, ...]:
     """Each arm's home for its grasp at ``[object] pose``, bases kept.
 
     An arm whose file gives a home is solved from it, and keeps that posture when the result
     meets the criteria (module docstring); otherwise, and for arms without a home, the
     best-conditioned home that meets them among ``starts`` uniform random starts (seeded by
-    (seed, arm index)) is kept. Raises UnreachableGrasp naming the arm when none does."""
+    (seed, arm index)) is kept; ``min_conditioning`` is the criteria's σ_min / σ_max. Raises
+    UnreachableGrasp naming the arm when none does (near a singularity: with the base move
+    that helps most, ``base_hint``)."""
     system = partial.system
     T_a = system.object_pose
     if T_a is None:
@@ -196,33 +201,38 @@ def solve_homes(
         target = np.linalg.solve(mount.base, T_a @ np.linalg.inv(mount.grasp))
         hint = mount.home if partial.given_home[k] else None
         rng = np.random.default_rng((seed, k))
-        out.append(_solve_arm(system.path, k, mount, target, T_a, hint, rng, starts))
+        out.append(
+            _solve_arm(system.path, k, mount, target, T_a, hint, rng, starts, min_conditioning)
+        )
     return tuple(out)
 
 
-def _solve_arm(path, k, mount: ArmMount, target, T_a, hint, rng, starts) -> ArmClosure:
+def _solve_arm(
+    path, k, mount: ArmMount, target, T_a, hint, rng, starts, min_cond=MIN_CONDITIONING
+) -> ArmClosure:
     arm = mount.arm
     runs = []
     if hint is not None:
         runs.append(ik.solve(arm, target, hint))
         closure = _candidate(mount, runs[0], "from the file's home")
-        if closure is not None and _acceptable(closure):
+        if closure is not None and _acceptable(closure, min_cond):
             return closure
     runs += [ik.solve(arm, target, ik.random_configuration(arm, rng)) for _ in range(starts)]
     note = f"best-conditioned of {starts} seeded starts"
     found = [c for c in (_candidate(mount, s, note) for s in runs) if c is not None]
-    good = [c for c in found if _acceptable(c)]
+    good = [c for c in found if _acceptable(c, min_cond)]
     if good:
         return max(good, key=lambda c: c.conditioning)
     if found:
-        best = max(found, key=lambda c: min(c.conditioning / MIN_CONDITIONING, c.margin))
+        best = max(found, key=lambda c: min(c.conditioning / min_cond, c.margin))
+        hint_text = base_hint(mount, T_a, best) if best.conditioning < min_cond else ""
         raise UnreachableGrasp(
             path,
             f"arms[{k}].grasp",
             f"arm {k} ({arm.name}) reaches its grasp only near a singularity or a joint "
             f"limit: the best of {len(runs)} starts has sigma_min/sigma_max "
-            f"{best.conditioning:.3g} (needs >= {MIN_CONDITIONING}) and "
-            f"{nearest_limit(arm, best.home)} (needs {np.degrees(LIMIT_MARGIN):g} deg)",
+            f"{best.conditioning:.3g} (needs >= {min_cond:g}) and "
+            f"{nearest_limit(arm, best.home)} (needs {np.degrees(LIMIT_MARGIN):g} deg)" + hint_text,
         )
     best = min(runs, key=lambda s: s.error)
     dp, angle = pose_mismatch(mount.base @ hand_pose(arm, best.q) @ mount.grasp, T_a)
@@ -253,8 +263,34 @@ def _candidate(mount: ArmMount, solution: ik.Solution, note: str) -> ArmClosure 
     )
 
 
-def _acceptable(c: ArmClosure) -> bool:
-    return c.margin >= 1.0 and c.conditioning >= MIN_CONDITIONING
+def _acceptable(c: ArmClosure, min_cond: float = MIN_CONDITIONING) -> bool:
+    return c.margin >= 1.0 and c.conditioning >= min_cond
+
+
+BASE_STEP = 0.1
+"""m: the base moves ``base_hint`` tries, along each world axis."""
+
+
+def base_hint(mount: ArmMount, T_a: np.ndarray, best: ArmClosure) -> str:
+    """ "; moving the base …" — the move of ±BASE_STEP along a world axis that raises the hand
+    Jacobian's σ_min / σ_max the most at a home solved from ``best``'s (empty when none helps):
+    which way a near-singular grasp wants its base."""
+    found = []
+    for axis in range(3):
+        for sign in (1.0, -1.0):
+            base = mount.base.copy()
+            base[axis, 3] += sign * BASE_STEP
+            target = np.linalg.solve(base, T_a @ np.linalg.inv(mount.grasp))
+            c = _candidate(mount, ik.solve(mount.arm, target, best.home), "")
+            if c is not None and c.margin >= 1.0:
+                found.append((c.conditioning, axis, sign))
+    if not found or max(found)[0] <= best.conditioning:
+        return ""
+    cond, axis, sign = max(found)
+    return (
+        f"; moving its base {sign * BASE_STEP * 100:+g} cm along {'xyz'[axis]} (Σ0) raises it "
+        f"to {cond:.3g}"
+    )
 
 
 def place_bases(partial: PartialSystem) -> tuple[ArmClosure, ...]:
