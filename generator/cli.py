@@ -306,6 +306,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("multiarm: interrupted", file=sys.stderr)
         return 130
+    finally:
+        interrupts.uninstall()
 
 
 def _main(argv: list[str] | None) -> int:

@@ -21,12 +21,23 @@ def _on_sigint(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
+_previous: list = []
+
+
 def install() -> None:
     """Route SIGINT through the flag (main thread only; elsewhere signals cannot be set)."""
     _interrupted.clear()
     if threading.current_thread() is threading.main_thread():
         if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-            signal.signal(signal.SIGINT, _on_sigint)
+            _previous.append(signal.signal(signal.SIGINT, _on_sigint))
+
+
+def uninstall() -> None:
+    """Undo ``install``: the handler before it back, the flag cleared (so that a library caller
+    of the command, e.g. a test, is not interrupted later by a Ctrl-C the command handled)."""
+    if _previous and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _previous.pop())
+    _interrupted.clear()
 
 
 def interrupted() -> bool:

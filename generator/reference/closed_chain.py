@@ -338,6 +338,41 @@ class ClosedChain:
         M = -f_e[3:] + np.cross(o_e - o_a, F)
         return np.concatenate([R.T @ F, R.T @ M])
 
+    def _object_motion(self, q, v, a) -> tuple[pin.Motion, pin.Motion]:
+        """The object's body twist and spatial acceleration (Σa axes, at O_a)."""
+        if not self.welded:
+            return pin.Motion(v[self.object_v]), pin.Motion(a[self.object_v])
+        pin.forwardKinematics(self.model, self._aux, q, v, a)
+        twist = pin.getFrameVelocity(self.model, self._aux, self.object_frame, pin.LOCAL)
+        spatial = pin.getFrameAcceleration(self.model, self._aux, self.object_frame, pin.LOCAL)
+        return twist, spatial
+
+    def _constraint_wrenches(self, q, lam, T_a, twist, spatial, body_env):
+        """(f_hi from the constraint forces (r, 6) at O_hi, the hand origins (r, 3)).
+
+        lambda_c's block k is the wrench on its arm's last joint at the constraint frame (O_a,
+        Σa axes of the grasp as that hand holds it); the hand applies the opposite one to the
+        object. Welded, hand 0 has no constraint: its wrench is what the object's Newton-Euler
+        equation leaves once the other hands' and the environment's are counted."""
+        pin.framesForwardKinematics(self.model, self._aux, q)
+        origins = np.array([self._aux.oMf[f].translation for f in self.hand_frames])
+        constraint = np.zeros((self.r, 6))
+        at_object = np.zeros((self.r, 6))  # the same wrenches about O_a
+        for k, i in enumerate(self.constrained):
+            frame = self._aux.oMi[self.last_joints[i]] * self.constraint_models[k].joint1_placement
+            Rc, oc = frame.rotation, frame.translation
+            li = lam[6 * k : 6 * k + 6]
+            at_object[i] = -np.concatenate([Rc @ li[:3], Rc @ li[3:]])  # about oc ( = O_a)
+            constraint[i] = wrench_at(at_object[i], oc, origins[i])
+        if self.welded:
+            R = T_a[:3, :3]
+            gravity = pin.Motion(np.concatenate([R.T @ self.model.gravity.linear, np.zeros(3)]))
+            net = (self.body * (spatial - gravity) + twist.cross(self.body * twist)).vector
+            rest = sum(at_object[1:]) + np.concatenate([R @ body_env[:3], R @ body_env[3:]])
+            hand0 = np.concatenate([R @ net[:3], R @ net[3:]]) - rest
+            constraint[0] = wrench_at(hand0, T_a[:3, 3], origins[0])
+        return constraint, origins
+
     def forward_dynamics(
         self, q_arms: ArmVector, qd_arms: ArmVector, tau: ArmVector, f_e: np.ndarray | None = None
     ) -> ClosedChainDynamics:
@@ -368,36 +403,11 @@ class ClosedChain:
         iterations = int(self.settings.iter)
         lam = np.asarray(self.data.lambda_c, dtype=float).copy()
 
-        # Object: body-frame spatial acceleration -> classical, world-aligned.
-        R = T_a[:3, :3]
-        if self.welded:
-            pin.forwardKinematics(self.model, self._aux, q, v, a)
-            twist = pin.getFrameVelocity(self.model, self._aux, self.object_frame, pin.LOCAL)
-            spatial = pin.getFrameAcceleration(self.model, self._aux, self.object_frame, pin.LOCAL)
-        else:
-            twist, spatial = pin.Motion(v[self.object_v]), pin.Motion(a[self.object_v])
+        twist, spatial = self._object_motion(q, v, a)
+        R = T_a[:3, :3]  # body-frame spatial acceleration -> classical, world-aligned
         vb, wb, ab, alb = twist.linear, twist.angular, spatial.linear, spatial.angular
         sdot_a = np.concatenate([R @ (ab + np.cross(wb, vb)), R @ alb])
-
-        # Hand wrenches from the constraint forces: lambda_c[i] is the wrench on arm i's last
-        # joint at the constraint frame (O_a, Σa axes of the grasp as held by hand i); the hand
-        # applies the opposite one to the object.
-        pin.framesForwardKinematics(self.model, self._aux, q)
-        origins = np.array([self._aux.oMf[f].translation for f in self.hand_frames])
-        constraint = np.zeros((self.r, 6))
-        at_object = np.zeros((self.r, 6))  # the same wrenches about O_a
-        for k, i in enumerate(self.constrained):
-            frame = self._aux.oMi[self.last_joints[i]] * self.constraint_models[k].joint1_placement
-            Rc, oc = frame.rotation, frame.translation
-            li = lam[6 * k : 6 * k + 6]
-            at_object[i] = -np.concatenate([Rc @ li[:3], Rc @ li[3:]])  # about oc ( = O_a)
-            constraint[i] = wrench_at(at_object[i], oc, origins[i])
-        if self.welded:  # hand 0's is what the object's Newton-Euler equation leaves
-            gravity = pin.Motion(np.concatenate([R.T @ self.model.gravity.linear, np.zeros(3)]))
-            net = (self.body * (spatial - gravity) + twist.cross(self.body * twist)).vector
-            rest = sum(at_object[1:]) + np.concatenate([R @ body_env[:3], R @ body_env[3:]])
-            hand0 = np.concatenate([R @ net[:3], R @ net[3:]]) - rest
-            constraint[0] = wrench_at(hand0, T_a[:3, 3], origins[0])
+        constraint, origins = self._constraint_wrenches(q, lam, T_a, twist, spatial, body_env)
 
         # Hand wrenches from each arm's own dynamics: J_iᵀ f_hi = τ_i − D_i θ̈_i − E_i.
         M = pin.crba(self.model, self._aux, q)
