@@ -290,6 +290,22 @@ def _cmd_close(args) -> int:
     return 0
 
 
+def _cmd_view(args) -> int:
+    from .description.system import load_system
+    from .files import NotOurs
+    from .view import save
+
+    system = load_system(args.system)
+    out = args.output or f"{system.name}.png"
+    try:
+        save(system, out, force=args.force, elev=args.elev, azim=args.azim)
+    except NotOurs as exc:
+        print(f"multiarm view: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"wrote {out}")
+    return 0
+
+
 def _os_error(exc: OSError) -> str:
     """One line naming the path and the cause of an environment error."""
     cause = exc.strerror or str(exc) or type(exc).__name__
@@ -382,6 +398,19 @@ def _main(argv: list[str] | None) -> int:
         f"(default {MIN_CONDITIONING:g})",
     )
     p.set_defaults(func=_cmd_close)
+    p = sub.add_parser(
+        "view", help="draw a system at home (arms, frames, object, grasps, contact) as a PNG"
+    )
+    p.add_argument("system", help="system preset name or TOML path (closed)")
+    p.add_argument(
+        "-o", "--output", metavar="FILE", type=output_file, help="the PNG (default SYSTEM.png)"
+    )
+    p.add_argument("--elev", type=float, default=25.0, help="view elevation, deg (default 25)")
+    p.add_argument("--azim", type=float, default=-60.0, help="view azimuth, deg (default -60)")
+    p.add_argument(
+        "--force", action="store_true", help="replace FILE even if multiarm view did not write it"
+    )
+    p.set_defaults(func=_cmd_view)
     p = sub.add_parser("scaling", help="build time and operation counts of the model against r")
     p.add_argument(
         "r",

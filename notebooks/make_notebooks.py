@@ -251,24 +251,36 @@ NEW_SYSTEM = [
 ]
 
 
-def write(name: str, cells: list) -> None:
+def build(name: str, cells: list):
+    """The notebook of ``cells``, executed (nbclient), its outputs as the committed copy
+    carries them: no execution timestamps (``record_timing=False``) and cell ids from the cell
+    order, so that an unchanged run gives the same file."""
     nb = new_notebook(
         cells=cells,
         metadata={
             "kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}
         },
     )
-    nbformat.write(nb, HERE / f"{name}.ipynb")
-
-
-def execute(name: str) -> None:
-    """Run a notebook in place so the committed copy carries its (small) outputs."""
-    path = HERE / f"{name}.ipynb"
-    nb = nbformat.read(path, as_version=4)
+    for k, cell in enumerate(nb.cells):
+        cell["id"] = f"{name}-{k}"  # nbformat draws random ids: every write would differ
     NotebookClient(
-        nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(HERE)}}
+        nb,
+        timeout=600,
+        kernel_name="python3",
+        record_timing=False,
+        resources={"metadata": {"path": str(HERE)}},
     ).execute()
-    nbformat.write(nb, path)
+    return nb
+
+
+def write(name: str, nb) -> bool:
+    """Write ``nb`` over the committed copy unless it is the same; whether it was written."""
+    path = HERE / f"{name}.ipynb"
+    text = nbformat.writes(nb) + "\n"
+    if path.is_file() and path.read_text(encoding="utf-8") == text:
+        return False
+    path.write_text(text, encoding="utf-8")
+    return True
 
 
 NOTEBOOKS = {
@@ -280,5 +292,4 @@ NOTEBOOKS = {
 
 if __name__ == "__main__":
     for name, cells in NOTEBOOKS.items():
-        write(name, cells)
-        execute(name)
+        print(f"{name}: {'rewritten' if write(name, build(name, cells)) else 'unchanged'}")
