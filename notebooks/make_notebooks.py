@@ -7,6 +7,8 @@ import nbformat
 from nbclient import NotebookClient
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
+from generator.files import replace_atomically
+
 HERE = Path(__file__).parent
 
 DERIVATION = [
@@ -201,52 +203,61 @@ EXPERIMENTS = [
 
 NEW_SYSTEM = [
     new_markdown_cell(
-        "# 04 A new system, end to end\n"
-        "Write a system file for three PUMA 560 arms holding a plate, generate its C, compile "
-        "it, and check the compiled functions against Pinocchio — the regenerate-and-verify "
-        "workflow. (Angles in degrees; the grasp is the object frame in the hand frame.)"
+        "# 04 Your own robots, end to end\n"
+        "The path a user takes with arms the project does not ship: two UR5s (the URDF of "
+        "example-robot-data) holding a box. A *partial* system file gives the arms, bases, "
+        "grasps and the object, not the homes; `multiarm close` solves them, `view` draws the "
+        "cell, `check` compares the model with Pinocchio, `generate` emits the C and `simulate` "
+        "runs the paper's track on it. Every step is the command a user types (run from a "
+        "scratch folder holding a copy of `examples/`)."
     ),
     new_code_cell(
-        "import tempfile, textwrap\nfrom pathlib import Path\nimport numpy as np\n"
-        "from generator.description.ring import ring_system\n"
-        "from generator.description import spatial\n"
+        "import shutil, subprocess, sys, tempfile\nfrom pathlib import Path\n"
+        "from IPython.display import Image, display\nimport generator\n"
         "work = Path(tempfile.mkdtemp())\n"
-        "# Bases of a ring of three arms whose grasps close at the home posture\n"
-        "ring = ring_system(3)\n"
-        "def pose(t):\n"
-        "    import pinocchio as pin\n"
-        "    rpy = np.degrees(pin.rpy.matrixToRpy(t[:3, :3]))\n"
-        "    return '{ xyz = [%s], rpy = [%s] }' % (', '.join(f'{v:.13f}' for v in t[:3, 3]),\n"
-        "                                          ', '.join(f'{v:.13f}' for v in rpy))\n"
-        "arms = ''.join(textwrap.dedent(f'''\n"
-        '    [[arms]]\n    arm = "puma560"\n    base = {pose(m.base)}\n'
-        "    grasp = {pose(m.grasp)}\n"
-        "    home = [0, 30, -180, 0, 60, 0]\n    ''') for m in ring.arms)\n"
-        "text = textwrap.dedent('''\n"
-        '    name = "my_three_arms"\n    gravity = [0, 0, -9.81]\n'
-        "    [object]\n    mass = 3.0\n    inertia = [0.23, 0.23, 0.45]\n"
-        "    [contact]\n    point = [0, 0, -0.005]\n''') + arms\n"
-        "(work / 'my_three_arms.toml').write_text(text)\nprint(text[:600])"
+        "checkout = Path(generator.__file__).parents[1]  # examples/ is in the checkout\n"
+        "shutil.copytree(checkout / 'examples', work / 'examples')\n"
+        "systems = work / 'examples' / 'systems'\n"
+        "(systems / 'ur5_pair_box.closed.toml').unlink()  # the user has only the partial file\n"
+        "def multiarm(*args):\n"
+        "    run = subprocess.run([sys.executable, '-m', 'generator', *args], cwd=systems,\n"
+        "                         capture_output=True, text=True)\n"
+        "    text = run.stdout.strip() or run.stderr.strip()\n"
+        "    # wall-clock times differ run to run; the rest of the output does not\n"
+        "    print('\\n'.join(x for x in text.splitlines() if ' wall' not in x))\n"
+        "    assert run.returncode in (0, 1), run.stderr\n"
+        "print(''.join((systems / 'ur5_pair_box.toml').read_text().splitlines(True)[17:40]))"
+    ),
+    new_markdown_cell(
+        "**close**: the homes by inverse kinematics onto the grasps at `[object] pose`."
     ),
     new_code_cell(
-        "from generator.description.system import load_system\n"
-        "system = load_system(work / 'my_three_arms.toml')  # validated: grasps must close\n"
-        "print(system.name, 'r =', system.r, 'n =', system.n)"
+        "multiarm('close', 'ur5_pair_box.toml')\n"
+        "print('\\n'.join((systems / 'ur5_pair_box.closed.toml').read_text().splitlines()[:4]))"
+    ),
+    new_markdown_cell("**view**: the closed cell at home, to see that it is the cell you meant."),
+    new_code_cell(
+        "multiarm('view', 'ur5_pair_box.closed.toml', '-o', 'cell.png')\n"
+        "display(Image(systems / 'cell.png', width=560))"
+    ),
+    new_markdown_cell(
+        "**check**: the symbolic model against Pinocchio at random consistent states "
+        "(per arm, statics, closed-chain dynamics, the control step)."
+    ),
+    new_code_cell("multiarm('check', 'ur5_pair_box.closed.toml', '--samples', '5')"),
+    new_markdown_cell("**generate**: the C (model, runtime, example and CMake) for this system."),
+    new_code_cell(
+        "multiarm('generate', 'ur5_pair_box.closed.toml', '--runtime', '-o', 'c', '-q')\n"
+        "print(sorted(p.name for p in (systems / 'c').iterdir()))"
+    ),
+    new_markdown_cell(
+        "**simulate**: the track (compressed to 4 s) on the realistic Pinocchio plant with that "
+        "C as the controller; the figure and the targets."
     ),
     new_code_cell(
-        "import subprocess, sys\n"
-        "out = work / 'generated'\n"
-        "subprocess.run([sys.executable, '-m', 'generator.cli', 'generate', str(work / "
-        "'my_three_arms.toml'),\n"
-        "                '-o', str(out)], check=True)\n"
-        "print(sorted(p.name for p in out.iterdir()))"
-    ),
-    new_code_cell(
-        "from generator.codegen.binding import load\n"
-        "from generator.reference.check import check_system, table, passed\n"
-        "compiled = load(out)       # gcc -O2 -shared, cached\n"
-        "errors = check_system(system, samples=10, seed=0, model=compiled)\n"
-        "print(table(system, errors, 10))\nassert passed(errors)"
+        "multiarm('simulate', 'track', '--short', '--system', 'ur5_pair_box.closed.toml',\n"
+        "         '--generated', 'c', '--out', 'run', '-q')\n"
+        "display(Image(systems / 'run' / 'track.png', width=640))"
     ),
 ]
 
@@ -279,7 +290,7 @@ def write(name: str, nb) -> bool:
     text = nbformat.writes(nb) + "\n"
     if path.is_file() and path.read_text(encoding="utf-8") == text:
         return False
-    path.write_text(text, encoding="utf-8")
+    replace_atomically(path, text.encode("utf-8"))  # a reader never sees half a notebook
     return True
 
 
