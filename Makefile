@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo results test lint install clean generated notebooks robustness-results
+.PHONY: demo results test test-slow test-all lint install clean generated notebooks robustness-results
 
 # The robust extra (Dask) too, so that the Dask test runs rather than skips.
 $(STAMP): pyproject.toml Makefile
@@ -52,9 +52,18 @@ robustness-results: $(STAMP)
 	$(MULTIARM) robustness --plant mujoco --samples 8 --out results/robustness_mujoco
 	$(BIN)/python -m generator.simulation.experiments.boundaries --run
 
-# -rs: every skipped test is listed with its reason.
+# -rs: every skipped test is listed with its reason; -n 2: both cores (pytest-xdist; each
+# worker builds its own session fixtures, and the caches on disk are shared and written
+# atomically). make test leaves the tests marked slow (pyproject.toml) to make test-all, which
+# runs them after it (make test-slow alone); CI runs both.
+PYTEST := $(BIN)/python -m pytest -q -rs -n 2 --durations=10
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -rs
+	$(PYTEST) -m "not slow"
+
+test-slow: $(STAMP)
+	$(PYTEST) -m slow
+
+test-all: test test-slow
 
 # Lint and format check (ruff, configured in pyproject.toml) and the layer contracts.
 lint: $(STAMP)

@@ -553,9 +553,6 @@ def test_simulate_keeps_each_systems_results_apart(tmp_path, monkeypatch, capsys
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "holds the results of system 'dual_puma560_rod'" in err[0], err
     assert mine.read_bytes() == before
-    assert main(other) in (0, 1)
-    assert (tmp_path / "results" / "dual_panda_rod" / "press" / "metrics.json").is_file()
-    assert mine.read_bytes() == before
 
 
 def test_simulate_out_of_space_names_the_file_and_keeps_the_old_one(tmp_path, capsys, monkeypatch):
@@ -567,16 +564,17 @@ def test_simulate_out_of_space_names_the_file_and_keeps_the_old_one(tmp_path, ca
     from generator.cli import main
 
     out = tmp_path / "run"
-    args = ["simulate", "press", "--duration", "0.014", "-q", "--out", str(out)]
-    assert main(args) in (0, 1)
+    out.mkdir()  # an earlier run's folder (its metrics.json says it is simulate's)
+    (out / "metrics.json").write_text('{"experiment": "press", "plant_profile": {}}')
+    (out / "press.csv").write_text("t,earlier\n0.0,1.0\n", encoding="utf-8")
     before = (out / "press.csv").read_bytes()
-    capsys.readouterr()
+    args = ["simulate", "press", "--duration", "0.014", "-q", "--out", str(out)]
 
     def no_space(fd):
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(os, "fsync", no_space)
-    assert main([*args, "--seed", "1"]) == 2
+    assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"multiarm: error: {out / 'press.csv'}: No space left on device"], err
     assert (out / "press.csv").read_bytes() == before

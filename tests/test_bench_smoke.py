@@ -32,7 +32,10 @@ from generator.reference.models import HAND, arm_model
 
 from helpers import needs
 
-pytestmark = needs("make", "gcc", "g++", reason="the benchmark harness needs make, gcc and g++")
+pytestmark = [
+    needs("make", "gcc", "g++", reason="the benchmark harness needs make, gcc and g++"),
+    pytest.mark.slow,  # the Pinocchio C++ build: minutes (make test-all, CI)
+]
 
 
 @pytest.fixture(scope="module")
