@@ -49,16 +49,18 @@ class Scene:
         return np.vstack([*self.chains, self.object_pose[:3, 3][None], self.contact_pose[:3, 3]])
 
 
-def scene(system: SystemDescription) -> Scene:
-    """The system at home (module docstring)."""
+def scene(system: SystemDescription, theta: np.ndarray | None = None) -> Scene:
+    """The system at joint angles ``theta`` (n,), default its home (module docstring); Σa as
+    arm 0 holds it."""
+    q = system.split(np.asarray(theta, dtype=float)) if theta is not None else None
     chains, hands = [], []
-    for m in system.arms:
-        frames = [m.base @ f for f in joint_frames(m.arm, m.home)]
-        hand = m.base @ hand_pose(m.arm, m.home)
+    for k, m in enumerate(system.arms):
+        qk = m.home if q is None else q[k]
+        frames = [m.base @ f for f in joint_frames(m.arm, qk)]
+        hand = m.base @ hand_pose(m.arm, qk)
         chains.append(np.array([m.base[:3, 3], *(f[:3, 3] for f in frames), hand[:3, 3]]))
         hands.append(hand)
-    mount = system.arms[0]
-    t_a = hands[0] @ mount.grasp
+    t_a = hands[0] @ system.arms[0].grasp
     c = system.contact
     t_e = t_a @ transform(c.rotation, c.point)
     return Scene(chains, [m.base for m in system.arms], hands, t_a, t_e)
@@ -71,37 +73,30 @@ def _frame(ax, pose: np.ndarray, size: float, width: float = 1.5) -> None:
         ax.plot(*zip(o, tip, strict=True), color=AXES_RGB[k], lw=width)
 
 
-def draw(system: SystemDescription, elev: float = 25.0, azim: float = -60.0):
-    """(figure, axes, scene): the picture (module docstring), the view from ``elev``/``azim``
-    (degrees, matplotlib's)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    s = scene(system)
-    pts = s.points
-    span = float(np.ptp(pts, axis=0).max()) or 1.0
-    size = 0.08 * span
-    fig = plt.figure(figsize=(8, 6), dpi=100)
-    ax = fig.add_subplot(projection="3d")
+def _draw_scene(ax, system: SystemDescription, s: Scene, size: float, labels: bool) -> None:
     for k, (chain, base, hand, m) in enumerate(
         zip(s.chains, s.bases, s.hands, system.arms, strict=True)
     ):
         ax.plot(*chain.T, color="0.35", lw=3, marker="o", ms=3)
         _frame(ax, base, size)
         _frame(ax, hand, 0.6 * size)
-        ax.text(*base[:3, 3], f"  arm {k} ({m.arm.name})", fontsize=8)
+        if labels:
+            ax.text(*base[:3, 3], f"  arm {k} ({m.arm.name})", fontsize=8)
         o_h = hand[:3, 3]  # the virtual stick l_hi from O_a to O_hi
         ax.plot(*zip(s.object_pose[:3, 3], o_h, strict=True), "--", color="0.5", lw=1)
     hull = np.array([h[:3, 3] for h in s.hands] + [s.hands[0][:3, 3]])
     ax.plot(*hull.T, color="tab:orange", lw=2, alpha=0.7)
     _frame(ax, s.object_pose, size, 2.5)
     _frame(ax, s.contact_pose, 0.5 * size)
-    ax.text(*s.object_pose[:3, 3], "  Σa", fontsize=9)
-    ax.text(*s.contact_pose[:3, 3], "  Σe", fontsize=8)
+    if labels:
+        ax.text(*s.object_pose[:3, 3], "  Σa", fontsize=9)
+        ax.text(*s.contact_pose[:3, 3], "  Σe", fontsize=8)
     ax.scatter(*s.object_pose[:3, 3], s=90, color=OBJECT_COLOUR, depthshade=False, zorder=10)
-    # per-axis ranges at one scale (a flat cell stays flat, and fills the picture)
+
+
+def _limits(ax, pts: np.ndarray, elev: float, azim: float) -> float:
+    """Per-axis ranges at one scale (a flat cell stays flat, and fills the picture); the span."""
+    span = float(np.ptp(pts, axis=0).max()) or 1.0
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     centre, half = 0.5 * (lo + hi), np.maximum(0.5 * (hi - lo), 0.2 * span) + 0.1 * span
     ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
@@ -112,8 +107,76 @@ def draw(system: SystemDescription, elev: float = 25.0, azim: float = -60.0):
     ax.set_ylabel("y (m)")
     ax.set_zlabel("z (m)")
     ax.view_init(elev=elev, azim=azim)
+    return span
+
+
+def _figure():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(8, 6), dpi=100)
+    return fig, fig.add_subplot(projection="3d")
+
+
+def draw(system: SystemDescription, elev: float = 25.0, azim: float = -60.0):
+    """(figure, axes, scene): the picture (module docstring), the view from ``elev``/``azim``
+    (degrees, matplotlib's)."""
+    s = scene(system)
+    fig, ax = _figure()
+    span = _limits(ax, s.points, elev, azim)
+    _draw_scene(ax, system, s, 0.08 * span, labels=True)
     ax.set_title(f"{system.name} at home: r = {system.r}, n = {system.n}", fontsize=10)
     return fig, ax, s
+
+
+FPS = 15
+"""Frames per second of ``animate``'s GIF (the run is sampled at this rate of its own time)."""
+
+
+def animate(
+    system: SystemDescription,
+    t: np.ndarray,
+    theta: np.ndarray,
+    out: str | Path,
+    title: str = "",
+    elev: float = 25.0,
+    azim: float = -60.0,
+) -> Path:
+    """A GIF of a run: the cell at the simulated joint angles ``theta`` (K, n) at times ``t``
+    (K,), FPS frames per simulated second, the object's path so far in magenta; written
+    atomically."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    t, theta = np.asarray(t, dtype=float), np.asarray(theta, dtype=float)
+    picks = np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, 1.0 / FPS))
+    picks = np.minimum(picks, len(t) - 1)
+    scenes = [scene(system, theta[k]) for k in picks]
+    path = np.array([sc.object_pose[:3, 3] for sc in scenes])
+    fig, ax = _figure()
+    everything = np.vstack([sc.points for sc in scenes])
+    span = float(np.ptp(everything, axis=0).max()) or 1.0
+
+    def frame(i: int):
+        ax.cla()
+        _limits(ax, everything, elev, azim)
+        _draw_scene(ax, system, scenes[i], 0.08 * span, labels=False)
+        ax.plot(*path[: i + 1].T, color=OBJECT_COLOUR, lw=1)
+        ax.set_title(f"{title or system.name}   t = {t[picks[i]]:.2f} s", fontsize=10)
+
+    anim = FuncAnimation(fig, frame, frames=len(scenes))
+    out = Path(out)
+    tmp = out.with_name(f".{out.name}.tmp.gif")
+    try:
+        anim.save(tmp, writer=PillowWriter(fps=FPS))
+        tmp.replace(out)
+    finally:
+        tmp.unlink(missing_ok=True)
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    return out
 
 
 def pixel(fig, ax, point) -> tuple[float, float]:

@@ -413,6 +413,11 @@ CLI_CASES = [
     ("close-mistyped-preset", ["close", "dual_puma560_rdo"], ["did you mean"]),
     ("close-corpus-file", ["close", "{corpus}/systems/nan_gravity.toml"], ["must be finite"]),
     (
+        "simulate-video-not-gif",
+        ["simulate", "press", "--video", "run.mp4"],
+        ["a .gif file"],
+    ),
+    (
         "close-min-conditioning-above-1",
         ["close", "{partial}", "--min-conditioning", "1.5"],
         ["must be in (0, 1]"],

@@ -65,3 +65,31 @@ def test_view_writes_a_png_and_keeps_a_users_file(tmp_path, capsys, monkeypatch)
     assert mine.read_bytes() == b"a user's picture"
     assert main(["view", "dual_puma560_rod", "-o", str(mine), "--force"]) == 0
     assert mine.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_frame_of_a_run_is_pinocchios_geometry_at_its_angles():
+    """``scene`` at joint angles other than home (what every GIF frame draws) is Pinocchio's
+    forward kinematics there."""
+    from generator.reference.closed_chain import random_state
+
+    system = load_system("dual_puma560_rod")
+    chain = ClosedChain(system)
+    state = random_state(system, np.random.default_rng(4))
+    s = scene(system, state.q)
+    for i in range(system.r):
+        assert np.abs(s.hands[i] - chain.hand_pose(state.q, i)).max() < 1e-9
+    assert np.abs(s.object_pose - state.T_a).max() < 1e-9
+
+
+def test_simulate_writes_the_run_as_a_gif(tmp_path, capsys):
+    from PIL import Image
+
+    gif = tmp_path / "run.gif"
+    args = ["simulate", "press", "--duration", "0.2", "-q", "--out", str(tmp_path / "r")]
+    assert main([*args, "--video", str(gif)]) in (0, 1)
+    with Image.open(gif) as im:
+        # 15 per simulated second: 0, 1/15 and 2/15 s (the 0.2 s run ends before 3/15)
+        assert im.format == "GIF" and im.n_frames == 3
+    capsys.readouterr()
+    assert main([*args, "--video", str(gif)]) == 2  # there already: refused before the run
+    assert "exists; pass --force" in capsys.readouterr().err

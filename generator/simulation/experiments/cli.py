@@ -48,6 +48,7 @@ import numpy as np
 from ...arguments import (
     generated_folder,
     nonnegative_int,
+    output_file,
     output_folder,
     positive_float,
     positive_int,
@@ -454,6 +455,8 @@ def _cmd_simulate(args) -> int:
     name, out = job.name, job.out
     try:
         _check_out(out, name, args.force, job.system.name)
+        if args.video and Path(args.video).exists() and not args.force:  # before the run
+            raise _Refused(f"{args.video} exists; pass --force to replace it")
         out.mkdir(parents=True, exist_ok=True)
     except (_Refused, OSError) as exc:
         why = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
@@ -497,6 +500,8 @@ def _cmd_simulate(args) -> int:
     if name == "track":
         path_title = f"track on {_who(job.system)}: path of O_a"
         files.append(track_path_figure(res, out / "track_path.png", title=path_title))
+    if args.video:
+        files.append(_video(job, res, args.video))
     replace_atomically(out / "metrics.json", (json.dumps(report, indent=2) + "\n").encode())
     files.append(out / "metrics.json")
     ok = all(t.passed for t in targets)
@@ -507,6 +512,24 @@ def _cmd_simulate(args) -> int:
     else:
         _print_summary(job, args, m, res, on, targets, files, ctrl)
     return 0 if ok else 1
+
+
+def _video(job, res, path: str) -> Path:
+    """``--video``: the run as a GIF (``view.animate``: the cell at the simulated joint angles,
+    drawn with the description's kinematics); a file already there was refused before the run
+    unless --force."""
+    from ...view import animate
+
+    return animate(job.system, res["t"], res["theta"], Path(path), title=job.label)
+
+
+def _gif(text: str) -> str:
+    if not text.lower().endswith(".gif"):
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: a .gif file (drawn with matplotlib and Pillow; video formats need an "
+            "encoder this tool does not require)"
+        )
+    return output_file(text)
 
 
 def _add_plant_argument(p: argparse.ArgumentParser) -> None:
@@ -553,6 +576,12 @@ def add_simulate_parser(subparsers) -> argparse.ArgumentParser:
         help="output folder (default results/<system>/<experiment>[_rough][_noise]...)",
     )
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument(
+        "--video",
+        metavar="FILE.gif",
+        type=_gif,
+        help="also write the run as an animated GIF of the cell (15 frames per simulated s)",
+    )
     p.add_argument(
         "--roughness",
         action="store_true",
