@@ -130,17 +130,26 @@ def test_sh_blocks_run(tmp_path):
 
 
 def test_console_blocks_parse():
+    """Every command of a console block parses; a folder that an earlier ``generate -o DIR`` of
+    the same block makes is taken as made (the committed generated folder stands in for it)."""
     parser = _parser()
     targets = set(re.findall(r"^([\w-]+):", (ROOT / "Makefile").read_text(), re.M))
     seen = 0
     for code in _of("console"):
+        made = set()
         for words in _commands(code):
             argv = _multiarm_argv(words)
             if argv is not None:
+                if "--generated" in argv and argv[argv.index("--generated") + 1] in made:
+                    argv[argv.index("--generated") + 1] = str(
+                        ROOT / "generated" / "dual_puma560_rod"
+                    )
                 try:
                     parser.parse_args(argv)
                 except SystemExit as exc:  # --help exits 0 after printing; an error exits 2
                     assert exc.code == 0 and "--help" in argv, (words, exc.code)
+                if argv[0] == "generate" and "-o" in argv:
+                    made.add(argv[argv.index("-o") + 1])
                 seen += 1
             elif words[0] == "make":
                 assert set(words[1:]) <= targets, words
