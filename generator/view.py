@@ -6,7 +6,8 @@ joint frames' origins and its hand (the description's own forward kinematics,
 virtual sticks O_a → O_hi (the grasps), the contact frame Σe, and the object as the polygon of
 its hands. Frames are drawn x red, y green, z blue; O_a is a magenta dot (``OBJECT_COLOUR``) so
 that a test can find it in the picture. ``save`` writes the PNG atomically, marked as ours, and
-never over a file multiarm did not write unless ``force``.
+never over a file multiarm did not write unless ``force``. ``animate`` draws the same at the
+joint angles of a run, FPS frames per simulated second, as a GIF (``simulate --video``).
 """
 
 from __future__ import annotations
