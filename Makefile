@@ -52,11 +52,12 @@ robustness-results: $(STAMP)
 	$(MULTIARM) robustness --plant mujoco --samples 8 --out results/robustness_mujoco
 	$(BIN)/python -m generator.simulation.experiments.boundaries --run
 
-# -rs: every skipped test is listed with its reason; -n 2: both cores (pytest-xdist; each
-# worker builds its own session fixtures, and the caches on disk are shared and written
-# atomically). make test leaves the tests marked slow (pyproject.toml) to make test-all, which
+# -rs: every skipped test is listed with its reason; -n 2 --dist loadfile: both cores
+# (pytest-xdist), a test file's tests on one worker so that its module fixtures are built once
+# (16.6 min against 17.8 min spread test by test, measured side by side); the caches on disk are
+# shared and written atomically. make test leaves the tests marked slow (pyproject.toml) to make test-all, which
 # runs them after it (make test-slow alone); CI runs both.
-PYTEST := $(BIN)/python -m pytest -q -rs -n 2 --durations=10
+PYTEST := $(BIN)/python -m pytest -q -rs -n 2 --dist loadfile --durations=10
 test: $(STAMP)
 	$(PYTEST) -m "not slow"
 
