@@ -440,15 +440,12 @@ def _main(argv: list[str] | None) -> int:
 
     try:
         status = args.func(args)
-        if interrupts.interrupted():  # a Ctrl-C that a library swallowed
+        if interrupts.interrupted():  # a Ctrl-C that a library swallowed: main says so
             raise KeyboardInterrupt
         return status
     except (DescriptionError, GeneratedFolderError, OutputError) as exc:  # the user's input
         print(f"multiarm: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("multiarm: interrupted", file=sys.stderr)
-        return 130
     except OSError as exc:  # the machine's, not the tool's: a full disk, no permission, ...
         print(f"multiarm: error: {_os_error(exc)}", file=sys.stderr)
         return 2

@@ -28,41 +28,16 @@ def _umask() -> int:
 
 
 @contextmanager
-def atomic_writer(path: str | Path, mode: str = "wb", **open_args) -> Iterator[IO]:
-    """A file handle whose contents replace ``path`` when the block ends without an exception
-    (module docstring); the new file gets the mode a plain ``open`` would (0666 less the
-    umask, not mkstemp's 0600). OSError on failure, naming ``path``, with ``path`` untouched."""
-    path = Path(path)
+def _temporary(path: Path, mode: str, **open_args) -> Iterator[tuple[IO, str]]:
+    """(handle, name) of a temporary file beside ``path``, flushed to disk and given the mode a
+    plain ``open`` would (0666 less the umask, not mkstemp's 0600) when the block ends; on any
+    failure it is removed, and an OSError names ``path`` (write() errors such as ENOSPC carry
+    no file name)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, mode, **open_args) as fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-            os.fchmod(fh.fileno(), 0o666 & ~_umask())
-        os.replace(tmp, path)
-    except OSError as exc:
-        Path(tmp).unlink(missing_ok=True)
-        if exc.filename is None:  # e.g. ENOSPC from write(): say which file
-            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
-        raise
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def staged(path: str | Path, data: bytes) -> Path:
-    """``data`` written and flushed to a temporary file beside ``path`` (its mode as
-    ``atomic_writer``'s), for the caller to ``os.replace`` over ``path`` later: several files
-    staged first and renamed together leave the old set whole if space runs out while
-    writing. OSError naming ``path`` on failure, nothing left behind."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            yield fh, tmp
             fh.flush()
             os.fsync(fh.fileno())
             os.fchmod(fh.fileno(), 0o666 & ~_umask())
@@ -72,6 +47,35 @@ def staged(path: str | Path, data: bytes) -> Path:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+@contextmanager
+def atomic_writer(path: str | Path, mode: str = "wb", **open_args) -> Iterator[IO]:
+    """A file handle whose contents replace ``path`` when the block ends without an exception
+    (module docstring; the file's mode as ``_temporary`` gives it). OSError on failure, naming
+    ``path``, with ``path`` untouched."""
+    path = Path(path)
+    with _temporary(path, mode, **open_args) as (fh, tmp):
+        yield fh
+    try:
+        os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        if exc.filename is None:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        raise
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def staged(path: str | Path, data: bytes) -> Path:
+    """``data`` written and flushed to a temporary file beside ``path`` (``_temporary``), for
+    the caller to ``os.replace`` over ``path`` later: several files staged first and renamed
+    together leave the old set whole if space runs out while writing. OSError naming ``path``
+    on failure, nothing left behind."""
+    with _temporary(Path(path), "wb") as (fh, tmp):
+        fh.write(data)
     return Path(tmp)
 
 

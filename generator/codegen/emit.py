@@ -52,6 +52,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..description.chain import links_massless
 from ..description.fields import DescriptionError, excerpt
 from ..description.kinematics import jacobian_gram_bound
 from ..description.names import prefix_problem, reserved_clash
@@ -242,8 +243,7 @@ def _check_inertia(system, options: SystemModelOptions) -> None:
     if options.rotors:
         return
     for mount in system.arms:
-        joints = mount.arm.joints
-        if not any(j.link.mass > 0.0 or np.any(j.link.inertia) for j in joints):
+        if links_massless(mount.arm.joints):
             raise DescriptionError(
                 mount.arm.path,
                 "",
@@ -399,8 +399,7 @@ def generate_system(
     timings["render_s"] = time.perf_counter() - t2
     _check_names(files, prefix)
     if out is not None:
-        _progress(f"[4/4] writing {len(files)} files to {out}", quiet)
-        raise_if_interrupted()
+        _progress(f"[4/4] writing {len(files)} files to {out}", quiet)  # Ctrl-C checked
         write_output(out, files)
     timings["total_s"] = time.perf_counter() - t0
     return GenerationResult(out, files, timings)

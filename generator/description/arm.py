@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import spatial
-from .chain import ArmDescription, Inertial, Joint
+from .chain import ArmDescription, Inertial, Joint, links_massless
 from .fields import Reader, beyond, excerpt, not_found, parse_toml, read_toml
 
 ANGLE_UNIT = "deg"
@@ -102,7 +102,7 @@ def parse_arm(data: dict, reader: Reader, base_dir: Path = Path(".")) -> ArmDesc
         if names.index(nm) != k:
             raise r.fail(f"joints[{k}].name", f"duplicate joint name {excerpt(nm)}")
     bare = [k for k, j in enumerate(joints) if j.armature == 0.0]
-    if bare and not any(j.link.mass > 0.0 or np.any(j.link.inertia) for j in joints):
+    if bare and links_massless(joints):
         # D is then zero on that joint: every model built on the arm is singular (a single
         # massless link, e.g. a URDF flange without <inertial>, is left to the check)
         raise r.fail(

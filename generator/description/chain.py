@@ -119,6 +119,12 @@ class ArmDescription:
         return any(j.coulomb != (0.0, 0.0) for j in self.joints)
 
 
+def links_massless(joints) -> bool:
+    """Whether every link of ``joints`` has zero mass and zero inertia: the arm's joint-space
+    inertia is then its rotors' alone (zero without them)."""
+    return not any(j.link.mass > 0.0 or np.any(j.link.inertia) for j in joints)
+
+
 def _replace_joints(arm: ArmDescription, **changes) -> ArmDescription:
     joints = tuple(dataclasses.replace(j, **changes) for j in arm.joints)
     return dataclasses.replace(arm, joints=joints)
