@@ -177,7 +177,7 @@ static void test_payload(void) {
   /* centre of mass: within MA_PAYLOAD_COM_FACTOR radii of gyration of the described object
    * (at least MA_PAYLOAD_COM_MIN) of its described one, and |c| <= MA_PAYLOAD_COM_MAX */
   {
-    double reach = MA_PAYLOAD_COM_FACTOR * sqrt((double)(def[4] + def[5] + def[6]) / def[0]);
+    double reach = MA_PAYLOAD_COM_FACTOR * sqrt((double)(def[4] + def[5] + def[6]) / (double)def[0]);
     if (reach < MA_PAYLOAD_COM_MIN) reach = MA_PAYLOAD_COM_MIN;
     for (i = 0; i < MA_NPAYLOAD; ++i) c.payload[i] = def[i];
     c.payload[1] = def[1] + (real)(0.6 * 0.99 * reach);

@@ -356,7 +356,8 @@ static void test_hold_within_model_limit(void) {
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && (out.status & MA_CTRL_HOLD), "sensor fault holds (rc %d)", rc);
   for (i = 0; i < MA_N; ++i) {
-    const double bound = MA_HOLD_TORQUE_FRACTION * (double)(limit[i] < 1e8 ? limit[i] : 500.0);
+    const double lim = (double)limit[i];
+    const double bound = (double)MA_HOLD_TORQUE_FRACTION * (lim < 1e8 ? lim : 500.0);
     CHECK(fabs(fabs((double)out.tau[i]) - bound) <= 1e-6 * bound,
           "joint %d holds at the model's fraction: |tau| %g, bound %g", i, (double)out.tau[i],
           bound);
