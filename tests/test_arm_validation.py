@@ -757,11 +757,10 @@ URDF_FILE_CASES = {
         "urdf",
         "joint 'j1' in mini.urdf: <dynamics damping> must be >= 0",
     ),
-    # Pinocchio's parser refuses this one itself (as a dry-friction range it cannot hold)
     "negative URDF friction": (
         urdf_text(j1_dynamics='<dynamics friction="-0.1"/>'),
         "urdf",
-        "cannot read mini.urdf: Some components of min_dry_friction",
+        "joint 'j1' in mini.urdf: <dynamics friction> must be >= 0",
     ),
     "URDF effort zero": (
         urdf_text(j2_limit='<limit lower="-2" upper="2" effort="0" velocity="1"/>'),

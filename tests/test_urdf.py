@@ -1,17 +1,23 @@
-"""URDF arms with any joint axis, and what Pinocchio's parser lets through silently.
+"""URDF arms with any joint axis, and what a URDF parse would let through silently.
 
-Pinocchio parses a +x, +y or +z axis into its aligned joint types and any other axis (negative,
-tilted, not unit) into unaligned ones behind its generic ``JointModel`` wrapper, which has no
-``axis`` attribute. The description reads every axis from the joint's motion subspace; the test
-builds Pinocchio's own model from the same URDF file and compares the symbolic model with it.
+The description reads URDF files in pure Python (``description.urdf_xml`` and ``urdf``). Its
+arm is checked here against Pinocchio's own URDF parser, the independent reference: joint by
+joint to 1e-12 (placements, axes, masses, centres of mass, inertias, limits, drive) on every
+URDF arm the repository uses and on six-joint arms with every kind of axis (Pinocchio makes a
++x, +y or +z axis its aligned joint types and any other axis, negative, tilted or not unit, its
+unaligned ones) and a branch locked at zero; and the symbolic model built on it against
+Pinocchio's model of the same file (fk, Jacobian, D, E).
 
-``<mimic>`` is ignored by the parser and an unreadable ``<inertial>`` makes a massless link with
-only a message on stderr: both are read from the XML and refused, naming the joint or the link.
+``<mimic>`` is ignored by Pinocchio's parser and an unreadable ``<inertial>`` made a massless
+link there with only a message on stderr: both are read from the XML and refused, naming the
+joint or the link.
 """
 
 from __future__ import annotations
 
 import math
+import tomllib
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -277,3 +283,132 @@ def test_missing_inertial_is_a_massless_link(tmp_path):
     arm = load_arm(write_arm(tmp_path, arm_urdf(link_inertial={5: ""})))
     assert arm.joints[5].link.mass == 0.0
     assert arm.joints[4].link.mass == pytest.approx(1.4)
+
+
+# --------------------------------------------------------------------------------------------
+# The pure-Python reader against Pinocchio's own URDF parser
+
+
+def pinocchio_chain(urdf: Path, tip: str, base: str | None) -> tuple[list[dict], np.ndarray]:
+    """What Pinocchio makes of the chain from the root (or ``base``) to ``tip``: its URDF
+    parser's model with every joint off the chain locked at zero (``buildReducedModel``, which
+    merges their links' inertias); per joint its placement, unit axis (from the motion subspace,
+    whatever joint type the parser chose), inertia, limits and drive; and the tip's pose."""
+    full = pin.buildModelFromUrdf(str(urdf))
+    tip_frame = full.frames[full.getFrameId(tip, pin.FrameType.BODY)]
+    chain, jid = [], tip_frame.parentJoint
+    while jid != 0:
+        chain.append(jid)
+        jid = full.parents[jid]
+    locked = [j for j in range(1, full.njoints) if j not in chain]
+    model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
+    root_base = np.eye(4)
+    if base is not None:
+        root_base = full.frames[full.getFrameId(base, pin.FrameType.BODY)].placement.homogeneous
+    data = model.createData()
+    pin.computeJointJacobians(model, data, pin.neutral(model))
+    joints = []
+    for j in range(1, model.njoints):
+        jm, v = model.joints[j], model.joints[j].idx_v
+        s = np.asarray(pin.getJointJacobian(model, data, j, pin.LOCAL)).reshape(6, model.nv)[:, v]
+        revolute = np.linalg.norm(s[3:]) > 0
+        axis = s[3:] if revolute else s[:3]
+        placement = model.jointPlacements[j].homogeneous
+        if j == 1:
+            placement = np.linalg.inv(root_base) @ placement
+        inertia = model.inertias[j]
+        joints.append(
+            dict(
+                name=model.names[j],
+                kind="revolute" if revolute else "prismatic",
+                placement=placement,
+                axis=axis / np.linalg.norm(axis),
+                mass=inertia.mass,
+                com=np.array(inertia.lever),
+                inertia=np.array(inertia.inertia),
+                limits=None
+                if jm.nq == 2
+                else (model.lowerPositionLimit[jm.idx_q], model.upperPositionLimit[jm.idx_q]),
+                effort=model.effortLimit[v],
+                velocity=model.velocityLimit[v],
+                viscous=model.damping[v],
+                coulomb=model.friction[v],
+                armature=model.armature[v],
+            )
+        )
+    hand = model.frames[model.getFrameId(tip, pin.FrameType.BODY)].placement.homogeneous
+    return joints, hand
+
+
+REPO = Path(__file__).resolve().parents[1]
+URDF_ARMS = {
+    "panda": REPO / "generator" / "presets" / "arms" / "panda.toml",
+    "ur5": REPO / "examples" / "arms" / "ur5.toml",
+    "ur10": REPO / "examples" / "arms" / "ur10.toml",
+    "jaco2": REPO / "examples" / "arms" / "jaco2.toml",
+    "mini": REPO / "tests" / "bad_inputs" / "urdf" / "ok_mini.toml",
+}
+"""Every URDF arm the repository uses (the preset, the example arms, the corpus's base); the
+synthetic six-joint arms are below."""
+
+
+def bare_arm(tmp_path: Path, source: Path):
+    """The arm file with what the URDF gives alone (no tool, no configurations, of its [[joints]]
+    entries only their limits, which a continuous joint needs), loaded; with its tip and base
+    links and the joints whose limits it gives."""
+    data = tomllib.loads(source.read_text())
+    bare = {
+        k: data[k] for k in ("name", "convention", "urdf", "base_link", "tip_link") if k in data
+    }
+    if not bare["urdf"].startswith("example-robot-data:"):
+        bare["urdf"] = str(source.parent / bare["urdf"])
+    limits = [
+        {"name": e["name"], "limits": e["limits"]} for e in data.get("joints", []) if "limits" in e
+    ]
+    if limits:
+        bare["joints"] = limits
+    path = tmp_path / "bare.toml"
+    path.write_text(to_toml(bare))
+    return load_arm(path), bare["tip_link"], bare.get("base_link"), {e["name"] for e in limits}
+
+
+def assert_same_as_pinocchio(arm, tip: str, base: str | None, own_limits=frozenset()) -> None:
+    """Joint by joint, the loaded arm is Pinocchio's to 1e-12 (placements, axes, masses,
+    centres of mass, inertias, limits but ``own_limits``', effort, velocity, damping, friction,
+    armature), and so is the hand.
+
+    1e-12: both sides compute the same products and sums of the file's numbers in double
+    precision (round-off ~1e-16 on O(1) entries); a misread origin, axis, merged link or limit
+    is off by far more."""
+    ref, hand = pinocchio_chain(Path(arm.urdf_path), tip, base)
+    assert [j.name for j in arm.joints] == [j["name"] for j in ref]
+    close = dict(rtol=0, atol=1e-12)
+    for ours, theirs in zip(arm.joints, ref, strict=True):
+        name = ours.name
+        assert ours.kind == theirs["kind"], name
+        np.testing.assert_allclose(ours.placement, theirs["placement"], **close, err_msg=name)
+        np.testing.assert_allclose(ours.axis, theirs["axis"], **close, err_msg=name)
+        assert ours.link.mass == pytest.approx(theirs["mass"], rel=0, abs=1e-12), name
+        np.testing.assert_allclose(ours.link.com, theirs["com"], **close, err_msg=name)
+        np.testing.assert_allclose(ours.link.inertia, theirs["inertia"], **close, err_msg=name)
+        if name not in own_limits:
+            assert (ours.lower, ours.upper) == theirs["limits"], name
+        for key in ("effort", "velocity", "viscous", "armature"):
+            assert getattr(ours, key) == theirs[key], (name, key)
+        assert ours.coulomb == (theirs["coulomb"], -theirs["coulomb"]), name
+    np.testing.assert_allclose(arm.tool, hand, **close)
+
+
+@pytest.mark.parametrize("name", list(URDF_ARMS), ids=list(URDF_ARMS))
+def test_reader_agrees_with_pinocchio_on_the_repository_arms(tmp_path, name):
+    arm, tip, base, own_limits = bare_arm(tmp_path, URDF_ARMS[name])
+    assert_same_as_pinocchio(arm, tip, base, own_limits)
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS), ids=list(VARIANTS))
+def test_reader_agrees_with_pinocchio_on_any_axis_and_a_locked_branch(tmp_path, variant):
+    """The six-joint arms of every axis variant, with a branch off link 6 locked at zero (its
+    link's inertia merged into link 6) and a fixed tip."""
+    branch = BRANCH.format(mimic="", inertial=inertial(1))
+    arm = load_arm(write_arm(tmp_path, arm_urdf(VARIANTS[variant], branch=branch)))
+    assert_same_as_pinocchio(arm, "tip", None)

@@ -2,7 +2,8 @@
 validated up front. Nothing here derives a model; ``kinematics`` has just enough forward
 kinematics to check that a system's grasps close, ``inverse_kinematics`` and ``closure`` solve
 the homes (or bases) that close a partial system (``multiarm close``) and ``system_file`` writes
-it back. Pinocchio is imported only by ``urdf``."""
+it back. URDF files are read in pure Python (``urdf_xml``, ``urdf``): the layer imports no
+Pinocchio."""
 
 from .arm import ArmDescription, Inertial, Joint, load_arm, preset_names
 from .fields import DescriptionError

@@ -83,7 +83,7 @@ def parse_arm(data: dict, reader: Reader, base_dir: Path = Path(".")) -> ArmDesc
     source = r.string(data.get("source", ""), "source")
     tool = _read_pose(r, data.get("tool", {}), "tool")
     if convention == "urdf":
-        # Imported here, not at the top: Pinocchio's URDF parser is needed for URDF arms only.
+        # Imported here, not at the top: only URDF arms read a URDF file.
         from .urdf import _resolve_urdf, urdf_joints
 
         overrides = _urdf_overrides(r, data.get("joints", []))
