@@ -285,3 +285,21 @@ def example_system_with(tmp_path: Path, text: str) -> Path:
     path = tmp_path / "examples" / "systems" / "ur5_pair_box.closed.toml"
     path.write_text(path.read_text() + "\n" + text)
     return path
+
+
+def prepared_for_calibration(cell, scenario):
+    """The run's RuntimeController in ``cell`` as an operator leaves it before the friction
+    calibration: tared, its payload identified, the description's friction."""
+    from generator.simulation.control.runtime_controller import RuntimeController
+    from generator.simulation.experiments.closed_loop import prepare
+
+    ctrl = RuntimeController(
+        scenario,
+        cell.gains,
+        generated=cell.generated,
+        dt=cell.dt_ctrl,
+        actuation_delay=cell.profile.delay,
+    )
+    ctrl.preparation = {}
+    prepare(ctrl, cell, scenario, tare=True, identify=None, friction="described")
+    return ctrl

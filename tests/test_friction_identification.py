@@ -24,9 +24,11 @@ from generator.description.system import load_system
 from generator.simulation.control.gain_rule import derive
 from generator.simulation.control.runtime_controller import RuntimeController
 from generator.simulation.experiments.calibration import identify_friction
-from generator.simulation.experiments.closed_loop import cell_for, prepare
+from generator.simulation.experiments.closed_loop import cell_for
 from generator.simulation.experiments.scenarios import Scenario, experiment_by_name, reachable
 from generator.simulation.plant.profile import ModelMismatch, profile_by_name
+
+from helpers import prepared_for_calibration
 
 TORQUE_TOL = {"pinocchio": 0.08, "mujoco": 0.12}
 SPEED = 0.3
@@ -44,15 +46,7 @@ def _identified(plant: str, factor: float, seed: int) -> tuple[dict, RuntimeCont
     cell = cell_for(
         system, "track", profile=profile, gains=derive(system, "track", profile).gains, plant=plant
     )
-    ctrl = RuntimeController(
-        scenario,
-        cell.gains,
-        generated=cell.generated,
-        dt=cell.dt_ctrl,
-        actuation_delay=cell.profile.delay,
-    )
-    ctrl.preparation = {}
-    prepare(ctrl, cell, scenario, tare=True, identify=None, friction="described")
+    ctrl = prepared_for_calibration(cell, scenario)
     return identify_friction(ctrl, cell, scenario), ctrl
 
 

@@ -29,17 +29,15 @@ import numpy as np
 import pinocchio as pin
 
 from ...description.system import SystemDescription
-from ..control.gain_rule import mode_ratio
+from ..control.calibration_loop import (
+    CalibrationLoopError,
+    calibration_gains,
+    calibration_observer_hz,
+)
 from ..control.runtime_controller import RuntimeController, described_friction
 from .harness import run_cell
 from .scenarios import Motion, Scenario, reachable
 
-CALIBRATION_DOB_HZ = 10.0
-"""Hz: the disturbance observer's bandwidth during the calibration on the reference system,
-whatever the run's, scaled by the gain rule's grasp-mode ratio on others (``gain_rule.mode_ratio``:
-the Panda pair's lighter grasp modes faulted the runtime at 10 Hz): the regressor is the reference
-joint velocity, so the joints must follow it closely while their friction is not yet known (the
-observer's estimate does not enter the fit, its raw residual does)."""
 SPEED_MIN_WIDTHS = 2.0
 """Samples with |v| below this many friction widths (fr_width) are not used: near zero velocity
 the smoothed Coulomb law is least like a real joint's."""
@@ -126,10 +124,16 @@ def identify_friction(
     )
     config, _ = reachable(scenario.system, calibration)
     calib = Scenario(scenario.system, config)
-    dob_hz = round(CALIBRATION_DOB_HZ * mode_ratio(scenario.system, cell.profile), 2)
+    # the observer the loop model allows this cell's calibration (calibration_loop): the
+    # regressor is the reference velocity, so the joints must follow it while their friction
+    # is not yet known
+    try:
+        dob_hz = calibration_observer_hz(scenario.system, ctrl.gains, cell.profile, cell.dt_ctrl)
+    except CalibrationLoopError as e:  # not run: the controller keeps its prior
+        return {"refused": str(e), "duration": calib.duration, "observer_hz": None}
     runner = RuntimeController(
         calib,
-        dataclasses.replace(ctrl.gains.without_force_terms(), s_e=(1,) * 6, dob_hz=dob_hz),
+        calibration_gains(ctrl.gains, dob_hz),
         force_terms=False,
         generated=ctrl.generated,
         dt=float(ctrl.ctrl.dt),
@@ -180,4 +184,4 @@ def identify_friction(
     return est
 
 
-__all__ = ["CALIBRATION_DOB_HZ", "Calibration", "SPEED_MIN_WIDTHS", "identify_friction"]
+__all__ = ["Calibration", "SPEED_MIN_WIDTHS", "identify_friction"]
