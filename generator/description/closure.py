@@ -25,7 +25,8 @@ import numpy as np
 from . import inverse_kinematics as ik
 from .arm import ArmDescription
 from .fields import DescriptionError
-from .kinematics import hand_jacobian, hand_pose
+from .kinematics import hand_pose
+from .self_motion import best_conditioned, conditioning
 from .spatial import matrix_rpy, transform
 from .system import ArmMount, PartialSystem, object_pose_through, pose_mismatch
 
@@ -80,12 +81,6 @@ def criteria(min_conditioning: float = MIN_CONDITIONING) -> str:
         f"{PRISMATIC_MARGIN:g} of a prismatic travel) inside its limits and "
         f"sigma_min/sigma_max of the hand Jacobian >= {min_conditioning:g}"
     )
-
-
-def conditioning(arm: ArmDescription, q: np.ndarray) -> float:
-    """σ_min / σ_max of the hand Jacobian at q."""
-    sv = np.linalg.svd(hand_jacobian(arm, q), compute_uv=False)
-    return float(sv[-1] / sv[0])
 
 
 def required_margins(arm: ArmDescription) -> np.ndarray:
@@ -214,12 +209,12 @@ def _solve_arm(
     runs = []
     if hint is not None:
         runs.append(ik.solve(arm, target, hint))
-        closure = _candidate(mount, runs[0], "from the file's home")
+        closure = _candidate(mount, runs[0], "from the file's home", target)
         if closure is not None and _acceptable(closure, min_cond):
             return closure
     runs += [ik.solve(arm, target, ik.random_configuration(arm, rng)) for _ in range(starts)]
     note = f"best-conditioned of {starts} seeded starts"
-    found = [c for c in (_candidate(mount, s, note) for s in runs) if c is not None]
+    found = [c for c in (_candidate(mount, s, note, target) for s in runs) if c is not None]
     good = [c for c in found if _acceptable(c, min_cond)]
     if good:
         return max(good, key=lambda c: c.conditioning)
@@ -248,11 +243,19 @@ def _solve_arm(
     )
 
 
-def _candidate(mount: ArmMount, solution: ik.Solution, note: str) -> ArmClosure | None:
-    """The closure of a converged inverse-kinematics run, None if it did not converge."""
+def _candidate(
+    mount: ArmMount, solution: ik.Solution, note: str, target: np.ndarray
+) -> ArmClosure | None:
+    """The closure of a converged inverse-kinematics run, None if it did not converge. A
+    redundant arm's posture is moved along its self-motion to the best-conditioned one clear of
+    the limits (``self_motion``), when it starts clear of them."""
     if solution.error > CONVERGED:
         return None
-    q = wrap_to_middle(mount.arm, solution.q)
+    arm = mount.arm
+    q = wrap_to_middle(arm, solution.q)
+    if arm.n > 6 and margin(arm, q) >= 1.0:
+        q = best_conditioned(arm, q, target, lambda x: margin(arm, x) >= 1.0, CONVERGED)
+        note += ", then along its self-motion"
     return ArmClosure(
         home=q,
         base=mount.base,
@@ -281,7 +284,7 @@ def base_hint(mount: ArmMount, T_a: np.ndarray, best: ArmClosure) -> str:
             base = mount.base.copy()
             base[axis, 3] += sign * BASE_STEP
             target = np.linalg.solve(base, T_a @ np.linalg.inv(mount.grasp))
-            c = _candidate(mount, ik.solve(mount.arm, target, best.home), "")
+            c = _candidate(mount, ik.solve(mount.arm, target, best.home), "", target)
             if c is not None and c.margin >= 1.0:
                 found.append((c.conditioning, axis, sign))
     if not found or max(found)[0] <= best.conditioning:
