@@ -8,11 +8,12 @@ STAMP := $(VENV)/.installed
 
 .PHONY: demo results test test-slow test-all lint install clean generated notebooks robustness-results
 
-# The robust extra (Dask) too, so that the Dask test runs rather than skips.
+# The test extra pulls every extra ([all]: Pinocchio, example-robot-data, matplotlib, MuJoCo,
+# SciPy, and Dask so that the Dask test runs rather than skips) and the test tools.
 $(STAMP): pyproject.toml Makefile
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e ".[test,robust]"
+	$(BIN)/pip install --quiet -e ".[test]"
 	touch $(STAMP)
 
 install: $(STAMP)

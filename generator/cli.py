@@ -8,7 +8,7 @@ import os
 import sys
 import time
 
-from . import __version__, interrupts
+from . import __version__, extras, interrupts
 from .arguments import (
     generated_folder,
     nonnegative_int,
@@ -21,6 +21,18 @@ from .description.fields import DescriptionError
 
 SCALING_R_MAX = 64
 """Largest r of ``multiarm scaling`` (the ring of PUMAs builds in seconds per arm)."""
+NEEDS = {
+    "demo": "check",
+    "check": "check",
+    "view": "view",
+    "simulate": "sim",
+    "robustness": "sim",
+    "gains": "sim",
+}
+"""Command -> the extra it needs (``generator.extras``), checked before it runs; the others
+(``arms``, ``close``, ``generate``, ``scaling``, ``verdict``) run on the base install, but
+``bench``, which checks its own (``bench.cli``: ``python -m generator.bench`` too). An
+``example-robot-data:`` arm needs [robots], which loading it says."""
 
 
 class Parser(argparse.ArgumentParser):
@@ -42,7 +54,11 @@ def _cmd_arms(args) -> int:
     from .description.arm import load_arm, preset_names
 
     for name in preset_names():
-        arm = load_arm(name)
+        try:
+            arm = load_arm(name)
+        except DescriptionError as exc:  # a URDF arm of example-robot-data, without [robots]
+            print(f"{name:<12} {exc.problem}")
+            continue
         print(f"{name:<12} {arm.n} joints  {arm.source}")
     return 0
 
@@ -423,7 +439,7 @@ def _main(argv: list[str] | None) -> int:
     from .codegen.emit import add_generate_parser
 
     add_generate_parser(sub)
-    from .bench.run import add_bench_parser
+    from .bench.cli import add_bench_parser
 
     add_bench_parser(sub)
     from .simulation.experiments.cli import add_robustness_parser, add_simulate_parser
@@ -439,12 +455,21 @@ def _main(argv: list[str] | None) -> int:
     from .codegen.provenance import GeneratedFolderError
 
     try:
+        if args.command in NEEDS:
+            extras.require(NEEDS[args.command], repr(args.command))
         status = args.func(args)
         if interrupts.interrupted():  # a Ctrl-C that a library swallowed: main says so
             raise KeyboardInterrupt
         return status
-    except (DescriptionError, GeneratedFolderError, OutputError) as exc:  # the user's input
-        print(f"multiarm: error: {exc}", file=sys.stderr)
+    except (DescriptionError, GeneratedFolderError, OutputError, extras.MissingExtra) as exc:
+        print(f"multiarm: error: {exc}", file=sys.stderr)  # the user's input or install
+        return 2
+    except ModuleNotFoundError as exc:  # a module of an extra, deeper than NEEDS knows
+        extra = extras.extra_of(exc.name or "")
+        if extra is None:
+            return _internal_error(args, exc)
+        line = extras.missing_line(repr(args.command), extra, exc.name)
+        print(f"multiarm: error: {line}", file=sys.stderr)
         return 2
     except OSError as exc:  # the machine's, not the tool's: a full disk, no permission, ...
         print(f"multiarm: error: {_os_error(exc)}", file=sys.stderr)
@@ -456,15 +481,20 @@ def _main(argv: list[str] | None) -> int:
         )
         return 2
     except Exception as exc:  # the last resort: a user never sees a traceback
-        if os.environ.get("MULTIARM_DEBUG"):
-            raise
-        where = f"{args.command}: " if getattr(args, "command", None) else ""
-        print(
-            f"multiarm: internal error: {where}{type(exc).__name__}: {str(exc)[:300]} "
-            "(a bug: please report it; MULTIARM_DEBUG=1 shows the traceback)",
-            file=sys.stderr,
-        )
-        return 3
+        return _internal_error(args, exc)
+
+
+def _internal_error(args, exc: Exception) -> int:
+    """A bug's one line (exit 3); with MULTIARM_DEBUG set, the traceback instead."""
+    if os.environ.get("MULTIARM_DEBUG"):
+        raise exc
+    where = f"{args.command}: " if getattr(args, "command", None) else ""
+    print(
+        f"multiarm: internal error: {where}{type(exc).__name__}: {str(exc)[:300]} "
+        "(a bug: please report it; MULTIARM_DEBUG=1 shows the traceback)",
+        file=sys.stderr,
+    )
+    return 3
 
 
 if __name__ == "__main__":

@@ -21,6 +21,7 @@ import numpy as np
 from .description.kinematics import hand_pose, joint_frames
 from .description.spatial import transform
 from .description.system import SystemDescription
+from .extras import require
 from .files import check_ours, replace_atomically
 
 OBJECT_COLOUR = "#ff00ff"
@@ -112,6 +113,7 @@ def _limits(ax, pts: np.ndarray, elev: float, azim: float) -> float:
 
 
 def _figure():
+    require("view", "drawing a system (generator.view)")  # every picture starts here
     import matplotlib
 
     matplotlib.use("Agg")

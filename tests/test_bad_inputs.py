@@ -517,12 +517,37 @@ def test_cli_bad_option(cli_results, case_id, fragments):
 
 
 def test_simulate_plant_names_are_the_plants():
-    """``simulate --plant`` offers exactly the plants there are (its parser does not import
-    them)."""
-    from generator.simulation.experiments.cli import PLANT_NAMES
+    """``simulate --plant`` offers exactly the plants there are, and ``--gains`` the gain
+    designs (its parser imports neither)."""
+    from generator.simulation.control.gain_rule import DESIGNS
+    from generator.simulation.experiments import cli
     from generator.simulation.plant import PLANT_FACTORIES
 
-    assert PLANT_NAMES == tuple(PLANT_FACTORIES)
+    assert cli.PLANT_NAMES == tuple(PLANT_FACTORIES)
+    assert cli.DESIGNS == DESIGNS
+
+
+@pytest.mark.parametrize(
+    "missing, status, fragment",
+    [
+        ("mujoco", 2, "'arms' needs the [sim] extra (mujoco is not installed): pip install"),
+        ("matplotlib.pyplot", 2, "'arms' needs the [view] extra (matplotlib.pyplot is not"),
+        ("no_such_module", 3, "internal error: arms: ModuleNotFoundError"),
+    ],
+)
+def test_a_module_of_a_missing_extra_is_one_line(monkeypatch, capsys, missing, status, fragment):
+    """A module of an extra missing deeper than the command's declared needs (cli.NEEDS) is the
+    extra's one line, exit 2; any other missing module is a bug's (exit 3)."""
+    from generator import cli
+    from generator.description import arm
+
+    def absent():
+        raise ModuleNotFoundError(f"No module named {missing!r}", name=missing)
+
+    monkeypatch.setattr(arm, "preset_names", absent)
+    assert cli.main(["arms"]) == status
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and fragment in err, err
 
 
 def test_simulate_does_not_write_over_a_users_csv(tmp_path, capsys):

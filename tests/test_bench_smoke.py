@@ -27,6 +27,7 @@ import pytest
 from generator.bench import report
 from generator.bench import report_contestants as contestants
 from generator.bench import run as bench
+from generator.bench.cli import add_bench_parser
 from generator.description.system import load_system
 from generator.reference.models import HAND, arm_model
 
@@ -124,7 +125,7 @@ def test_step_text_is_broken_down(results):
 def test_parser_registers_bench():
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="command")
-    bench.add_bench_parser(sub)
+    add_bench_parser(sub)
     args = parser.parse_args(["bench", "--json", "--quick"])
     assert args.json and args.quick and args.func is not None
 

@@ -11,6 +11,14 @@ pin wheel's cmeel prefix, which a ``.pth`` there would add), and the test assert
 scratch folder with XDG_CACHE_HOME in tmp_path and MULTIARM_BUILD_CACHE unset, every command of
 the issue runs; afterwards no file has appeared in site-packages and the caches are under
 XDG_CACHE_HOME. About 40 s here (2 cores), most of it the commands' own work.
+
+The base install (issue 28, item 3: ``pip install multiarm`` without extras) gets a venv of its
+own whose ``.pth`` names a folder of links to the distributions the wheel's base requirements
+bring (its Requires-Dist without an extra, recursively, as this venv holds them) and nothing
+else: Pinocchio, MuJoCo, matplotlib, SciPy, Dask and example-robot-data are really absent.
+There ``generate`` (the C identical to the committed folder's, with the runtime; gcc builds and
+runs its example), ``close``, ``arms`` and ``scaling`` work, and every command that needs an
+extra says which in one line, exit 2, as does importing the packages behind one.
 """
 
 from __future__ import annotations
@@ -25,7 +33,9 @@ from pathlib import Path
 
 import pytest
 
-from helpers import ROOT, needs
+from helpers import GENERATED, ROOT, needs
+
+GENERATED_C = GENERATED / "dual_puma560_rod"
 
 pytestmark = needs("git", "gcc", reason="the install test needs git (the file list) and gcc")
 
@@ -192,3 +202,124 @@ def test_installed_wheel_runs_every_command_outside_the_repository(wheel, tmp_pa
     ]
     assert list((xdg / "multiarm" / "build").rglob("*.so"))
     assert list((xdg / "multiarm" / "sympy").glob("puma560-*.pickle"))
+
+
+# --------------------------------------------------------------------------------------------
+# The base install, without the extras
+
+ABSENT = ("pinocchio", "mujoco", "matplotlib", "scipy", "distributed")
+"""What the extras install and the base must do without (example-robot-data has no module: the
+description's finder of its files is asked instead)."""
+
+
+def _base_distributions(wheel: Path) -> list[metadata.Distribution]:
+    """The distributions ``pip install multiarm`` brings: the wheel's requirements that no
+    extra marks, and theirs, recursively, as this venv has them installed."""
+    from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
+
+    with zipfile.ZipFile(wheel) as z:
+        (name,) = [n for n in z.namelist() if n.endswith(".dist-info/METADATA")]
+        text = z.read(name).decode()
+    todo = [
+        Requirement(line.split(":", 1)[1])
+        for line in text.splitlines()
+        if line.startswith("Requires-Dist:")
+    ]
+    found: dict = {}
+    while todo:
+        req = todo.pop()
+        if req.marker is not None and not req.marker.evaluate({"extra": ""}):
+            continue
+        key = canonicalize_name(req.name)
+        if key not in found:
+            found[key] = metadata.distribution(req.name)
+            todo += [Requirement(r) for r in found[key].requires or ()]
+    return list(found.values())
+
+
+@pytest.fixture(scope="module")
+def base_venv(wheel, tmp_path_factory) -> Path:
+    """A venv holding the wheel and, through a ``.pth``, links to the base distributions only."""
+    root = tmp_path_factory.mktemp("base")
+    venv, deps = root / "venv", root / "deps"
+    deps.mkdir()
+    env = dict(os.environ)
+    _ok(_run([sys.executable, "-m", "venv", "--without-pip", venv], root, env))
+    python = venv / "bin" / "python"
+    pip = [sys.executable, "-m", "pip", "--python", python, "install"]
+    _ok(_run([*pip, "--no-deps", "--no-index", "-q", wheel], root, env))
+    for dist in _base_distributions(wheel):
+        for top in {f.parts[0] for f in dist.files or () if f.parts[0] != ".."}:
+            if not (deps / top).exists():
+                (deps / top).symlink_to(Path(dist.locate_file(top)))
+    paths = "import sysconfig; print(sysconfig.get_paths()['purelib'])"
+    site = Path(_ok(_run([python, "-c", paths], root, env)).strip())
+    (site / "_multiarm_test_base.pth").write_text(f"{deps}\n")
+    return venv
+
+
+def _one_line(proc: subprocess.CompletedProcess, *fragments: str) -> str:
+    """Exit 2 and one line on stderr holding every fragment, no traceback."""
+    err = proc.stderr.strip()
+    assert proc.returncode == 2 and len(err.splitlines()) == 1, (proc.args, proc.returncode, err)
+    assert "Traceback" not in err and all(f in err for f in fragments), err
+    return err
+
+
+def test_base_install_generates_and_says_what_needs_an_extra(base_venv, tmp_path):
+    python, multiarm = base_venv / "bin" / "python", base_venv / "bin" / "multiarm"
+    work = tmp_path / "work"
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("MULTIARM_BUILD_CACHE", "PYTHONPATH")}
+    env |= {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    absent = (
+        "import importlib.util as u; from generator.description.urdf import "
+        f"example_robot_data_root as e; print([m for m in {ABSENT!r} if u.find_spec(m)], e())"
+    )
+    assert _ok(_run([python, "-c", absent], work, env)).split() == ["[]", "None"]
+
+    _ok(_run([multiarm, "generate", "dual_puma560_rod", "-o", "out", "--runtime", "-q"], work, env))
+    for f in ("dual_puma560_rod.c", "dual_puma560_rod.h"):  # the committed folder's C
+        assert (work / "out" / f).read_bytes() == (GENERATED_C / f).read_bytes(), f
+    out = work / "out"
+    macros = [
+        "-DMULTIARM_PREFIX=dual_puma560_rod",
+        "-DMULTIARM_PREFIX_UPPER=DUAL_PUMA560_ROD",
+        '-DMULTIARM_MODEL_HEADER="dual_puma560_rod.h"',
+    ]
+    sources = [out / "dual_puma560_rod.c", *sorted((out / "runtime" / "src").glob("*.c"))]
+    gcc = ["gcc", "-std=c99", "-O1", *macros, "-I", out, "-I", out / "runtime" / "include"]
+    _ok(_run([*gcc, *sources, out / "example" / "main.c", "-lm", "-o", tmp_path / "ex"], work, env))
+    assert "tau[" in _ok(_run([tmp_path / "ex"], work, env))
+
+    preset = (ROOT / "generator" / "presets" / "systems" / "dual_puma560_rod.toml").read_text()
+    partial = "\n".join(line for line in preset.splitlines() if not line.startswith("home ="))
+    partial = partial.replace("[object]\n", "[object]\npose = { xyz = [0, 0, 0] }\n", 1)
+    (work / "partial.toml").write_text(partial)
+    _ok(_run([multiarm, "close", "partial.toml", "-o", "closed.toml"], work, env))
+    _ok(_run([multiarm, "generate", "closed.toml", "-o", "closed_out", "-q"], work, env))
+    arms = _ok(_run([multiarm, "arms"], work, env))
+    assert "puma560      6 joints" in arms and "needs the [robots] extra" in arms
+    _ok(_run([multiarm, "scaling", "1"], work, env))
+    _ok(_run([python, "-m", "generator", "--help"], work, env))
+
+    for args, extra in [
+        (["check", "dual_puma560_rod", "--generated", "out"], "check"),
+        (["check", "dual_puma560_rod"], "check"),
+        (["demo"], "check"),
+        (["view", "dual_puma560_rod"], "view"),
+        (["simulate", "press"], "sim"),
+        (["gains", "--system", "dual_puma560_rod"], "sim"),
+    ]:
+        proc = _run([multiarm, *args], work, env)
+        _one_line(proc, f"multiarm: error: '{args[0]}' needs the [{extra}] extra", f"[{extra}]'")
+    proc = _run([multiarm, "generate", "dual_panda_rod", "-o", "panda", "-q"], work, env)
+    _one_line(proc, "needs the [robots] extra", "pip install 'multiarm[robots]'")
+    for code, extra in [
+        ("import generator.reference", "check"),
+        ("from generator.simulation import simulate", "sim"),
+    ]:
+        proc = _run([python, "-c", code], work, env)
+        last = proc.stderr.strip().splitlines()[-1]
+        assert proc.returncode == 1 and f"needs the [{extra}] extra" in last, proc.stderr

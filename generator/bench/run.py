@@ -40,7 +40,6 @@ compiled; Pinocchio's code generation always (``--no-pcg`` leaves it out).
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import platform
@@ -56,7 +55,6 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from ..arguments import nonnegative_int, output_folder, positive_int
 from ..codegen.emit import generate_system
 from ..description.arm import load_arm
 from ..description.ring import ring_system
@@ -1112,7 +1110,8 @@ def summary(res: dict) -> str:
     return "\n".join(lines)
 
 
-def _cmd_bench(args) -> int:
+def cmd_bench(args) -> int:
+    """``multiarm bench`` (``cli.add_bench_parser`` parses its options)."""
     try:
         res = run_benchmarks(
             quick=args.quick,
@@ -1141,81 +1140,3 @@ def _cmd_bench(args) -> int:
     else:
         print(summary(res))
     return 0
-
-
-_BENCH_HELP = "time the generated C against Pinocchio C++ (interleaved, medians)"
-_BENCH_DESCRIPTION = (
-    "Build benchmarks/ (the generated C of dual_puma560_rod and of ring systems of r = 2, 3, 4, "
-    "8, 16 PUMA 560, the C runtime, and Pinocchio C++ linked from the pin wheel) and measure, "
-    "interleaved in one process: the per-arm bundle, the system terms H, L, J, Jdot qd for "
-    "r = 2, and the control step against r; then callgrind instruction counts, operation "
-    "counts, code size and generation time, and every ratio against its target."
-)
-
-
-def add_bench_parser(subparsers) -> argparse.ArgumentParser:
-    """Register ``multiarm bench`` on an argparse subparsers object."""
-    p = subparsers.add_parser("bench", help=_BENCH_HELP, description=_BENCH_DESCRIPTION)
-    p.add_argument("--json", action="store_true", help="print the results as JSON")
-    p.add_argument(
-        "--quick",
-        action="store_true",
-        help="smoke run: r = 2, 3, few repetitions, one callgrind run; the "
-        "Pinocchio C++ part only if already compiled (or with --pinocchio)",
-    )
-    p.add_argument(
-        "--pinocchio",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="build and time the Pinocchio C++ side (default: always for a full "
-        "run; for --quick only when its objects are cached)",
-    )
-    p.add_argument(
-        "--report",
-        action="store_true",
-        help="write BENCHMARKS.md, benchmarks/cost_vs_r.png and benchmarks/results.json",
-    )
-    p.add_argument("--save", metavar="FILE", help="also write the results as JSON to FILE")
-    p.add_argument(
-        "--build",
-        metavar="DIR",
-        type=output_folder,
-        default=None,
-        help="build folder (default <build cache>/bench)",
-    )
-    p.add_argument(
-        "--reps",
-        type=positive_int,
-        default=None,
-        help="repetitions per variant (default 2000, quick 20)",
-    )
-    p.add_argument(
-        "--pcg",
-        action=argparse.BooleanOptionalAction,
-        default=True,
-        help="build Pinocchio's code generation (its templates on casadi::SX, a few minutes "
-        "the first time, cached) and the step composed from it (default: --pcg)",
-    )
-    p.add_argument("--cpu", type=nonnegative_int, default=None, help="pin the harness to this CPU")
-    p.add_argument("--no-callgrind", action="store_true", help="skip the valgrind counts")
-    p.add_argument(
-        "--no-scaling", action="store_true", help="skip code size and generation time against r"
-    )
-    p.set_defaults(func=_cmd_bench)
-    return p
-
-
-def main(argv=None) -> int:
-    """``python -m generator.bench [options]`` = ``multiarm bench [options]``."""
-    parser = argparse.ArgumentParser(prog="python -m generator.bench")
-    sub = parser.add_subparsers(dest="command")
-    add_bench_parser(sub)
-    argv = list(sys.argv[1:] if argv is None else argv)
-    if not argv or argv[0] != "bench":
-        argv = ["bench"] + argv
-    args = parser.parse_args(argv)
-    return args.func(args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

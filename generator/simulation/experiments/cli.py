@@ -54,7 +54,6 @@ from ...arguments import (
     positive_int,
 )
 from ...description.system import HARDWARE_NAMES
-from ..control.gain_rule import DESIGNS
 from ..control.gains import FRICTION
 
 EXPERIMENT_NAMES = ("track", "press", "surface", "control")
@@ -63,6 +62,9 @@ DT_CTRL = 0.007
 paper``)."""
 PLANT_NAMES = ("pinocchio", "mujoco")
 """``plant.PLANT_FACTORIES``' keys (not imported here: it loads Pinocchio at every start)."""
+DESIGNS = ("rule", "synthesis")
+"""``control.gain_rule.DESIGNS`` (not imported here: the gain rule loads Pinocchio, the
+reference's, at every start; a test checks the two agree)."""
 NOISE = {"force_std": 0.1, "moment_std": 0.005, "seed": 1}
 """--noise: Gaussian wrist-sensor noise (N, N m per component and sample), as a 6-axis
 F/T sensor of the PUMA era (about 0.1 N resolution)."""
