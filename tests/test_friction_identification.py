@@ -66,6 +66,15 @@ def test_identified_friction_is_the_plants(plant, factor, seed):
         assert np.all(np.isfinite(err)) and float(err.max()) <= TORQUE_TOL[plant], (side, err)
     ratio_b = np.asarray(est["viscous"]) / truth_b
     assert np.all((ratio_b > 0.5) & (ratio_b < 2.0)), ratio_b
-    # written into the run's controller, as the law uses it
-    assert np.array_equal(ctrl.ctrl.fr_coulomb_pos, est["coulomb_pos"])
-    assert np.array_equal(ctrl.ctrl.fr_viscous, est["viscous"])
+    # written into the run's controller where the fit shows the prior (the description's)
+    # wrong; the prior kept where it does not (calibration.significant) -- and what the law then
+    # uses is the plant's friction within the same bound either way
+    kept = np.zeros(len(truth_b), dtype=bool)
+    kept[est["kept_prior_not_significant"]] = True
+    if factor != 1.0:
+        assert not kept.any(), est["kept_prior_not_significant"]
+    assert np.array_equal(ctrl.ctrl.fr_coulomb_pos[~kept], np.asarray(est["coulomb_pos"])[~kept])
+    assert np.array_equal(ctrl.ctrl.fr_viscous[~kept], np.asarray(est["viscous"])[~kept])
+    used = np.asarray(ctrl.ctrl.fr_viscous) * SPEED + np.asarray(ctrl.ctrl.fr_coulomb_pos)
+    err = np.abs(used / (truth_b * SPEED + np.asarray(est["true_coulomb_pos"])) - 1.0)
+    assert float(err.max()) <= TORQUE_TOL[plant], err

@@ -365,11 +365,13 @@ def _friction_line(prep: dict) -> str | None:
     used = np.asarray(est["accepted"], dtype=bool) & (truth > 0)
     err = np.abs(np.asarray(est["coulomb_pos"])[used] / truth[used] - 1.0)
     worst = f" (Coulomb within {100 * float(err.max()):.1f} % of the plant's)" if err.size else ""
-    kept = est.get("kept_prior") or []
-    rest = (
-        f"; joints {', '.join(str(j) for j in kept)} keep the description's (moved too little)"
-        if kept
-        else ""
+    rest = "".join(
+        f"; joints {', '.join(str(j) for j in est[key])} keep the description's ({why})"
+        for key, why in (
+            ("kept_prior", "moved too little"),
+            ("kept_prior_not_significant", "the fit within 3 standard errors of it"),
+        )
+        if est.get(key)
     )
     return f"  friction: identified in a {est['duration']:g} s calibration motion{worst}{rest}"
 
