@@ -100,3 +100,20 @@ def test_long_function_check_finds_one(tmp_path):
         f'def f():\n    """Long because it is a test."""\n{body}\n', encoding="utf-8"
     )
     assert _long_functions_without_reason(tmp_path) == []
+
+
+def test_the_slow_tier_names_existing_tests():
+    """Every module and test conftest's slow tier names exists (a renamed one would move back
+    into make test's quick tier without a word)."""
+    import ast
+
+    from conftest import SLOW_MODULES, SLOW_TESTS
+
+    here = Path(__file__).parent
+    for module in SLOW_MODULES:
+        assert (here / f"{module}.py").is_file(), module
+    for name in SLOW_TESTS:
+        file, func = name.split("::")
+        tree = ast.parse((here / file).read_text())
+        names = {n.name for n in ast.walk(tree) if isinstance(n, ast.FunctionDef)}
+        assert func in names, name
