@@ -659,8 +659,14 @@ def test_a_ctrl_c_that_casadi_swallows_still_stops_generate(tmp_path, monkeypatc
         return real(*args, **kwargs)
 
     monkeypatch.setattr(emit, "kernels", swallowing)
+    # as in a terminal: a suite started in the background (a non-interactive shell's `&`)
+    # inherits SIGINT ignored, and the command leaves an ignored SIGINT alone
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     out = tmp_path / "g"
-    assert main(["generate", "dual_puma560_rod", "-o", str(out), "-q"]) == 130
+    try:
+        assert main(["generate", "dual_puma560_rod", "-o", str(out), "-q"]) == 130
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert capsys.readouterr().err.strip() == "multiarm: interrupted"
     assert not (out / "manifest.json").exists() and not list(out.glob("*.c"))
     # the command leaves the process as it found it: its handler gone, no flag left set
@@ -678,7 +684,14 @@ def test_a_ctrl_c_during_the_symbolic_step_is_exit_130(tmp_path):
     import sys
 
     cmd = [sys.executable, "-m", "generator", "generate", "dual_puma560_rod", "-o", "g"]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        cmd,
+        cwd=tmp_path,
+        stderr=subprocess.PIPE,
+        text=True,
+        # SIGINT as a terminal's process has it, even when the suite runs in the background
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     first = proc.stderr.readline()
     assert "[1/4] symbolic model" in first, first
     proc.send_signal(signal.SIGINT)
