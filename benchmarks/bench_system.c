@@ -70,8 +70,8 @@ static void *create(int S, const double *theta, const double *dtheta, const doub
     return NULL;
   }
   c->S = S;
-  if (MA(ctrl_init)(&c->ctrl) != MA_CTRL_OK || MA(ctrl_validate)(&c->ctrl) != MA_CTRL_OK) {
-    strncpy(err, "ctrl_init/validate failed", (size_t)errlen);
+  if (MA(ctrl_init)(&c->ctrl) != MA_CTRL_OK || MA(ctrl_commit)(&c->ctrl) != MA_CTRL_OK) {
+    strncpy(err, "ctrl_init/commit failed", (size_t)errlen);
     return NULL;
   }
   for (k = 0; k < S; ++k) {

@@ -323,7 +323,7 @@ def test_binding_filter_step_response_is_the_documented_difference_equation(cont
     fc, dt = 8.0, 0.007
     controller.f_h_cutoff = fc
     controller.dt = dt
-    assert controller.validate() == rb.OK
+    assert controller.commit() == rb.OK
     a = 1.0 - np.exp(-2.0 * np.pi * fc * dt)
     rng = np.random.default_rng(4)
     x = rng.normal(0.0, 5.0, (40, controller.nu))

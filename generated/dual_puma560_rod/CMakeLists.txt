@@ -43,7 +43,7 @@ endif()
 # an edited file stops the configure, and editing one re-runs it. Regenerate instead.
 foreach(_dual_puma560_rod_entry
   dual_puma560_rod.c=8c62973ca55094c959a0b5ba79ea8348a86324c51903b3d336121bf58f5f0427
-  dual_puma560_rod.h=ed4658bcf7ea5977d08e778d6e3a8705b8c01eac4aae8daa6d3ad6e223cfb3ba)
+  dual_puma560_rod.h=94d72f040120dfa89f257b2aa487c00a1bf0720b34b7cded466264bbfe5bf5b8)
   string(REPLACE "=" ";" _dual_puma560_rod_pair "${_dual_puma560_rod_entry}")
   list(GET _dual_puma560_rod_pair 0 _dual_puma560_rod_file)
   list(GET _dual_puma560_rod_pair 1 _dual_puma560_rod_want)

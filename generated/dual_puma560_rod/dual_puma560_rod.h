@@ -48,7 +48,7 @@ typedef double dual_puma560_rod_real;
 #endif
 
 /* ---- API version: changes whenever a prototype below changes ------------------------- */
-#define DUAL_PUMA560_ROD_API_VERSION 7
+#define DUAL_PUMA560_ROD_API_VERSION 8
 /* The multiarm package that generated this folder (its version, a string literal). */
 #define DUAL_PUMA560_ROD_GENERATOR_VERSION "0.3.0"
 

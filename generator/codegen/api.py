@@ -306,7 +306,7 @@ ARM_KERNELS = (
     "inverse_dynamics",
 )
 
-API_VERSION = 7
+API_VERSION = 8
 """Version of the generated C API and of the runtime built on it (``MULTIARM_RUNTIME_API_VERSION``
 of runtime_c/include/multiarm_runtime.h): bumped whenever a prototype, the meaning of an
 argument, the work struct or a struct of the runtime changes. 1: multiarm 0.1.0 (``control``
@@ -330,7 +330,11 @@ runtime's disturbance observer, table ``<PREFIX>_ARM_RNEAS``, in place of ``ARM_
 the runtime's outputs carry ``tau_pm`` in place of ``tau_p`` and ``tau_m``;
 7: the runtime's friction compensation and identification (controller fields ``fr_*``,
 ``fid_*`` and ``dob_fr_sent``, output ``tau_fr``, ``friction_estimate``, ``ctrl_friction_*``;
-the generated prototypes are those of 6).
+the generated prototypes are those of 6);
+8: the runtime's parameters are validated when committed, not every step
+(``<prefix>_ctrl_commit``, ``<prefix>_ctrl_set_contact_frame``, the struct
+``<prefix>_ctrl_params`` and the controller's committed copy ``active`` and ``committed``;
+``ctrl_init`` commits nothing; the generated prototypes are those of 7).
 Emitted as ``<PREFIX>_API_VERSION`` and in manifest.json; the C runtime refuses to compile
 against another version and the Python bindings refuse to load one.
 ``tests/test_codegen.py::test_api_version_tracks_the_prototypes`` fails when the prototypes
@@ -343,6 +347,7 @@ API_PROTOTYPES = {
     5: "64908e47021bc57e190459e461d9f8c49c761412dcad4c3a8e73dc53a4379ee9",
     6: "18db0f69d9ea4faaa4f8e26d3c8ec77399aa5bc7fba7a3b52a306e190a897913",
     7: "18db0f69d9ea4faaa4f8e26d3c8ec77399aa5bc7fba7a3b52a306e190a897913",
+    8: "18db0f69d9ea4faaa4f8e26d3c8ec77399aa5bc7fba7a3b52a306e190a897913",
 }
 """``prototype_digest`` of the preset ``dual_puma560_rod`` at each API version (from 2 on)."""
 

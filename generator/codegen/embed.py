@@ -112,7 +112,7 @@ int main(void) {{
   static {prefix}_real R_a[9], u[{P}_NU], h[{P}_NU], w[{P}_R], terms[{P}_NTERMS];
   int i, rc;
 
-  if ({prefix}_ctrl_init(&ctrl) != MA_CTRL_OK || {prefix}_ctrl_validate(&ctrl) != MA_CTRL_OK) {{
+  if ({prefix}_ctrl_init(&ctrl) != MA_CTRL_OK || {prefix}_ctrl_commit(&ctrl) != MA_CTRL_OK) {{
     return 1;
   }}
   /* the sensor reads of this period (placeholders) */

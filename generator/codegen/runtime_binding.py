@@ -9,14 +9,20 @@ runtime's headers and the flags; the runtime's files and the default folder come
 with the runtime checks sizes and offsets against the C compiler's, so a drift between this file
 and multiarm_runtime.h fails loudly instead of corrupting memory.
 
-    ctrl = Controller("generated/dual_puma560_rod")     # ctrl_init: defaults
+    ctrl = Controller("generated/dual_puma560_rod")     # ctrl_init, ctrl_commit: defaults
     ctrl.kp[:] = 100.0                                   # parameters are numpy views of the C
     struct
     ctrl.s_e[2] = 0; ctrl.R_e[:] = R                     # R_e as a 3x3 view (column-major in C)
     ctrl.dt = 0.007
-    assert ctrl.validate() == OK                         # or ctrl.check() (raises)
+    assert ctrl.commit() == OK                           # or ctrl.check() (raises)
     out = ctrl.step(theta, dtheta, f_h, z_d, u_d, du_d, h_d)
+    ctrl.set_contact_frame(R2)                           # R_e alone, checked and committed
     out["tau"], out["tau_pm"], out["h_c"], out["status"], flag_names(out["status"])
+
+The step runs the committed parameters (C API 8, multiarm_runtime.h "Parameters"): the fields
+written since the last ``commit()`` / ``check()`` are not seen by C, so ``step`` raises on a
+committed controller whose fields differ from its committed copy (``pending()``) rather than
+run what the caller did not mean; ``validate()`` checks the fields without committing them.
 
 ``step`` returns a dict of copies: tau, tau_pm (= tau_p + tau_m = H x_p + L), tau_f (n), z_c,
 u_c, h_c, f_h (6r: the wrist wrenches the sensor map used, raw - bias, low-pass filtered), R_a
@@ -180,6 +186,9 @@ size_t MA(ctrl_layout_probe)(int what) {
     case 28: return sizeof(MA(friction_estimate));
     case 29: return offsetof(MA(friction_estimate), joint);
     case 30: return offsetof(MA(controller), dob_fr_sent);
+    case 31: return offsetof(MA(controller), active);
+    case 32: return offsetof(MA(controller), committed);
+    case 33: return sizeof(MA(ctrl_params));
     default: return 0;
   }
 }
@@ -216,6 +225,9 @@ _PROBE_FIELDS = [
     (28, "friction", None),
     (29, "friction", "joint"),
     (30, "controller", "dob_fr_sent"),
+    (31, "controller", "active"),
+    (32, "controller", "committed"),
+    (33, "params", None),
 ]
 
 
@@ -281,7 +293,8 @@ DOB_HISTORY = 8
 
 def _structs(manifest: dict, real):
     """ctypes mirrors of <prefix>_work, <prefix>_controller, _ctrl_input, _ctrl_output,
-    _payload_estimate and _friction_estimate.
+    _payload_estimate, _friction_estimate and _ctrl_params (the parameter fields, which the
+    controller holds twice: its own, then the committed copy ``active``).
 
     Long because the ctypes mirrors must list the C structs' fields in declaration order; one place
     keeps them next to each other."""
@@ -298,40 +311,46 @@ def _structs(manifest: dict, real):
             ("w", real * max(1, w["sz_w"])),
         ]
 
+    params = [
+        ("kp", real * nu),
+        ("kd", real * nu),
+        ("kf", real * nu),
+        ("ki", real * nu),
+        ("kv", real * nu),
+        ("s_e", ctypes.c_int * 6),
+        ("s_i", ctypes.c_int * max(nu - 6, 1)),
+        ("R_e", real * 9),
+        ("dt", real),
+        ("tau_max", real * n),
+        ("integral_max", real * nu),
+        ("manipulability_min", real),
+        ("damping", real),
+        ("q_min", real * n),
+        ("q_max", real * n),
+        ("qd_max", real * n),
+        ("f_max", real),
+        ("ref_max", real),
+        ("hold_damping", real),
+        ("f_h_bias", real * nu),
+        ("f_h_cutoff", real * nu),
+        ("dob_cutoff", real),
+        ("dob_delay", ctypes.c_int),
+        ("dob_max", real * n),
+        ("payload", real * npayload),
+        ("ns_kp", real * n),
+        ("ns_kd", real * n),
+        ("ns_home", real * n),
+        ("fr_viscous", real * n),
+        ("fr_coulomb_pos", real * n),
+        ("fr_coulomb_neg", real * n),
+        ("fr_width", real),
+    ]
+
+    class ParamsStruct(ctypes.Structure):  # <prefix>_ctrl_params
+        _fields_ = params
+
     class ControllerStruct(ctypes.Structure):
-        _fields_ = [
-            ("kp", real * nu),
-            ("kd", real * nu),
-            ("kf", real * nu),
-            ("ki", real * nu),
-            ("kv", real * nu),
-            ("s_e", ctypes.c_int * 6),
-            ("s_i", ctypes.c_int * max(nu - 6, 1)),
-            ("R_e", real * 9),
-            ("dt", real),
-            ("tau_max", real * n),
-            ("integral_max", real * nu),
-            ("manipulability_min", real),
-            ("damping", real),
-            ("q_min", real * n),
-            ("q_max", real * n),
-            ("qd_max", real * n),
-            ("f_max", real),
-            ("ref_max", real),
-            ("hold_damping", real),
-            ("f_h_bias", real * nu),
-            ("f_h_cutoff", real * nu),
-            ("dob_cutoff", real),
-            ("dob_delay", ctypes.c_int),
-            ("dob_max", real * n),
-            ("payload", real * npayload),
-            ("ns_kp", real * n),
-            ("ns_kd", real * n),
-            ("ns_home", real * n),
-            ("fr_viscous", real * n),
-            ("fr_coulomb_pos", real * n),
-            ("fr_coulomb_neg", real * n),
-            ("fr_width", real),
+        _fields_ = params + [
             ("integral", real * nu),
             ("saturated_last", ctypes.c_int),
             ("fault", ctypes.c_int),
@@ -361,6 +380,8 @@ def _structs(manifest: dict, real):
             ("fid_vmax", real * n),
             ("fid_speed_min", real),
             ("fid_active", ctypes.c_int),
+            ("active", ParamsStruct),
+            ("committed", ctypes.c_uint),
             ("terms", real * manifest["terms"]),
             ("work", Work),
         ]
@@ -420,7 +441,7 @@ def _structs(manifest: dict, real):
             ("joint", ctypes.c_int),
         ]
 
-    return ControllerStruct, InputStruct, OutputStruct, EstimateStruct, FrictionStruct
+    return ControllerStruct, InputStruct, OutputStruct, EstimateStruct, FrictionStruct, ParamsStruct
 
 
 class _ArrayField:
@@ -581,13 +602,17 @@ class Controller:
         self._lib = ctypes.CDLL(str(self.library_path))
         self.dtype = np.float32 if self.precision == "float" else np.float64
         real = ctypes.c_float if self.precision == "float" else ctypes.c_double
-        cs, ins, outs, est, fric = _structs(m, real)
-        self._check_layout(cs, ins, outs, est, fric)
+        cs, ins, outs, est, fric, params = _structs(m, real)
+        self._check_layout(cs, ins, outs, est, fric, params)
+        self._params_size = ctypes.sizeof(params)
         self._c, self._in, self._out, self._est = cs(), ins(), outs(), est()
         self._fric = fric()
         p = self.prefix
         self._init = self._fn(f"{p}_ctrl_init", [ctypes.c_void_p])
         self._validate = self._fn(f"{p}_ctrl_validate", [ctypes.c_void_p])
+        self._commit = self._fn(f"{p}_ctrl_commit", [ctypes.c_void_p])
+        self._set_frame = self._fn(f"{p}_ctrl_set_contact_frame", [ctypes.c_void_p] * 2)
+        self._frame_buf = (real * 9)()
         self._reset = self._fn(f"{p}_ctrl_reset", [ctypes.c_void_p], None)
         self._step = self._fn(f"{p}_ctrl_step", [ctypes.c_void_p] * 3)
         self._tare_begin = self._fn(f"{p}_ctrl_tare_begin", [ctypes.c_void_p])
@@ -620,18 +645,25 @@ class Controller:
         self._out_views = {
             k: np.ctypeslib.as_array(getattr(self._out, k)) for k in _OUTPUTS + ("R_a",)
         }
-        rc = self.init()
+        rc = self.init()  # the defaults committed: a Controller steps as constructed
         if rc != OK:
-            raise RuntimeError(f"{p}_ctrl_init returned {rc}")
+            raise RuntimeError(f"{p}_ctrl_init / _ctrl_commit returned {rc}")
 
     def _fn(self, name, argtypes, restype=ctypes.c_int):
         f = getattr(self._lib, name)
         f.argtypes, f.restype = argtypes, restype
         return f
 
-    def _check_layout(self, cs, ins, outs, est, fric):
+    def _check_layout(self, cs, ins, outs, est, fric, params):
         probe = self._fn(f"{self.prefix}_ctrl_layout_probe", [ctypes.c_int], ctypes.c_size_t)
-        types = {"controller": cs, "input": ins, "output": outs, "estimate": est, "friction": fric}
+        types = {
+            "controller": cs,
+            "input": ins,
+            "output": outs,
+            "estimate": est,
+            "friction": fric,
+            "params": params,
+        }
         for what, struct, field in _PROBE_FIELDS:
             t = types[struct]
             mine = ctypes.sizeof(t) if field is None else getattr(t, field).offset
@@ -645,18 +677,46 @@ class Controller:
 
     # ---- the C functions ------------------------------------------------------------------
     def init(self) -> int:
-        """<prefix>_ctrl_init: defaults and a cleared state; returns the code (OK)."""
-        return self._init(ctypes.addressof(self._c))
+        """<prefix>_ctrl_init (defaults, a cleared state), then <prefix>_ctrl_commit of the
+        defaults: unlike C's ctrl_init, the binding's commits them, as ``step`` refuses fields
+        written since the last commit (so a forgotten commit cannot go unseen); returns the
+        code (OK)."""
+        rc = self._init(ctypes.addressof(self._c))
+        return rc if rc != OK else self.commit()
 
     def validate(self) -> int:
-        """<prefix>_ctrl_validate: OK or the first error code (ERR_GAIN, ERR_PERIOD, ...)."""
+        """<prefix>_ctrl_validate of the parameter fields (changes nothing): OK or the first
+        error code (ERR_GAIN, ERR_PERIOD, ...)."""
         return self._validate(ctypes.addressof(self._c))
 
+    def commit(self) -> int:
+        """<prefix>_ctrl_commit: validate the parameter fields and, on OK, make them the ones
+        the steps run; any other code leaves the controller without committed parameters (its
+        steps fault with FAULT_PARAMS until a commit succeeds). Returns the code."""
+        return self._commit(ctypes.addressof(self._c))
+
     def check(self) -> None:
-        """validate(), raising ValueError with the code's name when the parameters are bad."""
-        rc = self.validate()
+        """commit(), raising ValueError with the code's name when the parameters are bad."""
+        rc = self.commit()
         if rc != OK:
-            raise ValueError(f"{self.prefix}_ctrl_validate: {CODE_NAMES.get(rc, rc)}")
+            raise ValueError(f"{self.prefix}_ctrl_commit: {CODE_NAMES.get(rc, rc)}")
+
+    def set_contact_frame(self, R_e) -> int:
+        """<prefix>_ctrl_set_contact_frame: R_e (3x3) checked and committed alone; OK, or
+        ERR_FRAME (not a rotation: the controller is then uncommitted, as after a refused
+        commit)."""
+        x = np.asarray(R_e, dtype=float)
+        if x.shape != (3, 3):
+            raise ValueError(f"set_contact_frame: R_e needs shape (3, 3), got {x.shape}")
+        np.ctypeslib.as_array(self._frame_buf)[:] = x.ravel(order="F")
+        return self._set_frame(ctypes.addressof(self._c), ctypes.addressof(self._frame_buf))
+
+    def pending(self) -> bool:
+        """Whether the parameter fields differ from the committed ones (written since the last
+        commit, which the steps do not see)."""
+        at = ctypes.addressof(self._c)
+        mine = ctypes.string_at(at, self._params_size)
+        return mine != ctypes.string_at(at + type(self._c).active.offset, self._params_size)
 
     def reset(self) -> None:
         """<prefix>_ctrl_reset: clears the integral, the latched fault and the flags."""
@@ -793,7 +853,15 @@ class Controller:
 
     def step(self, theta, dtheta, f_h, z_d, u_d, du_d, h_d) -> dict:
         """<prefix>_ctrl_step on one set of inputs (each a vector: theta, dtheta n; the others
-        6r); returns the outputs (copies) with rc, status, fault and the flag names."""
+        6r); returns the outputs (copies) with rc, status, fault and the flag names. Raises
+        RuntimeError when a committed controller's parameter fields were written since the
+        commit (``pending``): the C step would run the committed ones and ignore the writes,
+        which in Python is always a forgotten commit() / check()."""
+        if self._c.committed and self.pending():
+            raise RuntimeError(
+                f"{self.prefix}: parameter fields written since the last commit(); call commit() "
+                "or check() (the step runs the committed parameters only)"
+            )
         for name, value in zip(_INPUTS, (theta, dtheta, f_h, z_d, u_d, du_d, h_d), strict=True):
             view = self._in_views[name]
             x = np.asarray(value, dtype=float).ravel()

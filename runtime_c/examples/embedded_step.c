@@ -1,5 +1,5 @@
 /* embedded_step.c: the runtime as firmware uses it: static storage only (no heap, no stdio),
- * init + validate once, then one ctrl_step per period. Here the "sensor reads" are left at the
+ * init + commit once, then one ctrl_step per period. Here the "sensor reads" are left at the
  * zero-initialised inputs (a usable state for arms whose joint ranges contain 0: otherwise the
  * step returns the zero-torque safe output) and it runs a fixed number of steps, so that it
  * also runs on a host. .ci/runtime_checks.sh links it for Cortex-M4F / M7 to report sizes. */
@@ -12,7 +12,7 @@ volatile MA(real) torque_sink; /* stands for the torque command register */
 
 int main(void) {
   int k, i;
-  if (MA(ctrl_init)(&ctrl) != MA_CTRL_OK || MA(ctrl_validate)(&ctrl) != MA_CTRL_OK) return 1;
+  if (MA(ctrl_init)(&ctrl) != MA_CTRL_OK || MA(ctrl_commit)(&ctrl) != MA_CTRL_OK) return 1;
   for (k = 0; k < 100; ++k) {
     /* read theta, dtheta, f_h; compute the references z_d, u_d, du_d, h_d ... */
     (void)MA(ctrl_step)(&ctrl, &in, &out);

@@ -112,7 +112,7 @@ int main(int argc, char **argv) {
   MA(ctrl_init)(&ctrl);
   for (i = 0; i < 6; ++i) ctrl.s_e[i] = 1;
   for (i = 0; i < MA_NU - 6; ++i) ctrl.s_i[i] = 1;
-  if (MA(ctrl_validate)(&ctrl) != MA_CTRL_OK) return 2;
+  if (MA(ctrl_commit)(&ctrl) != MA_CTRL_OK) return 2;
   period_ns = (long long)((double)ctrl.dt * 1e9 + 0.5);
   for (i = 0; i < MA_N; ++i) {
     real lo = ctrl.q_min[i], hi = ctrl.q_max[i];

@@ -7,7 +7,7 @@
  * on one controller from ctrl_init (the integral carries over as in a run), ctrl_step runs
  * between two reads of SysTick, which counts the processor clock; under QEMU -icount the
  * clock is the instruction count, so the host turns ticks into instructions. Everything is
- * kept in RAM until the last step, so that the stack high-water mark is that of init, validate
+ * kept in RAM until the last step, so that the stack high-water mark is that of init, commit
  * and the steps alone; then it prints, through semihosting, one line per step with rc, status,
  * fault, ticks and the torques as IEEE-754 bit patterns in hex (nothing lost), the sizes and
  * the stack. The line grammar is parsed by generator/bench/firmware.py. */
@@ -86,8 +86,8 @@ int main(void) {
   t1 = systick_read();
   overhead = (t0 - t1) & FW_SYST_MASK;
   __asm__ volatile("mov %0, sp" : "=r"(sp));
-  if (MA(ctrl_init)(&ctrl) != MA_CTRL_OK || MA(ctrl_validate)(&ctrl) != MA_CTRL_OK) {
-    fw_write0("FW error ctrl_init / ctrl_validate refused the defaults\n");
+  if (MA(ctrl_init)(&ctrl) != MA_CTRL_OK || MA(ctrl_commit)(&ctrl) != MA_CTRL_OK) {
+    fw_write0("FW error ctrl_init / ctrl_commit refused the defaults\n");
     return 2;
   }
   for (k = 0; k < FW_STATES; ++k) {

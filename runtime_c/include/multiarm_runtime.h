@@ -96,6 +96,28 @@
  * identification ctrl_payload_begin / _add / _end below estimates m and c from wrist wrenches at
  * rest (docs/model.md#payload-identification).
  *
+ * Parameters: validated when committed, not every step. The caller writes the controller's
+ * parameter fields (c.kp[i] = ..., every field above "state" in MA(controller)), then calls
+ * ctrl_commit(c): ctrl_validate, and on success a copy of the fields into the controller's
+ * committed block c->active, the only parameters ctrl_step, the board step and the
+ * identifications read. A field written without a commit is not seen: the step runs the last
+ * committed parameters. A refused commit leaves the controller without committed parameters,
+ * and its steps fault (MA_CTRL_FAULT_PARAMS, the gravity hold with the model's defaults) until
+ * a commit succeeds: a bad parameter never reaches the law and stops it, as when the step
+ * validated every parameter itself. ctrl_init leaves the defaults uncommitted, so code that
+ * sets fields and forgets the commit faults at its first step instead of running the
+ * defaults. ctrl_set_contact_frame checks and commits R_e alone (a frame that follows a
+ * surface every step); tare_end, payload_end and friction_end write their checked results
+ * into the field and the committed copy. The step checks one word (c->committed) where it ran
+ * ctrl_validate's few hundred comparisons (about 15 % of its instructions at r = 2).
+ *   Why a committed copy: the model is OSQP's osqp_update_* (settings checked when they are
+ *   set, the solver running the accepted ones). A validated flag alone cannot see the
+ *   caller's direct writes (c.kp[i] = ... after the check would reach the law unchecked); a
+ *   change detector the step runs (a checksum of the ~260 parameter values) costs a pass over
+ *   the parameters every step, a sizeable share of the validation it saves and more on the
+ *   M4F, and a checksum can miss a change. The copy costs sizeof(MA(ctrl_params)) of RAM
+ *   (2.1 kB double, 1.0 kB float at r = 2) and one comparison per step.
+ *
  * Frames and conventions: world frame Sigma0; z = [p_a; phi_a; p_b1 - p_a; log(R_b1 R_a^T); ...]
  * (phi = rotation vector); u = [v_a; w_a; s_b1 - s_a; ...]; h = [f_e; f_r], f_e the wrench the
  * object applies to the environment at O_e, f_r,i = f_bi - f_br. Wrist wrenches f_h are the
@@ -154,6 +176,10 @@ enum {
   MA_CTRL_ERR_FRICTION = 16    /* friction parameters invalid (fr_*), or a friction
                                   identification not begun, fed a non-finite sample, or refused */
 };
+
+/* committed of a controller whose active parameters passed ctrl_validate (a value that neither
+ * zeroed nor stale memory holds by chance, unlike 1). */
+#define MA_CTRL_COMMITTED 0x5AFEC0DEu
 
 /* Bounds of the payload checks (ctrl_validate, ctrl_payload_end). */
 #define MA_PAYLOAD_COM_MAX 10.0      /* |c| <= 10 m: beyond it a "payload" is a data error */
@@ -219,17 +245,64 @@ enum {
   MA_CTRL_FAULT_SENSOR = 2,     /* a wrist wrench not finite or beyond f_max */
   MA_CTRL_FAULT_REFERENCE = 3,  /* a reference not finite or beyond ref_max */
   MA_CTRL_FAULT_NUMERIC = 4,    /* the law produced a non-finite value */
-  MA_CTRL_FAULT_PARAMS = 5,     /* the parameters fail ctrl_validate (changed after it, or
-                                   never validated): the safe output uses the model's defaults */
+  MA_CTRL_FAULT_PARAMS = 5,     /* no committed parameters: never committed (ctrl_init leaves
+                                   them uncommitted) or the last ctrl_commit (or a setter)
+                                   refused them; the safe output uses the model's defaults */
   MA_CTRL_FAULT_PEER = 6,       /* split mode: another board reported a fault */
   MA_CTRL_FAULT_LINK = 7        /* split mode: a message missing, of another step (seq) or of
                                    another arm, or board_step_torque without board_step_measure */
 };
+/* The parameter fields, written once for the two places that hold them: the controller's own,
+ * the caller's to set, and its committed copy, the one the runtime reads (see ctrl_commit). */
+#define MA_CTRL_PARAMETERS                                                                         \
+  MA(real) kp[MA_NU];        /* K_p, diagonal, on e_z (1/s^2) */                                   \
+  MA(real) kd[MA_NU];        /* K_d, diagonal, on e_u (1/s) */                                     \
+  MA(real) kf[MA_NU];        /* K_f, diagonal, on e_h (acceleration-equivalent per N) */           \
+  MA(real) ki[MA_NU];        /* K_i, diagonal, on the integral of e_h */                           \
+  MA(real) kv[MA_NU];        /* K_v, diagonal, velocity damping in the force directions */         \
+  int s_e[6];                /* S_e: 1 = position controlled (contact frame axes) */               \
+  int s_i[MA_NU - 6 > 0 ? MA_NU - 6 : 1]; /* S_i (6(r-1) flags), object frame axes */              \
+  MA(real) R_e[9];           /* contact frame orientation in Sigma0, column-major */               \
+  MA(real) dt;               /* sample period, s (default 0.007) */                                \
+  MA(real) tau_max[MA_N];    /* torque limits |tau_j| <= tau_max[j] */                             \
+  MA(real) integral_max[MA_NU]; /* |int e_h dt| limit per component */                             \
+  MA(real) manipulability_min; /* below it the damped inverse is used */                           \
+  MA(real) damping;          /* damped least-squares lambda, >= ctrl_damping_min() */              \
+  MA(real) q_min[MA_N], q_max[MA_N]; /* accepted joint range (a fault outside) */                  \
+  MA(real) qd_max[MA_N];     /* accepted |dtheta| */                                               \
+  MA(real) f_max;            /* accepted |wrist wrench component| */                               \
+  MA(real) ref_max;          /* accepted |reference component| */                                  \
+  MA(real) hold_damping;     /* joint damping of the safe output, N m s/rad */                     \
+  MA(real) f_h_bias[MA_NU];  /* wrist sensor offsets subtracted from the raw f_h (N, N m) */       \
+  MA(real) f_h_cutoff[MA_NU]; /* low-pass cutoff per f_h component, Hz; 0 = unfiltered */          \
+  /* Joint-level disturbance observer (see "Disturbance observer" below): cutoff of its            \
+   * first-order filter (Hz; 0 = off), the actuation delay it assumes (samples between a           \
+   * command and the interval over which it acts, 0 .. MA_DOB_HISTORY - 2), and the bound          \
+   * |tau_d,j| <= dob_max[j] of the compensation. */                                               \
+  MA(real) dob_cutoff;                                                                             \
+  int dob_delay;                                                                                   \
+  MA(real) dob_max[MA_N];                                                                          \
+  MA(real) payload[MA_NPAYLOAD]; /* object: [m, c (object frame), I_xx, I_yy, I_zz, I_xy, I_xz,    \
+                                    I_yz] about the centre of mass (see above) */                  \
+  /* Null-space posture term (see "Null-space posture term" above), per joint: stiffness           \
+   * (1/s^2) and damping (1/s) of sigma, both >= 0 (0 = off, the default), and the posture         \
+   * ns_home, inside [q_min, q_max] where the gains are on (default the system's home              \
+   * configuration, the generated <PREFIX>_HOME). */                                               \
+  MA(real) ns_kp[MA_N];                                                                            \
+  MA(real) ns_kd[MA_N];                                                                            \
+  MA(real) ns_home[MA_N];                                                                          \
+  /* Friction compensation (see "Friction compensation" above), per joint: viscous b >= 0          \
+   * (N m s/rad), Coulomb levels c+ >= 0 and c- <= 0 (N m, each within tau_max), and the tanh      \
+   * width fr_width > 0 (rad/s) of the smoothed law; all zero after init (off). */                 \
+  MA(real) fr_viscous[MA_N];                                                                       \
+  MA(real) fr_coulomb_pos[MA_N];                                                                   \
+  MA(real) fr_coulomb_neg[MA_N];                                                                   \
+  MA(real) fr_width;
 #endif /* MULTIARM_RUNTIME_COMMON_H */
 
 /* The generated C API this runtime is written against (<PREFIX>_API_VERSION of the model
  * header; a folder generated by another multiarm version does not compile here). */
-#define MULTIARM_RUNTIME_API_VERSION 7
+#define MULTIARM_RUNTIME_API_VERSION 8
 #if MA_DIM(API_VERSION) != MULTIARM_RUNTIME_API_VERSION
 #error "the generated model's <PREFIX>_API_VERSION is not the one this runtime expects: regenerate it with the multiarm of this runtime"
 #endif
@@ -238,51 +311,14 @@ enum {
 extern "C" {
 #endif
 
+typedef struct MA(ctrl_params) {
+  MA_CTRL_PARAMETERS
+} MA(ctrl_params);
+
 typedef struct MA(controller) {
-  /* ---- parameters (set by init to defaults; change, then call ctrl_validate) ---- */
-  MA(real) kp[MA_NU];        /* K_p, diagonal, on e_z (1/s^2) */
-  MA(real) kd[MA_NU];        /* K_d, diagonal, on e_u (1/s) */
-  MA(real) kf[MA_NU];        /* K_f, diagonal, on e_h (acceleration-equivalent per N) */
-  MA(real) ki[MA_NU];        /* K_i, diagonal, on the integral of e_h */
-  MA(real) kv[MA_NU];        /* K_v, diagonal, velocity damping in the force directions */
-  int s_e[6];                /* S_e: 1 = position controlled (contact frame axes) */
-  int s_i[MA_NU - 6 > 0 ? MA_NU - 6 : 1]; /* S_i (6(r-1) flags), object frame axes */
-  MA(real) R_e[9];           /* contact frame orientation in Sigma0, column-major */
-  MA(real) dt;               /* sample period, s (default 0.007) */
-  MA(real) tau_max[MA_N];    /* torque limits |tau_j| <= tau_max[j] */
-  MA(real) integral_max[MA_NU]; /* |int e_h dt| limit per component */
-  MA(real) manipulability_min; /* below it the damped inverse is used */
-  MA(real) damping;          /* lambda of the damped least-squares inverse, >= ctrl_damping_min() */
-  MA(real) q_min[MA_N], q_max[MA_N]; /* accepted joint range (a fault outside) */
-  MA(real) qd_max[MA_N];     /* accepted |dtheta| */
-  MA(real) f_max;            /* accepted |wrist wrench component| */
-  MA(real) ref_max;          /* accepted |reference component| */
-  MA(real) hold_damping;     /* joint damping of the safe output, N m s/rad */
-  MA(real) f_h_bias[MA_NU];  /* wrist sensor offsets subtracted from the raw f_h (N, N m) */
-  MA(real) f_h_cutoff[MA_NU]; /* low-pass cutoff per f_h component, Hz; 0 = unfiltered */
-  /* Joint-level disturbance observer (see "Disturbance observer" below): cutoff of its
-   * first-order filter (Hz; 0 = off), the actuation delay it assumes (samples between a
-   * command and the interval over which it acts, 0 .. MA_DOB_HISTORY - 2), and the bound
-   * |tau_d,j| <= dob_max[j] of the compensation. */
-  MA(real) dob_cutoff;
-  int dob_delay;
-  MA(real) dob_max[MA_N];
-  MA(real) payload[MA_NPAYLOAD]; /* object: [m, c (object frame), I_xx, I_yy, I_zz, I_xy, I_xz,
-                                    I_yz] about the centre of mass (see above) */
-  /* Null-space posture term (see "Null-space posture term" above), per joint: stiffness
-   * (1/s^2) and damping (1/s) of sigma, both >= 0 (0 = off, the default), and the posture
-   * ns_home, inside [q_min, q_max] where the gains are on (default the system's home
-   * configuration, the generated <PREFIX>_HOME). */
-  MA(real) ns_kp[MA_N];
-  MA(real) ns_kd[MA_N];
-  MA(real) ns_home[MA_N];
-  /* Friction compensation (see "Friction compensation" above), per joint: viscous b >= 0
-   * (N m s/rad), Coulomb levels c+ >= 0 and c- <= 0 (N m, each within tau_max), and the tanh
-   * width fr_width > 0 (rad/s) of the smoothed law; all zero after init (off). */
-  MA(real) fr_viscous[MA_N];
-  MA(real) fr_coulomb_pos[MA_N];
-  MA(real) fr_coulomb_neg[MA_N];
-  MA(real) fr_width;
+  /* ---- parameters (set by init to defaults; change, then ctrl_commit: the step runs the
+   * committed copy below, never these fields) ---- */
+  MA_CTRL_PARAMETERS
   /* ---- state ---- */
   MA(real) integral[MA_NU];  /* int (h_d - h_c) dt */
   int saturated_last;        /* last step saturated: freeze the integral (anti-windup) */
@@ -314,6 +350,11 @@ typedef struct MA(controller) {
   MA(real) fid_vmax[MA_N];   /*   the largest |v| among them */
   MA(real) fid_speed_min;    /*   |v| below it: the sample is not used */
   int fid_active;            /*   1 between ctrl_friction_begin and ctrl_friction_end */
+  /* ---- the committed parameters: what the runtime reads (ctrl_commit writes them; read-only
+   * to the caller) ---- */
+  MA(ctrl_params) active;    /* the parameter fields as the last accepted ctrl_commit saw them
+                                (and the identifications' results since, see ctrl_commit) */
+  unsigned committed;        /* MA_CTRL_COMMITTED while active holds validated parameters, else 0 */
   /* ---- scratch for the generated functions (nothing carried between steps) ---- */
   MA(real) terms[MA_DIM(NTERMS)]; /* the step terms, from measure to control */
   MA(work) work;
@@ -350,15 +391,31 @@ typedef struct MA(ctrl_output) {
  * joint speed limits; 20 where none is given), f_h_bias 0, f_h_cutoff 0 (unfiltered), payload the
  * description's <PREFIX>_PAYLOAD_DEFAULT, the null-space term off (ns_kp = ns_kd = 0, ns_home
  * the generated <PREFIX>_HOME), the friction compensation off (fr_* = 0, fr_width 0.05 rad/s);
- * the state cleared and no tare, payload or friction identification in progress. Returns 0. */
+ * the state cleared and no tare, payload or friction identification in progress. The defaults
+ * are in the parameter fields, NOT committed: call ctrl_commit before the first step (a step
+ * before it faults with MA_CTRL_FAULT_PARAMS). Returns 0. */
 int MA(ctrl_init)(MA(controller) *c);
-/* Checks every parameter; returns MA_CTRL_OK or the first error code (ns_kp, ns_kd negative or
- * not finite: MA_CTRL_ERR_GAIN; ns_home not finite, or outside [q_min, q_max] on a joint whose
- * null-space gains are not 0: MA_CTRL_ERR_LIMIT; a friction parameter outside its range:
- * MA_CTRL_ERR_FRICTION). ctrl_step runs the same checks before every
- * step (a few hundred comparisons), so parameters changed after a successful ctrl_validate, or
- * never validated, fault the step (MA_CTRL_FAULT_PARAMS) rather than reach the law. */
+/* Checks the parameter fields (the caller's, not the committed copy) and changes nothing;
+ * returns MA_CTRL_OK or the first error code (ns_kp, ns_kd negative or not finite:
+ * MA_CTRL_ERR_GAIN; ns_home not finite, or outside [q_min, q_max] on a joint whose null-space
+ * gains are not 0: MA_CTRL_ERR_LIMIT; a friction parameter outside its range:
+ * MA_CTRL_ERR_FRICTION). */
 int MA(ctrl_validate)(const MA(controller) *c);
+/* Commits the parameter fields (see "Parameters" above): ctrl_validate, then on MA_CTRL_OK a
+ * copy of the fields into c->active, the parameters every later step reads; returns
+ * ctrl_validate's code. A field written after it is not seen until the next commit. On a
+ * refusal the controller has no committed parameters (c->committed = 0) until a commit
+ * succeeds: ctrl_step and the board step fault with MA_CTRL_FAULT_PARAMS (the safe output with
+ * the model's defaults; the fault latches until ctrl_reset, as any fault). The state (integral,
+ * filter, observer) is kept: a gain changed on the fly takes effect at the next step. */
+int MA(ctrl_commit)(MA(controller) *c);
+/* Sets the contact frame alone, checked and committed in one call (the rotation check of
+ * ctrl_validate, nine products instead of every parameter): for a frame that follows a surface
+ * every step. Writes R_e into c->R_e and, when it is a rotation, into the committed copy
+ * (returns MA_CTRL_OK; other fields written since the last commit stay uncommitted); else
+ * returns MA_CTRL_ERR_FRAME and leaves the controller without committed parameters, as a
+ * refused ctrl_commit. On a controller never committed it commits nothing. */
+int MA(ctrl_set_contact_frame)(MA(controller) *c, const MA(real) R_e[9]);
 /* The smallest damping lambda ctrl_validate accepts, at the model's precision. The damped
  * inverse solves (J_h J_h^T + lambda^2 I) x = y by Cholesky; Cholesky of a 6 x 6 matrix A runs
  * to completion in floating point when lambda_min(A) > 20 * 6^1.5 u |A|_2 (Higham, Accuracy and
@@ -371,8 +428,8 @@ int MA(ctrl_validate)(const MA(controller) *c);
  * holding). Double: ~1e-6 for the PUMA; float: ~0.015 (the default 0.05 is valid for both). */
 MA(real) MA(ctrl_damping_min)(void);
 /* Clears the integral, the wrist-wrench filter (the next step re-initialises it to its input),
- * the fault and the flags. Keeps the parameters (f_h_bias and payload included) and a tare or
- * payload identification in progress. */
+ * the fault and the flags. Keeps the parameters, the fields and the committed copy (f_h_bias and
+ * payload included), and a tare or payload identification in progress. */
 void MA(ctrl_reset)(MA(controller) *c);
 
 /* Tare: measure f_h_bias as the mean of (raw - expected) over N samples.
@@ -388,8 +445,11 @@ void MA(ctrl_reset)(MA(controller) *c);
  * tare_add returns MA_CTRL_ERR_TARE (the sample not counted) when no tare was begun or the
  * raw or expected wrench is not finite or beyond f_max. tare_end returns MA_CTRL_ERR_TARE with
  * no samples, MA_CTRL_ERR_BIAS when the mean is beyond f_max; in both cases f_h_bias is
- * unchanged. On success it also re-initialises the filter (the bias steps, the filter does
- * not smooth the step). tare_end always ends the tare. All return MA_CTRL_ERR_NULL on NULL. */
+ * unchanged. On success it writes the mean into f_h_bias and its committed copy, and
+ * re-initialises the filter (the bias steps, the filter does not smooth the step). tare_end
+ * always ends the tare. All return MA_CTRL_ERR_NULL on NULL. The limits the tare, the payload
+ * and the friction identifications check against (f_max, q_min, q_max, tau_max) and the
+ * parameters they use (f_h_bias, payload, fr_width) are the committed ones. */
 int MA(ctrl_tare_begin)(MA(controller) *c);
 int MA(ctrl_tare_add)(MA(controller) *c, const MA(real) f_h_raw[MA_NU],
                       const MA(real) f_h_expected[MA_NU]);
@@ -414,7 +474,7 @@ int MA(ctrl_tare_end)(MA(controller) *c);
  * theta is not finite or outside [q_min, q_max], or f_h not finite or beyond f_max.
  * ctrl_payload_end: solves the 4 x 4 system by a symmetric eigen-decomposition (Jacobi, no heap),
  * fills *estimate (may be NULL) and, on success, writes m, c and the scaled inertia into
- * c->payload. Returns MA_CTRL_ERR_IDENT with no samples or when the rank is below 4 or the
+ * c->payload and its committed copy. Returns MA_CTRL_ERR_IDENT with no samples or when the rank is below 4 or the
  * condition number above MA_PAYLOAD_COND_MAX, MA_CTRL_ERR_PAYLOAD when the estimate is not
  * physical; c->payload is then unchanged (estimate->mass is still the force-only estimate).
  * It always ends the identification. All return MA_CTRL_ERR_NULL on NULL pointers. */
@@ -540,7 +600,7 @@ typedef struct MA(board_output) {
 } MA(board_output);
 
 /* ctrl_init of b->c, the board's arm (MA_CTRL_ERR_ARM outside 0 .. r - 1), seq = 0. Change the
- * parameters in b->c (identically on every board), then ctrl_validate(&b->c). */
+ * parameters in b->c (identically on every board), then ctrl_commit(&b->c). */
 int MA(board_init)(MA(board) *b, int arm);
 /* ctrl_reset of b->c; seq runs on (every board must reset in the same step). */
 void MA(board_reset)(MA(board) *b);

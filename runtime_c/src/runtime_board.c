@@ -39,21 +39,23 @@ void MA(board_reset)(MA(board) *b) {
 
 int MA(board_step_measure)(MA(board) *b, const MA(board_input) *in, MA(msg_up) *msg) {
   MA(controller) *c;
+  const MA(ctrl_params) *p;
   int i, n;
   if (!b || !in || !msg) return MA_CTRL_ERR_NULL;
   c = &b->c;
+  p = &c->active;
   n = arm_joints[b->arm];
   c->status = 0u;
   /* the split step has no friction compensation nor identification (see the header) */
-  b->trusted = MA(ctrl_validate)(c) == MA_CTRL_OK && !MA(rt_friction_on)(c) && !c->fid_active;
+  b->trusted = c->committed == MA_CTRL_COMMITTED && !MA(rt_friction_on)(c) && !c->fid_active;
   b->state_ok = MA(rt_state_usable)(c, arm_offset[b->arm], n, in->theta, in->dtheta, b->trusted);
   /* the checks of ctrl_step, on this arm's state and sensor (every board checks the references) */
   if (c->fault == MA_CTRL_FAULT_NONE) {
     if (!b->trusted) c->fault = MA_CTRL_FAULT_PARAMS;
     else if (!b->state_ok) c->fault = MA_CTRL_FAULT_STATE;
-    else if (!all_finite(in->f_h, 6, c->f_max)) c->fault = MA_CTRL_FAULT_SENSOR;
-    else if (!all_finite(in->z_d, MA_NU, c->ref_max) || !all_finite(in->u_d, MA_NU, c->ref_max) ||
-             !all_finite(in->du_d, MA_NU, c->ref_max) || !all_finite(in->h_d, MA_NU, c->ref_max))
+    else if (!all_finite(in->f_h, 6, p->f_max)) c->fault = MA_CTRL_FAULT_SENSOR;
+    else if (!all_finite(in->z_d, MA_NU, p->ref_max) || !all_finite(in->u_d, MA_NU, p->ref_max) ||
+             !all_finite(in->du_d, MA_NU, p->ref_max) || !all_finite(in->h_d, MA_NU, p->ref_max))
       c->fault = MA_CTRL_FAULT_REFERENCE;
   }
   if (c->fault == MA_CTRL_FAULT_NONE && !MA(rt_filter_wrench)(c, 6 * b->arm, 6, in->f_h, b->f_h))
@@ -81,10 +83,11 @@ int MA(board_step_measure)(MA(board) *b, const MA(board_input) *in, MA(msg_up) *
 static void board_safe_output(MA(board) *b, const MA(board_input) *in, MA(board_output) *out) {
   static const real zeros[MA_NU > MA_DIM(N_ARM_MAX) ? MA_NU : MA_DIM(N_ARM_MAX)] = {0};
   MA(controller) *c = &b->c;
+  const MA(ctrl_params) *p = &c->active;
   const int trusted = b->trusted, o = arm_offset[b->arm], n = arm_joints[b->arm];
-  const real *payload = trusted ? c->payload : MA(rt_payload_default);
-  const real hold = trusted ? c->hold_damping : DEFAULT_HOLD_DAMPING;
-  real damping = trusted ? c->damping : DEFAULT_DAMPING;
+  const real *payload = trusted ? p->payload : MA(rt_payload_default);
+  const real hold = trusted ? p->hold_damping : DEFAULT_HOLD_DAMPING;
+  real damping = trusted ? p->damping : DEFAULT_DAMPING;
   real obj[MA_DIM(NOBJECT)], n_r[6];
   int i, ok = b->state_ok;
   if (!trusted) {
@@ -124,6 +127,7 @@ static void board_safe_output(MA(board) *b, const MA(board_input) *in, MA(board_
 int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
                           const MA(msg_up) *const msgs[MA_R], MA(board_output) *out) {
   MA(controller) *c;
+  const MA(ctrl_params) *p;
   real p_b[3 * MA_R], R_b[9 * MA_R], s_b[6 * MA_R], f_b[6 * MA_R], obj[MA_DIM(NOBJECT)];
   real x_p[MA_NU], x_f[MA_NU], integral_new[MA_NU], w_p[MA_NU], y_f[MA_NU], m_x[6], n_r[6];
   real sigma[MA_DIM(N_ARM_MAX)], dob_new[MA_DIM(N_ARM_MAX)], raw[MA_DIM(N_ARM_MAX)];
@@ -131,6 +135,7 @@ int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
   int i, k, arm, o, n, damped = 0, saturated = 0, saturated_any = 0, measured = 0;
   if (!b || !in || !msgs || !out) return MA_CTRL_ERR_NULL;
   c = &b->c;
+  p = &c->active;
   arm = b->arm;
   o = arm_offset[arm];
   n = arm_joints[arm];
@@ -150,21 +155,21 @@ int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
       for (i = 0; i < 6; ++i) s_b[6 * k + i] = d[MA_DIM(MSG_S_B) + i];
       for (i = 0; i < 6; ++i) f_b[6 * k + i] = d[MA_DIM(MSG_F_B) + i];
       out->manipulability[k] = d[MA_DIM(MSG_W)];
-      damped |= !(out->manipulability[k] >= c->manipulability_min);
+      damped |= !(out->manipulability[k] >= p->manipulability_min);
       saturated_any |= (msgs[k]->flags & MSG_SATURATED) != 0u;
     }
     for (i = 0; i < 6; ++i) out->f_h[i] = b->f_h[i];
     /* the couple, as on every board: measurement, the law's object-space part, coupling */
-    MA(couple)(p_b, R_b, s_b, f_b, in->du_d, c->payload, out->z_c, out->R_a, out->u_c,
+    MA(couple)(p_b, R_b, s_b, f_b, in->du_d, p->payload, out->z_c, out->R_a, out->u_c,
                out->h_c, obj, &c->work);
     measured = 1;
     MA(rt_object_law)(c, in->z_d, in->u_d, in->du_d, in->h_d, out->z_c, out->u_c, out->h_c,
                       out->R_a, saturated_any, integral_new, x_p, x_f);
-    MA(couple_control)(obj, x_p, x_f, c->payload, w_p, y_f, m_x, n_r, &c->work);
+    MA(couple_control)(obj, x_p, x_f, p->payload, w_p, y_f, m_x, n_r, &c->work);
     /* this arm's torques */
     MA(rt_posture_sigma)(c, o, n, in->theta, in->dtheta, sigma);
     if (damped) {
-      arm_torque_dls[arm](b->terms, sigma, w_p + 6 * arm, y_f + 6 * arm, m_x, n_r, &c->damping,
+      arm_torque_dls[arm](b->terms, sigma, w_p + 6 * arm, y_f + 6 * arm, m_x, n_r, &p->damping,
                           out->tau_pm, out->tau_f, &c->work);
       c->status |= MA_CTRL_DAMPED;
     } else {
@@ -175,16 +180,16 @@ int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
       c->fault = MA_CTRL_FAULT_NUMERIC;
       for (i = 0; i < n; ++i) dob_new[i] = c->dob_estimate[o + i];
     }
-    for (i = 0; i < n; ++i) out->tau_d[i] = c->dob_cutoff > C_(0.0) ? dob_new[i] : C_(0.0);
+    for (i = 0; i < n; ++i) out->tau_d[i] = p->dob_cutoff > C_(0.0) ? dob_new[i] : C_(0.0);
     if (c->fault == MA_CTRL_FAULT_NONE &&
-        !MA(rt_saturate_torque)(c->tau_max + o, n, out->tau_pm, out->tau_f, no_friction,
+        !MA(rt_saturate_torque)(p->tau_max + o, n, out->tau_pm, out->tau_f, no_friction,
                                 out->tau_d, out->tau, &saturated))
       c->fault = MA_CTRL_FAULT_NUMERIC;
     if (c->fault == MA_CTRL_FAULT_NONE) {
       for (i = 0; i < MA_NU; ++i) c->integral[i] = integral_new[i];
       for (i = 0; i < 6; ++i) {
         c->f_h_filtered[6 * arm + i] = b->f_h[i];
-        c->dob_f_prev[6 * arm + i] = in->f_h[i] - c->f_h_bias[6 * arm + i];
+        c->dob_f_prev[6 * arm + i] = in->f_h[i] - p->f_h_bias[6 * arm + i];
       }
       c->filter_primed = 1;
       MA(rt_commit_observer_joints)(c, o, n, out->tau, no_friction, dob_new, in->dtheta);

@@ -19,11 +19,13 @@ int MA(ctrl_tare_add)(MA(controller) *c, const real f_h_raw[MA_NU],
                       const real f_h_expected[MA_NU]) {
   static const real zeros[MA_NU] = {0};
   const real *e = f_h_expected ? f_h_expected : zeros;
+  const MA(ctrl_params) *p;
   real k;
   int i;
   if (!c || !f_h_raw) return MA_CTRL_ERR_NULL;
+  p = &c->active;
   if (!c->tare_active || c->tare_count >= 0x7fffffff) return MA_CTRL_ERR_TARE;
-  if (!all_finite(f_h_raw, MA_NU, c->f_max) || !all_finite(e, MA_NU, c->f_max))
+  if (!all_finite(f_h_raw, MA_NU, p->f_max) || !all_finite(e, MA_NU, p->f_max))
     return MA_CTRL_ERR_TARE;
   /* running mean (no growing sum to lose precision in float) */
   c->tare_count += 1;
@@ -33,15 +35,17 @@ int MA(ctrl_tare_add)(MA(controller) *c, const real f_h_raw[MA_NU],
 }
 
 int MA(ctrl_tare_end)(MA(controller) *c) {
+  MA(ctrl_params) *p;
   int i, was_active, n;
   if (!c) return MA_CTRL_ERR_NULL;
+  p = &c->active;
   was_active = c->tare_active;
   n = c->tare_count;
   c->tare_active = 0;
   c->tare_count = 0;
   if (!was_active || n <= 0) return MA_CTRL_ERR_TARE;
-  if (!all_finite(c->tare_mean, MA_NU, c->f_max)) return MA_CTRL_ERR_BIAS;
-  for (i = 0; i < MA_NU; ++i) c->f_h_bias[i] = c->tare_mean[i];
+  if (!all_finite(c->tare_mean, MA_NU, p->f_max)) return MA_CTRL_ERR_BIAS;
+  for (i = 0; i < MA_NU; ++i) c->f_h_bias[i] = p->f_h_bias[i] = c->tare_mean[i];
   c->filter_primed = 0;
   return MA_CTRL_OK;
 }
@@ -64,17 +68,19 @@ int MA(ctrl_payload_begin)(MA(controller) *c) {
  * A^T b and |b|^2 (force and moment rows apart). */
 int MA(ctrl_payload_add)(MA(controller) *c, const real theta[MA_N], const real f_h[MA_NU]) {
   static const real zeros[MA_N > 6 ? MA_N : 6] = {0};
+  const MA(ctrl_params) *p;
   real f_corr[MA_NU], f_a[6], R_a[9], a[24], ata[16], atb[4], k;
   int i, j, m;
   if (!c || !theta || !f_h) return MA_CTRL_ERR_NULL;
+  p = &c->active;
   if (!c->ident_active || c->ident_count >= 0x7fffffff) return MA_CTRL_ERR_IDENT;
   for (i = 0; i < MA_N; ++i)
-    if (!isfinite(theta[i]) || theta[i] < c->q_min[i] || theta[i] > c->q_max[i])
+    if (!isfinite(theta[i]) || theta[i] < p->q_min[i] || theta[i] > p->q_max[i])
       return MA_CTRL_ERR_IDENT;
-  if (!all_finite(f_h, MA_NU, c->f_max)) return MA_CTRL_ERR_IDENT;
-  for (i = 0; i < MA_NU; ++i) f_corr[i] = f_h[i] - c->f_h_bias[i];
+  if (!all_finite(f_h, MA_NU, p->f_max)) return MA_CTRL_ERR_IDENT;
+  for (i = 0; i < MA_NU; ++i) f_corr[i] = f_h[i] - p->f_h_bias[i];
   /* f_a does not depend on the payload given to the sensor map (only h does) */
-  MA(sensor)(theta, zeros, f_corr, zeros, c->payload, NULL, f_a, &c->work);
+  MA(sensor)(theta, zeros, f_corr, zeros, p->payload, NULL, f_a, &c->work);
   MA(z)(theta, NULL, R_a, NULL, &c->work);
   /* A, column-major 6 x 4: column 0 = [-g; 0], columns 1..3 = [0; [g]x R_a] */
   for (i = 0; i < 24; ++i) a[i] = C_(0.0);
@@ -108,10 +114,12 @@ int MA(ctrl_payload_add)(MA(controller) *c, const real theta[MA_N], const real f
 #define RANK_TOL C_(1e-9) /* eigenvalues below RANK_TOL * lambda_max count as zero */
 
 int MA(ctrl_payload_end)(MA(controller) *c, MA(payload_estimate) *estimate) {
+  MA(ctrl_params) *p;
   real a[16], v[16], lam[4], x[4], lmax = C_(0.0), lmin, res_f, res_m, p_new[MA_NPAYLOAD], ratio;
   int i, j, n, rank = 0, was_active;
   MA(payload_estimate) est;
   if (!c) return MA_CTRL_ERR_NULL;
+  p = &c->active;
   was_active = c->ident_active;
   n = c->ident_count;
   c->ident_active = 0;
@@ -163,11 +171,11 @@ int MA(ctrl_payload_end)(MA(controller) *c, MA(payload_estimate) *estimate) {
   for (i = 0; i < 3; ++i) est.com[i] = x[0] != C_(0.0) ? x[i + 1] / x[0] : C_(0.0);
   if (estimate) *estimate = est;
   /* the new payload: m, c; the inertia scaled by the mass ratio (not identifiable at rest) */
-  ratio = x[0] / c->payload[0];
+  ratio = x[0] / p->payload[0];
   p_new[0] = x[0];
   for (i = 0; i < 3; ++i) p_new[i + 1] = est.com[i];
-  for (i = 4; i < MA_NPAYLOAD; ++i) p_new[i] = c->payload[i] * ratio;
+  for (i = 4; i < MA_NPAYLOAD; ++i) p_new[i] = p->payload[i] * ratio;
   if (!isfinite(ratio) || !MA(ctrl_payload_valid)(p_new)) return MA_CTRL_ERR_PAYLOAD;
-  for (i = 0; i < MA_NPAYLOAD; ++i) c->payload[i] = p_new[i];
+  for (i = 0; i < MA_NPAYLOAD; ++i) c->payload[i] = p->payload[i] = p_new[i];
   return MA_CTRL_OK;
 }

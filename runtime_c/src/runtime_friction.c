@@ -4,23 +4,31 @@
 #include "runtime_internal.h"
 
 int MA(rt_friction_on)(const MA(controller) *c) {
+  const MA(ctrl_params) *p = &c->active;
   int i;
   for (i = 0; i < MA_N; ++i)
-    if (c->fr_viscous[i] != C_(0.0) || c->fr_coulomb_pos[i] != C_(0.0) ||
-        c->fr_coulomb_neg[i] != C_(0.0))
+    if (p->fr_viscous[i] != C_(0.0) || p->fr_coulomb_pos[i] != C_(0.0) ||
+        p->fr_coulomb_neg[i] != C_(0.0))
       return 1;
   return 0;
 }
 
+/* One joint's friction parameters within their ranges (viscous b, Coulomb c+ and c-, the
+ * joint's torque limit). */
+static int joint_friction_valid(real b, real cp, real cm, real tau_max) {
+  if (!isfinite(b) || b < C_(0.0) || b > C_(MA_PARAM_MAX)) return 0;
+  if (!isfinite(cp) || cp < C_(0.0) || cp > tau_max) return 0;
+  return isfinite(cm) && cm <= C_(0.0) && cm >= -tau_max;
+}
+
+/* The parameter fields' friction (ctrl_validate; tau_max is valid here). */
 int MA(rt_friction_valid)(const MA(controller) *c) {
   int i;
   if (!finite_positive(&c->fr_width, 1) || c->fr_width > C_(MA_PARAM_MAX)) return 0;
-  for (i = 0; i < MA_N; ++i) {
-    const real b = c->fr_viscous[i], cp = c->fr_coulomb_pos[i], cm = c->fr_coulomb_neg[i];
-    if (!isfinite(b) || b < C_(0.0) || b > C_(MA_PARAM_MAX)) return 0;
-    if (!isfinite(cp) || cp < C_(0.0) || cp > c->tau_max[i]) return 0;
-    if (!isfinite(cm) || cm > C_(0.0) || cm < -c->tau_max[i]) return 0;
-  }
+  for (i = 0; i < MA_N; ++i)
+    if (!joint_friction_valid(c->fr_viscous[i], c->fr_coulomb_pos[i], c->fr_coulomb_neg[i],
+                              c->tau_max[i]))
+      return 0;
   return 1;
 }
 
@@ -28,10 +36,11 @@ int MA(rt_friction_valid)(const MA(controller) *c) {
  * when a value is not finite. */
 int MA(rt_friction_compensation)(MA(controller) *c, const real *theta, const real *u_d,
                                  int damped, real *v, real *tau_fr) {
+  const MA(ctrl_params) *p = &c->active;
   real jp[MA_N * MA_NU];
-  const real w = c->fr_width;
+  const real w = p->fr_width;
   int i, j;
-  if (damped) MA(Jpinv_dls)(theta, &c->damping, jp, &c->work);
+  if (damped) MA(Jpinv_dls)(theta, &p->damping, jp, &c->work);
   else MA(Jpinv)(theta, jp, &c->work);
   for (i = 0; i < MA_N; ++i) {
     real acc = C_(0.0);
@@ -41,8 +50,8 @@ int MA(rt_friction_compensation)(MA(controller) *c, const real *theta, const rea
   }
   for (i = 0; i < MA_N; ++i) {
     const real vp = v[i] > C_(0.0) ? v[i] : C_(0.0), vm = v[i] < C_(0.0) ? v[i] : C_(0.0);
-    tau_fr[i] = c->fr_viscous[i] * v[i] + c->fr_coulomb_pos[i] * M_(tanh)(vp / w) -
-                c->fr_coulomb_neg[i] * M_(tanh)(vm / w);
+    tau_fr[i] = p->fr_viscous[i] * v[i] + p->fr_coulomb_pos[i] * M_(tanh)(vp / w) -
+                p->fr_coulomb_neg[i] * M_(tanh)(vm / w);
   }
   return 1;
 }
@@ -73,11 +82,11 @@ int MA(ctrl_friction_add)(MA(controller) *c, const MA(real) v[MA_N],
                           const MA(real) tau_friction[MA_N]) {
   int i;
   if (!c || !v || !tau_friction) return MA_CTRL_ERR_NULL;
-  if (!c->fid_active || !finite_positive(&c->fr_width, 1)) return MA_CTRL_ERR_FRICTION;
+  if (!c->fid_active || !finite_positive(&c->active.fr_width, 1)) return MA_CTRL_ERR_FRICTION;
   for (i = 0; i < MA_N; ++i)
     if (!isfinite(v[i]) || !isfinite(tau_friction[i])) return MA_CTRL_ERR_FRICTION;
   for (i = 0; i < MA_N; ++i) {
-    const real x = v[i], y = tau_friction[i], s = M_(tanh)(x / c->fr_width);
+    const real x = v[i], y = tau_friction[i], s = M_(tanh)(x / c->active.fr_width);
     const real phi[3] = {x, s, C_(1.0)};
     real k, *a = c->fid_ata[i];
     int n;
@@ -164,8 +173,10 @@ static int fit_joint(const MA(controller) *c, int i, MA(friction_estimate) *est,
 
 int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
   MA(friction_estimate) est;
-  int i, ok, was_active;
+  MA(ctrl_params) *p;
+  int i, ok, was_active, in_range = 1;
   if (!c) return MA_CTRL_ERR_NULL;
+  p = &c->active;
   was_active = c->fid_active;
   c->fid_active = 0;
   est.joint = -1;
@@ -182,13 +193,13 @@ int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
     int joint_ok = fit_joint(c, i, &est, x);
     if (joint_ok) {
       /* the prior's asymmetry (not identifiable from the data, see the header) */
-      span = c->fr_coulomb_pos[i] - c->fr_coulomb_neg[i];
-      asym = span > C_(0.0) ? (c->fr_coulomb_pos[i] + c->fr_coulomb_neg[i]) / span : C_(0.0);
+      span = p->fr_coulomb_pos[i] - p->fr_coulomb_neg[i];
+      asym = span > C_(0.0) ? (p->fr_coulomb_pos[i] + p->fr_coulomb_neg[i]) / span : C_(0.0);
       est.viscous[i] = x[0];
       est.coulomb_pos[i] = x[1] * (C_(1.0) + asym);
       est.coulomb_neg[i] = -x[1] * (C_(1.0) - asym);
-      joint_ok = est.coulomb_pos[i] + x[0] * c->fid_vmax[i] <= c->tau_max[i] &&
-                 -est.coulomb_neg[i] + x[0] * c->fid_vmax[i] <= c->tau_max[i];
+      joint_ok = est.coulomb_pos[i] + x[0] * c->fid_vmax[i] <= p->tau_max[i] &&
+                 -est.coulomb_neg[i] + x[0] * c->fid_vmax[i] <= p->tau_max[i];
     }
     est.accepted[i] = joint_ok;
     if (!joint_ok && est.joint < 0) est.joint = i;
@@ -196,10 +207,15 @@ int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
   }
   if (estimate) *estimate = est;
   if (!ok) return MA_CTRL_ERR_FRICTION;
+  /* into the fields and the committed copy; an estimate outside ctrl_validate's ranges (a
+   * viscous b above MA_PARAM_MAX) leaves the controller uncommitted, as a refused commit */
   for (i = 0; i < MA_N; ++i) {
-    c->fr_viscous[i] = est.viscous[i];
-    c->fr_coulomb_pos[i] = est.coulomb_pos[i];
-    c->fr_coulomb_neg[i] = est.coulomb_neg[i];
+    c->fr_viscous[i] = p->fr_viscous[i] = est.viscous[i];
+    c->fr_coulomb_pos[i] = p->fr_coulomb_pos[i] = est.coulomb_pos[i];
+    c->fr_coulomb_neg[i] = p->fr_coulomb_neg[i] = est.coulomb_neg[i];
+    in_range = in_range && joint_friction_valid(est.viscous[i], est.coulomb_pos[i],
+                                                est.coulomb_neg[i], p->tau_max[i]);
   }
+  if (!in_range) c->committed = 0u;
   return MA_CTRL_OK;
 }

@@ -58,7 +58,7 @@ static inline real default_qd_max(int i) {
  * step hold alike). */
 static inline real hold_limit(const MA(controller) *c, int i, int trusted) {
   const real model = default_tau_max(i);
-  const real own = trusted && c->tau_max[i] < model ? c->tau_max[i] : model;
+  const real own = trusted && c->active.tau_max[i] < model ? c->active.tau_max[i] : model;
   return C_(MA_HOLD_TORQUE_FRACTION) * own;
 }
 

@@ -11,15 +11,16 @@
  * filter state is committed by the caller. Returns 0 when a value is not finite. */
 int MA(rt_filter_wrench)(const MA(controller) *c, int first, int count, const real *f_raw,
                          real *y) {
+  const MA(ctrl_params) *p = &c->active;
   int j;
   for (j = 0; j < count; ++j) {
     const int i = first + j;
-    real x = f_raw[j] - c->f_h_bias[i];
-    real fc = c->f_h_cutoff[i];
+    real x = f_raw[j] - p->f_h_bias[i];
+    real fc = p->f_h_cutoff[i];
     if (!c->filter_primed || fc == C_(0.0)) {
       y[j] = x;
     } else {
-      real a = -M_(expm1)(-TWO_PI * fc * c->dt);
+      real a = -M_(expm1)(-TWO_PI * fc * p->dt);
       real prev = c->f_h_filtered[i];
       y[j] = prev + a * (x - prev);
     }
@@ -48,12 +49,13 @@ int MA(rt_saturate_torque)(const real *tau_max, int n, const real *tau_pm, const
  * and the default speed limit instead of the controller's. */
 int MA(rt_state_usable)(const MA(controller) *c, int first, int count, const real *theta,
                         const real *dtheta, int trusted) {
+  const MA(ctrl_params) *p = &c->active;
   int j;
   for (j = 0; j < count; ++j) {
     const int i = first + j;
-    const real lo = trusted ? c->q_min[i] : MA(rt_q_lower)[i];
-    const real hi = trusted ? c->q_max[i] : MA(rt_q_upper)[i];
-    const real qd = trusted ? c->qd_max[i] : default_qd_max(i);
+    const real lo = trusted ? p->q_min[i] : MA(rt_q_lower)[i];
+    const real hi = trusted ? p->q_max[i] : MA(rt_q_upper)[i];
+    const real qd = trusted ? p->qd_max[i] : default_qd_max(i);
     if (!isfinite(theta[j]) || theta[j] < lo || theta[j] > hi) return 0;
     if (!isfinite(dtheta[j]) || M_(fabs)(dtheta[j]) > qd) return 0;
   }
@@ -63,11 +65,12 @@ int MA(rt_state_usable)(const MA(controller) *c, int first, int count, const rea
 /* Psi x (position part) into xp and Psi_bar x into xf, block by block
  * (docs/model.md#selection-matrices). */
 static void apply_psi(const MA(controller) *c, const real *R_a, const real *x, real *psi_x) {
+  const MA(ctrl_params) *p = &c->active;
   int k;
-  MA(rt_select3)(c->R_e, c->s_e, x, psi_x);
-  MA(rt_select3)(c->R_e, c->s_e + 3, x + 3, psi_x + 3);
+  MA(rt_select3)(p->R_e, p->s_e, x, psi_x);
+  MA(rt_select3)(p->R_e, p->s_e + 3, x + 3, psi_x + 3);
   for (k = 0; k < 2 * (MA_R - 1); ++k)
-    MA(rt_select3)(R_a, c->s_i + 3 * k, x + 6 + 3 * k, psi_x + 6 + 3 * k);
+    MA(rt_select3)(R_a, p->s_i + 3 * k, x + 6 + 3 * k, psi_x + 6 + 3 * k);
 }
 
 /* The law's object-space part (equation 7, between the measurement and the torques): the
@@ -78,6 +81,7 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
                        const real *h_d, const real *z_c, const real *u_c, const real *h_c,
                        const real *R_a, int saturated_last, real *integral_new, real *x_p,
                        real *x_f) {
+  const MA(ctrl_params) *p = &c->active;
   real e_z[MA_NU], e_u[MA_NU], e_h[MA_NU], x[MA_NU];
   int i, k;
   for (k = 0; k < MA_R; ++k) {
@@ -90,16 +94,16 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
   }
   for (i = 0; i < MA_NU; ++i) {
     real v = c->integral[i];
-    if (!saturated_last) v += e_h[i] * c->dt;
-    if (v > c->integral_max[i]) { v = c->integral_max[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
-    if (v < -c->integral_max[i]) { v = -c->integral_max[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
+    if (!saturated_last) v += e_h[i] * p->dt;
+    if (v > p->integral_max[i]) { v = p->integral_max[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
+    if (v < -p->integral_max[i]) { v = -p->integral_max[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
     integral_new[i] = v;
   }
   if (saturated_last) c->status |= MA_CTRL_INTEGRAL_FROZEN;
-  for (i = 0; i < MA_NU; ++i) x[i] = c->kp[i] * e_z[i] + c->kd[i] * e_u[i] + du_d[i];
+  for (i = 0; i < MA_NU; ++i) x[i] = p->kp[i] * e_z[i] + p->kd[i] * e_u[i] + du_d[i];
   apply_psi(c, R_a, x, x_p);
   for (i = 0; i < MA_NU; ++i)
-    x[i] = c->kf[i] * e_h[i] + c->ki[i] * integral_new[i] + c->kv[i] * e_u[i] + h_d[i];
+    x[i] = p->kf[i] * e_h[i] + p->ki[i] * integral_new[i] + p->kv[i] * e_u[i] + h_d[i];
   apply_psi(c, R_a, x, x_f);
   for (i = 0; i < MA_NU; ++i) x_f[i] = x[i] - x_f[i];
 }
@@ -115,10 +119,11 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
  * damping), none of the controller's parameters. */
 static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_ok, int trusted,
                         MA(ctrl_output) *out) {
+  const MA(ctrl_params) *p = &c->active;
   static const real zeros[MA_NU > MA_N ? MA_NU : MA_N] = {0};
-  const real *payload = trusted ? c->payload : MA(rt_payload_default);
-  const real hold = trusted ? c->hold_damping : DEFAULT_HOLD_DAMPING;
-  real damping = trusted ? c->damping : DEFAULT_DAMPING;
+  const real *payload = trusted ? p->payload : MA(rt_payload_default);
+  const real hold = trusted ? p->hold_damping : DEFAULT_HOLD_DAMPING;
+  real damping = trusted ? p->damping : DEFAULT_DAMPING;
   int i, ok = state_ok;
   if (!trusted) {
     const real floor_ = MA(ctrl_damping_min)();
@@ -159,18 +164,20 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
   real sigma[MA_N], v_d[MA_N], raw[MA_N], y[MA_N];
   real x_p[MA_NU], x_f[MA_NU];
   real integral_new[MA_NU], dob_new[MA_N];
+  const MA(ctrl_params) *p;
   int i, k, t, state_ok, trusted, damped = 0, saturated = 0, measured = 0, raw_all = 1;
   if (!c || !in || !out) return MA_CTRL_ERR_NULL;
+  p = &c->active; /* the committed parameters: the fields themselves are never read here */
   c->status = 0u;
-  /* parameters changed since (or never passed) ctrl_validate never reach the law */
-  trusted = MA(ctrl_validate)(c) == MA_CTRL_OK;
+  /* parameters never committed, or refused by the last commit, never reach the law */
+  trusted = c->committed == MA_CTRL_COMMITTED;
   state_ok = MA(rt_state_usable)(c, 0, MA_N, in->theta, in->dtheta, trusted);
   if (c->fault == MA_CTRL_FAULT_NONE) {
     if (!trusted) c->fault = MA_CTRL_FAULT_PARAMS;
     else if (!state_ok) c->fault = MA_CTRL_FAULT_STATE;
-    else if (!all_finite(in->f_h, MA_NU, c->f_max)) c->fault = MA_CTRL_FAULT_SENSOR;
-    else if (!all_finite(in->z_d, MA_NU, c->ref_max) || !all_finite(in->u_d, MA_NU, c->ref_max) ||
-             !all_finite(in->du_d, MA_NU, c->ref_max) || !all_finite(in->h_d, MA_NU, c->ref_max))
+    else if (!all_finite(in->f_h, MA_NU, p->f_max)) c->fault = MA_CTRL_FAULT_SENSOR;
+    else if (!all_finite(in->z_d, MA_NU, p->ref_max) || !all_finite(in->u_d, MA_NU, p->ref_max) ||
+             !all_finite(in->du_d, MA_NU, p->ref_max) || !all_finite(in->h_d, MA_NU, p->ref_max))
       c->fault = MA_CTRL_FAULT_REFERENCE;
   }
   /* the wrist wrenches: raw - bias, low-pass filtered (the state is committed at the end) */
@@ -178,19 +185,19 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
     c->fault = MA_CTRL_FAULT_SENSOR;
   if (c->fault == MA_CTRL_FAULT_NONE) {
     /* measured z, R_a, u, h, manipulability (the sensor map uses the desired acceleration) */
-    MA(measure)(in->theta, in->dtheta, out->f_h, in->du_d, c->payload, out->z_c, out->R_a,
+    MA(measure)(in->theta, in->dtheta, out->f_h, in->du_d, p->payload, out->z_c, out->R_a,
                 out->u_c, out->h_c, out->manipulability, c->terms, &c->work);
     measured = 1;
-    for (i = 0; i < MA_R; ++i) damped |= !(out->manipulability[i] >= c->manipulability_min);
+    for (i = 0; i < MA_R; ++i) damped |= !(out->manipulability[i] >= p->manipulability_min);
     MA(rt_object_law)(c, in->z_d, in->u_d, in->du_d, in->h_d, out->z_c, out->u_c, out->h_c,
                       out->R_a, c->saturated_last, integral_new, x_p, x_f);
     MA(rt_posture_sigma)(c, 0, MA_N, in->theta, in->dtheta, sigma);
     if (damped) {
-      MA(control_dls)(c->terms, sigma, x_p, x_f, &c->damping, c->payload, out->tau_pm,
+      MA(control_dls)(c->terms, sigma, x_p, x_f, &p->damping, p->payload, out->tau_pm,
                       out->tau_f, &c->work);
       c->status |= MA_CTRL_DAMPED;
     } else {
-      MA(control)(c->terms, sigma, x_p, x_f, c->payload, out->tau_pm, out->tau_f, &c->work);
+      MA(control)(c->terms, sigma, x_p, x_f, p->payload, out->tau_pm, out->tau_f, &c->work);
     }
     /* friction compensation at the reference joint velocity (also the identification's
      * regressor) */
@@ -209,16 +216,16 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
     }
     if (c->fault != MA_CTRL_FAULT_NONE)
       for (i = 0; i < MA_N; ++i) dob_new[i] = c->dob_estimate[i];
-    for (i = 0; i < MA_N; ++i) out->tau_d[i] = c->dob_cutoff > C_(0.0) ? dob_new[i] : C_(0.0);
+    for (i = 0; i < MA_N; ++i) out->tau_d[i] = p->dob_cutoff > C_(0.0) ? dob_new[i] : C_(0.0);
     if (c->fault == MA_CTRL_FAULT_NONE &&
-        !MA(rt_saturate_torque)(c->tau_max, MA_N, out->tau_pm, out->tau_f, out->tau_fr,
+        !MA(rt_saturate_torque)(p->tau_max, MA_N, out->tau_pm, out->tau_f, out->tau_fr,
                                 out->tau_d, out->tau, &saturated))
       c->fault = MA_CTRL_FAULT_NUMERIC;
     /* friction identification: at t_{k-1}, the torque the joints lost (the compensation applied
      * less the raw residual) against that step's reference joint velocity */
     if (c->fault == MA_CTRL_FAULT_NONE && c->fid_active && raw_all) {
-      const real *fr_before = c->dob_fr_sent[c->dob_delay + 1];
-      const real *fr_after = c->dob_fr_sent[c->dob_delay];
+      const real *fr_before = c->dob_fr_sent[p->dob_delay + 1];
+      const real *fr_after = c->dob_fr_sent[p->dob_delay];
       for (i = 0; i < MA_N; ++i) y[i] = C_(0.5) * (fr_before[i] + fr_after[i]) - raw[i];
       (void)MA(ctrl_friction_add)(c, c->fr_dtheta_d_prev, y);
     }
@@ -230,7 +237,7 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
       c->filter_primed = 1;
       MA(rt_commit_observer_joints)(c, 0, MA_N, out->tau, out->tau_fr, dob_new, in->dtheta);
       for (i = 0; i < MA_N; ++i) c->fr_dtheta_d_prev[i] = v_d[i];
-      for (i = 0; i < MA_NU; ++i) c->dob_f_prev[i] = in->f_h[i] - c->f_h_bias[i];
+      for (i = 0; i < MA_NU; ++i) c->dob_f_prev[i] = in->f_h[i] - p->f_h_bias[i];
       if (c->dob_steps < MA_DOB_HISTORY) ++c->dob_steps;
       c->saturated_last = saturated;
       if (saturated) c->status |= MA_CTRL_SATURATED;

@@ -13,6 +13,7 @@ typedef int (*arm_rnea_fn)(const real *, const real *, const real *, real *, MA(
  * faults). */
 int MA(rt_observe_arm)(MA(controller) *c, int k, const real *terms, const real *dtheta,
                        real *dob_new, real *raw) {
+  const MA(ctrl_params) *p = &c->active;
   static const arm_rnea_fn rnea[MA_R] = MA_DIM(ARM_RNEAS);
   static const int offset[MA_R] = MA_DIM(ARM_OFFSETS);
   static const int joints[MA_R] = MA_DIM(ARM_JOINTS);
@@ -20,16 +21,16 @@ int MA(rt_observe_arm)(MA(controller) *c, int k, const real *terms, const real *
   /* every quantity at t_{k-1}: a centred there, the wrench sampled there, the torque the mean
    * of the two intervals around it (less its friction compensation: the history holds
    * tau - tau_fr) */
-  const real *tau_before = c->dob_tau_sent[c->dob_delay + 1];
-  const real *tau_after = c->dob_tau_sent[c->dob_delay];
+  const real *tau_before = c->dob_tau_sent[p->dob_delay + 1];
+  const real *tau_after = c->dob_tau_sent[p->dob_delay];
   const int o = offset[k], n = joints[k];
   const real *fk = c->dob_f_prev + 6 * k;
-  const int on = c->dob_cutoff > C_(0.0);
+  const int on = p->dob_cutoff > C_(0.0);
   int i, j;
   for (i = 0; i < n; ++i) dob_new[i] = c->dob_estimate[o + i];
-  if (!((on || c->fid_active) && c->dob_steps > c->dob_delay + 1)) return 1;
+  if (!((on || c->fid_active) && c->dob_steps > p->dob_delay + 1)) return 1;
   for (j = 0; j < MA_DIM(N_ARM_MAX); ++j)
-    a[j] = j < n ? (dtheta[j] - c->dob_dtheta_prev[o + j]) / c->dt : C_(0.0);
+    a[j] = j < n ? (dtheta[j] - c->dob_dtheta_prev[o + j]) / p->dt : C_(0.0);
   /* D a + E + J^T R_h f: one inverse dynamics at a against the hand's wrench */
   rnea[k](terms, a, fk, tau, &c->work);
   for (i = 0; i < n; ++i) {
@@ -38,11 +39,11 @@ int MA(rt_observe_arm)(MA(controller) *c, int k, const real *terms, const real *
     raw[i] = v;
   }
   if (!on) return 2;
-  b = -M_(expm1)(-TWO_PI * c->dob_cutoff * c->dt);
+  b = -M_(expm1)(-TWO_PI * p->dob_cutoff * p->dt);
   for (i = 0; i < n; ++i) {
     real v = dob_new[i] + b * (raw[i] - dob_new[i]);
-    if (v > c->dob_max[o + i]) v = c->dob_max[o + i];
-    if (v < -c->dob_max[o + i]) v = -c->dob_max[o + i];
+    if (v > p->dob_max[o + i]) v = p->dob_max[o + i];
+    if (v < -p->dob_max[o + i]) v = -p->dob_max[o + i];
     dob_new[i] = v;
   }
   return 2;
@@ -70,11 +71,12 @@ void MA(rt_commit_observer_joints)(MA(controller) *c, int o, int n, const real *
  * exactly (not -0 * e), so the gain-0 controller passes the sigma = 0 of the paper's law. */
 void MA(rt_posture_sigma)(const MA(controller) *c, int first, int count, const real *theta,
                           const real *dtheta, real *sigma) {
+  const MA(ctrl_params) *p = &c->active;
   int j;
   for (j = 0; j < count; ++j) {
     const int i = first + j;
-    sigma[j] = (c->ns_kp[i] == C_(0.0) && c->ns_kd[i] == C_(0.0))
+    sigma[j] = (p->ns_kp[i] == C_(0.0) && p->ns_kd[i] == C_(0.0))
                    ? C_(0.0)
-                   : -c->ns_kp[i] * (theta[j] - c->ns_home[i]) - c->ns_kd[i] * dtheta[j];
+                   : -p->ns_kp[i] * (theta[j] - p->ns_home[i]) - p->ns_kd[i] * dtheta[j];
   }
 }

@@ -1,7 +1,18 @@
 /* runtime_params.c: the parameters: ctrl_init (the defaults), ctrl_validate (every check the
- * law relies on), ctrl_reset (the state), ctrl_payload_valid and ctrl_damping_min; and the
- * model's default tables the other files read. */
+ * law relies on), ctrl_commit and ctrl_set_contact_frame (the committed copy the runtime reads),
+ * ctrl_reset (the state), ctrl_payload_valid and ctrl_damping_min; and the model's default
+ * tables the other files read. */
 #include "runtime_internal.h"
+
+/* ctrl_commit copies the parameter fields, the controller's first members, into its
+ * MA(ctrl_params) byte for byte: both declare the same members in the same order
+ * (MA_CTRL_PARAMETERS), so they are laid out alike; the compiler refuses a layout where not. */
+typedef char MA(rt_params_layout_check)[
+    offsetof(MA(controller), s_e) == offsetof(MA(ctrl_params), s_e) &&
+    offsetof(MA(controller), dob_delay) == offsetof(MA(ctrl_params), dob_delay) &&
+    offsetof(MA(controller), payload) == offsetof(MA(ctrl_params), payload) &&
+    offsetof(MA(controller), fr_width) == offsetof(MA(ctrl_params), fr_width) &&
+    offsetof(MA(controller), integral) == sizeof(MA(ctrl_params)) ? 1 : -1];
 
 const real MA(rt_q_lower)[MA_N] = MA_DIM(JOINT_LOWER);
 const real MA(rt_q_upper)[MA_N] = MA_DIM(JOINT_UPPER);
@@ -10,6 +21,14 @@ const real MA(rt_tau_limit)[MA_N] = MA_DIM(TAU_MAX);
 const real MA(rt_qd_limit)[MA_N] = MA_DIM(QD_MAX);
 static const real home_default[MA_N] = MA_DIM(HOME);
 const real MA(rt_payload_default)[MA_NPAYLOAD] = MA_DIM(PAYLOAD_DEFAULT);
+
+/* The parameter fields into the committed copy (as bytes: see the layout check above). */
+static void copy_fields(MA(controller) *c) {
+  const unsigned char *from = (const unsigned char *)c;
+  unsigned char *to = (unsigned char *)&c->active;
+  size_t k;
+  for (k = 0; k < sizeof c->active; ++k) to[k] = from[k];
+}
 
 int MA(ctrl_init)(MA(controller) *c) {
   int i;
@@ -59,6 +78,8 @@ int MA(ctrl_init)(MA(controller) *c) {
   c->f_max = C_(5000.0);
   c->ref_max = C_(1e6);
   c->hold_damping = DEFAULT_HOLD_DAMPING;
+  copy_fields(c);
+  c->committed = 0u; /* the caller commits (see the header: code that forgets faults) */
   MA(ctrl_reset)(c);
   return MA_CTRL_OK;
 }
@@ -204,6 +225,31 @@ int MA(ctrl_validate)(const MA(controller) *c) {
   for (i = 0; i < MA_N; ++i) if (c->dob_max[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_OBSERVER;
   if (!MA(ctrl_payload_valid)(c->payload)) return MA_CTRL_ERR_PAYLOAD;
   if (!MA(rt_friction_valid)(c)) return MA_CTRL_ERR_FRICTION; /* tau_max is valid here */
+  return MA_CTRL_OK;
+}
+
+int MA(ctrl_commit)(MA(controller) *c) {
+  int rc;
+  if (!c) return MA_CTRL_ERR_NULL;
+  rc = MA(ctrl_validate)(c);
+  if (rc != MA_CTRL_OK) {
+    c->committed = 0u;
+    return rc;
+  }
+  copy_fields(c);
+  c->committed = MA_CTRL_COMMITTED;
+  return MA_CTRL_OK;
+}
+
+int MA(ctrl_set_contact_frame)(MA(controller) *c, const MA(real) R_e[9]) {
+  int i;
+  if (!c || !R_e) return MA_CTRL_ERR_NULL;
+  for (i = 0; i < 9; ++i) c->R_e[i] = R_e[i];
+  if (!is_rotation(c->R_e)) {
+    c->committed = 0u;
+    return MA_CTRL_ERR_FRAME;
+  }
+  for (i = 0; i < 9; ++i) c->active.R_e[i] = c->R_e[i];
   return MA_CTRL_OK;
 }
 

@@ -27,7 +27,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     memcpy(&c.tau_max[2], data + off + 2 * sizeof(real), sizeof(real));
     memcpy(&c.dt, data + off + 3 * sizeof(real), sizeof(real));
   }
-  valid = MA(ctrl_validate)(&c) == MA_CTRL_OK;
+  valid = MA(ctrl_commit)(&c) == MA_CTRL_OK;
   for (k = 0; k < 3; ++k) {
     MA(ctrl_step)(&c, &in, &out);
     for (i = 0; i < MA_N; ++i) {

@@ -7,7 +7,7 @@
  * denormal, just-out-of-range or random-magnitude values in random entries. Now and then the
  * parameters are perturbed: valid perturbations (gains, limits, thresholds, dt, selections,
  * a random contact frame, wrist-sensor bias and low-pass cutoffs, the payload), or an invalid
- * value, which ctrl_validate must reject (the runtime is then still stepped: it must still
+ * value, which ctrl_commit must refuse (the runtime is then still stepped: it must still
  * give a finite torque); the public state (the integral, the filter state) is sometimes scribbled on, and a
  * tare over a few (sometimes corrupted) samples and a payload identification over random
  * samples are run now and then (an accepted payload must validate). Faulted controllers are
@@ -216,7 +216,7 @@ int main(int argc, char **argv) {
     int rc, faulted;
     if (s == 0 || coin(0.002)) {
       int meant = perturb_params();
-      int code = MA(ctrl_validate)(&c);
+      int code = MA(ctrl_commit)(&c);
       ++n_perturb;
       valid = code == MA_CTRL_OK;
       if (!meant && valid) {
@@ -227,7 +227,7 @@ int main(int argc, char **argv) {
     }
     if (!valid && coin(0.1)) { /* back to sane parameters */
       MA(ctrl_init)(&c);
-      valid = 1;
+      valid = MA(ctrl_commit)(&c) == MA_CTRL_OK;
     }
     draw_input();
     if (coin(0.4)) corrupt_input();
@@ -246,7 +246,7 @@ int main(int argc, char **argv) {
       }
       rc_t = MA(ctrl_tare_end)(&c);
       if (rc_t != MA_CTRL_OK && rc_t != MA_CTRL_ERR_TARE && rc_t != MA_CTRL_ERR_BIAS) ++violations;
-      if (valid) valid = MA(ctrl_validate)(&c) == MA_CTRL_OK;
+      if (valid) valid = MA(ctrl_commit)(&c) == MA_CTRL_OK;
     }
     if (coin(0.002)) { /* a payload identification over random (often meaningless) samples */
       int k, m = pick(5), rc_p;
@@ -263,7 +263,7 @@ int main(int argc, char **argv) {
       if (rc_p != MA_CTRL_OK && rc_p != MA_CTRL_ERR_IDENT && rc_p != MA_CTRL_ERR_PAYLOAD)
         ++violations;
       if (rc_p == MA_CTRL_OK && !MA(ctrl_payload_valid)(c.payload)) ++violations;
-      if (valid) valid = MA(ctrl_validate)(&c) == MA_CTRL_OK;
+      if (valid) valid = MA(ctrl_commit)(&c) == MA_CTRL_OK;
     }
     rc = MA(ctrl_step)(&c, &in, &out);
     faulted = c.fault != MA_CTRL_FAULT_NONE;

@@ -76,6 +76,7 @@ static void run_board(int arm, const MA(controller) *params, const double *steps
   MA(board_output) out;
   MA(msg_up) mine, prev, theirs[R];
   const MA(msg_up) *msgs[R];
+  real R_e[9];
   int k, j, i;
   memset(&prev, 0, sizeof prev);
   if (MA(board_init)(&b, arm) != MA_CTRL_OK) exit(3);
@@ -83,7 +84,8 @@ static void run_board(int arm, const MA(controller) *params, const double *steps
   for (k = 0; k < k_steps; ++k) {
     const double *rec = steps + (size_t)k * REC;
     const int dropping = arm == drop_arm && k == drop_step;
-    memcpy(b.c.R_e, rec + 2 * N + 5 * NU, sizeof b.c.R_e);
+    memcpy(R_e, rec + 2 * N + 5 * NU, sizeof R_e);
+    MA(ctrl_set_contact_frame)(&b.c, R_e);
     board_input_of(rec, arm, &in);
     MA(board_step_measure)(&b, &in, &mine);
     for (j = 0; j < R; ++j) {
@@ -117,6 +119,7 @@ int main(int argc, char **argv) {
   static MA(controller) params, single, faulted;
   MA(ctrl_input) in;
   MA(ctrl_output) out;
+  real R_e[9];
   size_t psize, ssize, total;
   void *pbuf;
   double *steps, *shared, *single_tau, *split_tau, *split_fault, *split_status, *hold, *z_hold;
@@ -166,7 +169,8 @@ int main(int argc, char **argv) {
   for (k = 0; k < k_steps; ++k) {
     const double *rec = steps + (size_t)k * REC;
     ctrl_input_of(rec, &in);
-    memcpy(single.R_e, rec + 2 * N + 5 * NU, sizeof single.R_e);
+    memcpy(R_e, rec + 2 * N + 5 * NU, sizeof R_e);
+    MA(ctrl_set_contact_frame)(&single, R_e);
     if (k == drop_step) {
       /* ctrl_step's safe output at this step, the fault latched */
       faulted = single;

@@ -51,7 +51,7 @@ static void test_exact_and_prior_asymmetry(void) {
     c.fr_coulomb_pos[i] = (real)3.0;
     c.fr_coulomb_neg[i] = (real)-1.0;
   }
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "prior valid");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "prior valid");
   CHECK(MA(ctrl_friction_begin)(&c, (real)0.1) == MA_CTRL_OK, "begin");
   feed(3000, (real)1.0, 0.0, 0);
   CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_OK, "noiseless fit accepted (joint %d)",
@@ -72,12 +72,17 @@ static void test_exact_and_prior_asymmetry(void) {
     CHECK(c.fr_viscous[i] == e.viscous[i] && c.fr_coulomb_pos[i] == e.coulomb_pos[i] &&
               c.fr_coulomb_neg[i] == e.coulomb_neg[i],
           "written into the parameters [%d]", i);
+    CHECK(c.active.fr_viscous[i] == e.viscous[i] &&
+              c.active.fr_coulomb_pos[i] == e.coulomb_pos[i] &&
+              c.active.fr_coulomb_neg[i] == e.coulomb_neg[i],
+          "and committed [%d]", i);
     CHECK(e.samples_pos[i] >= MA_FRICTION_SAMPLES_MIN && e.samples_neg[i] >= MA_FRICTION_SAMPLES_MIN,
           "samples [%d]", i);
     CHECK((double)e.condition[i] >= 1.0 && (double)e.condition[i] <= MA_FRICTION_COND_MAX,
           "condition [%d]", i);
   }
   CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "estimate valid");
+  CHECK(c.committed == MA_CTRL_COMMITTED, "the controller stays committed");
   CHECK(!c.fid_active, "identification ended");
 }
 
@@ -224,16 +229,17 @@ static void test_compensation(void) {
   real jp[MA_N * MA_NU], v[MA_N];
   int i, j;
   MA(ctrl_init)(&c);
+  MA(ctrl_commit)(&c);
   t_nominal_input(&c, &in);
   for (i = 0; i < MA_NU; ++i) in.u_d[i] = (real)0.05 * (real)((i % 3) - 1);
-  MA(ctrl_step)(&c, &in, &off);
+  CHECK(MA(ctrl_step)(&c, &in, &off) == MA_CTRL_OK, "step, compensation off");
   MA(ctrl_reset)(&c);
   for (i = 0; i < MA_N; ++i) {
     c.fr_viscous[i] = (real)(0.5 + 0.1 * i);
     c.fr_coulomb_pos[i] = (real)(1.0 + 0.2 * i);
     c.fr_coulomb_neg[i] = (real)(-0.8 - 0.1 * i);
   }
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "parameters valid");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "parameters valid");
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   MA(Jpinv)(in.theta, jp, &w2);
   for (i = 0; i < MA_N; ++i) {
@@ -267,7 +273,7 @@ static void test_board_refuses(void) {
   int i;
   MA(board_init)(&b, 0);
   b.c.fr_viscous[0] = (real)0.5;
-  CHECK(MA(ctrl_validate)(&b.c) == MA_CTRL_OK, "valid for ctrl_step");
+  CHECK(MA(ctrl_commit)(&b.c) == MA_CTRL_OK, "valid for ctrl_step");
   t_nominal_input(&b.c, &full);
   memset(&in, 0, sizeof in);
   for (i = 0; i < MA_DIM(N_ARM_MAX) && i < MA_N; ++i) {

@@ -52,7 +52,7 @@ int main(void) {
     load(c.integral_max, v->integral_max, MA_NU);
     c.manipulability_min = (real)v->manipulability_min;
     c.damping = (real)v->damping;
-    rc = MA(ctrl_validate)(&c);
+    rc = MA(ctrl_commit)(&c);
     CHECK(rc == MA_CTRL_OK, "%s: validate %d", v->name, rc);
     load(c.integral, v->integral0, MA_NU);
     load(in.theta, v->theta, MA_N);

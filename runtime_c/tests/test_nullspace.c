@@ -69,6 +69,7 @@ static void test_gain_zero_is_sigma_zero(int damped) {
   init_pair();
   if (damped) c.manipulability_min = c0.manipulability_min = (real)1e9;
   for (i = 0; i < MA_N; ++i) c.ns_home[i] = in.theta[i] + (real)0.2; /* irrelevant at gain 0 */
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && MA(ctrl_commit)(&c0) == MA_CTRL_OK, "commit");
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "step rc %d", rc);
   CHECK(((out.status & MA_CTRL_DAMPED) != 0) == damped, "damped flag %u", out.status);
@@ -92,7 +93,8 @@ static void test_gain_on(int damped) {
     c.ns_home[i] = in.theta[i] + (real)0.05 * (real)((i % 5) - 2);
     sigma[i] = -c.ns_kp[i] * (in.theta[i] - c.ns_home[i]) - c.ns_kd[i] * in.dtheta[i];
   }
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "gains on validate");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "gains on validate");
+  CHECK(MA(ctrl_commit)(&c0) == MA_CTRL_OK, "the gain-0 controller commits");
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "step rc %d", rc);
   rc = MA(ctrl_step)(&c0, &in, &out0);

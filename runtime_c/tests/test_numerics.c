@@ -2,10 +2,11 @@
  *  - damping: ctrl_damping_min() is positive and below the default; ctrl_validate refuses a
  *    damping below it and accepts it; at an exactly singular wrist (joint 5 at 0, PUMA-like
  *    arms) the damped step at the bound gives a finite torque and no fault; with a tiny damping
- *    set anyway (1e-20) the step refuses to run the law (FAULT_PARAMS) and still holds;
- *  - parameters changed after ctrl_validate (tau_max = -INF, a NaN gain, a bad rotation) or a
- *    controller never validated: the step faults with MA_CTRL_FAULT_PARAMS and outputs a
- *    finite gravity hold within the model's own torque limits;
+ *    committed anyway (1e-20, refused) the step refuses to run the law (FAULT_PARAMS) and
+ *    still holds;
+ *  - bad parameters committed (tau_max = -INF, a NaN gain, a bad rotation: refused) or a
+ *    controller never committed (zeroed memory): the step faults with MA_CTRL_FAULT_PARAMS and
+ *    outputs a finite gravity hold within the model's own torque limits;
  *  - the orientation error near pi: the position term tau_p (tau_pm less L) is linear in the
  *    rotation error, so an object rotation error of pi - d about z gives
  *    tau_p(d) = (pi - d) / (pi - d_ref) * tau_p(d_ref); checked for d down to 1e-9 (double) / 1e-5 (float, where the sign of a
@@ -47,6 +48,7 @@ static void log_plain(const double *R, double *phi) {
 
 static void fresh(void) {
   MA(ctrl_init)(&c);
+  MA(ctrl_commit)(&c);
   t_nominal_input(&c, &in);
 }
 
@@ -68,15 +70,17 @@ static void test_damping(void) {
   c.damping = dmin * (real)0.5;
   CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_SINGULAR, "damping below the bound refused");
   c.damping = dmin;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "damping at the bound accepted");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "damping at the bound accepted");
   if (MA_N >= 6 && c.q_min[4] < (real)0 && c.q_max[4] > (real)0) {
     c.manipulability_min = (real)1e3; /* always the damped inverse */
     in.theta[4] = (real)0;            /* wrist axes 4 and 6 aligned: J exactly singular */
+    MA(ctrl_commit)(&c);
     rc = MA(ctrl_step)(&c, &in, &out);
     CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_DAMPED) && t_all_finite(out.tau, MA_N),
           "singular wrist at damping_min: rc %d fault %d status %u", rc, out.fault, out.status);
     MA(ctrl_reset)(&c);
     c.damping = (real)1e-20;
+    MA(ctrl_commit)(&c);
     rc = MA(ctrl_step)(&c, &in, &out);
     CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
           "damping 1e-20 never reaches the law: rc %d fault %d", rc, out.fault);
@@ -89,27 +93,32 @@ static void test_unvalidated(void) {
   fresh();
   CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "defaults valid");
   c.tau_max[0] = (real)-INFINITY;
+  MA(ctrl_commit)(&c);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS, "tau_max -inf: rc %d fault %d",
         rc, out.fault);
   hold_ok("tau_max -inf after validate");
   c.tau_max[0] = (real)100;
+  MA(ctrl_commit)(&c);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS, "the fault latches");
   MA(ctrl_reset)(&c);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "valid again after the fix and a reset");
   fresh();
   c.kp[0] = (real)NAN;
+  MA(ctrl_commit)(&c);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
         "NaN gain");
   hold_ok("NaN gain");
   fresh();
   c.R_e[0] = (real)2;
+  MA(ctrl_commit)(&c);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
         "R_e not a rotation");
   fresh();
   for (i = 0; i < MA_NPAYLOAD; ++i) c.payload[i] = (real)NAN;
   c.hold_damping = (real)-1;
+  MA(ctrl_commit)(&c);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
         "NaN payload");
   hold_ok("NaN payload and negative hold damping: the hold uses the model's defaults");
@@ -146,6 +155,7 @@ static void tau_p_at(double d, real *tau_p) {
     }
   log_plain(Rd, phi_d);
   for (i = 0; i < 3; ++i) in.z_d[3 + i] = (real)phi_d[i];
+  MA(ctrl_commit)(&c);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "near-pi step (d = %g): rc %d fault %d", d, rc, out.fault);
   /* tau_p = tau_pm - tau_m, tau_m = L: control at x_p = x_f = 0 on the same step terms */

@@ -16,10 +16,11 @@ static void test_off_is_no_observer(void) {
   int k, i, same = 1;
   MA(ctrl_init)(&c);
   MA(ctrl_init)(&c_ref);
+  CHECK(MA(ctrl_commit)(&c_ref) == MA_CTRL_OK, "the unconfigured controller commits");
   t_nominal_input(&c, &in);
   c.dob_delay = 2;
   for (i = 0; i < MA_N; ++i) c.dob_max[i] = (real)1;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "delay 2 and dob_max 1 validate with the observer off");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "delay 2 and dob_max 1 validate with the observer off");
   for (k = 0; k < 6; ++k) {
     for (i = 0; i < MA_N; ++i) in.dtheta[i] = (real)0.01 * (real)(k * (i % 3));
     MA(ctrl_step)(&c, &in, &out);
@@ -60,7 +61,7 @@ static void test_on(void) {
   c.dob_cutoff = (real)20;
   c.dob_delay = 1;
   for (i = 0; i < MA_N; ++i) c.dob_max[i] = (real)3;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "observer on validates");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "observer on validates");
   for (k = 0; k < 12; ++k) {
     for (i = 0; i < MA_N; ++i) in.dtheta[i] = (real)0.05 * (real)((k + i) % 4) - (real)0.05;
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step %d OK", k);

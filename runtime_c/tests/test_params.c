@@ -1,10 +1,15 @@
 /* test_params.c: ctrl_init defaults, ctrl_validate's error code for each bad parameter (the
- * payload's mass, centre of mass and inertia included), ctrl_reset, NULL pointers. */
+ * payload's mass, centre of mass and inertia included), ctrl_commit and ctrl_set_contact_frame
+ * (what the step runs: only committed parameters; a refusal faults it), ctrl_reset, NULL
+ * pointers. */
 #include "test_util.h"
 
 static controller c;
 
-static void fresh(void) { CHECK(MA(ctrl_init)(&c) == MA_CTRL_OK, "init"); }
+static void fresh(void) {
+  CHECK(MA(ctrl_init)(&c) == MA_CTRL_OK, "init");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "the defaults commit");
+}
 
 #define EXPECT_CODE(code, what)                                                       \
   do {                                                                                \
@@ -262,7 +267,85 @@ static void test_reset_and_null(void) {
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step nominal");
 }
 
+/* What the step runs is what was committed: init commits nothing, a field written without a
+ * commit is not seen, a refused commit (or contact frame) faults the step until a commit
+ * succeeds and a reset clears the latched fault; the identifications' results are committed. */
+static void test_commit(void) {
+  ctrl_input in;
+  ctrl_output out;
+  const real rz[9] = {0, 1, 0, -1, 0, 0, 0, 0, 1}; /* 90 degrees about z */
+  real tare_raw[MA_NU];
+  int i, rc, saturated = 0;
+  CHECK(MA(ctrl_init)(&c) == MA_CTRL_OK, "init");
+  CHECK(c.committed == 0u, "init commits nothing");
+  t_nominal_input(&c, &in);
+  rc = MA(ctrl_step)(&c, &in, &out);
+  CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS && (out.status & MA_CTRL_HOLD),
+        "a step before any commit holds with PARAMS: rc %d fault %d", rc, out.fault);
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && c.committed == MA_CTRL_COMMITTED, "commit");
+  MA(ctrl_reset)(&c);
+  CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "committed defaults step");
+  /* written, not committed: the step does not see it (a NaN gain, a torque limit of 1 mN m) */
+  c.kp[0] = (real)NAN;
+  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e-3;
+  rc = MA(ctrl_step)(&c, &in, &out);
+  for (i = 0; i < MA_N; ++i) saturated |= fabs((double)out.tau[i]) > (double)c.tau_max[i];
+  CHECK(rc == MA_CTRL_OK && !(out.status & MA_CTRL_SATURATED) && saturated,
+        "uncommitted fields unseen: rc %d status %u", rc, out.status);
+  /* the bad gain committed: refused, and the step faults as it did when it validated */
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_GAIN && c.committed == 0u, "NaN gain refused");
+  rc = MA(ctrl_step)(&c, &in, &out);
+  CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS, "refused commit: PARAMS");
+  c.kp[0] = (real)400;
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "fixed gain commits");
+  CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
+        "the fault latches until reset");
+  MA(ctrl_reset)(&c);
+  rc = MA(ctrl_step)(&c, &in, &out);
+  CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_SATURATED), "committed 1 mN m limit saturates");
+  for (i = 0; i < MA_N; ++i)
+    CHECK(fabs((double)out.tau[i]) <= (double)c.active.tau_max[i] &&
+              c.active.tau_max[i] == (real)1e-3,
+          "|tau_%d| = %g within the committed limit", i, (double)out.tau[i]);
+  /* the contact frame alone: checked and committed, the other pending fields stay pending */
+  fresh();
+  c.kd[0] = (real)-1;
+  CHECK(MA(ctrl_set_contact_frame)(&c, rz) == MA_CTRL_OK, "a rotation is set");
+  for (i = 0; i < 9; ++i)
+    CHECK(c.R_e[i] == rz[i] && c.active.R_e[i] == rz[i], "R_e[%d] set and committed", i);
+  CHECK(c.active.kd[0] == (real)40 && MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK,
+        "a pending bad gain stays uncommitted");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_GAIN, "and is refused when committed");
+  fresh();
+  {
+    real skew[9];
+    for (i = 0; i < 9; ++i) skew[i] = rz[i];
+    skew[0] = (real)0.1;
+    CHECK(MA(ctrl_set_contact_frame)(&c, skew) == MA_CTRL_ERR_FRAME && c.committed == 0u,
+          "a non-rotation is refused");
+    CHECK(c.R_e[0] == (real)0.1, "and written to the field, as a refused commit leaves it");
+    rc = MA(ctrl_step)(&c, &in, &out);
+    CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS, "refused frame: PARAMS");
+  }
+  /* a tare's bias goes into the field and the committed copy */
+  fresh();
+  CHECK(MA(ctrl_tare_begin)(&c) == MA_CTRL_OK, "tare begins");
+  for (i = 0; i < MA_NU; ++i) tare_raw[i] = (real)(0.25 * (i + 1));
+  CHECK(MA(ctrl_tare_add)(&c, tare_raw, NULL) == MA_CTRL_OK, "tare sample");
+  CHECK(MA(ctrl_tare_end)(&c) == MA_CTRL_OK, "tare ends");
+  for (i = 0; i < MA_NU; ++i)
+    CHECK(c.f_h_bias[i] == tare_raw[i] && c.active.f_h_bias[i] == tare_raw[i],
+          "tared bias %d in the field and committed", i);
+  CHECK(c.committed == MA_CTRL_COMMITTED, "the tare keeps the controller committed");
+  CHECK(MA(ctrl_commit)(NULL) == MA_CTRL_ERR_NULL, "commit NULL");
+  CHECK(MA(ctrl_set_contact_frame)(NULL, rz) == MA_CTRL_ERR_NULL &&
+            MA(ctrl_set_contact_frame)(&c, NULL) == MA_CTRL_ERR_NULL,
+        "set_contact_frame NULL");
+  fresh();
+}
+
 int main(void) {
+  test_commit();
   test_defaults();
   fresh();
   test_gains();

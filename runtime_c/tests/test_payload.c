@@ -113,6 +113,7 @@ static void test_exact_recovery(void) {
   for (i = 0; i < MA_NPAYLOAD; ++i) old[i] = c.payload[i];
   /* a wrist bias, which payload_add must subtract */
   for (i = 0; i < MA_NU; ++i) c.f_h_bias[i] = (real)0.1 * (real)((i % 3) - 1);
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "the bias commits");
   CHECK(MA(ctrl_payload_begin)(&c) == MA_CTRL_OK, "begin");
   for (k = 0; k < 3; ++k) {
     synthetic_wrenches(theta[k], m, com, (real)20, k, f_h);
@@ -215,11 +216,13 @@ static void test_errors(void) {
     ctrl_output out;
     real h1[MA_NU];
     MA(ctrl_init)(&c);
+    MA(ctrl_commit)(&c);
     t_nominal_input(&c, &in);
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
     for (i = 0; i < MA_NU; ++i) h1[i] = out.h_c[i];
     MA(ctrl_reset)(&c);
     c.payload[0] *= (real)1.2;
+    MA(ctrl_commit)(&c);
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step, heavier payload");
     /* f_e = f_a - M_a sdot_a - N_a, N_a's force part -m g: f_e,z changes by 0.2 m g_z */
     CHECK(fabs((double)(out.h_c[2] - h1[2]) - 0.2 / 1.2 * (double)c.payload[0] * (double)g_world[2]) <

@@ -32,6 +32,7 @@ static void expected_hold(const controller *cc, const ctrl_input *x, real *tau) 
 
 static void fresh(void) {
   MA(ctrl_init)(&c);
+  MA(ctrl_commit)(&c);
   t_nominal_input(&c, &in);
 }
 
@@ -180,13 +181,14 @@ static void test_numeric_fault(void) {
     in.f_h[i] = (real)(T_REAL_MAX / 4);
   }
   for (i = 0; i < 6; ++i) c.s_e[i] = 0; /* every object direction force-controlled */
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "the largest finite parameters are valid");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "the largest finite parameters are valid");
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_NUMERIC, "overflow -> numeric fault "
         "(rc %d fault %d)", rc, out.fault);
   check_hold("numeric fault");
   for (i = 0; i < MA_NU; ++i) CHECK(c.integral[i] == before[i], "integral untouched on a fault");
   for (i = 0; i < MA_NU; ++i) c.kf[i] = (real)0;
+  MA(ctrl_commit)(&c);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_NUMERIC, "numeric fault latched");
   MA(ctrl_reset)(&c);
@@ -197,6 +199,7 @@ static void test_saturation(void) {
   int i, rc, clipped = 0;
   fresh();
   for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1;
+  MA(ctrl_commit)(&c);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "saturating step rc %d", rc);
   CHECK(out.status & MA_CTRL_SATURATED, "SATURATED flag");
@@ -210,6 +213,7 @@ static void test_saturation(void) {
   CHECK(clipped > 0, "some joint clipped");
   fresh();
   for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e6;
+  MA(ctrl_commit)(&c);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && !(out.status & MA_CTRL_SATURATED), "no flag when within limits");
   for (i = 0; i < MA_N; ++i)
@@ -226,6 +230,7 @@ static void test_integral(void) {
     in.h_d[i] = (real)(i % 2 ? 500 : -500);
   }
   for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e6;
+  MA(ctrl_commit)(&c);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_INTEGRAL_CLAMPED), "INTEGRAL_CLAMPED flag");
   for (i = 0; i < MA_NU; ++i)
@@ -236,6 +241,7 @@ static void test_integral(void) {
   fresh();
   for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e6;
   for (i = 0; i < MA_NU; ++i) c.integral[i] = prev[i] = (real)0.5;
+  MA(ctrl_commit)(&c);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && !(out.status & MA_CTRL_INTEGRAL_FROZEN), "integrating");
   for (i = 0; i < MA_NU; ++i)
@@ -243,6 +249,7 @@ static void test_integral(void) {
           "integral[%d] += e_h dt", i);
   /* anti-windup: a saturated step, then the integral is frozen for the next step */
   for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e-3;
+  MA(ctrl_commit)(&c);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_SATURATED), "saturated");
   CHECK(!(out.status & MA_CTRL_INTEGRAL_FROZEN), "not frozen yet (last step unsaturated)");
@@ -251,6 +258,7 @@ static void test_integral(void) {
   CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_INTEGRAL_FROZEN), "FROZEN after saturation");
   for (i = 0; i < MA_NU; ++i) CHECK(c.integral[i] == prev[i], "integral[%d] frozen", i);
   for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e6; /* saturation ends */
+  MA(ctrl_commit)(&c);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_INTEGRAL_FROZEN) &&
         !(out.status & MA_CTRL_SATURATED), "still frozen for the step after the last saturated");
@@ -281,7 +289,9 @@ static void setup_direct(int position) {
 static void check_direct(int damped, const char *what) {
   static const real zero[MA_NU > MA_N ? MA_NU : MA_N];
   real tpm[MA_N], tf[MA_N], tpm2[MA_N], tf2[MA_N];
-  int rc = MA(ctrl_step)(&c, &in, &out);
+  int rc;
+  MA(ctrl_commit)(&c);
+  rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "%s: rc %d fault %d", what, rc, out.fault);
   CHECK(!!(out.status & MA_CTRL_DAMPED) == damped, "%s: DAMPED flag %d (status %u)", what,
         damped, out.status);
@@ -323,6 +333,7 @@ static void test_damped(void) {
   }
   /* the flag follows the reported manipulability against the default threshold */
   setup_direct(1);
+  MA(ctrl_commit)(&c);
   MA(ctrl_step)(&c, &in, &out);
   for (below = 0, i = 0; i < MA_R; ++i) below |= out.manipulability[i] < c.manipulability_min;
   CHECK(!!(out.status & MA_CTRL_DAMPED) == below, "flag iff w < threshold");
@@ -350,7 +361,7 @@ static void test_hold_within_model_limit(void) {
   fresh();
   for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)MA_PARAM_MAX;
   c.hold_damping = (real)MA_PARAM_MAX;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "tau_max at MA_PARAM_MAX is valid");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "tau_max at MA_PARAM_MAX is valid");
   for (i = 0; i < MA_N; ++i) in.dtheta[i] = (real)(i % 2 ? 0.5 : -0.5);
   in.f_h[0] = (real)NAN; /* a sensor fault: the hold */
   rc = MA(ctrl_step)(&c, &in, &out);

@@ -26,6 +26,7 @@ static real terms2[MA_DIM(NTERMS)];
 
 static void fresh(void) {
   MA(ctrl_init)(&c);
+  MA(ctrl_commit)(&c);
   t_nominal_input(&c, &in);
 }
 
@@ -51,7 +52,7 @@ static void test_step_response(void) {
   fresh();
   c.dt = dt;
   for (i = 0; i < MA_NU; ++i) c.f_h_cutoff[i] = fc;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "5 Hz cutoff validates");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "5 Hz cutoff validates");
   a = (double)coeff(fc, dt);
   CHECK(a > 0.19 && a < 0.20, "a = 1 - exp(-2 pi 5 0.007) = 0.1973 (got %g)", a);
   for (i = 0; i < MA_NU; ++i) {
@@ -109,7 +110,7 @@ static void test_per_component_and_off(void) {
   double a = (double)coeff((real)20, (real)0.007);
   fresh();
   for (i = 0; i < MA_NU; ++i) c.f_h_cutoff[i] = (i % 2) ? (real)20 : (real)0; /* odd only */
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "mixed cutoffs validate");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "mixed cutoffs validate");
   for (i = 0; i < MA_NU; ++i) x0[i] = in.f_h[i];
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   for (i = 0; i < MA_NU; ++i) in.f_h[i] = x0[i] + (real)4;
@@ -133,6 +134,7 @@ static void test_fault_does_not_move_the_filter(void) {
   int i;
   fresh();
   for (i = 0; i < MA_NU; ++i) c.f_h_cutoff[i] = (real)10;
+  MA(ctrl_commit)(&c);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   for (i = 0; i < MA_NU; ++i) y[i] = c.f_h_filtered[i];
   in.z_d[0] = (real)NAN; /* a reference fault */
@@ -157,7 +159,7 @@ static void test_bias(void) {
     x0[i] = in.f_h[i];
     in.f_h[i] = x0[i] + b[i]; /* a biased sensor */
   }
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "bias validates");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "bias validates");
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   for (i = 0; i < MA_NU; ++i)
     CHECK(close_to(out.f_h[i], (double)x0[i], 10.0), "raw - bias, comp %d", i);
@@ -165,6 +167,7 @@ static void test_bias(void) {
   CHECK(t_rel_err(out.h_c, h, MA_NU, 1.0) < T_TOL, "h_c of the unbiased wrench");
   /* bias then filter: y_1 = (x0) + a ((x1 - b) - x0) */
   for (i = 0; i < MA_NU; ++i) c.f_h_cutoff[i] = (real)3;
+  MA(ctrl_commit)(&c);
   MA(ctrl_reset)(&c);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   for (i = 0; i < MA_NU; ++i) in.f_h[i] += (real)2;
@@ -187,9 +190,10 @@ static void test_bias(void) {
     fresh();
     c.f_h_bias[0] = c.f_max;
     c.f_h_bias[1] = -c.f_max;
-    CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "|bias| = f_max accepted");
-    /* an unvalidated NaN bias is an invalid parameter, never a NaN torque */
+    CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "|bias| = f_max accepted");
+    /* a NaN bias is an invalid parameter, never a NaN torque */
     c.f_h_bias[2] = (real)NAN;
+    MA(ctrl_commit)(&c);
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
           "NaN bias at step time: parameter fault");
     CHECK(t_all_finite(out.tau, MA_N) && (out.status & MA_CTRL_HOLD), "gravity hold");
@@ -267,7 +271,7 @@ static void test_tare(void) {
   for (i = 0; i < MA_NU; ++i)
     CHECK(close_to(c.f_h_bias[i], mean[i], 100.0), "bias = mean, comp %d: %g vs %g", i,
           (double)c.f_h_bias[i], mean[i]);
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "tared bias validates");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "tared bias validates");
   /* the bias in the raw input is removed after the tare */
   for (i = 0; i < MA_NU; ++i) in.f_h[i] = x0[i] + (real)mean[i];
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
@@ -289,6 +293,7 @@ static void test_tare(void) {
   for (i = 0; i < MA_NU; ++i) CHECK(c.f_h_bias[i] == (real)2, "bias kept after ERR_BIAS");
   /* a tare re-primes the filter; ctrl_reset keeps a tare in progress and the bias */
   for (i = 0; i < MA_NU; ++i) c.f_h_cutoff[i] = (real)5;
+  MA(ctrl_commit)(&c);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK && c.filter_primed, "primed");
   CHECK(MA(ctrl_tare_begin)(&c) == MA_CTRL_OK, "begin");
   CHECK(MA(ctrl_tare_add)(&c, raw, NULL) == MA_CTRL_OK, "add");

@@ -10,8 +10,8 @@ anti-windup — is the C code's; this module only feeds it.
 
 What the adapter decides
     - Gains and selection: ``Gains`` (one per experiment; by default ``gain_rule``'s for the
-      system), written into the runtime's parameter views before the run and validated
-      (``ctrl_validate``).
+      system), written into the runtime's parameter views before the run and committed
+      (``ctrl_commit``).
     - Contact frame R_e (Σe in Σ0) and the contact-force reference, each step:
         * no environment or the scale: R_e = I (world; the scale's normal is world z);
         * the sinusoidal surface: Σe follows the NOMINAL (smooth) surface's normal at the
@@ -204,7 +204,7 @@ class RuntimeController:
     ) -> np.ndarray:
         ref = self.scenario.references(t)
         R_e, n = self.contact_frame(t)
-        self.ctrl.R_e = R_e
+        self.ctrl.set_contact_frame(R_e)  # checked and committed (a refusal faults the step)
         h_d = np.zeros_like(ref.h_d)
         if self.force_terms:
             F = self.scenario.experiment.push(t)[0]
