@@ -33,7 +33,8 @@ static const real bench_payload[MA_NPAYLOAD] = MA_DIM(PAYLOAD_DEFAULT); /* the d
 
 typedef struct {
   MA(controller) ctrl;
-  MA(work) work;
+  MA(work) work;           /* H, L, J, Jdot_qdot, arm_terms, the bundles */
+  MA(step_work) step_work; /* measure, control */
   int S;
   MA(ctrl_input) *in;
   MA(ctrl_output) out;
@@ -83,7 +84,7 @@ static void *create(int S, const double *theta, const double *dtheta, const doub
     }
     for (i = 0; i < MA_NU; ++i) in->f_h[i] = (real)f_h[(size_t)k * MA_NU + i];
     MA(measure)(in->theta, in->dtheta, in->f_h, sdot0, bench_payload, z, R_a, u, h, w, c->terms,
-                &c->work);
+                &c->step_work);
     for (i = 0; i < MA_NU; ++i) {
       in->z_d[i] = z[i] + (real)2e-3;
       in->u_d[i] = u[i] + (real)1e-2;
@@ -170,9 +171,9 @@ static void one_term(ctx_t *c, int which, const MA(ctrl_input) *in) {
   switch (which) {
     case BENCH_TERM_MEASURE_CONTROL:
       MA(measure)(in->theta, in->dtheta, in->f_h, in->du_d, bench_payload, c->z, c->R_a, c->u,
-                  c->h, c->w, c->terms, &c->work);
+                  c->h, c->w, c->terms, &c->step_work);
       MA(control)(c->terms, c->sigma, c->x_p, c->x_f, bench_payload, c->tau_pm, c->tau_f,
-                  &c->work);
+                  &c->step_work);
       break;
 #ifdef BENCH_EXPANDED
     case BENCH_TERM_X_SEPARATE:
@@ -193,9 +194,9 @@ static void one_term(ctx_t *c, int which, const MA(ctrl_input) *in) {
       break;
     case BENCH_TERM_CONTROL: /* the law's torques from the state: the step terms, then control */
       MA(measure)(in->theta, in->dtheta, NULL, NULL, bench_payload, NULL, NULL, NULL, NULL, NULL,
-                  c->terms, &c->work);
+                  c->terms, &c->step_work);
       MA(control)(c->terms, c->sigma, c->x_p, c->x_f, bench_payload, c->tau_pm, c->tau_f,
-                  &c->work);
+                  &c->step_work);
       break;
     case BENCH_TERM_ARM_TERMS:
       MA(arm_terms)(in->theta, in->dtheta, c->p_h, c->J_h, c->Jdqd_h, c->D, c->E, &c->work);

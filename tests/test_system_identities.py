@@ -55,6 +55,19 @@ def _perturbed(system, rng, scale=0.2):
     return system.home + rng.uniform(-scale, scale, system.n)
 
 
+def _hand_jacobians(system, th):
+    """Per arm, from Pinocchio (``ArmReference``): the stick l_i from the hand origin to O_a and
+    the hand Jacobian J_i, both in world axes."""
+    out = []
+    for i, (mount, q) in enumerate(zip(system.arms, system.split(th), strict=True)):
+        ref = ArmReference(mount.arm, system.base_gravity(i))
+        rb = mount.base[:3, :3]
+        l = rb @ ref.fk(q)[:3, :3] @ mount.grasp[:3, 3]
+        j = ref.jacobian(q)
+        out.append((l, np.vstack([rb @ j[:3], rb @ j[3:]])))
+    return out
+
+
 @pytest.mark.parametrize("name", ["dual_puma560_rod", "triple_puma560_plate", "dual_panda_rod"])
 def test_u_is_J_theta_dot_and_J_matches_finite_differences_of_z(name):
     """At consistent states (the object orientation is one rotation, seen by every arm)."""
@@ -91,13 +104,7 @@ def test_statics_against_pinocchio_frame_jacobians(dual):
         f = rng.normal(size=6 * system.r)
         q_b = u @ f
         tau = []
-        for i, (mount, q) in enumerate(zip(system.arms, system.split(th), strict=True)):
-            ref = ArmReference(mount.arm, system.base_gravity(i))
-            rb = mount.base[:3, :3]
-            hand = ref.fk(q)
-            l = rb @ hand[:3, :3] @ mount.grasp[:3, 3]
-            j = ref.jacobian(q)
-            j_world = np.vstack([rb @ j[:3], rb @ j[3:]])
+        for i, (l, j_world) in enumerate(_hand_jacobians(system, th)):
             f_b = q_b[6 * i : 6 * i + 6]
             f_h = np.concatenate([f_b[:3], f_b[3:] + np.cross(l, f_b[:3])])  # D_bi⁻¹ f_bi
             tau.append(j_world.T @ f_h)
@@ -116,6 +123,40 @@ def test_jpinv_is_inverse_and_dls_tends_to_it(dual):
     damped = np.array(model.Jpinv_dls(th, 0.1))
     assert np.abs(damped - jp).max() > 1e-3  # damping changes it ...
     assert np.isfinite(damped).all()
+
+
+@pytest.mark.parametrize("name", ["dual_puma560_rod", "triple_puma560_plate", "dual_panda_rod"])
+def test_velocity_from_the_step_terms_is_the_per_arm_inverse(name):
+    """``velocity(terms, u)`` (the runtime's friction compensation, J⁺ u from the step terms)
+    against Pinocchio's frame Jacobians: per arm θ̇_i = J_i⁺ D(l_i)ᵀ s_bi (the Moore-Penrose
+    inverse for a redundant arm; J_i⁻¹ for a six-joint one) at the tip twists of u (s_bi = s_a
+    + u_i for the first r − 1 arms, the last s_a − Σ u_i), and ``velocity_dls`` with
+    J_iᵀ (J_i J_iᵀ + λ² I)⁻¹ in place of J_i⁺; J θ̇ = u for the exact one."""
+    system = load_system(name)
+    model = SymbolicSystem(system)
+    rng = np.random.default_rng(9)
+    lam = 0.07
+    for _ in range(5):
+        th = _perturbed(system, rng)
+        terms = np.array(
+            model.measure(th, rng.normal(size=system.n), np.zeros(6 * system.r), np.zeros(6))[5]
+        ).ravel()
+        u = rng.normal(size=6 * system.r)
+        rest = [u[6 + 6 * j : 12 + 6 * j] for j in range(system.r - 1)]
+        tips = [u[:6] + d for d in rest] + [u[:6] - sum(rest, np.zeros(6))]
+        exact, damped = [], []
+        for i, (l, j_world) in enumerate(_hand_jacobians(system, th)):
+            s = tips[i]
+            y = np.concatenate([s[:3] + np.cross(l, s[3:]), s[3:]])  # D(l)ᵀ s_bi
+            exact.append(np.linalg.pinv(j_world) @ y)
+            jjt = j_world @ j_world.T + lam**2 * np.eye(6)
+            damped.append(j_world.T @ np.linalg.solve(jjt, y))
+        v = np.array(model.velocity(terms, u)).ravel()
+        v_dls = np.array(model.velocity_dls(terms, u, lam)).ravel()
+        scale = max(1.0, np.abs(v).max())
+        np.testing.assert_allclose(v, np.concatenate(exact), rtol=0, atol=TOL * scale)
+        np.testing.assert_allclose(v_dls, np.concatenate(damped), rtol=0, atol=TOL * scale)
+        np.testing.assert_allclose(np.array(model.J(th)) @ v, u, rtol=0, atol=TOL * scale)
 
 
 def test_r1_reduces_to_the_single_arm_carrying_the_object():

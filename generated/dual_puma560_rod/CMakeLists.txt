@@ -42,8 +42,8 @@ endif()
 # Every source compiled here is the file multiarm generated (its SHA-256 as in manifest.json):
 # an edited file stops the configure, and editing one re-runs it. Regenerate instead.
 foreach(_dual_puma560_rod_entry
-  dual_puma560_rod.c=8c62973ca55094c959a0b5ba79ea8348a86324c51903b3d336121bf58f5f0427
-  dual_puma560_rod.h=94d72f040120dfa89f257b2aa487c00a1bf0720b34b7cded466264bbfe5bf5b8)
+  dual_puma560_rod.c=c5ef5ab9d06da70b569f174f973c39c1a3b9e1c15cbad43cb089735d7f88fc0d
+  dual_puma560_rod.h=d94f6c34efce5e272182fbb2422be527e732a9f150d63c16e61af5f790797bcc)
   string(REPLACE "=" ";" _dual_puma560_rod_pair "${_dual_puma560_rod_entry}")
   list(GET _dual_puma560_rod_pair 0 _dual_puma560_rod_file)
   list(GET _dual_puma560_rod_pair 1 _dual_puma560_rod_want)

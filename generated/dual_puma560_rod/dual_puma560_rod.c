@@ -78,7 +78,11 @@
 #define casadi_f56 CASADI_PREFIX(f56)
 #define casadi_f57 CASADI_PREFIX(f57)
 #define casadi_f58 CASADI_PREFIX(f58)
+#define casadi_f59 CASADI_PREFIX(f59)
 #define casadi_f6 CASADI_PREFIX(f6)
+#define casadi_f60 CASADI_PREFIX(f60)
+#define casadi_f61 CASADI_PREFIX(f61)
+#define casadi_f62 CASADI_PREFIX(f62)
 #define casadi_f7 CASADI_PREFIX(f7)
 #define casadi_f8 CASADI_PREFIX(f8)
 #define casadi_f9 CASADI_PREFIX(f9)
@@ -14494,8 +14498,689 @@ static int dual_puma560_rod_control_dls_casadi(const casadi_real** arg, casadi_r
   return casadi_f40(arg, res, iw, w, mem);
 }
 
-/* dual_puma560_rod_measure_casadi:(theta[12],dtheta[12],f_h[12],sdot_a[6],payload[10])->(z[12],R_a[3x3],u[12],h[12],w[2],terms[273]) */
+/* puma560_step_velocity:(terms[129],s_b[6])->(qd[6]) */
+static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  const casadi_real *in_0 = arg[0] ? arg[0] : casadi_zeros;
+  const casadi_real *in_1 = arg[1] ? arg[1] : casadi_zeros;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19;
+  (void)iw;
+  (void)w;
+  (void)mem;
+  a00=in_0[4];
+  a01=in_0[8];
+  a02=(a00*a01);
+  a03=in_0[7];
+  a04=in_0[5];
+  a05=(a03*a04);
+  a02=(a02-a05);
+  a05=in_1[0];
+  a06=in_0[28];
+  a07=in_1[5];
+  a08=(a06*a07);
+  a09=in_0[29];
+  a10=in_1[4];
+  a11=(a09*a10);
+  a08=(a08-a11);
+  a05=(a05+a08);
+  a08=(a02*a05);
+  a11=in_0[6];
+  a12=(a11*a04);
+  a13=in_0[3];
+  a14=(a13*a01);
+  a12=(a12-a14);
+  a14=in_1[1];
+  a15=in_1[3];
+  a09=(a09*a15);
+  a16=in_0[27];
+  a17=(a16*a07);
+  a09=(a09-a17);
+  a14=(a14+a09);
+  a12=(a12*a14);
+  a08=(a08+a12);
+  a12=(a13*a03);
+  a09=(a11*a00);
+  a12=(a12-a09);
+  a09=in_1[2];
+  a16=(a16*a10);
+  a06=(a06*a15);
+  a16=(a16-a06);
+  a09=(a09+a16);
+  a12=(a12*a09);
+  a08=(a08+a12);
+  a12=in_0[0];
+  a02=(a12*a02);
+  a16=in_0[2];
+  a06=(a03*a16);
+  a17=in_0[1];
+  a18=(a17*a01);
+  a06=(a06-a18);
+  a18=(a13*a06);
+  a02=(a02+a18);
+  a18=(a17*a04);
+  a19=(a00*a16);
+  a18=(a18-a19);
+  a19=(a11*a18);
+  a02=(a02+a19);
+  a08=(a08/a02);
+  if (res[0]!=0) res[0][0]=a08;
+  a06=(a06*a05);
+  a01=(a12*a01);
+  a19=(a11*a16);
+  a01=(a01-a19);
+  a01=(a01*a14);
+  a06=(a06+a01);
+  a11=(a11*a17);
+  a03=(a12*a03);
+  a11=(a11-a03);
+  a11=(a11*a09);
+  a06=(a06+a11);
+  a06=(a06/a02);
+  if (res[0]!=0) res[0][1]=a06;
+  a18=(a18*a05);
+  a16=(a13*a16);
+  a04=(a12*a04);
+  a16=(a16-a04);
+  a16=(a16*a14);
+  a18=(a18+a16);
+  a12=(a12*a00);
+  a13=(a13*a17);
+  a12=(a12-a13);
+  a12=(a12*a09);
+  a18=(a18+a12);
+  a18=(a18/a02);
+  if (res[0]!=0) res[0][2]=a18;
+  a02=in_0[22];
+  a12=in_0[26];
+  a09=(a02*a12);
+  a13=in_0[25];
+  a17=in_0[23];
+  a00=(a13*a17);
+  a09=(a09-a00);
+  a00=in_0[9];
+  a00=(a00*a08);
+  a16=in_0[12];
+  a16=(a16*a06);
+  a00=(a00+a16);
+  a16=in_0[15];
+  a16=(a16*a18);
+  a00=(a00+a16);
+  a15=(a15-a00);
+  a00=(a09*a15);
+  a16=in_0[24];
+  a14=(a16*a17);
+  a04=in_0[21];
+  a05=(a04*a12);
+  a14=(a14-a05);
+  a05=in_0[10];
+  a05=(a05*a08);
+  a11=in_0[13];
+  a11=(a11*a06);
+  a05=(a05+a11);
+  a11=in_0[16];
+  a11=(a11*a18);
+  a05=(a05+a11);
+  a10=(a10-a05);
+  a14=(a14*a10);
+  a00=(a00+a14);
+  a14=(a04*a13);
+  a05=(a16*a02);
+  a14=(a14-a05);
+  a05=in_0[11];
+  a05=(a05*a08);
+  a08=in_0[14];
+  a08=(a08*a06);
+  a05=(a05+a08);
+  a08=in_0[17];
+  a08=(a08*a18);
+  a05=(a05+a08);
+  a07=(a07-a05);
+  a14=(a14*a07);
+  a00=(a00+a14);
+  a14=in_0[18];
+  a09=(a14*a09);
+  a05=in_0[20];
+  a08=(a13*a05);
+  a18=in_0[19];
+  a06=(a18*a12);
+  a08=(a08-a06);
+  a06=(a04*a08);
+  a09=(a09+a06);
+  a06=(a18*a17);
+  a11=(a02*a05);
+  a06=(a06-a11);
+  a11=(a16*a06);
+  a09=(a09+a11);
+  a00=(a00/a09);
+  if (res[0]!=0) res[0][3]=a00;
+  a08=(a08*a15);
+  a12=(a14*a12);
+  a00=(a16*a05);
+  a12=(a12-a00);
+  a12=(a12*a10);
+  a08=(a08+a12);
+  a16=(a16*a18);
+  a13=(a14*a13);
+  a16=(a16-a13);
+  a16=(a16*a07);
+  a08=(a08+a16);
+  a08=(a08/a09);
+  if (res[0]!=0) res[0][4]=a08;
+  a06=(a06*a15);
+  a05=(a04*a05);
+  a17=(a14*a17);
+  a05=(a05-a17);
+  a05=(a05*a10);
+  a06=(a06+a05);
+  a14=(a14*a02);
+  a04=(a04*a18);
+  a14=(a14-a04);
+  a14=(a14*a07);
+  a06=(a06+a14);
+  a06=(a06/a09);
+  if (res[0]!=0) res[0][5]=a06;
+  return 0;
+}
+
+/* dual_puma560_rod_velocity_casadi:(terms[273],u[12])->(dtheta[12]) */
 static int casadi_f41(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_int i;
+  casadi_real **res1=res+1, *rr, *w3=w+20, *w4=w+26, *w5=w+32;
+  const casadi_real **arg1=arg+2, *cr, *cs, *wr0, *wr1, *wr2, *wr3, *wr4, *wr5;
+  (void)mem;
+  wr0 = arg[0] ? arg[0] : casadi_zeros;
+  wr1 = wr0+0;
+  wr2 = arg[1] ? arg[1] : casadi_zeros;
+  wr3 = wr2+0;
+  wr4 = wr2+6;
+  for (i=0, rr=w3, cr=wr3, cs=wr4; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  arg1[0]=wr1;
+  arg1[1]=w3;
+  res1[0]=w5;
+  if (casadi_f42(arg1, res1, iw, w, 0)) return 1;
+  casadi_copy(w5, 6, res[0]);
+  wr1 = wr0+129;
+  wr5 = wr2+0;
+  for (i=0, rr=w5, cr=wr5, cs=wr4; i<6; ++i) (*rr++)  = ((*cr++)-(*cs++));
+  arg1[0]=wr1;
+  arg1[1]=w5;
+  res1[0]=w4;
+  if (casadi_f42(arg1, res1, iw, w, 0)) return 1;
+  if (res[0]) casadi_copy(w4, 6, res[0]+6);
+  return 0;
+}
+
+static int dual_puma560_rod_velocity_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f41(arg, res, iw, w, mem);
+}
+
+/* puma560_step_velocity_dls:(terms[129],s_b[6],damping)->(qd[6]) */
+static int casadi_f44(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  const casadi_real *in_0 = arg[0] ? arg[0] : casadi_zeros;
+  const casadi_real *in_1 = arg[1] ? arg[1] : casadi_zeros;
+  const casadi_real *in_2 = arg[2] ? arg[2] : casadi_zeros;
+  casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
+  casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
+  casadi_real a24, a25, a26, a27, a28, a29, a30, a31, a32, a33, a34, a35;
+  casadi_real a36, a37, a38, a39, a40, a41, a42, a43, a44, a45, a46, a47;
+  casadi_real a48, a49, a50, a51, a52, a53, a54, a55, a56;
+  (void)iw;
+  (void)w;
+  (void)mem;
+  a00=in_0[0];
+  a01=in_1[0];
+  a02=in_0[28];
+  a03=in_1[5];
+  a04=(a02*a03);
+  a05=in_0[29];
+  a06=in_1[4];
+  a07=(a05*a06);
+  a04=(a04-a07);
+  a01=(a01+a04);
+  a04=casadi_sq(a00);
+  a07=in_0[3];
+  a08=casadi_sq(a07);
+  a04=(a04+a08);
+  a08=in_0[6];
+  a09=casadi_sq(a08);
+  a04=(a04+a09);
+  a09=in_2[0];
+  a09=casadi_sq(a09);
+  a04=(a04+a09);
+  a04=DUAL_PUMA560_ROD_MATH(sqrt)(a04);
+  a01=(a01/a04);
+  a10=in_0[1];
+  a11=(a10*a00);
+  a12=in_0[4];
+  a13=(a12*a07);
+  a11=(a11+a13);
+  a13=in_0[7];
+  a14=(a13*a08);
+  a11=(a11+a14);
+  a11=(a11/a04);
+  a14=in_1[1];
+  a15=in_1[3];
+  a05=(a05*a15);
+  a16=in_0[27];
+  a17=(a16*a03);
+  a05=(a05-a17);
+  a14=(a14+a05);
+  a05=(a11*a01);
+  a14=(a14-a05);
+  a05=casadi_sq(a10);
+  a17=casadi_sq(a12);
+  a05=(a05+a17);
+  a17=casadi_sq(a13);
+  a05=(a05+a17);
+  a05=(a05+a09);
+  a17=casadi_sq(a11);
+  a05=(a05-a17);
+  a05=DUAL_PUMA560_ROD_MATH(sqrt)(a05);
+  a14=(a14/a05);
+  a17=in_0[2];
+  a18=(a17*a10);
+  a19=in_0[5];
+  a20=(a19*a12);
+  a18=(a18+a20);
+  a20=in_0[8];
+  a21=(a20*a13);
+  a18=(a18+a21);
+  a21=(a17*a00);
+  a22=(a19*a07);
+  a21=(a21+a22);
+  a22=(a20*a08);
+  a21=(a21+a22);
+  a21=(a21/a04);
+  a22=(a21*a11);
+  a18=(a18-a22);
+  a18=(a18/a05);
+  a22=in_1[2];
+  a16=(a16*a06);
+  a02=(a02*a15);
+  a16=(a16-a02);
+  a22=(a22+a16);
+  a16=(a21*a01);
+  a02=(a18*a14);
+  a16=(a16+a02);
+  a22=(a22-a16);
+  a16=casadi_sq(a17);
+  a02=casadi_sq(a19);
+  a16=(a16+a02);
+  a02=casadi_sq(a20);
+  a16=(a16+a02);
+  a16=(a16+a09);
+  a02=casadi_sq(a21);
+  a23=casadi_sq(a18);
+  a02=(a02+a23);
+  a16=(a16-a02);
+  a16=DUAL_PUMA560_ROD_MATH(sqrt)(a16);
+  a22=(a22/a16);
+  a02=in_0[9];
+  a23=(a02*a17);
+  a24=in_0[12];
+  a25=(a24*a19);
+  a23=(a23+a25);
+  a25=in_0[15];
+  a26=(a25*a20);
+  a23=(a23+a26);
+  a26=(a02*a00);
+  a27=(a24*a07);
+  a26=(a26+a27);
+  a27=(a25*a08);
+  a26=(a26+a27);
+  a26=(a26/a04);
+  a27=(a26*a21);
+  a28=(a02*a10);
+  a29=(a24*a12);
+  a28=(a28+a29);
+  a29=(a25*a13);
+  a28=(a28+a29);
+  a29=(a26*a11);
+  a28=(a28-a29);
+  a28=(a28/a05);
+  a29=(a28*a18);
+  a27=(a27+a29);
+  a23=(a23-a27);
+  a23=(a23/a16);
+  a27=(a26*a01);
+  a29=(a28*a14);
+  a27=(a27+a29);
+  a29=(a23*a22);
+  a27=(a27+a29);
+  a15=(a15-a27);
+  a27=casadi_sq(a02);
+  a29=casadi_sq(a24);
+  a27=(a27+a29);
+  a29=casadi_sq(a25);
+  a27=(a27+a29);
+  a29=in_0[18];
+  a30=casadi_sq(a29);
+  a27=(a27+a30);
+  a30=in_0[21];
+  a31=casadi_sq(a30);
+  a27=(a27+a31);
+  a31=in_0[24];
+  a32=casadi_sq(a31);
+  a27=(a27+a32);
+  a27=(a27+a09);
+  a32=casadi_sq(a26);
+  a33=casadi_sq(a28);
+  a32=(a32+a33);
+  a33=casadi_sq(a23);
+  a32=(a32+a33);
+  a27=(a27-a32);
+  a27=DUAL_PUMA560_ROD_MATH(sqrt)(a27);
+  a15=(a15/a27);
+  a32=in_0[10];
+  a33=(a32*a02);
+  a34=in_0[13];
+  a35=(a34*a24);
+  a33=(a33+a35);
+  a35=in_0[16];
+  a36=(a35*a25);
+  a33=(a33+a36);
+  a36=in_0[19];
+  a37=(a36*a29);
+  a33=(a33+a37);
+  a37=in_0[22];
+  a38=(a37*a30);
+  a33=(a33+a38);
+  a38=in_0[25];
+  a39=(a38*a31);
+  a33=(a33+a39);
+  a39=(a32*a00);
+  a40=(a34*a07);
+  a39=(a39+a40);
+  a40=(a35*a08);
+  a39=(a39+a40);
+  a39=(a39/a04);
+  a40=(a39*a26);
+  a41=(a32*a10);
+  a42=(a34*a12);
+  a41=(a41+a42);
+  a42=(a35*a13);
+  a41=(a41+a42);
+  a42=(a39*a11);
+  a41=(a41-a42);
+  a41=(a41/a05);
+  a42=(a41*a28);
+  a40=(a40+a42);
+  a42=(a32*a17);
+  a43=(a34*a19);
+  a42=(a42+a43);
+  a43=(a35*a20);
+  a42=(a42+a43);
+  a43=(a39*a21);
+  a44=(a41*a18);
+  a43=(a43+a44);
+  a42=(a42-a43);
+  a42=(a42/a16);
+  a43=(a42*a23);
+  a40=(a40+a43);
+  a33=(a33-a40);
+  a33=(a33/a27);
+  a40=(a39*a01);
+  a43=(a41*a14);
+  a40=(a40+a43);
+  a43=(a42*a22);
+  a40=(a40+a43);
+  a43=(a33*a15);
+  a40=(a40+a43);
+  a06=(a06-a40);
+  a40=casadi_sq(a32);
+  a43=casadi_sq(a34);
+  a40=(a40+a43);
+  a43=casadi_sq(a35);
+  a40=(a40+a43);
+  a43=casadi_sq(a36);
+  a40=(a40+a43);
+  a43=casadi_sq(a37);
+  a40=(a40+a43);
+  a43=casadi_sq(a38);
+  a40=(a40+a43);
+  a40=(a40+a09);
+  a43=casadi_sq(a39);
+  a44=casadi_sq(a41);
+  a43=(a43+a44);
+  a44=casadi_sq(a42);
+  a43=(a43+a44);
+  a44=casadi_sq(a33);
+  a43=(a43+a44);
+  a40=(a40-a43);
+  a40=DUAL_PUMA560_ROD_MATH(sqrt)(a40);
+  a06=(a06/a40);
+  a43=in_0[11];
+  a44=(a43*a32);
+  a45=in_0[14];
+  a46=(a45*a34);
+  a44=(a44+a46);
+  a46=in_0[17];
+  a47=(a46*a35);
+  a44=(a44+a47);
+  a47=in_0[20];
+  a48=(a47*a36);
+  a44=(a44+a48);
+  a48=in_0[23];
+  a49=(a48*a37);
+  a44=(a44+a49);
+  a49=in_0[26];
+  a50=(a49*a38);
+  a44=(a44+a50);
+  a50=(a43*a00);
+  a51=(a45*a07);
+  a50=(a50+a51);
+  a51=(a46*a08);
+  a50=(a50+a51);
+  a50=(a50/a04);
+  a51=(a50*a39);
+  a52=(a43*a10);
+  a53=(a45*a12);
+  a52=(a52+a53);
+  a53=(a46*a13);
+  a52=(a52+a53);
+  a53=(a50*a11);
+  a52=(a52-a53);
+  a52=(a52/a05);
+  a53=(a52*a41);
+  a51=(a51+a53);
+  a53=(a43*a17);
+  a54=(a45*a19);
+  a53=(a53+a54);
+  a54=(a46*a20);
+  a53=(a53+a54);
+  a54=(a50*a21);
+  a55=(a52*a18);
+  a54=(a54+a55);
+  a53=(a53-a54);
+  a53=(a53/a16);
+  a54=(a53*a42);
+  a51=(a51+a54);
+  a54=(a43*a02);
+  a55=(a45*a24);
+  a54=(a54+a55);
+  a55=(a46*a25);
+  a54=(a54+a55);
+  a55=(a47*a29);
+  a54=(a54+a55);
+  a55=(a48*a30);
+  a54=(a54+a55);
+  a55=(a49*a31);
+  a54=(a54+a55);
+  a55=(a50*a26);
+  a56=(a52*a28);
+  a55=(a55+a56);
+  a56=(a53*a23);
+  a55=(a55+a56);
+  a54=(a54-a55);
+  a54=(a54/a27);
+  a55=(a54*a33);
+  a51=(a51+a55);
+  a44=(a44-a51);
+  a44=(a44/a40);
+  a51=(a50*a01);
+  a55=(a52*a14);
+  a51=(a51+a55);
+  a55=(a53*a22);
+  a51=(a51+a55);
+  a55=(a54*a15);
+  a51=(a51+a55);
+  a55=(a44*a06);
+  a51=(a51+a55);
+  a03=(a03-a51);
+  a51=casadi_sq(a43);
+  a55=casadi_sq(a45);
+  a51=(a51+a55);
+  a55=casadi_sq(a46);
+  a51=(a51+a55);
+  a55=casadi_sq(a47);
+  a51=(a51+a55);
+  a55=casadi_sq(a48);
+  a51=(a51+a55);
+  a55=casadi_sq(a49);
+  a51=(a51+a55);
+  a51=(a51+a09);
+  a09=casadi_sq(a50);
+  a55=casadi_sq(a52);
+  a09=(a09+a55);
+  a55=casadi_sq(a53);
+  a09=(a09+a55);
+  a55=casadi_sq(a54);
+  a09=(a09+a55);
+  a55=casadi_sq(a44);
+  a09=(a09+a55);
+  a51=(a51-a09);
+  a51=DUAL_PUMA560_ROD_MATH(sqrt)(a51);
+  a03=(a03/a51);
+  a03=(a03/a51);
+  a44=(a44*a03);
+  a06=(a06-a44);
+  a06=(a06/a40);
+  a33=(a33*a06);
+  a54=(a54*a03);
+  a33=(a33+a54);
+  a15=(a15-a33);
+  a15=(a15/a27);
+  a23=(a23*a15);
+  a42=(a42*a06);
+  a23=(a23+a42);
+  a53=(a53*a03);
+  a23=(a23+a53);
+  a22=(a22-a23);
+  a22=(a22/a16);
+  a18=(a18*a22);
+  a28=(a28*a15);
+  a18=(a18+a28);
+  a41=(a41*a06);
+  a18=(a18+a41);
+  a52=(a52*a03);
+  a18=(a18+a52);
+  a14=(a14-a18);
+  a14=(a14/a05);
+  a11=(a11*a14);
+  a21=(a21*a22);
+  a11=(a11+a21);
+  a26=(a26*a15);
+  a11=(a11+a26);
+  a39=(a39*a06);
+  a11=(a11+a39);
+  a50=(a50*a03);
+  a11=(a11+a50);
+  a01=(a01-a11);
+  a01=(a01/a04);
+  a00=(a00*a01);
+  a10=(a10*a14);
+  a00=(a00+a10);
+  a17=(a17*a22);
+  a00=(a00+a17);
+  a02=(a02*a15);
+  a00=(a00+a02);
+  a32=(a32*a06);
+  a00=(a00+a32);
+  a43=(a43*a03);
+  a00=(a00+a43);
+  if (res[0]!=0) res[0][0]=a00;
+  a07=(a07*a01);
+  a12=(a12*a14);
+  a07=(a07+a12);
+  a19=(a19*a22);
+  a07=(a07+a19);
+  a24=(a24*a15);
+  a07=(a07+a24);
+  a34=(a34*a06);
+  a07=(a07+a34);
+  a45=(a45*a03);
+  a07=(a07+a45);
+  if (res[0]!=0) res[0][1]=a07;
+  a08=(a08*a01);
+  a13=(a13*a14);
+  a08=(a08+a13);
+  a20=(a20*a22);
+  a08=(a08+a20);
+  a25=(a25*a15);
+  a08=(a08+a25);
+  a35=(a35*a06);
+  a08=(a08+a35);
+  a46=(a46*a03);
+  a08=(a08+a46);
+  if (res[0]!=0) res[0][2]=a08;
+  a29=(a29*a15);
+  a36=(a36*a06);
+  a29=(a29+a36);
+  a47=(a47*a03);
+  a29=(a29+a47);
+  if (res[0]!=0) res[0][3]=a29;
+  a30=(a30*a15);
+  a37=(a37*a06);
+  a30=(a30+a37);
+  a48=(a48*a03);
+  a30=(a30+a48);
+  if (res[0]!=0) res[0][4]=a30;
+  a31=(a31*a15);
+  a38=(a38*a06);
+  a31=(a31+a38);
+  a49=(a49*a03);
+  a31=(a31+a49);
+  if (res[0]!=0) res[0][5]=a31;
+  return 0;
+}
+
+/* dual_puma560_rod_velocity_dls_casadi:(terms[273],u[12],damping)->(dtheta[12]) */
+static int casadi_f43(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+  casadi_int i;
+  casadi_real **res1=res+1, *rr, *w3=w+57, *w4=w+63, w5, *w6=w+69;
+  const casadi_real **arg1=arg+3, *cr, *cs, *wr0, *wr1, *wr2, *wr3, *wr4, *wr6;
+  (void)mem;
+  wr0 = arg[0] ? arg[0] : casadi_zeros;
+  wr1 = wr0+0;
+  wr2 = arg[1] ? arg[1] : casadi_zeros;
+  wr3 = wr2+0;
+  wr4 = wr2+6;
+  for (i=0, rr=w3, cr=wr3, cs=wr4; i<6; ++i) (*rr++)  = ((*cr++)+(*cs++));
+  w5 = arg[2] ? arg[2][0] : 0;
+  arg1[0]=wr1;
+  arg1[1]=w3;
+  arg1[2]=(&w5);
+  res1[0]=w6;
+  if (casadi_f44(arg1, res1, iw, w, 0)) return 1;
+  casadi_copy(w6, 6, res[0]);
+  wr1 = wr0+129;
+  wr6 = wr2+0;
+  for (i=0, rr=w6, cr=wr6, cs=wr4; i<6; ++i) (*rr++)  = ((*cr++)-(*cs++));
+  arg1[0]=wr1;
+  arg1[1]=w6;
+  arg1[2]=(&w5);
+  res1[0]=w4;
+  if (casadi_f44(arg1, res1, iw, w, 0)) return 1;
+  if (res[0]) casadi_copy(w4, 6, res[0]+6);
+  return 0;
+}
+
+static int dual_puma560_rod_velocity_dls_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
+  return casadi_f43(arg, res, iw, w, mem);
+}
+
+/* dual_puma560_rod_measure_casadi:(theta[12],dtheta[12],f_h[12],sdot_a[6],payload[10])->(z[12],R_a[3x3],u[12],h[12],w[2],terms[273]) */
+static int casadi_f45(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+6, *rr, *w01=w+85, *w03=w+91, *w07=w+97, *w08=w+100, *w09=w+109, *w10=w+115, w11, *w12=w+121, *w13=w+250, *w14=w+253;
   casadi_real *w15=w+262, *w16=w+268, w17, *w18=w+274, w19, *w20=w+403, *w21=w+406, *w23=w+409;
@@ -14587,11 +15272,11 @@ static int casadi_f41(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_measure_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f41(arg, res, iw, w, mem);
+  return casadi_f45(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_couple_casadi:(p_b[3x2],R_b[9x2],s_b[6x2],f_b[6x2],sdot_a[6],payload[10])->(z[12],R_a[3x3],u[12],h[12],object[15]) */
-static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f46(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_int i;
   casadi_real **res1=res+5, *rr, *w00=w+52, *w01=w+58, *w02=w+61, w03, *w05=w+64, *w07=w+73, *w08=w+76, *w10=w+79, *w12=w+85, *w13=w+91;
   casadi_real *w15=w+97, *w16=w+103;
@@ -14658,11 +15343,11 @@ static int casadi_f42(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_couple_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f42(arg, res, iw, w, mem);
+  return casadi_f46(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_couple_control_casadi:(object[15],x_p[12],x_f[12],payload[10])->(w_p[12],y_f[12],m_x[6],n_r[6]) */
-static int casadi_f43(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f47(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+4, *w4=w+39, *w5=w+51, *w6=w+63, *w7=w+69;
   const casadi_real **arg1=arg+4, *wr0, *wr1, *wr2, *wr3;
   (void)mem;
@@ -14687,11 +15372,11 @@ static int casadi_f43(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_couple_control_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f43(arg, res, iw, w, mem);
+  return casadi_f47(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_fk_casadi:(q[6])->(T[4x4]) */
-static int casadi_f44(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f48(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   const casadi_real *in_0 = arg[0] ? arg[0] : casadi_zeros;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -14837,11 +15522,11 @@ static int casadi_f44(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_fk_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f44(arg, res, iw, w, mem);
+  return casadi_f48(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_jacobian_casadi:(q[6])->(J[6x6]) */
-static int casadi_f45(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f49(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   const casadi_real *in_0 = arg[0] ? arg[0] : casadi_zeros;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21;
@@ -15008,11 +15693,11 @@ static int casadi_f45(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_jacobian_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f45(arg, res, iw, w, mem);
+  return casadi_f49(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_Jdot_qdot_casadi:(q[6],qd[6])->(Jdot_qdot[6]) */
-static int casadi_f46(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f50(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   const casadi_real *in_0 = arg[0] ? arg[0] : casadi_zeros;
   const casadi_real *in_1 = arg[1] ? arg[1] : casadi_zeros;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -15304,11 +15989,11 @@ static int casadi_f46(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_Jdot_qdot_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f46(arg, res, iw, w, mem);
+  return casadi_f50(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_mass_matrix_casadi:(q[6])->(D[6x6]) */
-static int casadi_f47(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f51(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   const casadi_real *in_0 = arg[0] ? arg[0] : casadi_zeros;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
   casadi_real a12, a13, a14, a15, a16, a17, a18, a19, a20, a21, a22, a23;
@@ -15817,11 +16502,11 @@ static int casadi_f47(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_mass_matrix_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f47(arg, res, iw, w, mem);
+  return casadi_f51(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_bias_casadi:(q[6],qd[6])->(E[6]) */
-static int casadi_f48(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f52(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   const casadi_real *in_0 = arg[0] ? arg[0] : casadi_zeros;
   const casadi_real *in_1 = arg[1] ? arg[1] : casadi_zeros;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -16324,11 +17009,11 @@ static int casadi_f48(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_bias_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f48(arg, res, iw, w, mem);
+  return casadi_f52(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_bundle_casadi:(q[6],qd[6])->(T[4x4],J[6x6],Jdot_qdot[6],D[6x6],E[6]) */
-static int casadi_f49(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f53(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   const casadi_real *in_0 = arg[0] ? arg[0] : casadi_zeros;
   const casadi_real *in_1 = arg[1] ? arg[1] : casadi_zeros;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -17509,11 +18194,11 @@ static int casadi_f49(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_bundle_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f49(arg, res, iw, w, mem);
+  return casadi_f53(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_puma560_inverse_dynamics_casadi:(q[6],qd[6],qdd[6])->(tau[6]) */
-static int casadi_f50(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f54(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   const casadi_real *in_0 = arg[0] ? arg[0] : casadi_zeros;
   const casadi_real *in_1 = arg[1] ? arg[1] : casadi_zeros;
   const casadi_real *in_2 = arg[2] ? arg[2] : casadi_zeros;
@@ -18073,11 +18758,11 @@ static int casadi_f50(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_puma560_inverse_dynamics_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f50(arg, res, iw, w, mem);
+  return casadi_f54(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_arm0_measure_casadi:(q[6],qd[6],f_h[6])->(p_b[3],R_b[3x3],s_b[6],f_b[6],w,terms[129]) */
-static int casadi_f51(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f55(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+6, *w0=w+85, *w1=w+91, *w3=w+97, *w4=w+103, *w5=w+106, *w6=w+115, *w7=w+121, w8, *w9=w+127;
   const casadi_real **arg1=arg+3, *wr2;
   (void)mem;
@@ -18106,11 +18791,11 @@ static int casadi_f51(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_arm0_measure_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f51(arg, res, iw, w, mem);
+  return casadi_f55(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_arm0_torque_casadi:(terms[129],sigma[6],w_p[6],y_f[6],m_x[6],n_r[6])->(tau_pm[6],tau_f[6]) */
-static int casadi_f52(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f56(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+2, *w1=w+230, *w2=w+236, *w3=w+242, *w4=w+248, *w5=w+254, *w6=w+260, *w7=w+266;
   const casadi_real **arg1=arg+6, *wr0;
   (void)mem;
@@ -18135,11 +18820,11 @@ static int casadi_f52(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_arm0_torque_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f52(arg, res, iw, w, mem);
+  return casadi_f56(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_arm0_torque_dls_casadi:(terms[129],sigma[6],w_p[6],y_f[6],m_x[6],n_r[6],damping)->(tau_pm[6],tau_f[6]) */
-static int casadi_f53(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f57(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+2, *w1=w+231, *w2=w+237, *w3=w+243, *w4=w+249, *w5=w+255, w6, *w7=w+261, *w8=w+267;
   const casadi_real **arg1=arg+7, *wr0;
   (void)mem;
@@ -18166,11 +18851,11 @@ static int casadi_f53(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_arm0_torque_dls_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f53(arg, res, iw, w, mem);
+  return casadi_f57(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_arm0_rnea_casadi:(terms[129],qdd[6],f_h[6])->(tau[6]) */
-static int casadi_f54(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f58(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+1, *w1=w+65, *w2=w+71, *w3=w+77;
   const casadi_real **arg1=arg+3, *wr0;
   (void)mem;
@@ -18187,11 +18872,11 @@ static int casadi_f54(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_arm0_rnea_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f54(arg, res, iw, w, mem);
+  return casadi_f58(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_arm1_measure_casadi:(q[6],qd[6],f_h[6])->(p_b[3],R_b[3x3],s_b[6],f_b[6],w,terms[129]) */
-static int casadi_f55(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f59(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+6, *w0=w+85, *w1=w+91, *w3=w+97, *w4=w+103, *w5=w+106, *w6=w+115, *w7=w+121, w8, *w9=w+127;
   const casadi_real **arg1=arg+3, *wr2;
   (void)mem;
@@ -18220,11 +18905,11 @@ static int casadi_f55(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_arm1_measure_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f55(arg, res, iw, w, mem);
+  return casadi_f59(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_arm1_torque_casadi:(terms[129],sigma[6],w_p[6],y_f[6],m_x[6],n_r[6])->(tau_pm[6],tau_f[6]) */
-static int casadi_f56(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f60(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+2, *w1=w+230, *w2=w+236, *w3=w+242, *w4=w+248, *w5=w+254, *w6=w+260, *w7=w+266;
   const casadi_real **arg1=arg+6, *wr0;
   (void)mem;
@@ -18249,11 +18934,11 @@ static int casadi_f56(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_arm1_torque_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f56(arg, res, iw, w, mem);
+  return casadi_f60(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_arm1_torque_dls_casadi:(terms[129],sigma[6],w_p[6],y_f[6],m_x[6],n_r[6],damping)->(tau_pm[6],tau_f[6]) */
-static int casadi_f57(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f61(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+2, *w1=w+231, *w2=w+237, *w3=w+243, *w4=w+249, *w5=w+255, w6, *w7=w+261, *w8=w+267;
   const casadi_real **arg1=arg+7, *wr0;
   (void)mem;
@@ -18280,11 +18965,11 @@ static int casadi_f57(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_arm1_torque_dls_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f57(arg, res, iw, w, mem);
+  return casadi_f61(arg, res, iw, w, mem);
 }
 
 /* dual_puma560_rod_arm1_rnea_casadi:(terms[129],qdd[6],f_h[6])->(tau[6]) */
-static int casadi_f58(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
+static int casadi_f62(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   casadi_real **res1=res+1, *w1=w+65, *w2=w+71, *w3=w+77;
   const casadi_real **arg1=arg+3, *wr0;
   (void)mem;
@@ -18301,14 +18986,14 @@ static int casadi_f58(const casadi_real** arg, casadi_real** res, casadi_int* iw
 }
 
 static int dual_puma560_rod_arm1_rnea_casadi(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem){
-  return casadi_f58(arg, res, iw, w, mem);
+  return casadi_f62(arg, res, iw, w, mem);
 }
 
 /* ======================== typed wrappers (API) ======================== */
 
 int dual_puma560_rod_z(const dual_puma560_rod_real theta[12], dual_puma560_rod_real z[12],
                        dual_puma560_rod_real R_a[9], dual_puma560_rod_real p_a[3],
-                       dual_puma560_rod_work *work) {
+                       dual_puma560_rod_step_work *work) {
   work->arg[0] = theta;
   work->res[0] = z;
   work->res[1] = R_a;
@@ -18441,7 +19126,7 @@ int dual_puma560_rod_sensor(const dual_puma560_rod_real theta[12],
                             const dual_puma560_rod_real sdot_a[6],
                             const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                             dual_puma560_rod_real h[12], dual_puma560_rod_real f_a[6],
-                            dual_puma560_rod_work *work) {
+                            dual_puma560_rod_step_work *work) {
   work->arg[0] = theta;
   work->arg[1] = dtheta;
   work->arg[2] = f_h;
@@ -18483,7 +19168,7 @@ int dual_puma560_rod_control(const dual_puma560_rod_real terms[273],
                              const dual_puma560_rod_real x_f[12],
                              const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                              dual_puma560_rod_real tau_pm[12], dual_puma560_rod_real tau_f[12],
-                             dual_puma560_rod_work *work) {
+                             dual_puma560_rod_step_work *work) {
   work->arg[0] = terms;
   work->arg[1] = sigma;
   work->arg[2] = x_p;
@@ -18501,7 +19186,7 @@ int dual_puma560_rod_control_dls(const dual_puma560_rod_real terms[273],
                                  const dual_puma560_rod_real damping[1],
                                  const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                                  dual_puma560_rod_real tau_pm[12], dual_puma560_rod_real tau_f[12],
-                                 dual_puma560_rod_work *work) {
+                                 dual_puma560_rod_step_work *work) {
   work->arg[0] = terms;
   work->arg[1] = sigma;
   work->arg[2] = x_p;
@@ -18513,6 +19198,27 @@ int dual_puma560_rod_control_dls(const dual_puma560_rod_real terms[273],
   return dual_puma560_rod_control_dls_casadi(work->arg, work->res, work->iw, work->w, 0);
 }
 
+int dual_puma560_rod_velocity(const dual_puma560_rod_real terms[273],
+                              const dual_puma560_rod_real u[12], dual_puma560_rod_real dtheta[12],
+                              dual_puma560_rod_step_work *work) {
+  work->arg[0] = terms;
+  work->arg[1] = u;
+  work->res[0] = dtheta;
+  return dual_puma560_rod_velocity_casadi(work->arg, work->res, work->iw, work->w, 0);
+}
+
+int dual_puma560_rod_velocity_dls(const dual_puma560_rod_real terms[273],
+                                  const dual_puma560_rod_real u[12],
+                                  const dual_puma560_rod_real damping[1],
+                                  dual_puma560_rod_real dtheta[12],
+                                  dual_puma560_rod_step_work *work) {
+  work->arg[0] = terms;
+  work->arg[1] = u;
+  work->arg[2] = damping;
+  work->res[0] = dtheta;
+  return dual_puma560_rod_velocity_dls_casadi(work->arg, work->res, work->iw, work->w, 0);
+}
+
 int dual_puma560_rod_measure(const dual_puma560_rod_real theta[12],
                              const dual_puma560_rod_real dtheta[12],
                              const dual_puma560_rod_real f_h[12],
@@ -18521,7 +19227,7 @@ int dual_puma560_rod_measure(const dual_puma560_rod_real theta[12],
                              dual_puma560_rod_real z[12], dual_puma560_rod_real R_a[9],
                              dual_puma560_rod_real u[12], dual_puma560_rod_real h[12],
                              dual_puma560_rod_real w[2], dual_puma560_rod_real terms[273],
-                             dual_puma560_rod_work *work) {
+                             dual_puma560_rod_step_work *work) {
   work->arg[0] = theta;
   work->arg[1] = dtheta;
   work->arg[2] = f_h;
@@ -18543,7 +19249,7 @@ int dual_puma560_rod_couple(const dual_puma560_rod_real p_b[6], const dual_puma5
                             const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                             dual_puma560_rod_real z[12], dual_puma560_rod_real R_a[9],
                             dual_puma560_rod_real u[12], dual_puma560_rod_real h[12],
-                            dual_puma560_rod_real object[15], dual_puma560_rod_work *work) {
+                            dual_puma560_rod_real object[15], dual_puma560_rod_step_work *work) {
   work->arg[0] = p_b;
   work->arg[1] = R_b;
   work->arg[2] = s_b;
@@ -18564,7 +19270,7 @@ int dual_puma560_rod_couple_control(const dual_puma560_rod_real object[15],
                                     const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                                     dual_puma560_rod_real w_p[12], dual_puma560_rod_real y_f[12],
                                     dual_puma560_rod_real m_x[6], dual_puma560_rod_real n_r[6],
-                                    dual_puma560_rod_work *work) {
+                                    dual_puma560_rod_step_work *work) {
   work->arg[0] = object;
   work->arg[1] = x_p;
   work->arg[2] = x_f;
@@ -18647,7 +19353,8 @@ int dual_puma560_rod_arm0_measure(const dual_puma560_rod_real q[6],
                                   const dual_puma560_rod_real f_h[6], dual_puma560_rod_real p_b[3],
                                   dual_puma560_rod_real R_b[9], dual_puma560_rod_real s_b[6],
                                   dual_puma560_rod_real f_b[6], dual_puma560_rod_real w[1],
-                                  dual_puma560_rod_real terms[129], dual_puma560_rod_work *work) {
+                                  dual_puma560_rod_real terms[129],
+                                  dual_puma560_rod_step_work *work) {
   work->arg[0] = q;
   work->arg[1] = qd;
   work->arg[2] = f_h;
@@ -18667,7 +19374,7 @@ int dual_puma560_rod_arm0_torque(const dual_puma560_rod_real terms[129],
                                  const dual_puma560_rod_real m_x[6],
                                  const dual_puma560_rod_real n_r[6],
                                  dual_puma560_rod_real tau_pm[6], dual_puma560_rod_real tau_f[6],
-                                 dual_puma560_rod_work *work) {
+                                 dual_puma560_rod_step_work *work) {
   work->arg[0] = terms;
   work->arg[1] = sigma;
   work->arg[2] = w_p;
@@ -18687,7 +19394,8 @@ int dual_puma560_rod_arm0_torque_dls(const dual_puma560_rod_real terms[129],
                                      const dual_puma560_rod_real n_r[6],
                                      const dual_puma560_rod_real damping[1],
                                      dual_puma560_rod_real tau_pm[6],
-                                     dual_puma560_rod_real tau_f[6], dual_puma560_rod_work *work) {
+                                     dual_puma560_rod_real tau_f[6],
+                                     dual_puma560_rod_step_work *work) {
   work->arg[0] = terms;
   work->arg[1] = sigma;
   work->arg[2] = w_p;
@@ -18703,7 +19411,7 @@ int dual_puma560_rod_arm0_torque_dls(const dual_puma560_rod_real terms[129],
 int dual_puma560_rod_arm0_rnea(const dual_puma560_rod_real terms[129],
                                const dual_puma560_rod_real qdd[6],
                                const dual_puma560_rod_real f_h[6], dual_puma560_rod_real tau[6],
-                               dual_puma560_rod_work *work) {
+                               dual_puma560_rod_step_work *work) {
   work->arg[0] = terms;
   work->arg[1] = qdd;
   work->arg[2] = f_h;
@@ -18782,7 +19490,8 @@ int dual_puma560_rod_arm1_measure(const dual_puma560_rod_real q[6],
                                   const dual_puma560_rod_real f_h[6], dual_puma560_rod_real p_b[3],
                                   dual_puma560_rod_real R_b[9], dual_puma560_rod_real s_b[6],
                                   dual_puma560_rod_real f_b[6], dual_puma560_rod_real w[1],
-                                  dual_puma560_rod_real terms[129], dual_puma560_rod_work *work) {
+                                  dual_puma560_rod_real terms[129],
+                                  dual_puma560_rod_step_work *work) {
   work->arg[0] = q;
   work->arg[1] = qd;
   work->arg[2] = f_h;
@@ -18802,7 +19511,7 @@ int dual_puma560_rod_arm1_torque(const dual_puma560_rod_real terms[129],
                                  const dual_puma560_rod_real m_x[6],
                                  const dual_puma560_rod_real n_r[6],
                                  dual_puma560_rod_real tau_pm[6], dual_puma560_rod_real tau_f[6],
-                                 dual_puma560_rod_work *work) {
+                                 dual_puma560_rod_step_work *work) {
   work->arg[0] = terms;
   work->arg[1] = sigma;
   work->arg[2] = w_p;
@@ -18822,7 +19531,8 @@ int dual_puma560_rod_arm1_torque_dls(const dual_puma560_rod_real terms[129],
                                      const dual_puma560_rod_real n_r[6],
                                      const dual_puma560_rod_real damping[1],
                                      dual_puma560_rod_real tau_pm[6],
-                                     dual_puma560_rod_real tau_f[6], dual_puma560_rod_work *work) {
+                                     dual_puma560_rod_real tau_f[6],
+                                     dual_puma560_rod_step_work *work) {
   work->arg[0] = terms;
   work->arg[1] = sigma;
   work->arg[2] = w_p;
@@ -18838,7 +19548,7 @@ int dual_puma560_rod_arm1_torque_dls(const dual_puma560_rod_real terms[129],
 int dual_puma560_rod_arm1_rnea(const dual_puma560_rod_real terms[129],
                                const dual_puma560_rod_real qdd[6],
                                const dual_puma560_rod_real f_h[6], dual_puma560_rod_real tau[6],
-                               dual_puma560_rod_work *work) {
+                               dual_puma560_rod_step_work *work) {
   work->arg[0] = terms;
   work->arg[1] = qdd;
   work->arg[2] = f_h;

@@ -4,7 +4,10 @@
  *
  * Conventions
  * - Every function is  int dual_puma560_rod_<name>(inputs..., outputs..., dual_puma560_rod_work
- *   *work)  and returns 0.
+ *   *work)  and returns 0; the functions the C runtime calls (its step, the split step, its
+ *   identifications: z, sensor, control, control_dls, velocity, velocity_dls, measure, couple,
+ *   couple_control, arm<k>_measure, arm<k>_torque, arm<k>_torque_dls, arm<k>_rnea) take
+ *   dual_puma560_rod_step_work instead, sized for them alone.
  * - Arrays are plain dual_puma560_rod_real arrays; matrices are stored column-major (element (i, j)
  *   of an m x n matrix at [i + m*j]); sizes are given in each prototype.
  * - An output pointer may be NULL (that output is not written); an input pointer may be NULL (read
@@ -48,7 +51,7 @@ typedef double dual_puma560_rod_real;
 #endif
 
 /* ---- API version: changes whenever a prototype below changes ------------------------- */
-#define DUAL_PUMA560_ROD_API_VERSION 8
+#define DUAL_PUMA560_ROD_API_VERSION 9
 /* The multiarm package that generated this folder (its version, a string literal). */
 #define DUAL_PUMA560_ROD_GENERATOR_VERSION "0.3.0"
 
@@ -110,14 +113,28 @@ typedef double dual_puma560_rod_real;
 #define DUAL_PUMA560_ROD_SZ_RES 12
 #define DUAL_PUMA560_ROD_SZ_IW 7
 #define DUAL_PUMA560_ROD_SZ_W 982
+/* ... and over the functions that take dual_puma560_rod_step_work (those the C runtime calls) */
+#define DUAL_PUMA560_ROD_SZ_ARG_STEP 18
+#define DUAL_PUMA560_ROD_SZ_RES_STEP 12
+#define DUAL_PUMA560_ROD_SZ_IW_STEP 7
+#define DUAL_PUMA560_ROD_SZ_W_STEP 424
 
-/* Scratch of one call: pointer slots for CasADi's arg/res and its integer and real work. */
+/* Scratch of one call: pointer slots for CasADi's arg/res and its integer and real work.
+ * dual_puma560_rod_work serves every function that takes it; dual_puma560_rod_step_work, sized for
+ * the functions the C runtime calls (DUAL_PUMA560_ROD_SZ_*_STEP), serves those (the runtime's
+ * controller holds one). */
 typedef struct dual_puma560_rod_work {
   const dual_puma560_rod_real *arg[DUAL_PUMA560_ROD_SZ_ARG];
   dual_puma560_rod_real *res[DUAL_PUMA560_ROD_SZ_RES];
   int iw[DUAL_PUMA560_ROD_SZ_IW];
   dual_puma560_rod_real w[DUAL_PUMA560_ROD_SZ_W];
 } dual_puma560_rod_work;
+typedef struct dual_puma560_rod_step_work {
+  const dual_puma560_rod_real *arg[DUAL_PUMA560_ROD_SZ_ARG_STEP];
+  dual_puma560_rod_real *res[DUAL_PUMA560_ROD_SZ_RES_STEP];
+  int iw[DUAL_PUMA560_ROD_SZ_IW_STEP];
+  dual_puma560_rod_real w[DUAL_PUMA560_ROD_SZ_W_STEP];
+} dual_puma560_rod_step_work;
 
 /* ---- system functions -------------------------------------------------- */
 /**
@@ -129,11 +146,11 @@ typedef struct dual_puma560_rod_work {
  * out R_a [3x3]: object orientation R_a (one Karcher-mean step over the arms' estimates); 3 x 3
  *       matrix, column-major: element (i, j) at [i + 3*j].
  * out p_a [3]: object centre O_a in the world frame; vector of 3.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_z(const dual_puma560_rod_real theta[12], dual_puma560_rod_real z[12],
                        dual_puma560_rod_real R_a[9], dual_puma560_rod_real p_a[3],
-                       dual_puma560_rod_work *work);
+                       dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_u: generalised velocity u = [s_a; s_r] = J(theta) dtheta.
@@ -323,7 +340,7 @@ int dual_puma560_rod_L_dls(const dual_puma560_rod_real theta[12],
  *       the environment at O_e; f_r,i = f_bi - f_br (i < r); vector of 12.
  * out f_a [6]: resultant wrench of the hands on the object at O_a (world frame; independent of the
  *       payload); vector of 6.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_sensor(const dual_puma560_rod_real theta[12],
                             const dual_puma560_rod_real dtheta[12],
@@ -331,7 +348,7 @@ int dual_puma560_rod_sensor(const dual_puma560_rod_real theta[12],
                             const dual_puma560_rod_real sdot_a[6],
                             const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                             dual_puma560_rod_real h[12], dual_puma560_rod_real f_a[6],
-                            dual_puma560_rod_work *work);
+                            dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_Psi: selection matrices in the world frame, Psi = diag(A_e S_e A_e^T, A_a S_i
@@ -388,7 +405,7 @@ int dual_puma560_rod_arm_terms(const dual_puma560_rod_real theta[12],
  *       of 10.
  * out tau_pm [12]: H x_p + L(theta, dtheta, sigma); vector of 12.
  * out tau_f [12]: J^T J_e x_f; vector of 12.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_control(const dual_puma560_rod_real terms[273],
                              const dual_puma560_rod_real sigma[12],
@@ -396,7 +413,7 @@ int dual_puma560_rod_control(const dual_puma560_rod_real terms[273],
                              const dual_puma560_rod_real x_f[12],
                              const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                              dual_puma560_rod_real tau_pm[12], dual_puma560_rod_real tau_f[12],
-                             dual_puma560_rod_work *work);
+                             dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_control_dls: control with the damped least-squares inverse in place of J^+.
@@ -417,7 +434,7 @@ int dual_puma560_rod_control(const dual_puma560_rod_real terms[273],
  *       of 10.
  * out tau_pm [12]: H x_p + L (damped inverse); vector of 12.
  * out tau_f [12]: J^T J_e x_f; vector of 12.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_control_dls(const dual_puma560_rod_real terms[273],
                                  const dual_puma560_rod_real sigma[12],
@@ -426,7 +443,38 @@ int dual_puma560_rod_control_dls(const dual_puma560_rod_real terms[273],
                                  const dual_puma560_rod_real damping[1],
                                  const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                                  dual_puma560_rod_real tau_pm[12], dual_puma560_rod_real tau_f[12],
-                                 dual_puma560_rod_work *work);
+                                 dual_puma560_rod_step_work *work);
+
+/**
+ * dual_puma560_rod_velocity: joint velocities J^+ u from the step terms, arm by arm (Jpinv u
+ *   without forming J^+: the runtime's friction compensation at u_d).
+ * in  terms [273]: the step terms output by measure at this step's theta and dtheta (their
+ *       dynamics: the wrenches, sdot_a and payload given to measure do not enter them); vector of
+ *       273.
+ * in  u [12]: generalised velocity u = [s_a; s_r] (e.g. the reference u_d); vector of 12.
+ * out dtheta [12]: J^+ u at the state of the terms; vector of 12.
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
+ */
+int dual_puma560_rod_velocity(const dual_puma560_rod_real terms[273],
+                              const dual_puma560_rod_real u[12], dual_puma560_rod_real dtheta[12],
+                              dual_puma560_rod_step_work *work);
+
+/**
+ * dual_puma560_rod_velocity_dls: velocity with the damped least-squares inverse (Jpinv_dls u).
+ * in  terms [273]: the step terms output by measure at this step's theta and dtheta (their
+ *       dynamics: the wrenches, sdot_a and payload given to measure do not enter them); vector of
+ *       273.
+ * in  u [12]: generalised velocity u = [s_a; s_r] (e.g. the reference u_d); vector of 12.
+ * in  damping [1]: damping lambda of the per-arm damped least-squares inverse J_i^T (J_i J_i^T +
+ *       lambda^2 I)^-1; scalar.
+ * out dtheta [12]: J^+ u, each J_i^+ replaced by J_i^T (J_i J_i^T + lambda^2 I)^-1; vector of 12.
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
+ */
+int dual_puma560_rod_velocity_dls(const dual_puma560_rod_real terms[273],
+                                  const dual_puma560_rod_real u[12],
+                                  const dual_puma560_rod_real damping[1],
+                                  dual_puma560_rod_real dtheta[12],
+                                  dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_measure: what a controller measures in one pass: z, R_a, u, h and each arm's
@@ -452,7 +500,7 @@ int dual_puma560_rod_control_dls(const dual_puma560_rod_real terms[273],
  *       tip bias, joint sines and cosines and the velocity part of its inverse dynamics, then the
  *       object's R_a, angular velocity and contact stick (not the payload); an opaque input of
  *       control and control_dls; vector of 273.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_measure(const dual_puma560_rod_real theta[12],
                              const dual_puma560_rod_real dtheta[12],
@@ -462,7 +510,7 @@ int dual_puma560_rod_measure(const dual_puma560_rod_real theta[12],
                              dual_puma560_rod_real z[12], dual_puma560_rod_real R_a[9],
                              dual_puma560_rod_real u[12], dual_puma560_rod_real h[12],
                              dual_puma560_rod_real w[2], dual_puma560_rod_real terms[273],
-                             dual_puma560_rod_work *work);
+                             dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_couple: split step (one board per arm), object level: z, R_a, u, h and the
@@ -490,7 +538,7 @@ int dual_puma560_rod_measure(const dual_puma560_rod_real theta[12],
  *       the environment at O_e; f_r,i = f_bi - f_br (i < r); vector of 12.
  * out object [15]: the object's step terms [vec(R_a); w_a; l_e], input of couple_control; vector of
  *       15.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_couple(const dual_puma560_rod_real p_b[6], const dual_puma560_rod_real R_b[18],
                             const dual_puma560_rod_real s_b[12],
@@ -499,7 +547,7 @@ int dual_puma560_rod_couple(const dual_puma560_rod_real p_b[6], const dual_puma5
                             const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                             dual_puma560_rod_real z[12], dual_puma560_rod_real R_a[9],
                             dual_puma560_rod_real u[12], dual_puma560_rod_real h[12],
-                            dual_puma560_rod_real object[15], dual_puma560_rod_work *work);
+                            dual_puma560_rod_real object[15], dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_couple_control: split step, object level: what each arm's arm<i>_torque needs
@@ -518,7 +566,7 @@ int dual_puma560_rod_couple(const dual_puma560_rod_real p_b[6], const dual_puma5
  * out y_f [12]: y_f,i of each arm, arm 0 first (6 each); vector of 12.
  * out m_x [6]: M_a x_p,a / r (shared by every arm); vector of 6.
  * out n_r [6]: N_a / r (shared by every arm); vector of 6.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_couple_control(const dual_puma560_rod_real object[15],
                                     const dual_puma560_rod_real x_p[12],
@@ -526,7 +574,7 @@ int dual_puma560_rod_couple_control(const dual_puma560_rod_real object[15],
                                     const dual_puma560_rod_real payload[DUAL_PUMA560_ROD_NPAYLOAD],
                                     dual_puma560_rod_real w_p[12], dual_puma560_rod_real y_f[12],
                                     dual_puma560_rod_real m_x[6], dual_puma560_rod_real n_r[6],
-                                    dual_puma560_rod_work *work);
+                                    dual_puma560_rod_step_work *work);
 
 /* ---- arm 0 (type puma560, 6 joints) ---------------------------------- */
 /**
@@ -638,14 +686,15 @@ int dual_puma560_rod_arm0_inverse_dynamics(const dual_puma560_rod_real q[6],
  * out w [1]: arm 0's manipulability; scalar.
  * out terms [129]: arm 0's step terms (Jacobian, sticks, hand rotation, tip bias, the first half of
  *       its inverse dynamics): input of arm0_torque and arm0_rnea; vector of 129.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_arm0_measure(const dual_puma560_rod_real q[6],
                                   const dual_puma560_rod_real qd[6],
                                   const dual_puma560_rod_real f_h[6], dual_puma560_rod_real p_b[3],
                                   dual_puma560_rod_real R_b[9], dual_puma560_rod_real s_b[6],
                                   dual_puma560_rod_real f_b[6], dual_puma560_rod_real w[1],
-                                  dual_puma560_rod_real terms[129], dual_puma560_rod_work *work);
+                                  dual_puma560_rod_real terms[129],
+                                  dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_arm0_torque: split step, arm 0: its torques of law (7).
@@ -657,7 +706,7 @@ int dual_puma560_rod_arm0_measure(const dual_puma560_rod_real q[6],
  * in  n_r [6]: n_r of couple_control; vector of 6.
  * out tau_pm [6]: arm 0's rows of H x_p + L; vector of 6.
  * out tau_f [6]: arm 0's rows of J^T J_e x_f; vector of 6.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_arm0_torque(const dual_puma560_rod_real terms[129],
                                  const dual_puma560_rod_real sigma[6],
@@ -666,7 +715,7 @@ int dual_puma560_rod_arm0_torque(const dual_puma560_rod_real terms[129],
                                  const dual_puma560_rod_real m_x[6],
                                  const dual_puma560_rod_real n_r[6],
                                  dual_puma560_rod_real tau_pm[6], dual_puma560_rod_real tau_f[6],
-                                 dual_puma560_rod_work *work);
+                                 dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_arm0_torque_dls: split step, arm 0: its torques with the damped least-squares
@@ -681,7 +730,7 @@ int dual_puma560_rod_arm0_torque(const dual_puma560_rod_real terms[129],
  *       lambda^2 I)^-1; scalar.
  * out tau_pm [6]: arm 0's rows of H x_p + L; vector of 6.
  * out tau_f [6]: arm 0's rows of J^T J_e x_f; vector of 6.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_arm0_torque_dls(const dual_puma560_rod_real terms[129],
                                      const dual_puma560_rod_real sigma[6],
@@ -691,7 +740,8 @@ int dual_puma560_rod_arm0_torque_dls(const dual_puma560_rod_real terms[129],
                                      const dual_puma560_rod_real n_r[6],
                                      const dual_puma560_rod_real damping[1],
                                      dual_puma560_rod_real tau_pm[6],
-                                     dual_puma560_rod_real tau_f[6], dual_puma560_rod_work *work);
+                                     dual_puma560_rod_real tau_f[6],
+                                     dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_arm0_rnea: arm 0: inverse dynamics from its step terms (the runtime's
@@ -702,12 +752,12 @@ int dual_puma560_rod_arm0_torque_dls(const dual_puma560_rod_real terms[129],
  * in  f_h [6]: arm 0's hand wrench on what it holds [force; moment], hand-frame axes, at the hand
  *       origin; vector of 6.
  * out tau [6]: D_0 qdd + E_0 + J_0^T R_h0 f_h at the state of the terms; vector of 6.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_arm0_rnea(const dual_puma560_rod_real terms[129],
                                const dual_puma560_rod_real qdd[6],
                                const dual_puma560_rod_real f_h[6], dual_puma560_rod_real tau[6],
-                               dual_puma560_rod_work *work);
+                               dual_puma560_rod_step_work *work);
 
 /* ---- arm 1 (type puma560, 6 joints) ---------------------------------- */
 /**
@@ -819,14 +869,15 @@ int dual_puma560_rod_arm1_inverse_dynamics(const dual_puma560_rod_real q[6],
  * out w [1]: arm 1's manipulability; scalar.
  * out terms [129]: arm 1's step terms (Jacobian, sticks, hand rotation, tip bias, the first half of
  *       its inverse dynamics): input of arm1_torque and arm1_rnea; vector of 129.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_arm1_measure(const dual_puma560_rod_real q[6],
                                   const dual_puma560_rod_real qd[6],
                                   const dual_puma560_rod_real f_h[6], dual_puma560_rod_real p_b[3],
                                   dual_puma560_rod_real R_b[9], dual_puma560_rod_real s_b[6],
                                   dual_puma560_rod_real f_b[6], dual_puma560_rod_real w[1],
-                                  dual_puma560_rod_real terms[129], dual_puma560_rod_work *work);
+                                  dual_puma560_rod_real terms[129],
+                                  dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_arm1_torque: split step, arm 1: its torques of law (7).
@@ -838,7 +889,7 @@ int dual_puma560_rod_arm1_measure(const dual_puma560_rod_real q[6],
  * in  n_r [6]: n_r of couple_control; vector of 6.
  * out tau_pm [6]: arm 1's rows of H x_p + L; vector of 6.
  * out tau_f [6]: arm 1's rows of J^T J_e x_f; vector of 6.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_arm1_torque(const dual_puma560_rod_real terms[129],
                                  const dual_puma560_rod_real sigma[6],
@@ -847,7 +898,7 @@ int dual_puma560_rod_arm1_torque(const dual_puma560_rod_real terms[129],
                                  const dual_puma560_rod_real m_x[6],
                                  const dual_puma560_rod_real n_r[6],
                                  dual_puma560_rod_real tau_pm[6], dual_puma560_rod_real tau_f[6],
-                                 dual_puma560_rod_work *work);
+                                 dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_arm1_torque_dls: split step, arm 1: its torques with the damped least-squares
@@ -862,7 +913,7 @@ int dual_puma560_rod_arm1_torque(const dual_puma560_rod_real terms[129],
  *       lambda^2 I)^-1; scalar.
  * out tau_pm [6]: arm 1's rows of H x_p + L; vector of 6.
  * out tau_f [6]: arm 1's rows of J^T J_e x_f; vector of 6.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_arm1_torque_dls(const dual_puma560_rod_real terms[129],
                                      const dual_puma560_rod_real sigma[6],
@@ -872,7 +923,8 @@ int dual_puma560_rod_arm1_torque_dls(const dual_puma560_rod_real terms[129],
                                      const dual_puma560_rod_real n_r[6],
                                      const dual_puma560_rod_real damping[1],
                                      dual_puma560_rod_real tau_pm[6],
-                                     dual_puma560_rod_real tau_f[6], dual_puma560_rod_work *work);
+                                     dual_puma560_rod_real tau_f[6],
+                                     dual_puma560_rod_step_work *work);
 
 /**
  * dual_puma560_rod_arm1_rnea: arm 1: inverse dynamics from its step terms (the runtime's
@@ -883,12 +935,12 @@ int dual_puma560_rod_arm1_torque_dls(const dual_puma560_rod_real terms[129],
  * in  f_h [6]: arm 1's hand wrench on what it holds [force; moment], hand-frame axes, at the hand
  *       origin; vector of 6.
  * out tau [6]: D_1 qdd + E_1 + J_1^T R_h1 f_h at the state of the terms; vector of 6.
- * Returns 0. work: scratch (dual_puma560_rod_work).
+ * Returns 0. work: scratch (dual_puma560_rod_step_work).
  */
 int dual_puma560_rod_arm1_rnea(const dual_puma560_rod_real terms[129],
                                const dual_puma560_rod_real qdd[6],
                                const dual_puma560_rod_real f_h[6], dual_puma560_rod_real tau[6],
-                               dual_puma560_rod_work *work);
+                               dual_puma560_rod_step_work *work);
 
 /* The split step (one board per arm): arm i's step terms (output of arm<i>_measure,
  * input of arm<i>_torque and arm<i>_rnea; arm i's are at the sum of the earlier arms' sizes in

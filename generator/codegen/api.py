@@ -47,6 +47,12 @@ class Spec:
     group: str = "system"  # "system" or "arm<i>"
     arm: int | None = None
     sizes: dict = field(default_factory=dict)
+    step_work: bool = False  # takes <prefix>_step_work (a function the C runtime calls)
+
+    @property
+    def work_type(self) -> str:
+        """The suffix of the scratch struct it takes: ``step_work`` or ``work``."""
+        return "step_work" if self.step_work else "work"
 
     def as_dict(self, prefix: str) -> dict:
         d = {
@@ -57,6 +63,7 @@ class Spec:
             "outputs": [a.as_dict() for a in self.outputs],
             "kernel": f"{prefix}_{self.kernel}_casadi",
             "work": dict(self.sizes),
+            "work_type": f"{prefix}_{self.work_type}",
         }
         if self.arm is not None:
             d["arm"] = self.arm
@@ -242,6 +249,24 @@ SYSTEM_DOCS: dict[str, tuple[str, dict[str, str]]] = {
             "tau_f": "J^T J_e x_f",
         },
     ),
+    "velocity": (
+        "joint velocities J^+ u from the step terms, arm by arm (Jpinv u without forming J^+: "
+        "the runtime's friction compensation at u_d)",
+        {
+            "terms": _TERMS_IN,
+            "u": "generalised velocity u = [s_a; s_r] (e.g. the reference u_d)",
+            "dtheta": "J^+ u at the state of the terms",
+        },
+    ),
+    "velocity_dls": (
+        "velocity with the damped least-squares inverse (Jpinv_dls u)",
+        {
+            "terms": _TERMS_IN,
+            "u": "generalised velocity u = [s_a; s_r] (e.g. the reference u_d)",
+            "damping": _DAMPING,
+            "dtheta": "J^+ u, each J_i^+ replaced by J_i^T (J_i J_i^T + lambda^2 I)^-1",
+        },
+    ),
     "measure": (
         "what a controller measures in one pass: z, R_a, u, h and each arm's "
         "manipulability, and the step terms for control",
@@ -306,7 +331,7 @@ ARM_KERNELS = (
     "inverse_dynamics",
 )
 
-API_VERSION = 8
+API_VERSION = 9
 """Version of the generated C API and of the runtime built on it (``MULTIARM_RUNTIME_API_VERSION``
 of runtime_c/include/multiarm_runtime.h): bumped whenever a prototype, the meaning of an
 argument, the work struct or a struct of the runtime changes. 1: multiarm 0.1.0 (``control``
@@ -334,7 +359,14 @@ the generated prototypes are those of 6);
 8: the runtime's parameters are validated when committed, not every step
 (``<prefix>_ctrl_commit``, ``<prefix>_ctrl_set_contact_frame``, the struct
 ``<prefix>_ctrl_params`` and the controller's committed copy ``active`` and ``committed``;
-``ctrl_init`` commits nothing; the generated prototypes are those of 7).
+``ctrl_init`` commits nothing; the generated prototypes are those of 7);
+9: ``velocity`` and ``velocity_dls`` (J⁺ u from the step terms, the runtime's friction
+compensation, which called Jpinv and Jpinv_dls) are new; the functions the runtime calls
+(``STEP_WORK_FUNCTIONS``, every ``arm<k>_measure``, ``_torque``, ``_torque_dls`` and ``_rnea``)
+take ``<prefix>_step_work``, sized for them
+(``<PREFIX>_SZ_ARG_STEP``, ``_SZ_RES_STEP``, ``_SZ_IW_STEP``, ``_SZ_W_STEP``), the
+controller's scratch; every other function keeps ``<prefix>_work``; the runtime's header
+types the per-arm tables' entries (``<prefix>_arm_measure_fn`` ...).
 Emitted as ``<PREFIX>_API_VERSION`` and in manifest.json; the C runtime refuses to compile
 against another version and the Python bindings refuse to load one.
 ``tests/test_codegen.py::test_api_version_tracks_the_prototypes`` fails when the prototypes
@@ -348,13 +380,15 @@ API_PROTOTYPES = {
     6: "18db0f69d9ea4faaa4f8e26d3c8ec77399aa5bc7fba7a3b52a306e190a897913",
     7: "18db0f69d9ea4faaa4f8e26d3c8ec77399aa5bc7fba7a3b52a306e190a897913",
     8: "18db0f69d9ea4faaa4f8e26d3c8ec77399aa5bc7fba7a3b52a306e190a897913",
+    9: "87741b1997f6a78f9bb01802280dd34bdfca66f74fb1a52de7a2301500751d07",
 }
 """``prototype_digest`` of the preset ``dual_puma560_rod`` at each API version (from 2 on)."""
 
 
 def prototype_digest(functions: list[dict], prefix: str) -> str:
     """SHA-256 of what a caller's code depends on: each function's name, and its inputs' and
-    outputs' names and shapes, in order (manifest.json's "functions", prefix taken out);
+    outputs' names and shapes, in order (manifest.json's "functions", prefix taken out), and
+    from version 8 on the scratch struct it takes where that is ``<prefix>_step_work``;
     documentation text and work sizes are left out."""
     rows = [
         [
@@ -362,6 +396,11 @@ def prototype_digest(functions: list[dict], prefix: str) -> str:
             [[a["name"], a["shape"]] for a in f["inputs"]],
             [[a["name"], a["shape"]] for a in f["outputs"]],
         ]
+        + (
+            [f["work_type"].removeprefix(prefix + "_")]
+            if f.get("work_type", "").endswith("_step_work")
+            else []
+        )
         for f in functions
     ]
     return hashlib.sha256(json.dumps(rows).encode()).hexdigest()
@@ -396,6 +435,16 @@ def _arm_docs(i: int) -> dict[str, tuple[str, dict[str, str]]]:
 
 SPLIT_KERNELS = ("measure", "torque", "torque_dls", "rnea")
 """The per-arm entry points of the split step (one board per arm), ``arm<i>_<kernel>``."""
+
+STEP_WORK_FUNCTIONS = tuple(
+    "z sensor control control_dls velocity velocity_dls measure couple couple_control".split()
+)
+"""The system functions the C runtime calls (ctrl_step: measure, control, control_dls and the
+friction compensation's velocity, velocity_dls; the payload identification: sensor, z; the
+split step: couple, couple_control): with every arm's ``SPLIT_KERNELS`` they take
+``<prefix>_step_work``, sized for them alone (``<PREFIX>_SZ_*_STEP``), the scratch the runtime's
+controller holds; every other function takes ``<prefix>_work`` (``<PREFIX>_SZ_*``, the maxima
+over all functions)."""
 
 
 def _split_docs(i: int) -> dict[str, tuple[str, dict[str, str]]]:
@@ -495,6 +544,8 @@ def build_specs(model, funcs: dict[str, ca.Function]) -> list[Spec]:
         _spec_from_function(name, funcs[name], SYSTEM_DOCS.get(name), name)
         for name in model.FUNCTIONS
     ]
+    for s in specs:
+        s.step_work = s.name in STEP_WORK_FUNCTIONS
     for i, at in enumerate(model.arm_type):
         docs = _arm_docs(i)
         for k in ARM_KERNELS:
@@ -514,4 +565,5 @@ def build_specs(model, funcs: dict[str, ca.Function]) -> list[Spec]:
             specs.append(
                 _spec_from_function(name, funcs[name], split[k], name, group=f"arm{i}", arm=i)
             )
+            specs[-1].step_work = True
     return specs

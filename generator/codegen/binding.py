@@ -312,7 +312,8 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
 def sample_inputs(system, rng: np.random.Generator, spread: float = 0.3, model=None) -> dict:
     """One random state: θ = home + U(±spread), θ̇, σ ~ N(0, 1), damping U(0.01, 0.1), wrist
     wrenches N(0, 10²), object acceleration N(0, 1), random rotations R_e, R_a, control-law
-    terms x_p ~ N(0, 1), x_f ~ N(0, 10²), a random physical payload (``random_payload``), and
+    terms x_p ~ N(0, 1), x_f ~ N(0, 10²), a generalised velocity u ~ N(0, 1) (``velocity``'s
+    input), a random physical payload (``random_payload``), and
     with ``model`` (a SymbolicSystem) the step terms of the state (``measure``'s output,
     ``control``'s input). agreement() gives inputs of other names N(0, 1)."""
     n, r = system.n, system.r
@@ -328,6 +329,7 @@ def sample_inputs(system, rng: np.random.Generator, spread: float = 0.3, model=N
         "x_p": rng.normal(size=6 * r),
         "x_f": 10 * rng.normal(size=6 * r),
         "payload": random_payload(system, rng),
+        "u": rng.normal(size=6 * r),
     }
     if model is not None:
         x["terms"] = np.array(

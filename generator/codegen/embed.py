@@ -100,11 +100,12 @@ EXAMPLE_TEMPLATE = """/* example/main.c: one step of the control runtime on the 
 #include "multiarm_runtime.h"
 
 /* Caller-owned storage, static (no heap): the controller holds the parameters, the state and
- * the generated kernels' scratch; `work` is the scratch of the direct call to measure. */
+ * the generated kernels' scratch; `work` is the scratch of the direct call to measure (a
+ * function the runtime calls: {prefix}_step_work). */
 static {prefix}_controller ctrl;
 static {prefix}_ctrl_input in;
 static {prefix}_ctrl_output out;
-static {prefix}_work work;
+static {prefix}_step_work work;
 
 int main(void) {{
   static const {prefix}_real home[{P}_N] = {P}_HOME;

@@ -352,7 +352,9 @@ def generate_system(
         _progress(f"note: no documentation table entry for {undocumented}", quiet)
     for s in specs:
         s.sizes = clean.sizes[f"{prefix}_{s.kernel}_casadi"]
-    work = {k: max(s.sizes[k] for s in specs) for k in ("sz_arg", "sz_res", "sz_iw", "sz_w")}
+    keys = ("sz_arg", "sz_res", "sz_iw", "sz_w")
+    work = {k: max(s.sizes[k] for s in specs) for k in keys}
+    work_step = {k: max(s.sizes[k] for s in specs if s.step_work) for k in keys}
     ctx = {
         "prefix": prefix,
         "system": system.name,
@@ -376,6 +378,7 @@ def generate_system(
         "precision": precision,
         "specs": specs,
         "work": work,
+        "work_step": work_step,
         "inputs": inputs,
         "description_sha256": description_digest(inputs, model_options),
         "model_options": model_options,

@@ -67,7 +67,7 @@ def _prototype(prefix: str, s: Spec, tail: str = "") -> str:
         for a in s.inputs
     ]
     params += [f"{real} {a.name}[{a.size}]" for a in s.outputs]
-    params.append(f"{prefix}_work *work")
+    params.append(f"{prefix}_{s.work_type} *work")
     return _wrap_call(f"int {prefix}_{s.name}", params, tail)
 
 
@@ -90,9 +90,16 @@ def _doc(prefix: str, s: Spec) -> str:
                 " * ",
                 " *       ",
             )
-    lines.append(f" * Returns 0. work: scratch ({prefix}_work).")
+    lines.append(f" * Returns 0. work: scratch ({prefix}_{s.work_type}).")
     lines.append(" */")
     return "\n".join(lines)
+
+
+def _step_work_names(ctx: dict) -> list[str]:
+    """The step-work functions, per-arm ones once as arm<k>_<name>."""
+    names = [s.name for s in ctx["specs"] if s.step_work and s.arm is None]
+    arm = [s.name.split("_", 1)[1] for s in ctx["specs"] if s.step_work and s.arm == 0]
+    return names + [f"arm<k>_{k}" for k in arm]
 
 
 def _initializer(values, macro: str) -> str:
@@ -114,7 +121,7 @@ def render_header(ctx: dict) -> str:
     off_macros = "\n".join(
         f"#define {P}_OFFSET_ARM{i} {int(offs[i])}" for i in range(len(ctx["joints"]))
     )
-    sz = ctx["work"]
+    sz, st = ctx["work"], ctx["work_step"]
     groups = []
     current = None
     for s in ctx["specs"]:
@@ -139,7 +146,9 @@ def render_header(ctx: dict) -> str:
         "not edit. See README.md and manifest.json in this folder."
     ]
     conventions = [
-        f"Every function is  int {p}_<name>(inputs..., outputs..., {p}_work *work)  and returns 0.",
+        f"Every function is  int {p}_<name>(inputs..., outputs..., {p}_work *work)  and returns 0;"
+        f" the functions the C runtime calls (its step, the split step, its identifications: "
+        f"{', '.join(_step_work_names(ctx))}) take {p}_step_work instead, sized for them alone.",
         f"Arrays are plain {p}_real arrays; matrices are stored column-major (element (i, j) of "
         "an m x n matrix at [i + m*j]); sizes are given in each prototype.",
         "An output pointer may be NULL (that output is not written); an input pointer may be "
@@ -178,6 +187,19 @@ def render_header(ctx: dict) -> str:
     )
     desc[-1] += " */"
     desc_text = "\n".join(desc)
+    work_text = (
+        "\n".join(
+            _comment_lines(
+                "Scratch of one call: pointer slots for CasADi's arg/res and its integer and real "
+                f"work. {p}_work serves every function that takes it; {p}_step_work, sized for the "
+                f"functions the C runtime calls ({P}_SZ_*_STEP), serves those (the runtime's "
+                "controller holds one).",
+                "/* ",
+                " * ",
+            )
+        )
+        + " */"
+    )
     digest = '"' + (ctx["description_sha256"] or "") + '"'
     top_text = "\n".join(top)
     prec_text = "\n".join(prec)
@@ -266,14 +288,15 @@ typedef double {p}_real;
 #define {P}_SZ_RES {sz["sz_res"]}
 #define {P}_SZ_IW {sz["sz_iw"]}
 #define {P}_SZ_W {sz["sz_w"]}
+/* ... and over the functions that take {p}_step_work (those the C runtime calls) */
+#define {P}_SZ_ARG_STEP {st["sz_arg"]}
+#define {P}_SZ_RES_STEP {st["sz_res"]}
+#define {P}_SZ_IW_STEP {st["sz_iw"]}
+#define {P}_SZ_W_STEP {st["sz_w"]}
 
-/* Scratch of one call: pointer slots for CasADi's arg/res and its integer and real work. */
-typedef struct {p}_work {{
-  const {p}_real *arg[{P}_SZ_ARG];
-  {p}_real *res[{P}_SZ_RES];
-  int iw[{f"{P}_SZ_IW" if sz["sz_iw"] else 1}];
-  {p}_real w[{f"{P}_SZ_W" if sz["sz_w"] else 1}];
-}} {p}_work;
+{work_text}
+{_work_struct(p, "work", "", sz)}
+{_work_struct(p, "step_work", "_STEP", st)}
 
 {api}
 {_split_tables(ctx)}
@@ -284,6 +307,24 @@ typedef struct {p}_work {{
 
 #endif /* {P}_H */
 """
+
+
+def _work_struct(p: str, name: str, suffix: str, sizes: dict) -> str:
+    """typedef struct <p>_<name>: CasADi's arg / res slots and iw / w arrays, sized by
+    <P>_SZ_*<suffix> (an array of 1 where a size is 0)."""
+    P = p.upper()
+
+    def size(key: str) -> str:
+        return f"{P}_SZ_{key.upper()}{suffix}" if sizes[f"sz_{key}"] else "1"
+
+    return (
+        f"typedef struct {p}_{name} {{\n"
+        f"  const {p}_real *arg[{P}_SZ_ARG{suffix}];\n"
+        f"  {p}_real *res[{P}_SZ_RES{suffix}];\n"
+        f"  int iw[{size('iw')}];\n"
+        f"  {p}_real w[{size('w')}];\n"
+        f"}} {p}_{name};"
+    )
 
 
 def _split_tables(ctx: dict) -> str:
@@ -449,10 +490,11 @@ the measured z, R_a, u, h and manipulabilities *and* the step terms, from which 
 {prefix}_real f_h[{P}_NU] = {{0}}, sdot_a[6] = {{0}}, z[{P}_NU], R_a[9], u[{P}_NU], h[{P}_NU];
 {prefix}_real w[{P}_R], terms[{P}_NTERMS], x_p[{P}_NU] = {{0}}, x_f[{P}_NU] = {{0}};
 {prefix}_real tau_pm[{P}_N], tau_f[{P}_N];
+static {prefix}_step_work step_work;  /* the scratch of the step's functions (smaller) */
 /* payload: the one above, or an identified one (the runtime's ctrl_payload_*) */
-{prefix}_measure(theta, dtheta, f_h, sdot_a, payload, z, R_a, u, h, w, terms, &work);
+{prefix}_measure(theta, dtheta, f_h, sdot_a, payload, z, R_a, u, h, w, terms, &step_work);
 /* ... x_p, x_f from the errors (law (7)) ... */
-{prefix}_control(terms, sigma, x_p, x_f, payload, tau_pm, tau_f, &work);
+{prefix}_control(terms, sigma, x_p, x_f, payload, tau_pm, tau_f, &step_work);
 ```
 
 `control` never forms D_i: per arm it solves for the commanded joint acceleration and runs one
@@ -466,6 +508,8 @@ uses them (M_a, N_a, H, L, L_dls, sensor, measure, control, control_dls);
 `{P}_PAYLOAD_DEFAULT` is the system description's object.
 
 Every function has the form `int {prefix}_<name>(inputs..., outputs..., {prefix}_work *work)`,
+or, for the functions the C runtime calls ({step_functions}), `{prefix}_step_work *work`: a
+scratch sized for those alone ({step_bytes}), the one the runtime's controller holds. It
 returns 0, reads and writes plain `{prefix}_real` arrays, matrices column-major. Outputs may
 be NULL (not written), inputs NULL read as zeros; inputs and outputs must not overlap.
 `manifest.json` lists every function with its inputs and outputs (names, shapes, storage,
@@ -507,6 +551,9 @@ def render_readme(ctx: dict) -> str:
         default=1 if ctx["precision"] == "float" else 0,
         table="\n".join(_table_row(p, s) for s in ctx["specs"]),
         options=", ".join(f"{k} = {json.dumps(v)}" for k, v in ctx["model_options"].items()),
+        step_functions=", ".join(f"`{n}`" for n in _step_work_names(ctx)),
+        step_bytes=f"`{p.upper()}_SZ_W_STEP` = {ctx['work_step']['sz_w']} reals of work against "
+        f"`{p.upper()}_SZ_W` = {ctx['work']['sz_w']}",
     )
     return text + embed.render_readme_runtime(ctx) if ctx.get("runtime", False) else text
 
@@ -597,6 +644,7 @@ def render_manifest(ctx: dict) -> str:
             **(embed.manifest_files() if ctx.get("runtime", False) else {}),
         },
         "work": dict(ctx["work"]),
+        "work_step": dict(ctx["work_step"]),
         "functions": [s.as_dict(p) for s in ctx["specs"]],
         "sha256": dict(sorted(ctx["file_sha256"].items())),
         **({"templates": ctx["template_sha256"]} if ctx.get("template_sha256") else {}),

@@ -292,7 +292,7 @@ DOB_HISTORY = 8
 
 
 def _structs(manifest: dict, real):
-    """ctypes mirrors of <prefix>_work, <prefix>_controller, _ctrl_input, _ctrl_output,
+    """ctypes mirrors of <prefix>_step_work, <prefix>_controller, _ctrl_input, _ctrl_output,
     _payload_estimate, _friction_estimate and _ctrl_params (the parameter fields, which the
     controller holds twice: its own, then the committed copy ``active``).
 
@@ -301,7 +301,7 @@ def _structs(manifest: dict, real):
     r, n = manifest["r"], manifest["n"]
     npayload = len(manifest["payload_default"])
     nu = 6 * r
-    w = manifest["work"]
+    w = manifest["work_step"]  # the controller's scratch: <prefix>_step_work
 
     class Work(ctypes.Structure):
         _fields_ = [

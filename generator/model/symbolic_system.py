@@ -367,16 +367,21 @@ class ArmType:
             y = stick_t(lv, w_p - bm)
             return y - ca.mtimes(jac, sig) if n > 6 else y
 
-        if self.spherical_wrist:
-            y = rhs(l_c, j_c)
-            x1 = _solve3(a, y[:3])
-            x_exact = ca.vertcat(x1, _solve3(c, y[3:] - ca.mtimes(bb, x1)))
-        elif n == 6:
-            x_exact = ca.solve(j_c, rhs(l_c, j_c))
-        else:
-            x_exact = ca.mtimes(j_c.T, _cholesky_solve(ca.mtimes(j_c, j_c.T), rhs(l_c, j_c)))
+        def solve_exact(y):  # J_c⁺ y: at the wrist centre two 3 x 3 solves
+            if self.spherical_wrist:
+                x1 = _solve3(a, y[:3])
+                return ca.vertcat(x1, _solve3(c, y[3:] - ca.mtimes(bb, x1)))
+            if n == 6:
+                return ca.solve(j_c, y)
+            return ca.mtimes(j_c.T, _cholesky_solve(ca.mtimes(j_c, j_c.T), y))
+
         jjt_d = ca.mtimes(j_hand, j_hand.T) + lam**2 * ca.DM.eye(6)
-        x_dls = ca.mtimes(j_hand.T, _cholesky_solve(jjt_d, rhs(l_h, j_hand)))
+
+        def solve_dls(y):  # J_hᵀ (J_h J_hᵀ + λ² I)⁻¹ y
+            return ca.mtimes(j_hand.T, _cholesky_solve(jjt_d, y))
+
+        x_exact = solve_exact(rhs(l_c, j_c))
+        x_dls = solve_dls(rhs(l_h, j_hand))
         names_in = ["terms", "sigma", "w_p", "y_f", "m_x", "n_r"]
         # Three SX kernels, so that the exact and damped steps share the code of everything but
         # the solve: the commanded acceleration (exact, damped) and the hand's share with τ_f.
@@ -394,6 +399,25 @@ class ArmType:
             [x_dls + sig if n > 6 else x_dls],
             names_in[:3] + ["damping"],
             ["qdd"],
+            opts,
+        )
+        # the joint velocity of a tip twist s_bi, θ̇ = P_i s_bi (the friction compensation's
+        # J⁺ u_d, arm by arm, from the step terms)
+        s_tip = ca.SX.sym("s_b", 6)
+        self.step_velocity = ca.Function(
+            f"{name}_step_velocity",
+            [t, s_tip],
+            [solve_exact(stick_t(l_c, s_tip))],
+            ["terms", "s_b"],
+            ["qd"],
+            opts,
+        )
+        self.step_velocity_dls = ca.Function(
+            f"{name}_step_velocity_dls",
+            [t, s_tip, lam],
+            [solve_dls(stick_t(l_h, s_tip))],
+            ["terms", "s_b", "damping"],
+            ["qd"],
             opts,
         )
         share = stick_inv(l_h, m_x + n_r)  # at O_hi, world axes
@@ -524,6 +548,8 @@ class SymbolicSystem:
         "arm_terms",
         "control",
         "control_dls",
+        "velocity",
+        "velocity_dls",
         "measure",
         "couple",
         "couple_control",
@@ -819,6 +845,7 @@ class SymbolicSystem:
                     outs,
                 ),
             )
+        self._velocity_functions(t, offsets, lam)
         self._split_functions(acc_a, x_p, x_f, lam)
         # -- the same law from the state, for callers without a measurement (not emitted)
         zero = ca.MX.zeros(6 * r)
@@ -837,6 +864,36 @@ class SymbolicSystem:
             ["theta", "dtheta", "sigma", "x_p", "x_f", "damping", "payload"],
             outs,
         )
+
+    def _velocity_functions(self, t, offsets, lam):
+        """``velocity`` / ``velocity_dls``: θ̇ = J⁺ u (damped: each J_i⁺ the damped inverse)
+        from the step terms ``t``, arm by arm (the arm type's ``step_velocity`` on its tip twist
+        s_bi = s_a + u_i, the last arm's s_a − Σ u_i: U⁻¹ u), the products ``Jpinv`` u without
+        forming the n x 6r J⁺ or re-evaluating the kinematics (the runtime's friction
+        compensation, at the reference u_d)."""
+        r = self.r
+        u = ca.MX.sym("u", 6 * r)
+        rest = [u[6 + 6 * j : 12 + 6 * j] for j in range(r - 1)]
+        tips = [u[:6] + rest[i] for i in range(r - 1)] + [u[:6] - sum(rest, ca.MX.zeros(6))]
+        arms = [t[int(offsets[i]) : int(offsets[i + 1])] for i in range(r)]
+        for attr, extra in (("velocity", []), ("velocity_dls", [lam])):
+            qd = ca.vertcat(
+                *[
+                    getattr(self.arm_type[i], "step_" + attr)(arms[i], tips[i], *extra)
+                    for i in range(r)
+                ]
+            )
+            setattr(
+                self,
+                attr,
+                ca.Function(
+                    attr,
+                    [t, u] + extra,
+                    [qd],
+                    ["terms", "u"] + ["damping"] * len(extra),
+                    ["dtheta"],
+                ),
+            )
 
     def _couple_graph(self, tips: list, acc_a, pl):
         """The object-level part of ``measure`` from each arm's (p_bi, R_bi, s_bi, f_bi): z and

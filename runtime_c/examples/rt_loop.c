@@ -38,7 +38,8 @@ typedef MA(real) real;
 static MA(controller) ctrl;
 static MA(ctrl_input) in;
 static MA(ctrl_output) out;
-static MA(work) plant_work;
+static MA(work) plant_work;            /* the plant's model: arm_terms, L */
+static MA(step_work) plant_step_work;  /* and its z */
 
 static long long ns_of(const struct timespec *t) {
   return (long long)t->tv_sec * 1000000000LL + (long long)t->tv_nsec;
@@ -119,7 +120,7 @@ int main(int argc, char **argv) {
     theta[i] = (hi - lo < (real)100) ? lo + (real)0.4 * (hi - lo) : (real)0.3;
     dtheta[i] = (real)0;
   }
-  MA(z)(theta, z0, NULL, NULL, &plant_work);
+  MA(z)(theta, z0, NULL, NULL, &plant_step_work);
 
   memset(&sp, 0, sizeof sp);
   sp.sched_priority = sched_get_priority_max(SCHED_FIFO) > 80 ? 80 : sched_get_priority_max(SCHED_FIFO);

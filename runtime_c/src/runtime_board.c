@@ -2,17 +2,9 @@
  * measures its arm, exchanges one message with the others, and computes its own torques. */
 #include "runtime_internal.h"
 
-typedef int (*arm_measure_fn)(const real *, const real *, const real *, real *, real *, real *,
-                              real *, real *, real *, MA(work) *);
-typedef int (*arm_torque_fn)(const real *, const real *, const real *, const real *,
-                             const real *, const real *, real *, real *, MA(work) *);
-typedef int (*arm_torque_dls_fn)(const real *, const real *, const real *, const real *,
-                                 const real *, const real *, const real *, real *, real *,
-                                 MA(work) *);
-
-static const arm_measure_fn arm_measure[MA_R] = MA_DIM(ARM_MEASURES);
-static const arm_torque_fn arm_torque[MA_R] = MA_DIM(ARM_TORQUES);
-static const arm_torque_dls_fn arm_torque_dls[MA_R] = MA_DIM(ARM_TORQUES_DLS);
+static const MA(arm_measure_fn) arm_measure[MA_R] = MA_DIM(ARM_MEASURES);
+static const MA(arm_torque_fn) arm_torque[MA_R] = MA_DIM(ARM_TORQUES);
+static const MA(arm_torque_dls_fn) arm_torque_dls[MA_R] = MA_DIM(ARM_TORQUES_DLS);
 static const int arm_offset[MA_R] = MA_DIM(ARM_OFFSETS);
 static const int arm_joints[MA_R] = MA_DIM(ARM_JOINTS);
 

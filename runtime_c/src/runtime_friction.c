@@ -32,22 +32,18 @@ int MA(rt_friction_valid)(const MA(controller) *c) {
   return 1;
 }
 
-/* v = J^+ u_d (the damped inverse on a damped step) and tau_fr, the compensation at v. Returns 0
- * when a value is not finite. */
-int MA(rt_friction_compensation)(MA(controller) *c, const real *theta, const real *u_d,
-                                 int damped, real *v, real *tau_fr) {
+/* v = J^+ u_d (the damped inverse on a damped step) from this step's terms (the generated
+ * velocity / velocity_dls: per arm, without forming J^+ or evaluating the kinematics again)
+ * and tau_fr, the compensation at v. Returns 0 when a value is not finite. */
+int MA(rt_friction_compensation)(MA(controller) *c, const real *u_d, int damped, real *v,
+                                 real *tau_fr) {
   const MA(ctrl_params) *p = &c->active;
-  real jp[MA_N * MA_NU];
   const real w = p->fr_width;
-  int i, j;
-  if (damped) MA(Jpinv_dls)(theta, &p->damping, jp, &c->work);
-  else MA(Jpinv)(theta, jp, &c->work);
-  for (i = 0; i < MA_N; ++i) {
-    real acc = C_(0.0);
-    for (j = 0; j < MA_NU; ++j) acc += jp[i + MA_N * j] * u_d[j];
-    if (!isfinite(acc)) return 0;
-    v[i] = acc;
-  }
+  int i;
+  if (damped) MA(velocity_dls)(c->terms, u_d, &p->damping, v, &c->work);
+  else MA(velocity)(c->terms, u_d, v, &c->work);
+  for (i = 0; i < MA_N; ++i)
+    if (!isfinite(v[i])) return 0;
   for (i = 0; i < MA_N; ++i) {
     const real vp = v[i] > C_(0.0) ? v[i] : C_(0.0), vm = v[i] < C_(0.0) ? v[i] : C_(0.0);
     tau_fr[i] = p->fr_viscous[i] * v[i] + p->fr_coulomb_pos[i] * M_(tanh)(vp / w) -

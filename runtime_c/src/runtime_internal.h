@@ -127,7 +127,7 @@ int MA(rt_friction_on)(const MA(controller) *c);
 int MA(rt_friction_valid)(const MA(controller) *c);
 /* The identification's running sums zeroed (ctrl_init, ctrl_friction_begin). */
 void MA(rt_friction_clear_sums)(MA(controller) *c);
-int MA(rt_friction_compensation)(MA(controller) *c, const real *theta, const real *u_d,
-                                 int damped, real *v, real *tau_fr);
+int MA(rt_friction_compensation)(MA(controller) *c, const real *u_d, int damped, real *v,
+                                 real *tau_fr);
 
 #endif /* MULTIARM_RUNTIME_INTERNAL_H */

@@ -204,7 +204,7 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
     clear(v_d, MA_N);
     clear(out->tau_fr, MA_N);
     if ((MA(rt_friction_on)(c) || c->fid_active) &&
-        !MA(rt_friction_compensation)(c, in->theta, in->u_d, damped, v_d, out->tau_fr))
+        !MA(rt_friction_compensation)(c, in->u_d, damped, v_d, out->tau_fr))
       c->fault = MA_CTRL_FAULT_NUMERIC;
     /* the disturbance observer: estimate from the previous interval, then compensate (no
      * arm's estimate moves when one is not finite) */

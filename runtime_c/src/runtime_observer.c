@@ -3,8 +3,6 @@
  * sigma, for ctrl_step and the board split. */
 #include "runtime_internal.h"
 
-typedef int (*arm_rnea_fn)(const real *, const real *, const real *, real *, MA(work) *);
-
 /* Arm k's new observer estimate dob_new (its joints only) from its raw disturbance tau_d,raw (see
  * the header), with terms the arm's step terms of this step and dtheta its velocities; the
  * estimate unchanged until the observer has the history it needs. The raw estimate is formed
@@ -14,7 +12,7 @@ typedef int (*arm_rnea_fn)(const real *, const real *, const real *, real *, MA(
 int MA(rt_observe_arm)(MA(controller) *c, int k, const real *terms, const real *dtheta,
                        real *dob_new, real *raw) {
   const MA(ctrl_params) *p = &c->active;
-  static const arm_rnea_fn rnea[MA_R] = MA_DIM(ARM_RNEAS);
+  static const MA(arm_rnea_fn) rnea[MA_R] = MA_DIM(ARM_RNEAS);
   static const int offset[MA_R] = MA_DIM(ARM_OFFSETS);
   static const int joints[MA_R] = MA_DIM(ARM_JOINTS);
   real a[MA_DIM(N_ARM_MAX)], tau[MA_DIM(N_ARM_MAX)], b;

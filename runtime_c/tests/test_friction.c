@@ -6,7 +6,7 @@
 #include "test_util.h"
 
 static controller c;
-static MA(work) w2;
+static MA(work) w2; /* Jpinv: a function the runtime does not call */
 
 /* A deterministic uniform draw in [-1, 1] (test code: an LCG, no stdlib rand). */
 static double t_uniform(unsigned long *s) {
@@ -221,7 +221,8 @@ static void test_parameters_validated(void) {
   CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_FRICTION, "NaN width");
 }
 
-/* ctrl_step: tau_fr is the law at v = J^+ u_d (the generated Jpinv), and enters tau; at rest
+/* ctrl_step: tau_fr is the law at v = J^+ u_d (against the generated Jpinv from theta; the step
+ * forms it from its terms, the generated velocity), and enters tau; at rest
  * (u_d = 0) it is zero; the observer's history holds tau - tau_fr. */
 static void test_compensation(void) {
   ctrl_input in;

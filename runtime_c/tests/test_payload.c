@@ -9,7 +9,7 @@
 #include "test_util.h"
 
 static controller c;
-static MA(work) w2;
+static MA(step_work) w2;
 
 static const real g_world[3] = MA_DIM(GRAVITY);
 

@@ -15,7 +15,7 @@
 static controller c;
 static ctrl_input in;
 static ctrl_output out;
-static MA(work) w2;
+static MA(step_work) w2;
 static real terms2[MA_DIM(NTERMS)];
 
 /* The gravity hold the header documents: L(theta, 0, 0) - hold_damping dtheta, saturated. */
