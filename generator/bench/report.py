@@ -21,6 +21,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from . import report_contestants as contestants
+from .ram import ram_table
 from .results import ARMSTRONG_OPS, BUNDLE_SYSTEM, best_variant, callgrind_ir, ratio, table
 from .scaling import code_size_table
 
@@ -171,6 +172,7 @@ def write_report(res: dict, md_path: Path, png_path: Path) -> None:
         contestants.footprint(res),
         operation_counts(res),
         code_size_and_generation_time(res),
+        controller_ram_section(res),
         structure_experiment(res),
         where_targets_are_missed(res),
     )
@@ -647,6 +649,35 @@ def code_size_and_generation_time(res: dict) -> Iterator[str]:
             "type, so only the O(r) glue grows)."
         )
         yield ""
+
+
+def controller_ram_section(res: dict) -> Iterator[str]:
+    """## 8b. The controller's RAM and the step's stack against r (only if measured)."""
+    rows = res.get("ram")
+    if not rows:
+        return
+    yield "## 8b. RAM: the controller struct and the step's stack against r (`generator.bench.ram`)"
+    yield ""
+    yield ram_table(rows)
+    yield ""
+    sizes = {row["r"]: row for row in rows}
+    lo, hi = min(sizes), max(sizes)
+    yield (
+        "`sizeof(<prefix>_controller)` on x86-64 (gcc) and on the Cortex-M targets "
+        "(arm-none-eabi-gcc, from a cross-compiled probe's symbol sizes), with its committed "
+        "parameters (`<prefix>_ctrl_params`, the copy `ctrl_commit` makes) and its scratch "
+        "(`<prefix>_step_work`, sized for the functions the runtime calls: "
+        "`<PREFIX>_SZ_*_STEP`); the rest is the state, the step terms and the tare / "
+        "identification accumulators. The stack: the painted high-water mark of one "
+        "`ctrl_step` on the host at the runtime tests' nominal state (defaults), and on its "
+        "deepest path (friction compensation, observer and damped inverse on). From "
+        f"r = {lo} to r = {hi} the controller grows "
+        f"{sizes[hi]['double']['controller'] / sizes[lo]['double']['controller']:.1f} x "
+        f"(linear would be {hi / lo:.0f} x: the step terms and the work are linear in r, "
+        "the parameters and the state linear in n = 6 r). The Cortex-M4F's painted stack of "
+        "the whole firmware is in the README's on-target table."
+    )
+    yield ""
 
 
 def structure_experiment(res: dict) -> Iterator[str]:

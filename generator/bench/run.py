@@ -26,7 +26,8 @@ What runs (``run_benchmarks``):
    the cache simulation of the step warm and cold (``cache_plan``), and CasADi operation
    counts of the generated functions;
 6. **size**: the code the step reaches (``scaling.step_text_size``), code size and generation
-   time against r (``bench.scaling``);
+   time against r (``bench.scaling``), the controller's RAM and the step's stack against r
+   (``bench.ram``);
 7. **ratios**: every figure against its target (``TARGETS``); ``--report`` writes
    ``BENCHMARKS.md`` and ``benchmarks/cost_vs_r.png`` (``bench.report``).
 
@@ -75,6 +76,7 @@ from .pin_codegen import (
     inverse_dynamics,
     run_generator,
 )
+from .ram import controller_ram
 from .report_contestants import floors
 from .results import ARMSTRONG_OPS, BUNDLE_SYSTEM, arm_count_of, best_variant, median_ns
 from .scaling import code_size, kernel_names, step_text_size, text_size
@@ -1076,6 +1078,8 @@ def run_benchmarks(
         res["scaling"] = code_size(
             rs, work_dir=build / "scaling", cross=not quick, quiet=True, repeat=1 if quick else 3
         )
+        _progress("the controller's RAM and the step's stack against r", quiet)
+        res["ram"] = controller_ram([build / "gen" / f"ring{r}_puma560" for r in rs])
     res["ratios"] = ratios(res, rs)
     res["floors"] = floors(res)  # lower bounds on the missed step ratios (section 10)
     res["seconds"] = time.perf_counter() - t_all
