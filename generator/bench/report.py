@@ -928,8 +928,9 @@ def _step_analysis(res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bool) -
     yield ""
     yield (
         "What is left is mostly the arms' own work (`step_measure`, and `sincos` of the joint "
-        "angles) and the runtime's law between the two calls (`ctrl_step`, its parameter "
-        "checks `ctrl_validate` every step, the rotation errors and Ψ); section 9 measures "
+        "angles) and the runtime's law between the two calls (`ctrl_step`: the rotation errors "
+        "and Ψ, and before C API 8 its parameter checks, `ctrl_validate` every step); section 9 "
+        "measures "
         "the remaining cost of the structure (calls and copies) against one fused "
         "straight-line function."
     )
