@@ -201,6 +201,16 @@ def _assemble(args) -> _Job:
         experiment = experiment.compressed()
     # before the gain rule sizes its loops
     _check_run_length(args, experiment, profile.delay, hardware.period)
+    label = _label(args, hardware)
+    # one folder per system, so that a run of another system never replaces these; checked
+    # before the model's C is generated or anything runs
+    out = Path(args.out) if args.out else Path("results") / system.name / label
+    try:
+        _check_out(out, args.experiment, args.force, system.name)
+    except OSError as exc:
+        raise _Refused(exc.strerror or str(exc)) from exc
+    if args.video and Path(args.video).exists() and not args.force:
+        raise _Refused(f"{args.video} exists; pass --force to replace it")
     try:
         config, move_scale = reachable(system, experiment)
         rule = derive(system, base, profile, period=hardware.period, design=args.gains)
@@ -217,9 +227,6 @@ def _assemble(args) -> _Job:
         record = _system_record(system, cell.generated)
     except (PathError, GainRuleError, GeneratedFolderError) as exc:
         raise _Refused(str(exc)) from exc
-    label = _label(args, hardware)
-    # one folder per system, so that a run of another system never replaces these
-    out = Path(args.out) if args.out else Path("results") / system.name / label
     scenario = Scenario(system, config)
     return _Job(
         args.experiment, system, scenario, cell, rule, move_scale, record, label, out, hardware
@@ -458,13 +465,9 @@ def _cmd_simulate(args) -> int:
         return 2
     name, out = job.name, job.out
     try:
-        _check_out(out, name, args.force, job.system.name)
-        if args.video and Path(args.video).exists() and not args.force:  # before the run
-            raise _Refused(f"{args.video} exists; pass --force to replace it")
         out.mkdir(parents=True, exist_ok=True)
-    except (_Refused, OSError) as exc:
-        why = exc.strerror if isinstance(exc, OSError) and exc.strerror else exc
-        print(f"multiarm simulate: error: {why}", file=sys.stderr)
+    except OSError as exc:
+        print(f"multiarm simulate: error: {exc.strerror or exc}", file=sys.stderr)
         return 2
     res, ctrl = simulate_cell(
         job.cell,
