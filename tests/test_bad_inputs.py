@@ -665,14 +665,15 @@ def test_a_ctrl_c_that_casadi_swallows_still_stops_generate(tmp_path, monkeypatc
     out = tmp_path / "g"
     try:
         assert main(["generate", "dual_puma560_rod", "-o", str(out), "-q"]) == 130
+        # the command leaves the process as it found it: its handler gone
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     finally:
         signal.signal(signal.SIGINT, previous)
     assert capsys.readouterr().err.strip() == "multiarm: interrupted"
     assert not (out / "manifest.json").exists() and not list(out.glob("*.c"))
-    # the command leaves the process as it found it: its handler gone, no flag left set
+    # and no flag left set
     from generator import interrupts
 
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
     assert not interrupts.interrupted()
     interrupts.raise_if_interrupted()  # what a later direct generate() call does: no raise
 

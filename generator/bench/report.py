@@ -856,7 +856,8 @@ def _verdict(est: dict, target: float) -> str:
 
 def _step_analysis(res: dict, ops: dict, ra: dict, r2: str, ir2, missed: bool) -> Iterator[str]:
     """Section 10's account of the r = 2 step: where its instructions go and what made it
-    fast (or, if the target is missed, what limits it)."""
+    fast (or, if the target is missed, what limits it). Long because it is one section's
+    prose, paragraph after paragraph, each from the run's own figures."""
     k = ops.get("arm_type_kernels", {})
     pb2 = best_variant(res, "step", f"_2p_bundles_{r2}")
     ig, ip = callgrind_ir(res, "gen"), callgrind_ir(res, pb2[0]) if pb2 else None
