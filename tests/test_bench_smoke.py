@@ -28,6 +28,7 @@ from generator.bench import report
 from generator.bench import report_contestants as contestants
 from generator.bench import run as bench
 from generator.bench.cli import add_bench_parser
+from generator.bench.cli import main as bench_main
 from generator.description.system import load_system
 from generator.reference.models import HAND, arm_model
 
@@ -42,7 +43,7 @@ pytestmark = [
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench") / "results.json"
-    code = bench.main(["--quick", "--pinocchio", "--json", "--save", str(out)])
+    code = bench_main(["--quick", "--pinocchio", "--json", "--save", str(out)])
     assert code == 0
     return json.loads(out.read_text())
 
