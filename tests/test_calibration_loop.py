@@ -73,7 +73,7 @@ def test_calibration_runs_clean_at_the_chosen_bandwidth(ur5_cell, monkeypatch):
     assert est["faulted_steps"] == 0 and est["refused"] is None, est["refused"]
     assert np.all(np.isfinite(est["viscous"])) and np.all(np.isfinite(est["coulomb_pos"]))
     # the UR5 pair's joints are friction-free (plant and description): no fit may show the
-    # prior wrong (calibration.significant), so the controller keeps 0
+    # prior wrong (the runtime's estimate.kept), so the controller keeps 0
     assert not np.any(est["true_viscous"]) and not np.any(est["true_coulomb_pos"])
     assert est["kept_prior_not_significant"] == list(range(system.n)), est[
         "kept_prior_not_significant"

@@ -67,7 +67,7 @@ def test_identified_friction_is_the_plants(plant, factor, seed):
     ratio_b = np.asarray(est["viscous"]) / truth_b
     assert np.all((ratio_b > 0.5) & (ratio_b < 2.0)), ratio_b
     # written into the run's controller where the fit shows the prior (the description's)
-    # wrong; the prior kept where it does not (calibration.significant) -- and what the law then
+    # wrong; the prior kept where it does not (the runtime's estimate.kept) -- and what the law then
     # uses is the plant's friction within the same bound either way
     kept = np.zeros(len(truth_b), dtype=bool)
     kept[est["kept_prior_not_significant"]] = True

@@ -438,6 +438,7 @@ def _structs(manifest: dict, real):
             ("samples_pos", ctypes.c_int * n),
             ("samples_neg", ctypes.c_int * n),
             ("accepted", ctypes.c_int * n),
+            ("kept", ctypes.c_int * n),
             ("joint", ctypes.c_int),
         ]
 
@@ -840,15 +841,18 @@ class Controller:
 
     def friction_end(self) -> dict:
         """<prefix>_ctrl_friction_end: the per-joint fit; writes fr_viscous, fr_coulomb_pos and
-        fr_coulomb_neg on OK. Returns rc (OK or ERR_FRICTION), joint (the first refused, -1
-        when all passed) and per joint viscous, coulomb_pos, coulomb_neg, offset, std_viscous,
-        std_coulomb, residual, condition, samples_pos, samples_neg, accepted (bool)."""
+        fr_coulomb_neg on OK where the fit shows the prior wrong. Returns rc (OK or
+        ERR_FRICTION), joint (the first refused, -1 when all passed) and per joint viscous,
+        coulomb_pos, coulomb_neg, offset, std_viscous, std_coulomb, residual, condition,
+        samples_pos, samples_neg, accepted and kept (bool: the fit within MA_FRICTION_SIGMA
+        standard errors of the prior, which stays)."""
         rc = self._friction_end(ctypes.addressof(self._c), ctypes.addressof(self._fric))
         e = self._fric
         out = {"rc": int(rc), "joint": int(e.joint)}
         for name, _ in e._fields_[:-1]:
             out[name] = np.array(getattr(e, name)[:], dtype=float)
         out["accepted"] = out["accepted"].astype(bool)
+        out["kept"] = out["kept"].astype(bool)
         return out
 
     def step(self, theta, dtheta, f_h, z_d, u_d, du_d, h_d) -> dict:

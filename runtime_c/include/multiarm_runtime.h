@@ -531,7 +531,12 @@ int MA(ctrl_payload_valid)(const MA(real) p[MA_NPAYLOAD]);
  * MA_FRICTION_COND_MAX, an estimate below zero by more than MA_FRICTION_SIGMA standard errors, a
  * friction torque beyond tau_max at the largest speed of its samples (c + b |v|_max in either
  * direction), or a non-finite value; a negative estimate within
- * MA_FRICTION_SIGMA standard errors is taken as 0. ctrl_friction_end always ends the
+ * MA_FRICTION_SIGMA standard errors is taken as 0. The data must show the prior wrong before it
+ * is replaced: on OK, a joint whose b and c both lie within MA_FRICTION_SIGMA standard errors of
+ * the prior's (b, the mean level (c+ - c-) / 2) keeps its prior (estimate->kept), the others
+ * take their estimate (a friction-free arm's fit is the model's error: on the UR5 pair's
+ * realistic cell, levels up to 0.15 N m within 0.4 standard errors of 0, which compensated
+ * doubled the 1 ms track's internal moment). ctrl_friction_end always ends the
  * identification; it returns MA_CTRL_ERR_FRICTION when none was begun or a joint was refused
  * (estimate->joint is the first such joint, -1 on success), ctrl_friction_begin when speed_min
  * is negative or not finite, ctrl_friction_add when none was begun or a value is not finite.
@@ -547,6 +552,8 @@ typedef struct MA(friction_estimate) {
   int samples_pos[MA_N], samples_neg[MA_N];
   int accepted[MA_N];        /* 1 where the joint's fit passed every check (the caller may use
                                 those joints' estimates after a refusal, knowing which) */
+  int kept[MA_N];            /* 1 where an accepted fit lies within MA_FRICTION_SIGMA standard
+                                errors of the prior in both b and c: the prior is kept */
   int joint;                 /* the first joint refused, -1 when every joint passed */
 } MA(friction_estimate);
 int MA(ctrl_friction_begin)(MA(controller) *c, MA(real) speed_min);

@@ -181,7 +181,7 @@ int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
     est.std_viscous[i] = est.std_coulomb[i] = est.residual[i] = (real)INFINITY;
     est.condition[i] = (real)INFINITY;
     est.samples_pos[i] = est.samples_neg[i] = 0;
-    est.accepted[i] = 0;
+    est.accepted[i] = est.kept[i] = 0;
   }
   ok = was_active;
   for (i = 0; i < MA_N && was_active; ++i) {
@@ -198,6 +198,14 @@ int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
                  -est.coulomb_neg[i] + x[0] * c->fid_vmax[i] <= p->tau_max[i];
     }
     est.accepted[i] = joint_ok;
+    /* the data must show the prior wrong before it is replaced: a fit within MA_FRICTION_SIGMA
+     * standard errors of the prior in both b and c keeps it (what a friction-free joint's fit
+     * takes from the model's error, not from friction) */
+    est.kept[i] = joint_ok &&
+                  !(M_(fabs)(x[0] - p->fr_viscous[i]) >
+                        C_(MA_FRICTION_SIGMA) * est.std_viscous[i] ||
+                    M_(fabs)(x[1] - C_(0.5) * (p->fr_coulomb_pos[i] - p->fr_coulomb_neg[i])) >
+                        C_(MA_FRICTION_SIGMA) * est.std_coulomb[i]);
     if (!joint_ok && est.joint < 0) est.joint = i;
     ok = ok && joint_ok;
   }
@@ -206,6 +214,7 @@ int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
   /* into the fields and the committed copy; an estimate outside ctrl_validate's ranges (a
    * viscous b above MA_PARAM_MAX) leaves the controller uncommitted, as a refused commit */
   for (i = 0; i < MA_N; ++i) {
+    if (est.kept[i]) continue; /* the prior stays: in range, as committed */
     c->fr_viscous[i] = p->fr_viscous[i] = est.viscous[i];
     c->fr_coulomb_pos[i] = p->fr_coulomb_pos[i] = est.coulomb_pos[i];
     c->fr_coulomb_neg[i] = p->fr_coulomb_neg[i] = est.coulomb_neg[i];

@@ -109,6 +109,43 @@ static void test_noise_bound(void) {
   }
 }
 
+/* The data must show the prior wrong before it is replaced: with the prior at the truth plus a
+ * small offset (within the noise's standard errors) the prior is kept and nothing is written;
+ * with it far off, the estimate is written. */
+static void test_prior_kept_within_the_noise(void) {
+  MA(friction_estimate) e;
+  int i;
+  const double noise = 0.5;
+  MA(ctrl_init)(&c);
+  for (i = 0; i < MA_N; ++i) {
+    real b, cm, d;
+    truth(i, &b, &cm, &d);
+    c.fr_viscous[i] = b + (real)0.002; /* about 0.3 of the fit's standard errors (0.006-0.008) */
+    c.fr_coulomb_pos[i] = cm + (real)0.002;
+    c.fr_coulomb_neg[i] = -cm - (real)0.002;
+  }
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "prior near the truth valid");
+  CHECK(MA(ctrl_friction_begin)(&c, (real)0.1) == MA_CTRL_OK, "begin");
+  feed(3000, (real)1.0, noise, 0);
+  CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_OK, "fit accepted (joint %d)", e.joint);
+  for (i = 0; i < MA_N; ++i) {
+    real b, cm, d;
+    truth(i, &b, &cm, &d);
+    CHECK(e.accepted[i] && e.kept[i], "joint %d: within the noise of the prior, kept", i);
+    CHECK(c.active.fr_viscous[i] == b + (real)0.002 && c.fr_viscous[i] == b + (real)0.002 &&
+              c.active.fr_coulomb_pos[i] == cm + (real)0.002 &&
+              c.active.fr_coulomb_neg[i] == -cm - (real)0.002,
+          "joint %d: the prior unchanged", i);
+  }
+  /* far from the prior (the description's): written, none kept (test_noise_bound's data) */
+  MA(ctrl_init)(&c);
+  CHECK(MA(ctrl_friction_begin)(&c, (real)0.1) == MA_CTRL_OK, "begin");
+  feed(3000, (real)1.0, noise, 0);
+  CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_OK, "fit accepted (joint %d)", e.joint);
+  for (i = 0; i < MA_N; ++i)
+    CHECK(!e.kept[i] && c.active.fr_viscous[i] == e.viscous[i], "joint %d: written", i);
+}
+
 /* A refusal leaves the parameters as they were and names the joint. */
 static void check_refused(const char *what, int joint_expected) {
   MA(friction_estimate) e;
@@ -291,6 +328,7 @@ int main(void) {
   MA(ctrl_init)(&c);
   test_exact_and_prior_asymmetry();
   test_noise_bound();
+  test_prior_kept_within_the_noise();
   test_refusals();
   test_parameters_validated();
   test_compensation();

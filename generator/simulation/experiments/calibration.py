@@ -38,10 +38,6 @@ from ..control.runtime_controller import RuntimeController, described_friction
 from .harness import run_cell
 from .scenarios import Motion, Scenario, reachable
 
-SIGNIFICANCE = 3.0
-"""Standard errors by which a fitted friction parameter must differ from its prior to replace
-it (``significant``): the runtime's MA_FRICTION_SIGMA, by which a negative estimate is
-refused."""
 SPEED_MIN_WIDTHS = 2.0
 """Samples with |v| below this many friction widths (fr_width) are not used: near zero velocity
 the smoothed Coulomb law is least like a real joint's."""
@@ -177,42 +173,18 @@ def identify_friction(
         )
     if est["refused"] is not None:
         return est
-    # the joints whose fit passed get it (what the runtime writes on success); a refused joint
-    # keeps its prior (the runtime wrote nothing on a refusal: the choice of using the others is
-    # made here, and recorded); so does a joint whose fit the data do not tell from its prior
-    # (``significant``)
-    prior = {k: np.array(getattr(ctrl.ctrl, f"fr_{k}"), dtype=float) for k in _FRICTION_KEYS}
-    shown = significant(est, prior)
-    est["kept_prior_not_significant"] = [int(j) for j in np.flatnonzero(accepted & ~shown)]
-    take = accepted & shown
-    for key in _FRICTION_KEYS:
-        value = prior[key].copy()
+    # the joints whose fit passed get it, unless the fit lies within the noise of the prior
+    # (``kept``): what the runtime writes on success. On a refusal it writes nothing, and the
+    # choice of using the other joints is made here, and recorded
+    kept = np.asarray(est["kept"], dtype=bool)
+    est["kept_prior_not_significant"] = [int(j) for j in np.flatnonzero(kept)]
+    take = accepted & ~kept
+    for key in ("viscous", "coulomb_pos", "coulomb_neg"):
+        value = np.array(getattr(ctrl.ctrl, f"fr_{key}"), dtype=float)
         value[take] = np.asarray(est[key], dtype=float)[take]
         setattr(ctrl.ctrl, f"fr_{key}", value)
     ctrl.ctrl.check()
     return est
 
 
-_FRICTION_KEYS = ("viscous", "coulomb_pos", "coulomb_neg")
-
-
-def significant(est: dict, prior: dict) -> np.ndarray:
-    """Per joint, whether the fit shows the prior wrong: its viscous slope or its Coulomb level
-    differs from the prior's by more than ``SIGNIFICANCE`` standard errors (``est``'s
-    std_viscous, std_coulomb). Where neither does, the prior is kept. On a friction-free arm
-    (the UR5 pair: prior and plant 0) the fit's levels, up to 0.15 N m and within 0.4 standard
-    errors of 0 at 1 ms, are what the link-mass mismatch leaves in the residual, and
-    compensating them doubled the 1 ms track's internal moment (0.058 -> 0.133 N m). The dual
-    PUMA's Coulomb levels, whose plant friction is twice the prior, lie 15-60 standard errors
-    from it; its viscous slopes alone would not always pass (2.8 on one shoulder), so the joint
-    is judged as a whole."""
-    b0 = prior["viscous"]
-    c0 = 0.5 * (prior["coulomb_pos"] - prior["coulomb_neg"])
-    b = np.asarray(est["viscous"], dtype=float)
-    c = 0.5 * (np.asarray(est["coulomb_pos"], dtype=float) - np.asarray(est["coulomb_neg"]))
-    sb = np.asarray(est["std_viscous"], dtype=float)
-    sc = np.asarray(est["std_coulomb"], dtype=float)
-    return (np.abs(b - b0) > SIGNIFICANCE * sb) | (np.abs(c - c0) > SIGNIFICANCE * sc)
-
-
-__all__ = ["Calibration", "SIGNIFICANCE", "SPEED_MIN_WIDTHS", "identify_friction", "significant"]
+__all__ = ["Calibration", "SPEED_MIN_WIDTHS", "identify_friction"]
