@@ -137,3 +137,36 @@ def test_cell_law_settles_where_its_statics_say():
     M = sum(lam) + loop.model_object
     z_a = np.linalg.solve(M @ np.diag(loop.law.kp), d[:6])
     assert np.allclose(x.mean(axis=0), z_a, rtol=1e-6, atol=1e-12)
+
+
+@pytest.mark.parametrize("ki_z", [0.0, 800.0])
+def test_object_wrench_is_held_by_the_pose_law_not_the_observers(ki_z):
+    """A constant wrench w on the object (what the law's object model misses: the identified
+    payload's residual), the observers on: they estimate what the hands' own dynamics miss
+    with the wrist wrench measured, so at rest they see nothing (F_i = f_i) and the pose PD
+    alone holds it, Σ_i (Λ_i + M_a/r) diag(K_p) z_a = w, a static error; the pose integral
+    (K_iz = 2 s⁻¹ K_p: its slowest pole near −K_iz/K_p, settled well within 60 s) takes it to
+    zero."""
+    system = load_system("dual_puma560_rod")
+    g = dataclasses.replace(GAINS["track"], dob_hz=3.0, ki_z=(ki_z, ki_z))
+    op = lm.Operating.of_profile(PlantProfile.realistic())
+    loop = cm.cell_loop(system, g, op)
+    assert loop.stable()
+    w = np.array([3.0, -2.0, 1.0, 0.2, 0.1, -0.3])
+    s = np.zeros(loop.n)
+    P = loop._layout["plant"]
+    for _ in range(int(60.0 / fl.T_S)):
+        s, _ = loop.step(s)
+        s[P] += loop._Bd_object @ w
+    y = loop._C @ s[P]
+    x = y[12:24].reshape(2, 6)
+    dob = s[loop._layout["dob"]]
+    assert np.max(np.abs(dob)) < 1e-6 * np.max(np.abs(w))  # unseen by the observers
+    if ki_z == 0.0:
+        M = sum(loop._lam) + loop.model_object
+        z_a = np.linalg.solve(M @ np.diag(loop.law.kp), w)
+        # the grasp springs' deflection under w (1e-6 of it) apart
+        assert np.allclose(x.mean(axis=0), z_a, rtol=1e-4, atol=1e-12)
+        assert np.max(np.abs(z_a)) > 1e-5
+    else:
+        assert np.max(np.abs(x.mean(axis=0))) < 1e-9

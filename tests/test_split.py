@@ -11,6 +11,7 @@ parameters as the simulation set them, tare and payload included)."""
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import json
 import subprocess
 
@@ -20,6 +21,7 @@ import pytest
 from generator import resources
 from generator.codegen import runtime_binding as rb
 from generator.description.system import load_system
+from generator.simulation.control.gain_rule import default_gains
 from generator.simulation.experiments.closed_loop import simulate
 
 from helpers import STRICT_C, needs_gcc
@@ -47,8 +49,16 @@ def _record(system_name: str, monkeypatch) -> tuple[object, bytes, np.ndarray, n
 
     monkeypatch.setattr(rb.Controller, "step", step)
     system = load_system(system_name)
+    # the pose integral on (K_iz = 2 s⁻¹ K_p) on the dual PUMA: each board integrates the same
+    # object error, so the split step carries it too
+    gains = None
+    if system_name == "dual_puma560_rod":
+        g = default_gains("press", None, system)
+        gains = dataclasses.replace(g, ki_z=tuple(2.0 * k for k in g.kp))
     # friction compensation off: the split step has none (a board with it faults, test_friction.c)
-    _, ctrl = simulate(system, "press", duration=(STEPS + 5) * 0.007, friction="none")
+    _, ctrl = simulate(system, "press", gains, duration=(STEPS + 5) * 0.007, friction="none")
+    if gains is not None:
+        assert np.any(np.asarray(ctrl.ctrl.z_integral) != 0.0)
     assert ctrl.faults == 0
     rows = calls[id(ctrl.ctrl)][:STEPS]
     assert len(rows) == STEPS

@@ -14,7 +14,7 @@ import pytest
 
 from generator.description.system import load_system
 from generator.reference.models import arm_model
-from generator.simulation.control import tracking
+from generator.simulation.control import payload_residual, tracking
 from generator.simulation.control.cell_model import cell_loop
 from generator.simulation.control.gain_rule import derive
 from generator.simulation.control.loop_model import Operating, cell_directions
@@ -59,7 +59,9 @@ def test_link_sources_add_up_to_the_arms_inverse_dynamics(setting):
     profile = PlantProfile.realistic()
     cd = cell_directions(system)
     src = tracking.mismatch_sources(system, path, profile, cd.X)
-    assert src.forces.shape == (len(path.t), 6 * system.r, sum(m.arm.n for m in system.arms))
+    # the tips' 6r and the object's 6 (none: the links' errors act at the joints)
+    assert src.forces.shape == (len(path.t), 6 * system.r + 6, sum(m.arm.n for m in system.arms))
+    assert not src.forces[:, 6 * system.r :].any()
     np.testing.assert_allclose(src.sigma, profile.mismatch.link_mass / np.sqrt(3.0))
     col = 0
     for i, m in enumerate(system.arms):
@@ -76,8 +78,9 @@ def test_link_sources_add_up_to_the_arms_inverse_dynamics(setting):
 
 @pytest.mark.parametrize("period", [0.007, 0.002])
 def test_response_equals_the_law_stepped_with_its_references(setting, period):
-    """The references' drive, and one draw δ of the link sources through the quadratic
-    forms, against the law stepped with the references and the draw's tip forces Σ δ_k F_k."""
+    """The references' drive, and one draw δ of the sources (the links' and the payload
+    residual's) through the quadratic forms, against the law stepped with the references, the
+    draw's tip forces and its wrench on the object, Σ δ_k F_k."""
     system, _, path = setting
     profile = PlantProfile.realistic()
     gains = derive(system, "track", profile, period=period).gains
@@ -85,9 +88,15 @@ def test_response_equals_the_law_stepped_with_its_references(setting, period):
     cell = cell_loop(system, gains, Operating.of_profile(profile, period), cd=cd)
     got = tracking.tracking_response(cell, path)
     src = tracking.mismatch_sources(system, path, profile, cd.X)
+    forces, sigma = payload_residual.residual_sources(
+        system, path, payload_residual.residual_covariance(system, profile)
+    )
+    assert len(sigma) == 4  # mass and centre of mass: all four seen by the five poses
+    src = src.joined(forces, sigma, normal=True)
     with_links = tracking.tracking_response(cell, path, src)
     delta = np.random.default_rng(3).uniform(-0.1, 0.1, src.forces.shape[2])
-    drawn = src.forces @ delta  # (k, 6r): this draw's tip forces along the path
+    delta[-4:] = [3.0, -2.0, 1.0, 2.5]  # the residual's (its σ are ~1e-3 kg, kg m)
+    drawn = src.forces @ delta  # (k, 6r + 6): this draw's tip forces and object wrench
     # the same loop stepped one period at a time, the references held as the module holds
     # them (over the periods of HOLD_S), the plant advanced with its own Ad, Bd
     h = max(1, int(round(tracking.HOLD_S / period)))
@@ -100,14 +109,16 @@ def test_response_equals_the_law_stepped_with_its_references(setting, period):
         pose, internal = np.zeros(6), np.zeros(6 * (system.r - 1))
         for t in times:
             ref = np.array([np.interp(t, path.t, refs[:, c]) for c in range(18)])
-            w = np.array([np.interp(t, path.t, drawn[:, c]) for c in range(n6)])
+            w = np.array([np.interp(t, path.t, drawn[:, c]) for c in range(n6 + 6)])
             pose += (s[n6 : n6 + 6] - ref[:6]) ** 2
             f = (cell._C[:n6] @ s[L["plant"]]).reshape(system.r, 6)  # the springs' wrenches
             internal += ((f[:-1] - f[-1]).reshape(-1)) ** 2  # as metrics: f_i − f_r
             for _ in range(h):
                 nxt, applied = cell._controller_update(cell._C @ s[L["plant"]], s, ref)
-                p = applied + w if links else applied  # the model's error adds at the tips
+                p = applied + w[:n6] if links else applied  # the links' error at the tips
                 nxt[L["plant"]] = cell._Ad @ s[L["plant"]] + cell._Bd @ p
+                if links:  # the payload's at the object
+                    nxt[L["plant"]] += cell._Bd_object @ w[n6:]
                 s = nxt  # (integrals the selection does not use grow unseen: no gain reads them)
         return pose / len(times), internal / len(times)
 
@@ -146,22 +157,35 @@ def test_tracking_term_enters_the_prediction(setting):
 
 
 def moving_sources(system, path, profile, cd):
-    return tracking.mismatch_sources(system, path, profile, cd.X)
+    """The links' sources and the payload residual's, as ``Disturbances.of_profile`` joins
+    them on a realistic profile."""
+    forces, sigma = payload_residual.residual_sources(
+        system, path, payload_residual.residual_covariance(system, profile)
+    )
+    return tracking.mismatch_sources(system, path, profile, cd.X).joined(forces, sigma, True)
 
 
 def test_draws_average_to_the_expectation(setting):
     """The quadratic forms over many uniform draws average to the expected mean square (the
-    diagonal sum the response accumulates separately); its percentiles are ordered. 4096
-    draws of 12 uniform sources: the sample mean of a mean square within 5 % (its standard
-    error here is under 1 %)."""
+    diagonal sum the response accumulates separately); its percentiles are ordered; the
+    draws the quantiles read are uniform of half-width √3 σ for the links and Gaussian of σ
+    for the payload residual. 4096 draws of 12 uniform and 4 Gaussian sources: the sample
+    mean of a mean square within 5 % (its standard error here is under 1.5 %)."""
     system, _, path = setting
     profile = PlantProfile.realistic()
     cd = cell_directions(system)
     cell = cell_loop(system, derive(system, "track", profile).gains, Operating.of_profile(profile))
-    src = tracking.mismatch_sources(system, path, profile, cd.X)
+    src = moving_sources(system, path, profile, cd)
     tr = tracking.tracking_response(cell, path, src)
     half = np.sqrt(3.0) * src.sigma
-    delta = np.random.default_rng(11).uniform(-1.0, 1.0, (4096, len(half))) * half
+    rng = np.random.default_rng(11)
+    delta = rng.uniform(-1.0, 1.0, (4096, len(half))) * half
+    delta[:, -4:] = rng.standard_normal((4096, 4)) * src.sigma[-4:]
+    d = tr.draws
+    links, residual = d[:, :-4] / half[:-4], d[:, -4:] / src.sigma[-4:]
+    assert np.abs(links).max() <= 1.0 and np.abs(links).max() > 0.99  # uniform, ±√3 σ
+    assert np.abs(residual).max() > 2.0  # Gaussian: beyond ±√3 σ in 512 × 4 draws
+    np.testing.assert_allclose(residual.std(axis=0), 1.0, rtol=0.15)
     for g in tracking.GROUPS:
         assert tr.mean_square(g, delta).mean() == pytest.approx(tr.expected(g), rel=0.05), g
         assert tr.quantile(g, 0.95) >= tr.quantile(g, 0.5)

@@ -104,7 +104,8 @@ CFLAGS = ("-std=c99", "-O2", "-shared", "-fPIC")
     ERR_ARM,
     ERR_FRICTION,
     ERR_JTS,
-) = range(18)
+    ERR_POSE_INTEGRAL,
+) = range(19)
 CODE_NAMES = {
     OK: "OK",
     ERR_NULL: "ERR_NULL",
@@ -124,6 +125,7 @@ CODE_NAMES = {
     ERR_ARM: "ERR_ARM",
     ERR_FRICTION: "ERR_FRICTION",
     ERR_JTS: "ERR_JTS",
+    ERR_POSE_INTEGRAL: "ERR_POSE_INTEGRAL",
 }
 JTS_GAIN_MAX = 1.0
 """MA_JTS_GAIN_MAX of multiarm_runtime.h (the joint torque loop's largest gain)."""
@@ -342,6 +344,8 @@ def _structs(manifest: dict, real):
         ("dt", real),
         ("tau_max", real * n),
         ("integral_max", real * nu),
+        ("ki_z", real * nu),
+        ("z_integral_max", real * nu),
         ("manipulability_min", real),
         ("damping", real),
         ("q_min", real * n),
@@ -374,6 +378,8 @@ def _structs(manifest: dict, real):
     class ControllerStruct(ctypes.Structure):
         _fields_ = params + [
             ("integral", real * nu),
+            ("z_integral", real * nu),
+            ("z_integral_on", ctypes.c_int),
             ("saturated_last", ctypes.c_int),
             ("fault", ctypes.c_int),
             ("status", ctypes.c_uint),
@@ -512,6 +518,9 @@ _REAL_ARRAYS = (
     "kv",
     "tau_max",
     "integral_max",
+    "ki_z",
+    "z_integral_max",
+    "z_integral",
     "q_min",
     "q_max",
     "qd_max",
@@ -573,6 +582,8 @@ PARAMETERS = (
     "dt",
     "tau_max",
     "integral_max",
+    "ki_z",
+    "z_integral_max",
     "manipulability_min",
     "damping",
     "q_min",
@@ -618,6 +629,7 @@ class Controller:
     ident_count = _ScalarField("ident_count", int)
     ident_active = _ScalarField("ident_active", int)
     fid_active = _ScalarField("fid_active", int)
+    z_integral_on = _ScalarField("z_integral_on", int)
 
     def __init__(
         self,

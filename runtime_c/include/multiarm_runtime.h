@@ -39,6 +39,15 @@
  * the hand's acceleration, as the damped step departs from (6) anyway. Off by default:
  * ns_kp = ns_kd = 0 gives sigma = +0 exactly, hence the torques of sigma = 0 bit for bit.
  *
+ * Pose integral (optional, any ki_z > 0; off after init: the torques of ki_z = 0 bit for bit):
+ * the position part of the law becomes a PID,
+ *   x_p = Psi [K_p e_z + K_d e_u + K_iz I_z + du_d],  I_z <- clamp(I_z + dt Psi e_z, +-z_integral_max),
+ * the integral taken of the selected error (force-controlled directions never wind it up) and
+ * frozen, as the force integral, while the last output saturated. What it removes is a constant
+ * wrench on the object the model lacks, which the joints' observer cannot see because the wrist
+ * sensors measure it: the identified payload's residual centre of mass (m g x dc at the grasp,
+ * against the pose PD's stiffness K_p times the object's inertia about that axis).
+ *
  * Disturbance observer (optional, dob_cutoff > 0): what the model misses at the joints
  * (friction, link parameters) is estimated per arm from its own model and wrist sensor, every
  * quantity taken at the previous sample t_{k-1}:
@@ -203,9 +212,12 @@ enum {
   MA_CTRL_ERR_ARM = 15,        /* board_init: the arm index is not 0 .. r - 1 */
   MA_CTRL_ERR_FRICTION = 16,   /* friction parameters invalid (fr_*), or a friction
                                   identification not begun, fed a non-finite sample, or refused */
-  MA_CTRL_ERR_JTS = 17         /* joint torque sensing parameters invalid: jts_gain not in
+  MA_CTRL_ERR_JTS = 17,        /* joint torque sensing parameters invalid: jts_gain not in
                                   [0, MA_JTS_GAIN_MAX], jts_cutoff not in [0, 1 / (2 dt)],
                                   jts_armature negative, not finite or beyond MA_PARAM_MAX */
+  MA_CTRL_ERR_POSE_INTEGRAL = 18 /* pose integral invalid: ki_z negative, not finite or
+                                  ki_z dt^3 above MA_LOOP_GAIN_MAX; z_integral_max not
+                                  positive and finite or beyond MA_PARAM_MAX */
 };
 
 /* committed of a controller whose active parameters passed ctrl_validate (a value that neither
@@ -266,7 +278,7 @@ enum {
 enum {
   MA_CTRL_SATURATED = 1u << 0,      /* a torque was clipped to its limit */
   MA_CTRL_DAMPED = 1u << 1,         /* an arm's manipulability < threshold: damped J inverse */
-  MA_CTRL_INTEGRAL_CLAMPED = 1u << 2, /* the force integral hit its limit */
+  MA_CTRL_INTEGRAL_CLAMPED = 1u << 2, /* the force or the pose integral hit its limit */
   MA_CTRL_INTEGRAL_FROZEN = 1u << 3,  /* integral not updated (anti-windup, saturated) */
   MA_CTRL_HOLD = 1u << 4,           /* the safe output (gravity hold) was commanded */
   MA_CTRL_ZERO = 1u << 5            /* zero torque was commanded (state itself unusable) */
@@ -300,6 +312,10 @@ enum {
   MA(real) dt;               /* sample period, s (default 0.007) */                                \
   MA(real) tau_max[MA_N];    /* torque limits |tau_j| <= tau_max[j] */                             \
   MA(real) integral_max[MA_NU]; /* |int e_h dt| limit per component */                             \
+  /* Pose integral (see "Pose integral" above): K_iz on the integral of Psi e_z (1/s^3, >= 0;     \
+   * 0 = off, the default) and its clamp |int Psi e_z dt| <= z_integral_max (m s, rad s). */      \
+  MA(real) ki_z[MA_NU];                                                                            \
+  MA(real) z_integral_max[MA_NU];                                                                  \
   MA(real) manipulability_min; /* below it the damped inverse is used */                           \
   MA(real) damping;          /* damped least-squares lambda, >= ctrl_damping_min() */              \
   MA(real) q_min[MA_N], q_max[MA_N]; /* accepted joint range (a fault outside) */                  \
@@ -376,6 +392,8 @@ typedef struct MA(controller) {
   MA_CTRL_PARAMETERS
   /* ---- state ---- */
   MA(real) integral[MA_NU];  /* int (h_d - h_c) dt */
+  MA(real) z_integral[MA_NU]; /* int Psi (z_d - z_c) dt (the pose integral) */
+  int z_integral_on;         /* set by ctrl_commit: some committed ki_z > 0 */
   int saturated_last;        /* last step saturated: freeze the integral (anti-windup) */
   int fault;                 /* MA_CTRL_FAULT_*, latched until ctrl_reset */
   unsigned status;           /* MA_CTRL_* flags of the last step */

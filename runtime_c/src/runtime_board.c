@@ -123,7 +123,8 @@ int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
   MA(controller) *c;
   const MA(ctrl_params) *p;
   real p_b[3 * MA_R], R_b[9 * MA_R], s_b[6 * MA_R], f_b[6 * MA_R], obj[MA_DIM(NOBJECT)];
-  real x_p[MA_NU], x_f[MA_NU], integral_new[MA_NU], w_p[MA_NU], y_f[MA_NU], m_x[6], n_r[6];
+  real x_p[MA_NU], x_f[MA_NU], integral_new[MA_NU], z_integral_new[MA_NU], w_p[MA_NU], y_f[MA_NU];
+  real m_x[6], n_r[6];
   real sigma[MA_DIM(N_ARM_MAX)], dob_new[MA_DIM(N_ARM_MAX)], raw[MA_DIM(N_ARM_MAX)];
   static const real no_friction[MA_DIM(N_ARM_MAX)] = {0};
   int i, k, arm, o, n, damped = 0, saturated = 0, saturated_any = 0, measured = 0;
@@ -158,7 +159,7 @@ int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
                out->h_c, obj, &c->work);
     measured = 1;
     MA(rt_object_law)(c, in->z_d, in->u_d, in->du_d, in->h_d, out->z_c, out->u_c, out->h_c,
-                      out->R_a, saturated_any, integral_new, x_p, x_f);
+                      out->R_a, saturated_any, integral_new, z_integral_new, x_p, x_f);
     MA(couple_control)(obj, x_p, x_f, p->payload, w_p, y_f, m_x, n_r, &c->work);
     /* this arm's torques */
     MA(rt_posture_sigma)(c, o, n, in->theta, in->dtheta, sigma);
@@ -180,7 +181,10 @@ int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
                                 out->tau_d, out->tau, &saturated))
       c->fault = MA_CTRL_FAULT_NUMERIC;
     if (c->fault == MA_CTRL_FAULT_NONE) {
-      for (i = 0; i < MA_NU; ++i) c->integral[i] = integral_new[i];
+      for (i = 0; i < MA_NU; ++i) {
+        c->integral[i] = integral_new[i];
+        c->z_integral[i] = z_integral_new[i];
+      }
       for (i = 0; i < 6; ++i) {
         c->f_h_filtered[6 * arm + i] = b->f_h[i];
         c->dob_f_prev[6 * arm + i] = in->f_h[i] - p->f_h_bias[6 * arm + i];

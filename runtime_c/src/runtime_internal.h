@@ -110,8 +110,8 @@ int MA(rt_state_usable)(const MA(controller) *c, int first, int count, const rea
                         const real *dtheta, int trusted);
 void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, const real *du_d,
                        const real *h_d, const real *z_c, const real *u_c, const real *h_c,
-                       const real *R_a, int saturated_last, real *integral_new, real *x_p,
-                       real *x_f);
+                       const real *R_a, int saturated_last, real *integral_new,
+                       real *z_integral_new, real *x_p, real *x_f);
 
 /* ---- the observer and the null-space term (runtime_observer.c) ------------------------------- */
 

@@ -95,14 +95,30 @@ static void apply_psi(const MA(controller) *c, const real *R_a, const real *x, r
     select_block(R_a, 0, p->s_i + 3 * k, x + 6 + 3 * k, psi_x + 6 + 3 * k);
 }
 
+/* One integral's update: v = clamp(state + dt e, +-limit), frozen (v = state) while the last
+ * output saturated; sets the status flags. */
+static void integrate(MA(controller) *c, const real *state, const real *e, const real *limit,
+                      int frozen, real *v) {
+  const real dt = c->active.dt;
+  int i;
+  for (i = 0; i < MA_NU; ++i) {
+    real w = state[i];
+    if (!frozen) w += e[i] * dt;
+    if (w > limit[i]) { w = limit[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
+    if (w < -limit[i]) { w = -limit[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
+    v[i] = w;
+  }
+}
+
 /* The law's object-space part (equation 7, between the measurement and the torques): the
  * errors (rotation-error vectors, B_a = I), the force integral (clamped, frozen while the
- * output saturated: anti-windup) into integral_new, x_p = Psi [K_p e_z + K_d e_u + du_d] and
- * x_f = Psi_bar [K_f e_h + K_i int + K_v e_u + h_d]. Sets the integral's status flags. */
+ * output saturated: anti-windup) into integral_new, the pose integral of Psi e_z (the same,
+ * when on; else its state) into z_integral_new, x_p = Psi [K_p e_z + K_d e_u + K_iz I_z + du_d]
+ * and x_f = Psi_bar [K_f e_h + K_i int + K_v e_u + h_d]. Sets the integrals' status flags. */
 void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, const real *du_d,
                        const real *h_d, const real *z_c, const real *u_c, const real *h_c,
-                       const real *R_a, int saturated_last, real *integral_new, real *x_p,
-                       real *x_f) {
+                       const real *R_a, int saturated_last, real *integral_new,
+                       real *z_integral_new, real *x_p, real *x_f) {
   const MA(ctrl_params) *p = &c->active;
   real e_z[MA_NU], e_u[MA_NU], e_h[MA_NU], x[MA_NU];
   int i, k;
@@ -114,15 +130,19 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
     e_u[i] = u_d[i] - u_c[i];
     e_h[i] = h_d[i] - h_c[i];
   }
-  for (i = 0; i < MA_NU; ++i) {
-    real v = c->integral[i];
-    if (!saturated_last) v += e_h[i] * p->dt;
-    if (v > p->integral_max[i]) { v = p->integral_max[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
-    if (v < -p->integral_max[i]) { v = -p->integral_max[i]; c->status |= MA_CTRL_INTEGRAL_CLAMPED; }
-    integral_new[i] = v;
-  }
+  integrate(c, c->integral, e_h, p->integral_max, saturated_last, integral_new);
   if (saturated_last) c->status |= MA_CTRL_INTEGRAL_FROZEN;
   for (i = 0; i < MA_NU; ++i) x[i] = p->kp[i] * e_z[i] + p->kd[i] * e_u[i] + du_d[i];
+  if (c->z_integral_on) {
+    /* Psi is linear: Psi (x + K_iz I_z) with I_z already selected (K_iz diagonal per 3-block
+     * with equal entries keeps it so, and Psi Psi = Psi) */
+    real psi_e[MA_NU];
+    apply_psi(c, R_a, e_z, psi_e);
+    integrate(c, c->z_integral, psi_e, p->z_integral_max, saturated_last, z_integral_new);
+    for (i = 0; i < MA_NU; ++i) x[i] += p->ki_z[i] * z_integral_new[i];
+  } else {
+    for (i = 0; i < MA_NU; ++i) z_integral_new[i] = c->z_integral[i];
+  }
   apply_psi(c, R_a, x, x_p);
   for (i = 0; i < MA_NU; ++i)
     x[i] = p->kf[i] * e_h[i] + p->ki[i] * integral_new[i] + p->kv[i] * e_u[i] + h_d[i];
@@ -185,7 +205,7 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
   static const int nterms[MA_R] = MA_DIM(ARM_NTERMS);
   real sigma[MA_N], v_d[MA_N], raw[MA_N], y[MA_N], comp[MA_N], jts_new[MA_N];
   real x_p[MA_NU], x_f[MA_NU];
-  real integral_new[MA_NU], dob_new[MA_N];
+  real integral_new[MA_NU], z_integral_new[MA_NU], dob_new[MA_N];
   const MA(ctrl_params) *p;
   int i, k, t, state_ok, trusted, damped = 0, saturated = 0, measured = 0, raw_all = 1, jts = 0;
   if (!c || !in || !out) return MA_CTRL_ERR_NULL;
@@ -214,7 +234,7 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
     measured = 1;
     for (i = 0; i < MA_R; ++i) damped |= !(out->manipulability[i] >= p->manipulability_min);
     MA(rt_object_law)(c, in->z_d, in->u_d, in->du_d, in->h_d, out->z_c, out->u_c, out->h_c,
-                      out->R_a, c->saturated_last, integral_new, x_p, x_f);
+                      out->R_a, c->saturated_last, integral_new, z_integral_new, x_p, x_f);
     MA(rt_posture_sigma)(c, 0, MA_N, in->theta, in->dtheta, sigma);
     if (damped) {
       MA(control_dls)(c->terms, sigma, x_p, x_f, &p->damping, p->payload, out->tau_pm,
@@ -268,6 +288,7 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
     if (c->fault == MA_CTRL_FAULT_NONE) {
       for (i = 0; i < MA_NU; ++i) {
         c->integral[i] = integral_new[i];
+        c->z_integral[i] = z_integral_new[i];
         c->f_h_filtered[i] = out->f_h[i];
       }
       c->filter_primed = 1;

@@ -40,6 +40,8 @@ int MA(ctrl_init)(MA(controller) *c) {
     c->ki[i] = C_(5.0);
     c->kv[i] = C_(0.0);
     c->integral_max[i] = C_(50.0);
+    c->ki_z[i] = C_(0.0);
+    c->z_integral_max[i] = C_(0.1);
     c->f_h_bias[i] = C_(0.0);
     c->f_h_cutoff[i] = C_(0.0);
     c->tare_mean[i] = C_(0.0);
@@ -83,6 +85,7 @@ int MA(ctrl_init)(MA(controller) *c) {
   c->hold_damping = DEFAULT_HOLD_DAMPING;
   copy_fields(c);
   c->committed = 0u; /* the caller commits (see the header: code that forgets faults) */
+  c->z_integral_on = 0;
   MA(ctrl_reset)(c);
   return MA_CTRL_OK;
 }
@@ -234,11 +237,19 @@ int MA(ctrl_validate)(const MA(controller) *c) {
       !finite_nonneg(c->jts_armature, MA_N))
     return MA_CTRL_ERR_JTS;
   for (i = 0; i < MA_N; ++i) if (c->jts_armature[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_JTS;
+  /* the pose integral: a sampled triple integrator is unstable for any plant once ki_z dt^3
+   * exceeds the real-axis bound the other loop gains share */
+  if (!finite_nonneg(c->ki_z, MA_NU) || !finite_positive(c->z_integral_max, MA_NU))
+    return MA_CTRL_ERR_POSE_INTEGRAL;
+  for (i = 0; i < MA_NU; ++i)
+    if (c->ki_z[i] * c->dt * c->dt * c->dt > C_(MA_LOOP_GAIN_MAX) ||
+        c->z_integral_max[i] > C_(MA_PARAM_MAX))
+      return MA_CTRL_ERR_POSE_INTEGRAL;
   return MA_CTRL_OK;
 }
 
 int MA(ctrl_commit)(MA(controller) *c) {
-  int rc;
+  int rc, i;
   if (!c) return MA_CTRL_ERR_NULL;
   rc = MA(ctrl_validate)(c);
   if (rc != MA_CTRL_OK) {
@@ -246,6 +257,8 @@ int MA(ctrl_commit)(MA(controller) *c) {
     return rc;
   }
   copy_fields(c);
+  c->z_integral_on = 0;
+  for (i = 0; i < MA_NU; ++i) c->z_integral_on |= c->active.ki_z[i] > C_(0.0);
   c->committed = MA_CTRL_COMMITTED;
   return MA_CTRL_OK;
 }
@@ -267,6 +280,7 @@ void MA(ctrl_reset)(MA(controller) *c) {
   if (!c) return;
   for (i = 0; i < MA_NU; ++i) {
     c->integral[i] = C_(0.0);
+    c->z_integral[i] = C_(0.0);
     c->f_h_filtered[i] = C_(0.0);
   }
   c->filter_primed = 0;

@@ -45,7 +45,8 @@ differences, what the targets measure) from the discrete Lyapunov equation:
     tracking (with an experiment's path) the loop driven along the experiment's reference and
              the link mismatch's change along it (``tracking``: the velocity estimator's and
              the delay's lag under the feedforward, the object's mass error, each link's
-             inertial error as the arms move), its mean squares added.
+             inertial error as the arms move, and the identified payload's residual,
+             ``payload_residual``), its mean squares added.
 The internal wrench is what the targets measure (``cell_model.internal_map``: f_i − f_r, the
 r − 1 differences together); until this was so it was each hand's difference from the mean,
 half of it at r = 2, which read as a model 0.4-0.9 × the simulated. Against full runs (track,
@@ -70,7 +71,7 @@ import numpy as np
 import scipy.linalg
 
 from . import force_loop as fl
-from . import tracking
+from . import payload_residual, tracking
 from .cell_model import CellLoop, _lever_map, internal_map
 
 
@@ -290,8 +291,22 @@ class Disturbances:
             encoder_resolution=float(enc.resolution) if enc is not None else 0.0,
             bias=tuple(bias),
             path=path,
-            sources=None if path is None else tracking.mismatch_sources(system, path, profile, X),
+            sources=None if path is None else _sources(system, path, profile, X),
         )
+
+
+def _sources(system, path, profile, X) -> tracking.Sources:
+    """The tracking term's sources: the links' mismatch and, on a profile whose runs identify
+    the payload (every non-ideal one, ``closed_loop.prepare``), the estimate's residual."""
+    from .gains import is_ideal
+
+    src = tracking.mismatch_sources(system, path, profile, X)
+    if is_ideal(profile):
+        return src
+    forces, sigma = payload_residual.residual_sources(
+        system, path, payload_residual.residual_covariance(system, profile)
+    )
+    return src.joined(forces, sigma, normal=True) if len(sigma) else src
 
 
 @dataclass(frozen=True)

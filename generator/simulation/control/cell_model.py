@@ -24,7 +24,8 @@ Coordinates (world axes at home; small displacements, six per body at O_a)
 The law in these coordinates (runtime_law.c; docs/model.md#control-step-measure-and-control)
     z_a = mean x_i, z_r,i = x_i − z_a; u the same of the estimated velocities v̂_i;
     h: f_e = D(−l_e) Σ f̃_i, f_r,i = f̃_i − f̃_r (f̃ the wrist-filtered wrenches);
-    x_p = Ψ [K_p e_z + K_d e_u],   x_f = Ψ̄ [K_f e_h + K_i I + K_v e_u],   I ← I + T e_h;
+    x_p = Ψ [K_p e_z + K_d e_u + K_iz I_z],   x_f = Ψ̄ [K_f e_h + K_i I + K_v e_u],
+    I ← I + T e_h,   I_z ← I_z + T Ψ e_z (the object's pose integral);
     F_i = (Λ_i + M_a / r) x_p,a + (1/r) D(l_e) x_f,e + (V x_f,r)_i − d̂_i
     (Λ_i and M_a the model's: M_a the described object), applied δ samples later; the
     observer per hand: d̂_i ← d̂_i + β (Λ_i (v̂_i − v̂_i⁻)/T + f_i⁻ − ½ (F_i,k−1−δ + F_i,k−2−δ) − d̂_i).
@@ -88,6 +89,7 @@ class Law:
     kf_internal: np.ndarray
     ki_internal: np.ndarray
     kv_internal: np.ndarray
+    ki_z: np.ndarray
     s_e: np.ndarray
     """1 = motion controlled (world axes: the contact frame at home is the world's)."""
     wrist_hz: float | None
@@ -107,6 +109,7 @@ class Law:
             kf_internal=six(gains.kf_internal),
             ki_internal=six(gains.ki_internal),
             kv_internal=six(gains.kv_internal),
+            ki_z=six(getattr(gains, "ki_z", (0.0, 0.0))),
             s_e=np.asarray(gains.s_e, dtype=float),
             wrist_hz=gains.filter_hz if gains.filter_hz > 0 else None,
             dob_hz=float(gains.dob_hz),
@@ -165,7 +168,9 @@ class CellLoop:
             Cg[6 * r :, 6 * r :] += op.c_env * P @ P.T
         Minv = np.linalg.inv(M)
         A = np.block([[np.zeros((nb, nb)), np.eye(nb)], [-Minv @ Kg, -Minv @ Cg]])
-        Bc = np.vstack([np.zeros((nb, 6 * r)), Minv[:, : 6 * r]])
+        # inputs: the hands' tip forces F (6r), then a wrench on the object at O_a (6: what
+        # the law's object model misses, ``payload_residual``)
+        Bc = np.vstack([np.zeros((nb, 6 * r + 6)), Minv[:, : 6 * r + 6]])
         # outputs: the wrist wrenches f_i (6r), the hands' x_i (6r), their ẋ_i (6r)
         Cf = np.zeros((6 * r, 2 * nb))
         for i in range(r):
@@ -176,9 +181,11 @@ class CellLoop:
             Cf[a, nb + 6 * r : nb + 6 * r + 6] = -C
         Cx = np.hstack([np.eye(6 * r, nb), np.zeros((6 * r, nb))])
         Cv = np.hstack([np.zeros((6 * r, nb)), np.eye(6 * r, nb)])
-        self.A_plant, self.B_plant = A, Bc  # continuous, state [x; ẋ] (the tests' handle)
+        self.A_plant, self.B_plant = A, Bc[:, : 6 * r]  # continuous, state [x; ẋ] (tests)
         G = fl.zoh(A, Bc, np.vstack([Cf, Cx, Cv]), op.T)
-        self._Ad, self._Bd, self._C = G.A, G.B, G.C
+        self._Ad, self._Bd, self._C = G.A, G.B[:, : 6 * r], G.C
+        self._Bd_object = G.B[:, 6 * r :]
+        """The held object wrench's input matrix (plant state)."""
         self._lam = lam
         self._wrist = (
             1.0
@@ -191,6 +198,7 @@ class CellLoop:
             "u": n6 * (self.delay + 2),
             "filter": n6,
             "integral": n6,
+            "z_integral": 6,
             "x_prev": n6,
             "v_prev": n6,
             "f_prev": n6,
@@ -231,7 +239,8 @@ class CellLoop:
         integral = s[L["integral"]] + T * e_h
         I_e, I_r = integral[:6], integral[6:].reshape(r - 1, 6)
         psi = law.s_e
-        x_pa = psi * (law.kp * (z_d - z_a) + law.kd * (u_d - u_a) + du_d)
+        z_integral = s[L["z_integral"]] + T * psi * (z_d - z_a)
+        x_pa = psi * (law.kp * (z_d - z_a) + law.kd * (u_d - u_a) + du_d + law.ki_z * z_integral)
         x_fe = (1.0 - psi) * (law.kf * e_h[:6] + law.ki * I_e + law.kv * (u_d - u_a))
         x_fr = (
             law.kf_internal * e_h[6:].reshape(r - 1, 6)
@@ -256,7 +265,9 @@ class CellLoop:
         else:
             dob = np.zeros_like(dob)
         u = F - dob
-        keep = dict(f=f, x=x, vh=vh, filt=filt, integral=integral, dob=dob, uh=uh)
+        keep = dict(
+            f=f, x=x, vh=vh, filt=filt, integral=integral, z_integral=z_integral, dob=dob, uh=uh
+        )
         return u, keep
 
     def step(self, s: np.ndarray, w: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -281,6 +292,7 @@ class CellLoop:
         out[L["u"]] = np.concatenate([u[None], uh[:-1]]).reshape(-1)
         out[L["filter"]] = k["filt"].reshape(-1)
         out[L["integral"]] = k["integral"]
+        out[L["z_integral"]] = k["z_integral"]
         out[L["x_prev"]] = k["x"].reshape(-1)
         out[L["v_prev"]] = k["vh"].reshape(-1)
         out[L["f_prev"]] = k["f"].reshape(-1)
@@ -339,6 +351,8 @@ class CellLoop:
         )
         idx = np.arange(L["integral"].start, L["integral"].stop)[~used]
         A[idx, :] = 0.0
+        z_used = (law.s_e * law.ki_z) != 0.0
+        A[np.arange(L["z_integral"].start, L["z_integral"].stop)[~z_used], :] = 0.0
         return A
 
     def radius(self) -> float:

@@ -128,6 +128,9 @@ class Gains:
     s_e: tuple[int, ...] = (1, 1, 0, 1, 1, 1)
     s_i: tuple[int, ...] = (0, 0, 0, 0, 0, 0)
     integral_max: float = 50.0
+    ki_z: tuple[float, float] = (0.0, 0.0)
+    """K_iz (s⁻³; translational, rotational): the pose integral on the object's Ψ e_z
+    (multiarm_runtime.h "Pose integral"; the runtime's ``ki_z``, object block only); 0 = off."""
     filter_hz: float = 0.0
     """Cutoff (Hz) of the runtime's first-order filter on every wrist-wrench component
     (``f_h_cutoff``); 0 = unfiltered."""
@@ -142,13 +145,14 @@ class Gains:
     note: str = ""
 
     def vectors(self, r: int) -> dict[str, np.ndarray]:
-        """The runtime's 6r-vectors kp, kd, kf, ki, kv."""
+        """The runtime's 6r-vectors kp, kd, kf, ki, kv, ki_z (ki_z zero on the internal
+        blocks)."""
 
         def block(pair):
             return np.repeat(np.asarray(pair, dtype=float), 3)
 
         out = {}
-        for name in ("kp", "kd", "kf", "ki", "kv"):
+        for name in ("kp", "kd", "kf", "ki", "kv", "ki_z"):
             internal = getattr(self, f"{name}_internal", (0.0, 0.0))
             out[name] = np.concatenate([block(getattr(self, name))] + [block(internal)] * (r - 1))
         return out

@@ -22,6 +22,10 @@ the contact feedforward, the anti-windup clamp, the null-space posture term of `
         internal  the pair (K_f, K_i) = s · ``INTERNAL_BASE``, s the largest of
                   ``INTERNAL_SCALES`` keeping every channel's margins (the most
                   rejection of the wrench's disturbances the margins allow);
+        pose integral  K_iz = ω_i K_p for each ω_i of ``POSE_INTEGRAL_WI`` (0: none) whose
+                  candidate keeps the margins: it removes the static error the identified
+                  payload's residual leaves (``payload_residual``), at a phase cost near
+                  the pose loop's crossover, and the score decides;
         contact   (press, surface) K_v = κ M (M the damped mass of ``force_loop.damped_mass``)
                   for κ in ``CONTACT_KV_PER_KG``, each with the largest K_f of
                   ``CONTACT_KF`` keeping them; no integral;
@@ -63,6 +67,10 @@ INTERNAL_SCALES = tuple(2.0 ** (k / 2.0) for k in range(4, -9, -1))
 """s tried for the internal pair: 4 … 1/16 in 3 dB steps (the largest meeting the internal
 channels' margins is taken: the margins fall as s grows, so by bisection)."""
 SCALES_UP = INTERNAL_SCALES[::-1]
+POSE_INTEGRAL_WI = (0.0, 0.5, 1.0, 2.0)
+"""rad/s: the pose integral's corners ω_i = K_iz / K_p tried (its slowest pole near −ω_i: a
+second at 0.5 rad/s; at 4 rad/s, a quarter of the UR10 pair's ω_n, it cost 10° of the internal
+channel's phase, measured on the cell model)."""
 CONTACT_KF = (0.05, 0.1, 0.2, 0.4)
 """K_f tried on the contact force (–)."""
 CONTACT_KV_PER_KG = (0.0, 1.0, 2.0, 4.0, 8.0)
@@ -78,6 +86,7 @@ FIELDS = (
     "kf_internal",
     "ki_internal",
     "kv_internal",
+    "ki_z",
     "filter_hz",
     "dob_hz",
 )
@@ -273,17 +282,30 @@ def synthesise(
                 if k is None:
                     continue
                 gi = _internal(gp, SCALES_UP[k])
-                for gc in _contacts(gi, mass, ev) if pushing else [gi]:
-                    ms = ev.margins(gc)
-                    short = _shortfall(ms)
-                    sc = ev.score(gc)[0] if short == 0.0 else math.inf
-                    if best_key is None or (short, sc) < best_key:
-                        best, best_key = gc, (short, sc)
-                        row["score"] = sc
+                for gz in _pose_integrals(gi, ev):
+                    for gc in _contacts(gz, mass, ev) if pushing else [gz]:
+                        ms = ev.margins(gc)
+                        short = _shortfall(ms)
+                        sc = ev.score(gc)[0] if short == 0.0 else math.inf
+                        if best_key is None or (short, sc) < best_key:
+                            best, best_key = gc, (short, sc)
+                            row["score"] = sc
             search.append(row)
     if best is None:  # no internal pair met the margins anywhere: the gentlest candidate
         best = _internal(_position(g0, POSITION_WN[0]), SCALES_UP[0])
     return _result(best, ev, period, search)
+
+
+def _pose_integrals(g: Gains, ev: _Evaluator) -> list[Gains]:
+    """``g`` and, per ω_i of ``POSE_INTEGRAL_WI`` > 0, it with K_iz = ω_i K_p where that keeps
+    every channel's margins."""
+    out = [g]
+    for wi in POSE_INTEGRAL_WI:
+        if wi > 0.0:
+            gz = dataclasses.replace(g, ki_z=tuple(float(f"{wi * kp:.4g}") for kp in g.kp))
+            if ev.meets(gz):
+                out.append(gz)
+    return out
 
 
 def _contacts(g: Gains, mass: float, ev: _Evaluator) -> list[Gains]:
@@ -330,6 +352,7 @@ __all__ = [
     "FIELDS",
     "GM_MIN_DB",
     "PM_MIN_DEG",
+    "POSE_INTEGRAL_WI",
     "POSITION_WN",
     "Synthesis",
     "TARGETS",

@@ -24,6 +24,11 @@ The two drives (``tracking_response``), each sampled at the loop's period and he
                 a path this replaces ``cell_margins.Disturbances.bias``, whose links are all
                 μ heavier at once; the object's weight error is the runtime's to identify
                 before the run, ``identification``.)
+    payload     ``payload_residual``: the identified payload's error (mass, centre of mass)
+                as a wrench on the object along the path, Gaussian, its covariance that of
+                the identification's least squares under the profile's wrist noise
+                (predicted 0.46 / 0.15 / 1.03 mm of centre of mass on the UR10 pair, 20
+                identifications on the plant 0.58 / 0.17 / 0.91 mm RMS).
 The outputs: the object's pose error x_o − z_d and the internal wrench, their mean squares
 over the path. Assumptions: the loop linearised at home for the whole motion (as every
 cell-model figure); the path is the reference's (``ReferencePath``), not the run's; the
@@ -79,9 +84,25 @@ class Sources:
     t: np.ndarray
     """(k,) s."""
     forces: np.ndarray
-    """(k, 6r, m) tip forces of each source per unit relative error."""
+    """(k, 6r + 6, m) each source's forces per unit relative error: the hands' tip forces
+    (6r: what the arms' dynamics miss, which their observers see) and a wrench on the object
+    at O_a (6: what the law's object model misses, which the wrist sensors measure and the
+    observers do not see)."""
     sigma: np.ndarray
     """(m,) each source's standard deviation (relative)."""
+    normal: np.ndarray | None = None
+    """(m,) True where the source is Gaussian (the payload's residual), else uniform (a
+    link's ±μ); None: all uniform."""
+
+    def joined(self, forces: np.ndarray, sigma: np.ndarray, normal: bool) -> Sources:
+        """These and further sources (``forces`` (k, 6r, m'), on the same samples)."""
+        flags = np.zeros(len(self.sigma), bool) if self.normal is None else self.normal
+        return Sources(
+            self.t,
+            np.concatenate([self.forces, forces], axis=2),
+            np.r_[self.sigma, sigma],
+            np.r_[flags, np.full(len(sigma), normal)],
+        )
 
 
 def mismatch_sources(system, path: ReferencePath, profile, X: list) -> Sources:
@@ -106,7 +127,7 @@ def mismatch_sources(system, path: ReferencePath, profile, X: list) -> Sources:
             for j in range(m.arm.n):
                 tau[s, :, j] = Y[:, 10 * j : 10 * j + 10] @ pi[j]
         for j in range(m.arm.n):
-            f = np.zeros((k, 6 * r))
+            f = np.zeros((k, 6 * r + 6))
             f[:, 6 * i : 6 * i + 6] = tau[:, :, j] @ np.asarray(X[i]).T
             cols.append(f)
             sig.append(mu / math.sqrt(3.0))
@@ -136,6 +157,8 @@ class TrackingResponse:
     samples: int = 1
     sigma: np.ndarray | None = None
     """(m,) the sources' standard deviations."""
+    normal: np.ndarray | None = None
+    """(m,) the Gaussian ones (``Sources.normal``)."""
 
     def mean_square(self, group: str, delta: np.ndarray) -> np.ndarray:
         """The group's mean square for draws ``delta`` ((k, m) relative errors)."""
@@ -145,7 +168,8 @@ class TrackingResponse:
 
     def quantile(self, group: str, q: float) -> float:
         """The q-quantile of the group's mean square over ``DRAWS`` draws of the sources'
-        uniform errors (half-width √3 σ: the profile's ±μ)."""
+        errors (uniform of half-width √3 σ: the profile's ±μ; Gaussian of σ where
+        ``normal``)."""
         if not self.forms:
             return float(self.expected(group))
         return float(np.quantile(self.mean_square(group, self.draws), q))
@@ -155,7 +179,11 @@ class TrackingResponse:
         """(DRAWS, m) the draws every group's quantile reads, made once."""
         rng = np.random.default_rng(DRAW_SEED)
         half = math.sqrt(3.0) * self.sigma
-        return rng.uniform(-1.0, 1.0, (DRAWS, len(half))) * half
+        d = rng.uniform(-1.0, 1.0, (DRAWS, len(half))) * half
+        if self.normal is not None and self.normal.any():
+            g = rng.standard_normal((DRAWS, int(self.normal.sum())))
+            d[:, self.normal] = g * self.sigma[self.normal]
+        return d
 
     def expected(self, group: str) -> float:
         """The group's expected mean square."""
@@ -191,7 +219,7 @@ def tracking_response(
     A = cell.closed_A()
     npl, r = cell.n_plant, cell.r
     n6 = 6 * r
-    Bd = np.r_[cell._Bd, np.zeros((A.shape[0] - npl, n6))]
+    Bd = np.r_[np.hstack([cell._Bd, cell._Bd_object]), np.zeros((A.shape[0] - npl, n6 + 6))]
     B = np.hstack([cell.closed_B_ref(), Bd])
     h = max(1, int(round(HOLD_S / cell.T)))
     Ah, Bh = np.eye(A.shape[0]), np.zeros_like(B)
@@ -210,7 +238,7 @@ def tracking_response(
     m = 0 if sources is None else sources.forces.shape[2]
     if m:
         flat = _resampled(sources.t, sources.forces.reshape(len(sources.t), -1), times)
-        u = flat.reshape(len(times), n6, m)  # from the start: the observer starts at zero
+        u = flat.reshape(len(times), n6 + 6, m)  # from the start: the observer starts at 0
     # one state per drive, stepped together: the references' (column 0) and each source's
     sig = np.zeros(0) if sources is None else np.asarray(sources.sigma, dtype=float)
     X = np.zeros((A.shape[0], 1 + m))
@@ -237,6 +265,7 @@ def tracking_response(
         forms=acc if m else {},
         samples=n,
         sigma=sig if m else None,
+        normal=None if not m or sources.normal is None else np.asarray(sources.normal, bool),
     )
 
 
