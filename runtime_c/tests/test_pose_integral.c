@@ -113,8 +113,8 @@ static void test_clamp_freeze_reset(void) {
 
 static void test_bad_parameters(void) {
   const double dt = 0.007, limit = 4.0 / (dt * dt * dt);
-  const double bad_gain[] = {-1.0, NAN, INFINITY, 1.01 * limit};
-  const double bad_max[] = {0.0, -1.0, NAN, 2e6};
+  const double bad_gain[] = {-1.0, (double)NAN, (double)INFINITY, 1.01 * limit};
+  const double bad_max[] = {0.0, -1.0, (double)NAN, 2e6};
   size_t k;
   for (k = 0; k < sizeof bad_gain / sizeof bad_gain[0]; ++k) {
     MA(ctrl_init)(&c);
