@@ -181,10 +181,9 @@ int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
                                 out->tau_d, out->tau, &saturated))
       c->fault = MA_CTRL_FAULT_NUMERIC;
     if (c->fault == MA_CTRL_FAULT_NONE) {
-      for (i = 0; i < MA_NU; ++i) {
-        c->integral[i] = integral_new[i];
-        c->z_integral[i] = z_integral_new[i];
-      }
+      for (i = 0; i < MA_NU; ++i) c->integral[i] = integral_new[i];
+      if (c->z_integral_on)
+        for (i = 0; i < MA_NU; ++i) c->z_integral[i] = z_integral_new[i];
       for (i = 0; i < 6; ++i) {
         c->f_h_filtered[6 * arm + i] = b->f_h[i];
         c->dob_f_prev[6 * arm + i] = in->f_h[i] - p->f_h_bias[6 * arm + i];

@@ -112,8 +112,9 @@ static void integrate(MA(controller) *c, const real *state, const real *e, const
 
 /* The law's object-space part (equation 7, between the measurement and the torques): the
  * errors (rotation-error vectors, B_a = I), the force integral (clamped, frozen while the
- * output saturated: anti-windup) into integral_new, the pose integral of Psi e_z (the same,
- * when on; else its state) into z_integral_new, x_p = Psi [K_p e_z + K_d e_u + K_iz I_z + du_d]
+ * output saturated: anti-windup) into integral_new, the pose integral of Psi e_z (the same;
+ * only when on: off, z_integral_new is not written and the caller keeps the state) into
+ * z_integral_new, x_p = Psi [K_p e_z + K_d e_u + K_iz I_z + du_d]
  * and x_f = Psi_bar [K_f e_h + K_i int + K_v e_u + h_d]. Sets the integrals' status flags. */
 void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, const real *du_d,
                        const real *h_d, const real *z_c, const real *u_c, const real *h_c,
@@ -140,8 +141,6 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
     apply_psi(c, R_a, e_z, psi_e);
     integrate(c, c->z_integral, psi_e, p->z_integral_max, saturated_last, z_integral_new);
     for (i = 0; i < MA_NU; ++i) x[i] += p->ki_z[i] * z_integral_new[i];
-  } else {
-    for (i = 0; i < MA_NU; ++i) z_integral_new[i] = c->z_integral[i];
   }
   apply_psi(c, R_a, x, x_p);
   for (i = 0; i < MA_NU; ++i)
@@ -288,9 +287,10 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
     if (c->fault == MA_CTRL_FAULT_NONE) {
       for (i = 0; i < MA_NU; ++i) {
         c->integral[i] = integral_new[i];
-        c->z_integral[i] = z_integral_new[i];
         c->f_h_filtered[i] = out->f_h[i];
       }
+      if (c->z_integral_on)
+        for (i = 0; i < MA_NU; ++i) c->z_integral[i] = z_integral_new[i];
       c->filter_primed = 1;
       MA(rt_commit_observer_joints)(c, 0, MA_N, out->tau, out->tau_fr, jts ? out->tau_jts : NULL,
                                     dob_new, in->dtheta);

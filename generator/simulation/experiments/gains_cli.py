@@ -34,7 +34,8 @@ def _row(e: dict) -> str:
     wn = math.sqrt(g["kp"][0])
     text = (
         f"{e['experiment']:6s} {e['period_s'] * 1e3:g} ms  {'met' if e['met'] else 'NOT met'}\n"
-        f"  K_p {g['kp'][0]:.4g} s⁻² (ω_n {wn:.3g} rad/s), K_d {g['kd'][0]:.4g} s⁻¹; internal "
+        f"  K_p {g['kp'][0]:.4g} s⁻² (ω_n {wn:.3g} rad/s), K_d {g['kd'][0]:.4g} s⁻¹, pose "
+        f"integral K_iz {g.get('ki_z', (0.0,))[0]:.3g} s⁻³; internal "
         f"K_f {g['kf_internal'][0]:.3g}/{g['kf_internal'][1]:.3g}, K_i {g['ki_internal'][0]:.3g}/"
         f"{g['ki_internal'][1]:.3g} s⁻¹; contact K_f {g['kf'][0]:.3g}, K_v {g['kv'][0]:.3g} N s/m;"
         f" wrist {g['filter_hz']:g} Hz, observer {g['dob_hz']:g} Hz\n"
@@ -46,7 +47,7 @@ def _row(e: dict) -> str:
     if "predicted_rms_p95" in e:
         q = e["predicted_rms_p95"]
         text += (
-            f"\n  at the 95th percentile of the link mismatch: internal {q['force']:.3g} N / "
+            f"\n  at the 95th percentile of the model error's draws: internal {q['force']:.3g} N / "
             f"{q['moment']:.3g} N m, position {q['position'] * 1e3:.3g} mm, orientation "
             f"{math.degrees(q['orientation']):.3g}°"
         )
