@@ -10,7 +10,8 @@ scored by the predicted
 RMS of what the targets measure under the profile's disturbances
 (``cell_margins.noise_rms``: internal force and moment, object position and orientation, each
 as a fraction of its target; the largest counts), the loop driven along the experiment's
-reference and its link mismatch included when a path is given (``tracking``).
+reference and its model error (the links', the payload's residual) included when a path is
+given (``tracking``), read at the ``P95`` quantile of that error's draws.
 
 The search (``synthesise``), the structure of the law kept from the profile's table (S_e, S_i,
 the contact feedforward, the anti-windup clamp, the null-space posture term of ``gain_rule``):
@@ -29,7 +30,8 @@ the contact feedforward, the anti-windup clamp, the null-space posture term of `
         contact   (press, surface) K_v = κ M (M the damped mass of ``force_loop.damped_mass``)
                   for κ in ``CONTACT_KV_PER_KG``, each with the largest K_f of
                   ``CONTACT_KF`` keeping them; no integral;
-    and the candidate meeting every margin with the smallest score wins. When no candidate
+    and the candidate meeting every margin with the smallest score wins (with a path, the
+    score is read at the ``P95`` quantile of the model error's draws). When no candidate
     meets every margin, the one whose worst shortfall (in dB and degrees, each against its
     floor) is smallest is returned with ``met`` False and the failing channels named.
 The result's margins are read on ``force_loop.THETA`` (the search uses the coarser
@@ -100,7 +102,11 @@ UR10 pair's internal moment 0.089-0.105 N m where the model said 0.094, the dual
 the hands' inertias (``cell_margins``) and stay reported: holding them too, no candidate of the
 UR10 pair meets 45° at 7 ms (40° at ω_n 4 rad/s)."""
 P95 = 0.95
-"""The quantile of the link mismatch's draws ``predicted_p95`` reports."""
+"""The quantile of the model error's draws (the links' mismatch, the payload's residual) the
+score reads and ``predicted_p95`` reports: the targets hold over seeds (five in the seed
+table, whose worst is about their 85th percentile), not on average. Scored by the expectation
+(the previous version), the UR10 pair + Jaco's synthesis predicted 0.088 N m of internal moment
+(0.104 at this quantile) and ran at 0.105 N m on the worst of five seeds."""
 CONTACT_TARGET = 0.5
 """N: the press's contact-force RMS target, in the score of a pushing experiment."""
 
@@ -128,8 +134,8 @@ class Synthesis:
     search: list = field(default_factory=list, repr=False)
     """Per (observer, filter): the position ω_n found and the best candidate's score."""
     predicted_p95: cmg.NoiseResponse | None = None
-    """With a path: the prediction with the tracking term at the 95th percentile of the link
-    mismatch's draws (a worse seed than the mean; reported, not scored)."""
+    """With a path: the prediction with the tracking term at the ``P95`` quantile of the
+    model error's draws (what the score reads; ``predicted`` is their expectation)."""
 
     def record(self) -> dict:
         """JSON-able."""
@@ -178,6 +184,7 @@ class _Evaluator:
 
     def __init__(self, system, cd: CellDirections, op: Operating, dist: cmg.Disturbances):
         self.system, self.cd, self.op, self.dist = system, cd, op, dist
+        self.scored = dist if dist.path is None else dataclasses.replace(dist, quantile=P95)
         self.count = 0
         self._last: tuple[Gains, object] | None = None
 
@@ -206,7 +213,7 @@ class _Evaluator:
         c = self.loop(g)
         if not c.stable():
             return math.inf, cmg.NoiseResponse(math.inf, math.inf, math.inf, math.inf)
-        nr = cmg.noise_rms(c, self.dist)
+        nr = cmg.noise_rms(c, self.scored)
         targets = dict(TARGETS, contact=CONTACT_TARGET) if c.environment else TARGETS
         return nr.score(targets), nr
 
@@ -327,10 +334,10 @@ def _result(g: Gains, ev: _Evaluator, period: float, search: list) -> Synthesis:
     joint, law = ev.channels(g, fl.THETA)  # every law kind reported, the internal held
     ms = _constrained(joint, law)
     short = {k: v for k, v in ms.items() if _shortfall({k: v}) > 0.0}
-    sc, nr = ev.score(g)
-    p95 = None
-    if ev.dist.path is not None:
-        p95 = cmg.noise_rms(ev.loop(g), dataclasses.replace(ev.dist, quantile=P95))
+    sc, scored = ev.score(g)
+    nr, p95 = scored, None
+    if ev.dist.path is not None:  # scored at P95: the expectation beside it
+        nr, p95 = cmg.noise_rms(ev.loop(g), ev.dist), scored
     note = g.note + " [synthesised: cell_model, GM 6 dB / PM 45 deg per joint and law loop]"
     return Synthesis(
         dataclasses.replace(g, note=note),
