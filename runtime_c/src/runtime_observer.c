@@ -47,25 +47,45 @@ int MA(rt_observe_arm)(MA(controller) *c, int k, const real *terms, const real *
   return 2;
 }
 
+/* Row k of history h takes row k - 1's entry j, for k = MA_DOB_HISTORY - 1 .. 1, oldest first.
+ * Unrolled by the compiler (the loop as written costs a compare and a branch per move, and the
+ * three histories of 12 joints make 252 moves a step: about 40 % of them overhead on a
+ * Cortex-M4F, issue 29). */
+static void shift_history(real h[MA_DOB_HISTORY][MA_N], int j) {
+  int k;
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC unroll 8
+#elif defined(__clang__)
+#pragma unroll
+#endif
+  for (k = MA_DOB_HISTORY - 1; k > 0; --k) h[k][j] = h[k - 1][j];
+}
+
 /* After a good step: the observer's joint state of joints o .. o+n-1 (the torque sent less its
  * friction compensation and the joint torque loop's, and those compensations, into the
  * history; the estimate; the velocity the next acceleration differences against). tau_jts
- * NULL: the loop is off (its history stays 0, the torque is stored less tau_fr alone). */
+ * NULL: the loop is off (its history shifts in 0, the torque is stored less tau_fr alone). The
+ * loop's history is shifted when it is off too: it must hold 0 for the steps it was off when
+ * a commit turns it on again. */
 void MA(rt_commit_observer_joints)(MA(controller) *c, int o, int n, const real *tau,
                                    const real *tau_fr, const real *tau_jts, const real *dob_new,
                                    const real *dtheta) {
-  int i, k;
+  static const real off[MA_N] = {C_(0.0)}; /* the loop's compensation when it is off */
+  const real *comp = tau_jts ? tau_jts : off;
+  int i;
   for (i = 0; i < n; ++i) {
-    for (k = MA_DOB_HISTORY - 1; k > 0; --k) {
-      c->dob_tau_sent[k][o + i] = c->dob_tau_sent[k - 1][o + i];
-      c->dob_fr_sent[k][o + i] = c->dob_fr_sent[k - 1][o + i];
-      c->jts_sent[k][o + i] = c->jts_sent[k - 1][o + i];
-    }
-    c->dob_tau_sent[0][o + i] = tau_jts ? tau[i] - tau_fr[i] - tau_jts[i] : tau[i] - tau_fr[i];
-    c->dob_fr_sent[0][o + i] = tau_fr[i];
-    c->jts_sent[0][o + i] = tau_jts ? tau_jts[i] : C_(0.0);
-    c->dob_estimate[o + i] = dob_new[i];
-    c->dob_dtheta_prev[o + i] = dtheta[i];
+    /* read before the stores into c (which the compiler cannot tell apart from the inputs);
+     * x - (+0) is x bit for bit (-0 included), so the loop off stores tau - tau_fr */
+    const real fr = tau_fr[i], jts = comp[i];
+    const real sent = tau[i] - fr - jts, estimate = dob_new[i], velocity = dtheta[i];
+    shift_history(c->dob_tau_sent, o + i);
+    shift_history(c->dob_fr_sent, o + i);
+    shift_history(c->jts_sent, o + i);
+    c->dob_tau_sent[0][o + i] = sent;
+    c->dob_fr_sent[0][o + i] = fr;
+    c->jts_sent[0][o + i] = jts;
+    c->dob_estimate[o + i] = estimate;
+    c->dob_dtheta_prev[o + i] = velocity;
   }
 }
 
