@@ -24,6 +24,10 @@
 #   KSETS       per-arm kernel sets $(GEN)/kernels/<set>.c (CasADi's C: pcg_* from
 #               pin_codegen, gen_* from generator/bench/pin_codegen.py), linked in
 #   CASADI_DIR  the casadi wheel's folder (include/, libcasadi.so), for pin_codegen
+#   PINSTEP     systems of SYSTEMS that are twins <prefix>_pin of the step on Pinocchio's C++
+#               API: their generated measure, control and control_dls renamed away (to
+#               <name>_generated), bench_pin_step.c's linked in their place, and
+#               libbench_pinstep.so (pin_step.cpp, needs PIN_PREFIX and EIGEN_INC)
 #
 # Target pin-codegen: $(BUILD)/pin_codegen, Pinocchio's templates on casadi::SX (a few minutes
 # to compile, then cached; it depends on its sources only, not on OPT).
@@ -40,6 +44,7 @@ CONFIG ?= default
 XSYSTEMS ?=
 KSETS ?=
 CASADI_DIR ?=
+PINSTEP ?=
 CC ?= cc
 CXX ?= c++
 
@@ -85,9 +90,13 @@ $(PIN_CODEGEN): $(SRC)/pin_codegen.cpp $(SRC)/pin_model.hpp $(CODEGEN_STAMP)
 	  -isystem $(CASADI_DIR)/include $< -o $@ -L$(CASADI_DIR) -lcasadi \
 	  -Wl,-rpath,$(CASADI_DIR)
 
+# The step functions a twin <prefix>_pin replaces (bench_pin_step.c defines them).
+pin_renames = $(foreach f,measure control control_dls,-D$(1)_$(f)=$(1)_$(f)_generated)
+
 define SYSTEM_RULES
 $(OBJ)/$(1).o: $(GEN)/$(1)/$(1).c $(GEN)/$(1)/$(1).h $(FLAGS_STAMP)
-	$(CC) $(CSTD) $(OPT) -c $(GEN)/$(1)/$(1).c -o $$@
+	$(CC) $(CSTD) $(OPT) $(if $(filter $(1),$(PINSTEP)),$(call pin_renames,$(1))) \
+	  -c $(GEN)/$(1)/$(1).c -o $$@
 
 $(call runtime_objs,$(1)): $(OBJ)/$(1)_%.o: $(RUNTIME)/src/%.c $(RUNTIME_HDRS) \
                           $(GEN)/$(1)/$(1).h $(FLAGS_STAMP)
@@ -107,6 +116,24 @@ $(OBJ)/$(1)_x.o: $(GEN)/$(1)/$(1)_x.c $(FLAGS_STAMP)
 endef
 
 $(foreach s,$(SYSTEMS),$(eval $(call SYSTEM_RULES,$(s))))
+
+# ---- the step on Pinocchio's C++ API: the per-twin glue and the shared Pinocchio part --------
+define PINSTEP_RULES
+$(OBJ)/$(1)_pinstep.o: $(SRC)/bench_pin_step.c $(SRC)/bench.h \
+                       $(RUNTIME)/include/multiarm_runtime.h $(GEN)/$(1)/$(1).h $(FLAGS_STAMP)
+	$(CC) $(CSTD) $(WARN) $(OPT) -DMULTIARM_PREFIX=$(1) \
+	  -DMULTIARM_PREFIX_UPPER=$(call upper,$(1)) '-DMULTIARM_MODEL_HEADER="$(1).h"' \
+	  -I$(GEN)/$(1) -I$(RUNTIME)/include -I$(SRC) -c $(SRC)/bench_pin_step.c -o $$@
+endef
+
+$(foreach s,$(PINSTEP),$(eval $(call PINSTEP_RULES,$(s))))
+
+$(OBJ)/pin_step.o: $(SRC)/pin_step.cpp $(SRC)/pin_model.hpp $(SRC)/bench.h $(FLAGS_STAMP)
+	$(CXX) $(PIN_CXXFLAGS) -fPIC -fvisibility=hidden -fvisibility-inlines-hidden -c $< -o $@
+
+$(BUILD)/libbench_pinstep.so: $(OBJ)/pin_step.o $(SRC)/pinstep.map
+	$(CXX) -shared -o $@ $< -Wl,--version-script=$(SRC)/pinstep.map \
+	  -L$(PIN_PREFIX)/lib -lpinocchio_default -Wl,-rpath,$(PIN_PREFIX)/lib
 
 # ---- per-arm kernel sets emitted by CasADi ---------------------------------------------------
 define KSET_RULES
@@ -139,6 +166,11 @@ $(BUILD)/libbench_pinhdr.so: $(OBJ)/pin_hdr.o $(SRC)/pinhdr.map
 HARNESS_DEFS :=
 LINK_PIN :=
 PIN_DEPS :=
+ifneq ($(PINSTEP),)
+SYSTEM_OBJS += $(foreach s,$(PINSTEP),$(OBJ)/$(s)_pinstep.o)
+PIN_DEPS += $(BUILD)/libbench_pinstep.so
+LINK_PIN += $(BUILD)/libbench_pinstep.so -Wl,-rpath,$(BUILD)
+endif
 ifneq ($(filter lib,$(PIN)),)
 HARNESS_DEFS += -DBENCH_WITH_PINLIB
 PIN_DEPS += $(OBJ)/pin_lib.o

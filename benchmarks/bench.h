@@ -13,6 +13,9 @@
  *                     PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION as Pinocchio's CMake config sets it)
  *                     and pinhdr_* (every template instantiated in our translation unit at our
  *                     flags, inside a shared object that exports only pinhdr_*).
+ *   pin_step.cpp      the law's per-arm part by Pinocchio's C++ API (pinstep_*, in a shared
+ *                     object like pinhdr), and bench_pin_step.c per twin system <prefix>_pin:
+ *                     its measure, control and control_dls on it, self-registered likewise
  *
  * All matrices are column-major, as in the generated C.
  */
@@ -85,6 +88,33 @@ typedef struct bench_kernels {
 } bench_kernels;
 
 void bench_register_kernels(const bench_kernels *k);
+
+/* ---- the step on Pinocchio's C++ API (pin_step.cpp, bench_pin_step.c) -------------------- */
+
+/* Values of one arm's share of the step terms (pin_step.cpp's layout). */
+#define PINSTEP_ARM_TERMS 99
+
+/* The models of a system's model file (generator/bench/run.py, system_model_text), or NULL with
+ * a message; six-joint arms only. */
+void *pinstep_load(const char *path, char *err, int errlen);
+int pinstep_r(void *ctx);
+/* Arm i's measure: p_b (3), R_b (9), s_b (6), f_b (6), the manipulability w and its terms
+ * (PINSTEP_ARM_TERMS), from q, qd (6 each) and the hand's wrench f_h (hand axes). */
+void pinstep_arm_measure(void *ctx, int i, const double *q, const double *qd, const double *f_h,
+                         double *p_b, double *R_b, double *s_b, double *f_b, double *w,
+                         double *terms);
+/* Arm i's tau_pm = tau_p + tau_m and tau_f (6 each) from its terms and the object level's
+ * w_p,i, y_f,i, m_x, n_r; damping NULL: the exact inverse, else the damped one at lambda. */
+void pinstep_arm_torque(void *ctx, int i, const double *terms, const double *w_p,
+                        const double *y_f, const double *m_x, const double *n_r,
+                        const double *damping, double *tau_pm, double *tau_f);
+
+typedef struct bench_pin_step {
+  const char *name; /* the twin system's prefix, <prefix>_pin */
+  int (*load)(const char *sys_path, char *err, int errlen); /* 1, or 0 with a message */
+} bench_pin_step;
+
+void bench_register_pin_step(const bench_pin_step *s);
 
 /* ---- Pinocchio side (pin_terms.cpp), two builds: pinlib_* and pinhdr_* -------------------- */
 

@@ -19,7 +19,9 @@
 // of an M MB buffer, default 16, and 128 kB of straight-line code for the instruction cache);
 // only the call is timed. A step system named P has a twin P_pcg when the step composed from
 // Pinocchio-codegen kernels is linked in (generator/bench/composed_step.py): its variants are
-// pcg_step_P, checked against gen_step_P torque for torque at every state.
+// pcg_step_P, checked against gen_step_P torque for torque at every state; likewise a twin
+// P_pin, the step whose per-arm part is Pinocchio's C++ API (pin_step.cpp, bench_pin_step.c):
+// pin_step_P.
 //
 // Callgrind: bench_measured() (never inlined) runs N calls of one variant after a warm-up
 // call, so valgrind --tool=callgrind --toggle-collect=bench_measured counts exactly those (for
@@ -69,6 +71,21 @@ extern "C" void bench_register_kernels(const bench_kernels *k) {
 static const bench_kernels *find_kernels(const std::string &name) {
   for (int i = 0; i < g_nkernels; ++i)
     if (name == g_kernels[i]->name) return g_kernels[i];
+  return nullptr;
+}
+
+// ---- registry of the steps on Pinocchio's C++ API (bench_pin_step.c objects) ---------------
+
+static const bench_pin_step *g_pin_steps[16];
+static int g_npin_steps;
+
+extern "C" void bench_register_pin_step(const bench_pin_step *s) {
+  if (g_npin_steps < 16) g_pin_steps[g_npin_steps++] = s;
+}
+
+static const bench_pin_step *find_pin_step(const std::string &name) {
+  for (int i = 0; i < g_npin_steps; ++i)
+    if (name == g_pin_steps[i]->name) return g_pin_steps[i];
   return nullptr;
 }
 
@@ -740,26 +757,41 @@ int main(int argc, char **argv) {
           f.run = [g, ctx](int k0, int K) { g->bundles_batch(ctx, k0, K); };
           vs.emplace_back(f, true);
         }
-        if (find_system(name + "_pcg")) {
-          SysRun &t = need(name + "_pcg", name);
+        // the twins: <name>_pcg (composed from Pinocchio-codegen bundles) and <name>_pin (the
+        // law's per-arm part on Pinocchio's C++ API, its models loaded before its first step)
+        for (const char *tag : {"pcg", "pin"}) {
+          const std::string twin = name + "_" + tag;
+          if (!find_system(twin)) continue;
+          if (std::string(tag) == "pin") {
+            const bench_pin_step *ps = find_pin_step(twin);
+            if (!ps || !ps->load((data + "/" + name + ".sys").c_str(), err, sizeof err))
+              throw std::runtime_error(twin + ": the Pinocchio side did not load: " + err);
+          }
+          SysRun &t = need(twin, name);
           const bench_system *gp = t.gen;
           void *cp = t.ctx;
           Variant w;
-          w.name = "pcg_step_" + name;
-          w.what = std::string(gp->name) + "_ctrl_step: the same runtime step, measure and "
-                   "control composed from Pinocchio-codegen bundles " + r;
+          w.name = std::string(tag) + "_step_" + name;
+          w.what = std::string(gp->name) + "_ctrl_step: the same runtime step, measure and " +
+                   (std::string(tag) == "pcg"
+                        ? "control composed from Pinocchio-codegen bundles "
+                        : "control's per-arm part on Pinocchio's C++ API (pin_step.cpp) ") +
+                   r;
           w.run = [gp, cp](int k0, int K) { gp->step_batch(cp, k0, K); };
           vs.emplace_back(w, true);
           // torque for torque from fresh controllers over the same inputs (before any timing)
+          void *fresh = g->create(s.st.S, s.st.theta.data(), s.st.dtheta.data(), s.st.f_h.data(),
+                                  err, sizeof err);
+          if (!fresh) throw std::runtime_error(name + ": " + err);
           Diff dt;
           std::vector<double> ta(static_cast<size_t>(g->n)), tb(static_cast<size_t>(g->n));
           int rc = 0;
           for (int k = 0; k < s.st.S; ++k) {
-            rc |= g->step_at(ctx, k, ta.data());
+            rc |= g->step_at(fresh, k, ta.data());
             rc |= gp->step_at(cp, k, tb.data());
             dt.add(ta.data(), tb.data(), ta.size());
           }
-          js.open("step_pcg_" + name);
+          js.open(std::string("step_") + tag + "_" + name);
           js.num("states", s.st.S);
           js.num("tau", dt.rel());
           js.num("faults", rc);

@@ -500,6 +500,27 @@ def prepare_contestants(build: Path, rs, composed_rs, quiet: bool = False) -> di
     return info
 
 
+def prepare_pin_steps(build: Path, systems, quiet: bool = False) -> list[str]:
+    """The twins ``<name>_pin`` of the step on Pinocchio's C++ API (``benchmarks/pin_step.cpp``)
+    for the systems (name, description) whose arms all have six joints: each the system's
+    generated folder under the twin's prefix, into ``<build>/gen/<name>_pin``; the harness
+    build renames its measure, control and control_dls away and links
+    ``benchmarks/bench_pin_step.c``'s in their place. Returns the twins' prefixes."""
+    out = []
+    for name, system in systems:
+        if any(m.arm.n != 6 for m in system.arms):
+            continue
+        prefix = f"{name}_pin"
+        res = generate_system(system, None, prefix=prefix)
+        changed = sum(
+            _write_if_changed(build / "gen" / prefix / f, t) for f, t in res.files.items()
+        )
+        out.append(prefix)
+        _progress(f"prepared {prefix} (the step on Pinocchio's C++ API, {changed} files changed)",
+                  quiet)
+    return out
+
+
 def build_harness(
     build: Path,
     systems: list[str],
@@ -510,9 +531,10 @@ def build_harness(
     jobs: int | None = None,
     quiet: bool = False,
     kernel_sets=(),
+    pin_steps=(),
 ) -> Path:
-    """``make -C benchmarks`` for these systems, kernel sets and Pinocchio builds; the harness
-    binary."""
+    """``make -C benchmarks`` for these systems, kernel sets, Pinocchio builds and twins of the
+    step on Pinocchio's C++ API (``pin_steps``, also in ``systems``); the harness binary."""
     args = _make(
         build,
         f"RUNTIME={runtime_dir()}",
@@ -520,11 +542,12 @@ def build_harness(
         f"PIN={' '.join(pin)}",
         f"XSYSTEMS={' '.join(expanded)}",
         f"KSETS={' '.join(kernel_sets)}",
+        f"PINSTEP={' '.join(pin_steps)}",
         f"CONFIG={config}",
         f"OPT={opt}",
         jobs=jobs,
     )
-    if pin:
+    if pin or pin_steps:
         prefix, eig = pin_prefix(), eigen_include()
         if prefix is None or eig is None:
             raise RuntimeError(
