@@ -43,6 +43,7 @@ def pytest_configure(config):
 # whole suite's test time.
 SLOW_MODULES = {
     "test_attribution": "closed-loop runs, one change at a time",
+    "test_bench_pin_step": "the benchmark's step on Pinocchio's C++ API: a Pinocchio C++ build",
     "test_bench_smoke": "the benchmark's Pinocchio C++ build",
     "test_boundaries": "full-length runs at and past the loop model's boundaries",
     "test_calibration_loop": "friction calibrations in the realistic cell",

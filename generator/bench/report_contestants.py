@@ -20,12 +20,14 @@ def _us(ns) -> str:
 
 def step_contestants(res: dict, name: str, group: str, pre: str) -> dict:
     """The step's contestants at one system in one group: the generated step, the composed
-    one, Pinocchio's fastest two-pass and four-pass bundles (name -> median ns or None)."""
+    one, the one on Pinocchio's C++ API, Pinocchio's fastest two-pass and four-pass bundles
+    (name -> median ns or None)."""
     two = best_variant(res, group, f"_2p_bundles_{name}", f"{pre}pin")
     sep = best_variant(res, group, f"_sep_bundles_{name}", f"{pre}pin")
     return {
         "gen": median_ns(res, f"{pre}gen_step_{name}"),
         "pcg": median_ns(res, f"{pre}pcg_step_{name}"),
+        "pinapi": median_ns(res, f"{pre}pin_step_{name}"),
         "pin2p": two[1] if two else None,
         "pinsep": sep[1] if sep else None,
     }
@@ -81,6 +83,7 @@ def method(res: dict) -> Iterator[str]:
         )
     else:
         yield f"- **Pinocchio's own code generation**: not built ({pcg.get('unavailable')})."
+    yield from _pin_step_method(res)
     yield (
         "- **Cold** (group `step_cold`): every step variant again, one call per repetition "
         f"after evicting the caches as a 7 ms period of other work would (a write to every "
@@ -88,6 +91,38 @@ def method(res: dict) -> Iterator[str]:
         "straight-line code for the instruction cache); only the call is timed (with the "
         "clock's own cost, a few tens of ns, in every variant alike). The same eviction "
         "precedes every call of the cold callgrind runs (instruction-cache misses per step)."
+    )
+
+
+def _pin_step_method(res: dict) -> Iterator[str]:
+    """The Method bullet on the step on Pinocchio's C++ API (issue 29)."""
+    if not res.get("pin_steps"):
+        yield "- **The law on Pinocchio's C++ API**: not built (no Pinocchio headers or Eigen)."
+        return
+    yield (
+        "- **The law on Pinocchio's C++ API** (`pin_step`, `benchmarks/pin_step.cpp`, "
+        "`benchmarks/bench_pin_step.c`): the same runtime `ctrl_step`, compiled unchanged, on a "
+        "generated folder `<prefix>_pin` whose `measure`, `control` and `control_dls` are "
+        "renamed away at its compilation and replaced by C++: `measure` runs per arm "
+        "`forwardKinematics(q, v, 0)`, `updateFramePlacement` (the hand), "
+        "`computeJointJacobians` + `getFrameJacobian` (LOCAL_WORLD_ALIGNED) and "
+        "`getFrameClassicalAcceleration` (J̇θ̇), then in Eigen p_bi, R_bi, s_bi, f_bi, the "
+        "manipulability |det J_i| (an LU of J_i, kept for control) and the tip bias b_i, then "
+        "the folder's own object-level `couple`; `control` the folder's `couple_control`, "
+        "then per arm θ̈* = J_i⁻¹ D(l_i)ᵀ (w_p,i − b_i) by the LU factors, `rnea(q, v, θ̈*)` "
+        "and the Jacobian-transpose terms: τ_pm,i = rnea + J_biᵀ (m_x + n_r), "
+        "τ_f,i = J_biᵀ y_f,i (`control_dls`: J_iᵀ (J_i J_iᵀ + λ² I)⁻¹ by Cholesky). So the "
+        "object level, Ψ, the errors and the runtime are the generated step's code and only "
+        "the per-arm part is Pinocchio's, called as a user of its C++ API would (the templates "
+        "instantiated at the bench's flags in `libbench_pinstep.so`). Its torques are "
+        "compared with the generated step's at every state (fresh controllers, the same "
+        "inputs): "
+        + ", ".join(
+            f"{k[9:]} {c['tau']:.0e}"
+            for k, c in res["timing"]["checks"].items()
+            if k.startswith("step_pin_")
+        )
+        + " relative."
     )
 
 
@@ -149,26 +184,29 @@ def step_table(res: dict) -> Iterator[str]:
     yield (
         "Every contestant of the step, warm (consecutive calls, batches of at least one pass "
         "over the states) and cold (one call after evicting the caches); `pcg step` is the "
-        "same runtime step with its per-arm quantities from Pinocchio-codegen kernels, `2p` "
+        "same runtime step with its per-arm quantities from Pinocchio-codegen kernels, `pin "
+        "step` the same law with its per-arm part on Pinocchio's C++ API, `2p` "
         "and `sep` Pinocchio's r per-arm bundles by its fastest two-pass and the four-pass "
         "sequence (the fastest of its two builds); medians in µs."
     )
     yield ""
     yield from table(
-        "| r | step | pcg step | 2p bundles | sep bundles | step ÷ pcg step | step ÷ 2p | "
-        "cold step | cold pcg step | cold 2p bundles | cold step ÷ pcg step | cold step ÷ "
-        "2p | cold ÷ warm step |"
+        "| r | step | pcg step | pin step | 2p bundles | sep bundles | step ÷ pcg step | "
+        "step ÷ pin step | step ÷ 2p | cold step | cold pcg step | cold pin step | cold 2p "
+        "bundles | cold step ÷ pcg step | cold step ÷ pin step | cold step ÷ 2p | cold ÷ warm "
+        "step |"
     )
     for r in rs:
         name = f"ring{r}_puma560"
         w = step_contestants(res, name, "step", "")
         c = step_contestants(res, name, "step_cold", "cold_")
         yield (
-            f"| {r} | {_us(w['gen'])} | {_us(w['pcg'])} | {_us(w['pin2p'])} | "
-            f"{_us(w['pinsep'])} | {ratio(w['gen'], w['pcg'])} | {ratio(w['gen'], w['pin2p'])} | "
-            f"{_us(c['gen'])} | {_us(c['pcg'])} | {_us(c['pin2p'])} | "
-            f"{ratio(c['gen'], c['pcg'])} | {ratio(c['gen'], c['pin2p'])} | "
-            f"{ratio(c['gen'], w['gen'])} |"
+            f"| {r} | {_us(w['gen'])} | {_us(w['pcg'])} | {_us(w['pinapi'])} | "
+            f"{_us(w['pin2p'])} | {_us(w['pinsep'])} | {ratio(w['gen'], w['pcg'])} | "
+            f"{ratio(w['gen'], w['pinapi'])} | {ratio(w['gen'], w['pin2p'])} | "
+            f"{_us(c['gen'])} | {_us(c['pcg'])} | {_us(c['pinapi'])} | {_us(c['pin2p'])} | "
+            f"{ratio(c['gen'], c['pcg'])} | {ratio(c['gen'], c['pinapi'])} | "
+            f"{ratio(c['gen'], c['pin2p'])} | {ratio(c['gen'], w['gen'])} |"
         )
     yield ""
 
@@ -184,7 +222,8 @@ def cache(res: dict) -> Iterator[str]:
     yield (
         "Warm: consecutive steps; cold: the caches evicted before every step, as in the cold "
         "timing. `gen` is the generated step, `pcg` the step composed from Pinocchio-codegen "
-        "kernels." + (f" Callgrind's cache model: {desc}." if desc else "")
+        "kernels, `pin` the law with its per-arm part on Pinocchio's C++ API."
+        + (f" Callgrind's cache model: {desc}." if desc else "")
     )
     yield ""
     yield from table(

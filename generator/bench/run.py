@@ -16,7 +16,10 @@ What runs (``run_benchmarks``):
    templates on casadi::SX, compiled once) emits the Pinocchio-codegen kernel set of the
    PUMA 560, the generator's own kernel set is emitted the same way (``pin_codegen``), and the
    step composed from Pinocchio-codegen bundles is generated per ring system
-   (``composed_step``, ``<build>/gen/<prefix>_pcg``);
+   (``composed_step``, ``<build>/gen/<prefix>_pcg``); with Pinocchio's headers, every step
+   system also gets the twin ``<prefix>_pin`` of the law with its per-arm part on Pinocchio's
+   C++ API (issue 29, ``prepare_pin_steps``: ``benchmarks/pin_step.cpp`` and
+   ``bench_pin_step.c`` around the generated object level);
 3. **build**: ``make -C benchmarks`` (see ``benchmarks/Makefile``); the Pinocchio translation
    units are compiled once and cached in ``<build>/obj``;
 4. **time**: the harness (``benchmarks/harness.cpp``) runs its groups (``GROUP_REPS``), each
@@ -108,6 +111,18 @@ TARGETS = {
         "r = 2 step / the step from Pinocchio-codegen kernels (cold)",
         "<=",
         0.5,
+    ),
+    # issue 29's: against the same law with its per-arm part on Pinocchio's C++ API
+    "step2_vs_pin_step": ("r = 2 step / the law on Pinocchio's C++ API (warm, time)", "<=", 0.5),
+    "step2_vs_pin_step_ir": (
+        "r = 2 step / the law on Pinocchio's C++ API (warm, instructions)",
+        "<=",
+        0.5,
+    ),
+    "step2_vs_pin_step_cold": (
+        "r = 2 step / the law on Pinocchio's C++ API (cold, instructions + cache misses)",
+        "<=",
+        1.0,
     ),
     # the issue's "D + E (or the inverse dynamics that replaces it)": the step runs the inverse
     # dynamics; D + E alone is section 2's figure
@@ -516,8 +531,9 @@ def prepare_pin_steps(build: Path, systems, quiet: bool = False) -> list[str]:
             _write_if_changed(build / "gen" / prefix / f, t) for f, t in res.files.items()
         )
         out.append(prefix)
-        _progress(f"prepared {prefix} (the step on Pinocchio's C++ API, {changed} files changed)",
-                  quiet)
+        _progress(
+            f"prepared {prefix} (the step on Pinocchio's C++ API, {changed} files changed)", quiet
+        )
     return out
 
 
@@ -707,11 +723,12 @@ def cache_model(out: Path) -> str:
 
 def cache_plan(rs, quick: bool) -> list[tuple[str, str, int]]:
     """(variant, group, calls) of the step under callgrind's cache simulation: the generated
-    and the composed step, warm (consecutive calls) at the smallest and largest r, and cold
-    (caches evicted before every call) at every r; a quick run only at the smallest r."""
+    step, the composed one and the one on Pinocchio's C++ API, warm (consecutive calls) at the
+    smallest and largest r, and cold (caches evicted before every call) at every r; a quick
+    run only at the smallest r."""
     plan = []
     for r in rs[:1] if quick else rs:
-        for kind in ("gen", "pcg"):
+        for kind in ("gen", "pcg", "pin"):
             v = f"{kind}_step_ring{r}_puma560"
             if quick or r in (min(rs), max(rs)):
                 plan.append((v, "step", 20 if quick else max(50, 1600 // r)))
@@ -837,6 +854,36 @@ def _target_ratios(res: dict, put) -> None:
     )
 
 
+COLD_EVENTS = ("Ir", "I1mr", "D1mr", "D1mw", "ILmr", "DLmr", "DLmw")
+"""The cold step's figure against the step on Pinocchio's C++ API: instructions plus every miss
+of callgrind's cache simulation, each event counted once (issue 29: stable where the cold wall
+clock moves with the machine's state)."""
+
+
+def _pin_step_ratios(res: dict, r2: str, ratio, put) -> None:
+    """The r = 2 step against the law on Pinocchio's C++ API (``ratio`` and ``put`` of
+    ``ratios``): warm in time and in instructions, cold in instructions + cache misses with
+    the cold wall clock beside."""
+    a, b = f"gen_step_{r2}", f"pin_step_{r2}"
+    ratio("step2_vs_pin_step", a, b)
+    ia, ib = ((res.get("callgrind", {}).get(v) or {}).get("Ir") for v in (a, b))
+    put("step2_vs_pin_step_ir", ia / ib if ia and ib else None, f"callgrind, {a} / {b}")
+    ca_, cb = (res.get("cache", {}).get(f"cold_{v}") for v in (a, b))
+    if not (ca_ and cb):
+        put("step2_vs_pin_step_cold", None, f"cold_{a} or cold_{b} not cache-simulated")
+        return
+    sa, sb = (sum(c.get(e, 0) for e in COLD_EVENTS) for c in (ca_, cb))
+    misses = [sum(c.get(e, 0) for e in COLD_EVENTS[1:]) for c in (ca_, cb)]
+    ta, tb = median_ns(res, f"cold_{a}"), median_ns(res, f"cold_{b}")
+    wall = f"; wall clock (medians) {ta / tb:.3f}" if ta and tb else ""
+    put(
+        "step2_vs_pin_step_cold",
+        sa / sb,
+        f"callgrind --cache-sim, cold_{a} / cold_{b}: {sa:,.0f} / {sb:,.0f} "
+        f"(instructions {ca_['Ir'] / cb['Ir']:.3f}, misses {misses[0] / misses[1]:.3f}){wall}",
+    )
+
+
 def ratios(res: dict, rs) -> dict:
     """Every figure the targets speak of, with its value and whether it is met (None: not
     measured in this run)."""
@@ -879,6 +926,7 @@ def ratios(res: dict, rs) -> dict:
     ratio("step2_vs_pin2p_cold", f"cold_gen_step_{r2}", pin2p_cold or "pin_2p_cold")
     ratio("step2_vs_pcg_step", f"gen_step_{r2}", f"pcg_step_{r2}")
     ratio("step2_vs_pcg_step_cold", f"cold_gen_step_{r2}", f"cold_pcg_step_{r2}")
+    _pin_step_ratios(res, r2, ratio, put)
     # the faster of Pinocchio-codegen's D + E as one Function (pcg_DE) and as two (pcg_D_E)
     pcg_de = best_variant(res, "dynamics", "E", "pcg_D")
     ratio("ID_vs_pcg_DE", "gen_ID", pcg_de or "pcg_DE")
@@ -1021,19 +1069,23 @@ def run_benchmarks(
             res["pcg"] = {"unavailable": str(exc)}
     kernel_sets = res["pcg"].get("kernel_sets", [])
     composed = res["pcg"].get("composed", [])
+    pin_steps = prepare_pin_steps(build, bench_systems(rs), quiet) if have_pin else []
+    res["pin_steps"] = pin_steps
     config = (
         ("quick" if quick else "full")
         + ("_" + "_".join(pin) if pin else "_nopin")
         + ("_pcg" if kernel_sets else "")
+        + ("_pinstep" if pin_steps else "")
     )
     harness = build_harness(
         build,
-        systems + composed,
+        systems + composed + pin_steps,
         pin,
         config,
         expanded=expanded,
         quiet=quiet,
         kernel_sets=kernel_sets,
+        pin_steps=pin_steps,
     )
     res["expanded_text"] = {}
     for name in expanded:
