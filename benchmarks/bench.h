@@ -92,7 +92,7 @@ void bench_register_kernels(const bench_kernels *k);
 /* ---- the step on Pinocchio's C++ API (pin_step.cpp, bench_pin_step.c) -------------------- */
 
 /* Values of one arm's share of the step terms (pin_step.cpp's layout). */
-#define PINSTEP_ARM_TERMS 99
+#define PINSTEP_ARM_TERMS 87
 
 /* The models of a system's model file (generator/bench/run.py, system_model_text), or NULL with
  * a message; six-joint arms only. */

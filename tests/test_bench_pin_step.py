@@ -113,7 +113,7 @@ def test_each_arm_matches_the_generated_split_step_exact_and_damped(built):
             q, qd = rng.uniform(lo, hi), rng.uniform(-2, 2, 6)
             f_h = np.concatenate([rng.uniform(-20, 20, 3), rng.uniform(-2, 2, 3)])
             w_p, y_f, m_x, n_r = (rng.uniform(-3, 3, 6) for _ in range(4))
-            ours = [np.zeros(n) for n in (3, 9, 6, 6, 1, 99)]
+            ours = [np.zeros(n) for n in (3, 9, 6, 6, 1, 87)]
             lib.pinstep_arm_measure(ctx, k, p(q), p(qd), p(f_h), *map(p, ours))
             theirs = gen.call_raw(f"arm{k}_measure", [q, qd, f_h], [True] * 6)
             for name, a, b in zip(("p_b", "R_b", "s_b", "f_b", "w"), ours, theirs, strict=False):
