@@ -23,7 +23,7 @@
 // Six-joint arms with a spherical wrist only (J_i square: no null space, so the posture term
 // sigma does not enter); the wrist centre is found at load from Pinocchio's Jacobian (the
 // point on the last three axes: J_v,k + ω_k × d = 0, k = 4, 5, 6, by least squares).
-// Nothing allocates per call: the Data, the Jacobian and the zero acceleration are the arm's.
+// Nothing allocates per call: the Data is the arm's and every Eigen object has a fixed size.
 //
 // Compiled once into libbench_pinstep.so with every template instantiated here at the bench's
 // flags and hidden (pinstep.map exports only pinstep_*), like pinhdr, so it cannot interpose with the
@@ -45,7 +45,6 @@ namespace {
 
 typedef Eigen::Matrix<double, 6, 6> Mat6;
 typedef Eigen::Matrix<double, 6, 1> Vec6;
-typedef Eigen::Matrix<double, 6, Eigen::Dynamic> Mat6x;
 
 // The arm's terms, as measure writes them into the step terms and control reads them back.
 enum {
@@ -69,8 +68,8 @@ struct Arm {
   Eigen::Matrix3d rb, rg;  // base rotation, grasp rotation (hand to object estimate)
   Eigen::Vector3d pb, lh;  // base position, hand origin to O_a in hand axes
   Eigen::Vector3d centre;  // hand origin to the wrist centre, hand axes
-  Eigen::VectorXd zero;
-  Mat6x J;                 // the frame Jacobian, base axes (6 x 6, allocated at load)
+  Vec6 zero;
+  Mat6 J;                  // the frame Jacobian, base axes (fixed size: no temporaries)
 };
 
 struct System {
@@ -99,7 +98,7 @@ inline Eigen::Matrix3d skew(const Eigen::Vector3d &v) {
 // do not meet, at a configuration away from the PUMA's singularities.
 bool wrist_centre(Arm &a) {
   using namespace pinocchio;
-  Eigen::VectorXd q(6);
+  Vec6 q;
   q << 0.3, -0.7, 0.9, 0.4, 0.8, -0.5;
   computeFrameJacobian(a.model, a.data, q, a.hand, LOCAL_WORLD_ALIGNED, a.J);
   updateFramePlacement(a.model, a.data, a.hand);
@@ -137,8 +136,8 @@ PINSTEP_API void *pinstep_load(const char *path, char *err, int errlen) {
       a.pb = m.base.topRightCorner<3, 1>();
       a.rg = m.grasp.topLeftCorner<3, 3>();
       a.lh = m.grasp.topRightCorner<3, 1>();
-      a.zero = Eigen::VectorXd::Zero(6);
-      a.J = Mat6x::Zero(6, 6);
+      a.zero.setZero();
+      a.J.setZero();
       if (!wrist_centre(a)) {
         delete sys;
         std::snprintf(err, static_cast<size_t>(errlen), "arm %d: no spherical wrist", i);
@@ -161,7 +160,7 @@ PINSTEP_API void pinstep_arm_measure(void *ctx, int i, const double *q_in, const
                                      double *f_b, double *w, double *terms) {
   using namespace pinocchio;
   Arm &a = static_cast<System *>(ctx)->arms[static_cast<size_t>(i)];
-  const Eigen::Map<const Eigen::VectorXd> q(q_in, 6), v(qd_in, 6);
+  const Eigen::Map<const Vec6> q(q_in), v(qd_in);
   forwardKinematics(a.model, a.data, q, v, a.zero);
   updateFramePlacement(a.model, a.data, a.hand);
   computeJointJacobians(a.model, a.data);
