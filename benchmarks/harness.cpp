@@ -44,49 +44,36 @@
 
 #include "bench.h"
 
-// ---- registry of generated systems (filled by constructors in bench_system.c objects) ------
+// ---- registries, filled by constructors in the C objects before main --------------------------
 
-static const bench_system *g_systems[64];
-static int g_nsystems;
+// Zero-initialised members: constant initialisation, so a constructor that runs before this
+// file's dynamic initialisation still finds it empty and ready.
+template <typename T, int N>
+struct Registry {
+  const T *items[N] = {};
+  int n = 0;
+  void add(const T *t) {
+    if (n < N) items[n++] = t;
+  }
+  const T *find(const std::string &name) const {
+    for (int i = 0; i < n; ++i)
+      if (name == items[i]->name) return items[i];
+    return nullptr;
+  }
+};
 
-extern "C" void bench_register(const bench_system *s) {
-  if (g_nsystems < 64) g_systems[g_nsystems++] = s;
-}
+static Registry<bench_system, 64> g_systems;      // generated systems (bench_system.c)
+static Registry<bench_kernels, 16> g_kernels;     // per-arm kernel sets (bench_kernels.c)
+static Registry<bench_pin_step, 16> g_pin_steps;  // steps on Pinocchio's C++ API (bench_pin_step.c)
 
-static const bench_system *find_system(const std::string &name) {
-  for (int i = 0; i < g_nsystems; ++i)
-    if (name == g_systems[i]->name) return g_systems[i];
-  return nullptr;
-}
+extern "C" void bench_register(const bench_system *s) { g_systems.add(s); }
+extern "C" void bench_register_kernels(const bench_kernels *k) { g_kernels.add(k); }
+extern "C" void bench_register_pin_step(const bench_pin_step *s) { g_pin_steps.add(s); }
 
-// ---- registry of per-arm kernel sets (bench_kernels.c objects) ------------------------------
-
-static const bench_kernels *g_kernels[16];
-static int g_nkernels;
-
-extern "C" void bench_register_kernels(const bench_kernels *k) {
-  if (g_nkernels < 16) g_kernels[g_nkernels++] = k;
-}
-
-static const bench_kernels *find_kernels(const std::string &name) {
-  for (int i = 0; i < g_nkernels; ++i)
-    if (name == g_kernels[i]->name) return g_kernels[i];
-  return nullptr;
-}
-
-// ---- registry of the steps on Pinocchio's C++ API (bench_pin_step.c objects) ---------------
-
-static const bench_pin_step *g_pin_steps[16];
-static int g_npin_steps;
-
-extern "C" void bench_register_pin_step(const bench_pin_step *s) {
-  if (g_npin_steps < 16) g_pin_steps[g_npin_steps++] = s;
-}
-
+static const bench_system *find_system(const std::string &name) { return g_systems.find(name); }
+static const bench_kernels *find_kernels(const std::string &name) { return g_kernels.find(name); }
 static const bench_pin_step *find_pin_step(const std::string &name) {
-  for (int i = 0; i < g_npin_steps; ++i)
-    if (name == g_pin_steps[i]->name) return g_pin_steps[i];
-  return nullptr;
+  return g_pin_steps.find(name);
 }
 
 // ---- Pinocchio builds that are linked in ---------------------------------------------------
@@ -469,7 +456,7 @@ int main(int argc, char **argv) {
   // the kernel sets (pcg_* first are Pinocchio's code generation, gen_* the generator's)
   std::vector<std::pair<const bench_kernels *, void *>> ksets;
   if (kernel_sets.empty())  // default: every set linked in
-    for (int i = 0; i < g_nkernels; ++i) kernel_sets.push_back(g_kernels[i]->name);
+    for (int i = 0; i < g_kernels.n; ++i) kernel_sets.push_back(g_kernels.items[i]->name);
   for (const std::string &k : kernel_sets) {
     const bench_kernels *t = find_kernels(k);
     if (!t) {

@@ -73,13 +73,7 @@ def method(res: dict) -> Iterator[str]:
             "the per-arm quantities come from Pinocchio; the folder is otherwise "
             "`codegen.emit.generate_system`'s, emitted by the same CasADi code generator. Its "
             "torques are compared with the generated step's at every state (fresh "
-            "controllers, the same inputs): "
-            + ", ".join(
-                f"{k[9:]} {c['tau']:.0e}"
-                for k, c in res["timing"]["checks"].items()
-                if k.startswith("step_pcg_")
-            )
-            + " relative."
+            "controllers, the same inputs): " + _torque_checks(res, "pcg") + " relative."
         )
     else:
         yield f"- **Pinocchio's own code generation**: not built ({pcg.get('unavailable')})."
@@ -91,6 +85,17 @@ def method(res: dict) -> Iterator[str]:
         "straight-line code for the instruction cache); only the call is timed (with the "
         "clock's own cost, a few tens of ns, in every variant alike). The same eviction "
         "precedes every call of the cold callgrind runs (instruction-cache misses per step)."
+    )
+
+
+def _torque_checks(res: dict, twin: str) -> str:
+    """The harness's torque checks of a step's twin (``pcg``, ``pin``) against the generated
+    step: "<system> <largest relative difference>", comma-separated."""
+    pre = f"step_{twin}_"
+    return ", ".join(
+        f"{k[len(pre) :]} {c['tau']:.0e}"
+        for k, c in res["timing"]["checks"].items()
+        if k.startswith(pre)
     )
 
 
@@ -107,22 +112,18 @@ def _pin_step_method(res: dict) -> Iterator[str]:
         "`forwardKinematics(q, v, 0)`, `updateFramePlacement` (the hand), "
         "`computeJointJacobians` + `getFrameJacobian` (LOCAL_WORLD_ALIGNED) and "
         "`getFrameClassicalAcceleration` (J̇θ̇), then in Eigen p_bi, R_bi, s_bi, f_bi, the "
-        "manipulability |det J_i| (an LU of J_i, kept for control) and the tip bias b_i, then "
-        "the folder's own object-level `couple`; `control` the folder's `couple_control`, "
-        "then per arm θ̈* = J_i⁻¹ D(l_i)ᵀ (w_p,i − b_i) by the LU factors, `rnea(q, v, θ̈*)` "
+        "tip bias b_i and, at the wrist centre (found at load from Pinocchio's Jacobian), the "
+        "inverses of J_i's 3 × 3 blocks and the manipulability |det A| |det C|, then the "
+        "folder's own object-level `couple`; `control` the folder's `couple_control`, then "
+        "per arm θ̈* = J_i⁻¹ D(l_i)ᵀ (w_p,i − b_i) by two 3 × 3 solves (the generated step's "
+        "algebra; a 6 × 6 LU instead cost 1.6k instructions more per arm), `rnea(q, v, θ̈*)` "
         "and the Jacobian-transpose terms: τ_pm,i = rnea + J_biᵀ (m_x + n_r), "
         "τ_f,i = J_biᵀ y_f,i (`control_dls`: J_iᵀ (J_i J_iᵀ + λ² I)⁻¹ by Cholesky). So the "
         "object level, Ψ, the errors and the runtime are the generated step's code and only "
         "the per-arm part is Pinocchio's, called as a user of its C++ API would (the templates "
         "instantiated at the bench's flags in `libbench_pinstep.so`). Its torques are "
         "compared with the generated step's at every state (fresh controllers, the same "
-        "inputs): "
-        + ", ".join(
-            f"{k[9:]} {c['tau']:.0e}"
-            for k, c in res["timing"]["checks"].items()
-            if k.startswith("step_pin_")
-        )
-        + " relative."
+        "inputs): " + _torque_checks(res, "pin") + " relative."
     )
 
 
