@@ -30,9 +30,10 @@ typedef char pin_step_terms_fit[MA_R * PINSTEP_ARM_TERMS + 15 <= MA_DIM(NTERMS) 
 
 static void *g_pin; /* the Pinocchio side's models (pinstep_load) */
 
-int MA(measure)(const real *theta, const real *dtheta, const real *f_h, const real *sdot_a,
-                const real *payload, real *z, real *R_a, real *u, real *h, real *w, real *terms,
-                MA(step_work) *work) {
+int MA(measure)(const real theta[MA_N], const real dtheta[MA_N], const real f_h[MA_NU],
+                const real sdot_a[6], const real payload[MA_NPAYLOAD], real z[MA_NU],
+                real R_a[9], real u[MA_NU], real h[MA_NU], real w[MA_R],
+                real terms[MA_DIM(NTERMS)], MA(step_work) *work) {
   static const int offset[MA_R] = MA_DIM(ARM_OFFSETS);
   real p_b[3 * MA_R], R_b[9 * MA_R], s_b[6 * MA_R], f_b[6 * MA_R], w_arm[MA_R];
   int i;
@@ -59,14 +60,16 @@ static int torques(const real *terms, const real *x_p, const real *x_f, const re
   return 0;
 }
 
-int MA(control)(const real *terms, const real *sigma, const real *x_p, const real *x_f,
-                const real *payload, real *tau_pm, real *tau_f, MA(step_work) *work) {
+int MA(control)(const real terms[MA_DIM(NTERMS)], const real sigma[MA_N], const real x_p[MA_NU],
+                const real x_f[MA_NU], const real payload[MA_NPAYLOAD], real tau_pm[MA_N],
+                real tau_f[MA_N], MA(step_work) *work) {
   (void)sigma; /* six-joint arms: no null space */
   return torques(terms, x_p, x_f, NULL, payload, tau_pm, tau_f, work);
 }
 
-int MA(control_dls)(const real *terms, const real *sigma, const real *x_p, const real *x_f,
-                    const real *damping, const real *payload, real *tau_pm, real *tau_f,
+int MA(control_dls)(const real terms[MA_DIM(NTERMS)], const real sigma[MA_N],
+                    const real x_p[MA_NU], const real x_f[MA_NU], const real damping[1],
+                    const real payload[MA_NPAYLOAD], real tau_pm[MA_N], real tau_f[MA_N],
                     MA(step_work) *work) {
   (void)sigma;
   return torques(terms, x_p, x_f, damping, payload, tau_pm, tau_f, work);

@@ -26,8 +26,8 @@
 // Nothing allocates per call: the Data is the arm's and every Eigen object has a fixed size.
 //
 // Compiled once into libbench_pinstep.so with every template instantiated here at the bench's
-// flags and hidden (pinstep.map exports only pinstep_*), like pinhdr, so it cannot interpose with the
-// library build of pin_terms.cpp linked into the same harness.
+// flags and hidden (pinstep.map exports only pinstep_*), like pinhdr, so it cannot interpose
+// with the library build of pin_terms.cpp linked into the same harness.
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -151,7 +151,9 @@ PINSTEP_API void *pinstep_load(const char *path, char *err, int errlen) {
   }
 }
 
-PINSTEP_API int pinstep_r(void *ctx) { return static_cast<int>(static_cast<System *>(ctx)->arms.size()); }
+PINSTEP_API int pinstep_r(void *ctx) {
+  return static_cast<int>(static_cast<System *>(ctx)->arms.size());
+}
 
 // Arm i's measure (see the file's comment): p_b (3), R_b (9), s_b (6), f_b (6), w (1) and its
 // terms (PINSTEP_ARM_TERMS); f_h the hand's wrench in hand axes.
