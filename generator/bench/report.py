@@ -66,15 +66,15 @@ def _finish_axes(ax, rs, ylabel: str, title: str) -> None:
     ax.set_title(title)
 
 
-COLOURS = {"gen": "C0", "pcg": "C1", "pin2p": "C2", "pinsep": "C3"}
+COLOURS = {"gen": "C0", "pcg": "C1", "pinapi": "C4", "pin2p": "C2", "pinsep": "C3"}
 """One colour per contestant of the step plot (warm solid, cold dashed)."""
 
 
 def plot_cost(res: dict, png_path: Path) -> bool:
     """cost_vs_r.png: step time against r for every contestant, warm and cold (the generated
-    step, the step composed from Pinocchio-codegen kernels, Pinocchio's r bundles by two and
-    four passes, the fused-kernel experiment), and every cost normalised to r = 2 against the
-    linear r / 2."""
+    step, the step composed from Pinocchio-codegen kernels, the law on Pinocchio's C++ API,
+    Pinocchio's r bundles by two and four passes, the fused-kernel experiment), and every cost
+    normalised to r = 2 against the linear r / 2."""
     rs = res["rs"]
     names = {r: f"ring{r}_puma560" for r in rs}
     fig = Figure(figsize=(11, 4.4))
@@ -89,6 +89,7 @@ def plot_cost(res: dict, png_path: Path) -> bool:
         for key, marker, label in (
             ("gen", "o", "control step (generated C + runtime)"),
             ("pcg", "^", "the step composed from Pinocchio-codegen kernels"),
+            ("pinapi", "P", "the law on Pinocchio's C++ API"),
             ("pin2p", "s", "Pinocchio C++: r bundles, two passes"),
             ("pinsep", "d", "Pinocchio C++: r bundles, four passes"),
         ):
