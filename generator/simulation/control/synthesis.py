@@ -187,6 +187,7 @@ class _Evaluator:
         self.scored = dist if dist.path is None else dataclasses.replace(dist, quantile=P95)
         self.count = 0
         self._last: tuple[Gains, object] | None = None
+        self._channels: dict = {}
 
     def loop(self, g: Gains):
         """The cell's loop with ``g``; the last one kept (a candidate's margins, then its
@@ -196,10 +197,17 @@ class _Evaluator:
         return self._last[1]
 
     def channels(self, g: Gains, theta=cmg.SEARCH_THETA) -> tuple[dict, dict]:
-        """(every joint channel's margins, every law channel's)."""
-        self.count += 1
-        c = self.loop(g)
-        return cmg.channel_margins(c, theta=theta), cmg.channel_margins(c, theta=theta, basis="law")
+        """(every joint channel's margins, every law channel's); kept per candidate on the
+        search grid (a bisection's last candidate is the one the search then scores)."""
+        key = (g, theta is cmg.SEARCH_THETA)
+        if key not in self._channels:
+            self.count += 1
+            c = self.loop(g)
+            self._channels[key] = (
+                cmg.channel_margins(c, theta=theta),
+                cmg.channel_margins(c, theta=theta, basis="law"),
+            )
+        return self._channels[key]
 
     def margins(self, g: Gains, theta=cmg.SEARCH_THETA) -> dict:
         """The margins the floors hold on (``CONSTRAINED``): every joint channel's and every
