@@ -10,22 +10,18 @@ import pytest
 
 from generator.description.system import load_system
 from generator.simulation.control import payload_residual as pr
-from generator.simulation.control.identification import identify_payload
-from generator.simulation.control.runtime_controller import TARE_SAMPLES, RuntimeController
-from generator.simulation.experiments.closed_loop import cell_for
+from generator.simulation.control.runtime_controller import RuntimeController
+from generator.simulation.experiments.closed_loop import cell_for, prepare
 from generator.simulation.experiments.scenarios import Scenario
 from generator.simulation.plant.profile import PlantProfile
 
 SEEDS = 12
 
 
-def test_tare_samples_are_the_runs():
-    assert pr.TARE_SAMPLES == TARE_SAMPLES
-
-
 def test_covariance_predicts_the_identifications_on_the_plant():
-    """SEEDS identifications of the dual PUMA's rod by the C runtime (tare, five poses of the
-    plant's static equilibrium, the run's sensors and encoders, the seed's object mismatch):
+    """SEEDS identifications of the dual PUMA's rod by the C runtime, as a run prepares (tare,
+    five poses of the plant's static equilibrium, the run's sensors and encoders, the seed's
+    object mismatch; ``closed_loop.prepare``, which refuses a failed identification):
     their errors e against the predicted Σ_x. With e ~ N(0, Σ_x), eᵀ Σ_x⁻¹ e is χ² with 4
     degrees of freedom, mean 4 and variance 8, so its mean over SEEDS draws lies within 3 of
     its standard deviations √(8 / SEEDS) of 4 (a covariance off by 2× in every direction
@@ -39,18 +35,9 @@ def test_covariance_predicts_the_identifications_on_the_plant():
     for seed in range(SEEDS):
         cell = cell_for(system, "track", profile=PlantProfile.realistic(seed))
         ctrl = RuntimeController(scenario, cell.gains, generated=cell.generated, dt=cell.dt_ctrl)
-        sensors = cell.sensors()
-        ctrl.tare(sensors)
-        enc = cell.encoders()
-        est = identify_payload(
-            ctrl,
-            scenario,
-            cell.make_plant(None),
-            cell.plant_system.object,
-            sensors,
-            quantise=enc.quantise,
-        )
-        assert est["rc"] == 0
+        ctrl.preparation = {}
+        prepare(ctrl, cell, scenario, tare=True, identify=True, friction="described")
+        est = ctrl.preparation["payload"]
         e = np.r_[
             est["mass"] - est["true_mass"],
             est["mass"] * np.asarray(est["com"]) - est["true_mass"] * est["true_com"],

@@ -109,7 +109,7 @@ class Law:
             kf_internal=six(gains.kf_internal),
             ki_internal=six(gains.ki_internal),
             kv_internal=six(gains.kv_internal),
-            ki_z=six(getattr(gains, "ki_z", (0.0, 0.0))),
+            ki_z=six(gains.ki_z),
             s_e=np.asarray(gains.s_e, dtype=float),
             wrist_hz=gains.filter_hz if gains.filter_hz > 0 else None,
             dob_hz=float(gains.dob_hz),

@@ -26,6 +26,9 @@ import numpy as np
 from ...description import spatial
 from ...reference.closed_chain import InverseKinematicsError, state_from_object
 
+TARE_SAMPLES = 200
+"""Readings averaged by the tare (1.4 s at 7 ms): the bias estimate's error is σ/√200, 0.035 N
+for σ = 0.5 N."""
 TILT = np.radians(15.0)
 """Tilt of the identification poses about world x and y (rad)."""
 SAMPLES_PER_POSE = 40

@@ -35,10 +35,8 @@ import numpy as np
 import pinocchio as pin
 
 from ...description import spatial
-from .identification import SAMPLES_PER_POSE, identification_poses
+from .identification import SAMPLES_PER_POSE, TARE_SAMPLES, identification_poses
 
-TARE_SAMPLES = 200
-"""The tare's readings (``runtime_controller.TARE_SAMPLES``; equal by a test)."""
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
 
@@ -112,7 +110,6 @@ def residual_sources(system, path, cov: np.ndarray):
 
 
 __all__ = [
-    "TARE_SAMPLES",
     "object_wrench",
     "residual_covariance",
     "residual_sources",

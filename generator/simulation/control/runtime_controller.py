@@ -56,11 +56,8 @@ from ..plant.environment import SinusoidalSurface
 from ..plant.profile import PlantProfile
 from .gain_rule import default_gains
 from .gains import GAINS, IDEAL_GAINS, Gains, is_ideal
+from .identification import TARE_SAMPLES
 from .model_folder import folder_for
-
-TARE_SAMPLES = 200
-"""Readings averaged by the tare (1.4 s at 7 ms): the bias estimate's error is σ/√200, 0.035 N
-for σ = 0.5 N."""
 
 
 def surface_frame(surface: SinusoidalSurface, x: float) -> tuple[np.ndarray, np.ndarray]:

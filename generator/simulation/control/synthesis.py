@@ -199,7 +199,7 @@ class _Evaluator:
     def channels(self, g: Gains, theta=cmg.SEARCH_THETA) -> tuple[dict, dict]:
         """(every joint channel's margins, every law channel's); kept per candidate on the
         search grid (a bisection's last candidate is the one the search then scores)."""
-        key = (g, theta is cmg.SEARCH_THETA)
+        key = (g, id(theta))  # the module-level grids (SEARCH_THETA, force_loop.THETA)
         if key not in self._channels:
             self.count += 1
             c = self.loop(g)

@@ -95,7 +95,7 @@ class Sources:
     link's ±μ); None: all uniform."""
 
     def joined(self, forces: np.ndarray, sigma: np.ndarray, normal: bool) -> Sources:
-        """These and further sources (``forces`` (k, 6r, m'), on the same samples)."""
+        """These and further sources (``forces`` (k, 6r + 6, m'), on the same samples)."""
         flags = np.zeros(len(self.sigma), bool) if self.normal is None else self.normal
         return Sources(
             self.t,
