@@ -395,6 +395,7 @@ def _structs(manifest: dict, real):
             ("dob_fr_sent", real * (DOB_HISTORY * n)),
             ("fr_dtheta_d_prev", real * n),
             ("dob_steps", ctypes.c_int),
+            ("dob_head", ctypes.c_int),
             ("ident_ata", real * 16),
             ("ident_atb", real * 4),
             ("ident_btb", real * 2),

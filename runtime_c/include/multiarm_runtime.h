@@ -180,7 +180,8 @@
 #define MA_R MA_DIM(R)
 #define MA_N MA_DIM(N)
 #define MA_NU MA_DIM(NU)
-/* Torques the disturbance observer remembers: its assumed actuation delay is < this. */
+/* Torques the disturbance observer remembers: its assumed actuation delay is < this (a power of
+ * two: the histories are rings indexed by a mask). */
 #define MA_DOB_HISTORY 8
 #define MA_NPAYLOAD MA_DIM(NPAYLOAD)
 
@@ -405,11 +406,15 @@ typedef struct MA(controller) {
   MA(real) dob_estimate[MA_N]; /* observer: the filtered disturbance torque tau_d */
   MA(real) dob_dtheta_prev[MA_N]; /* observer: dtheta of the previous step */
   MA(real) dob_f_prev[MA_NU];  /* observer: the previous step's wrist wrenches, raw - bias */
-  MA(real) dob_tau_sent[MA_DOB_HISTORY][MA_N]; /* observer: [0] the last torque sent less its
-                                friction compensation (tau - tau_fr), ... */
-  MA(real) dob_fr_sent[MA_DOB_HISTORY][MA_N]; /* observer: the friction compensations sent */
+  MA(real) dob_tau_sent[MA_DOB_HISTORY][MA_N]; /* observer: a ring, [dob_head] the last torque
+                                sent less its friction compensation (tau - tau_fr), the row
+                                after it the one before, ... */
+  MA(real) dob_fr_sent[MA_DOB_HISTORY][MA_N]; /* observer: the friction compensations sent
+                                (the same ring) */
   MA(real) fr_dtheta_d_prev[MA_N]; /* the previous step's reference joint velocity J^+ u_d */
   int dob_steps;             /* observer: steps since reset (estimation starts when enough) */
+  int dob_head;              /* observer: the histories' row of the last step (a ring: a commit
+                                moves it back one row instead of shifting every row) */
   MA(real) ident_ata[16];    /* payload identification: running mean of A^T A (4 x 4) */
   MA(real) ident_atb[4];     /*   ... of A^T b */
   MA(real) ident_btb[2];     /*   ... of |b_force|^2 and |b_moment|^2 (for the residuals) */
@@ -424,7 +429,8 @@ typedef struct MA(controller) {
   MA(real) fid_speed_min;    /*   |v| below it: the sample is not used */
   int fid_active;            /*   1 between ctrl_friction_begin and ctrl_friction_end */
   MA(real) jts_estimate[MA_N]; /* joint torque loop: the filtered residual loss f */
-  MA(real) jts_sent[MA_DOB_HISTORY][MA_N]; /* ... the compensations tau_jts sent, [0] the last */
+  MA(real) jts_sent[MA_DOB_HISTORY][MA_N]; /* ... the compensations tau_jts sent (the same
+                                ring) */
   /* ---- the committed parameters: what the runtime reads (ctrl_commit writes them; read-only
    * to the caller) ---- */
   MA(ctrl_params) active;    /* the parameter fields as the last accepted ctrl_commit saw them

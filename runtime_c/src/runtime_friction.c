@@ -65,12 +65,12 @@ int MA(rt_jts_on)(const MA(controller) *c) { return c->active.jts_gain > C_(0.0)
 int MA(rt_jts_loop)(const MA(controller) *c, const real *tau_s, const real *dtheta,
                     real *estimate_new, real *tau_jts) {
   const MA(ctrl_params) *p = &c->active;
-  const int d = p->dob_delay;
+  const int d = MA(rt_sent_row)(c, p->dob_delay);
   const real b = p->jts_cutoff > C_(0.0) ? -M_(expm1)(-TWO_PI * p->jts_cutoff * p->dt) : C_(1.0);
   int i;
   for (i = 0; i < MA_N; ++i) {
     real f = c->jts_estimate[i];
-    if (c->dob_steps > d) {
+    if (c->dob_steps > p->dob_delay) {
       const real a = (dtheta[i] - c->dob_dtheta_prev[i]) / p->dt;
       const real e = c->dob_tau_sent[d][i] + c->jts_sent[d][i] - tau_s[i] - p->jts_armature[i] * a;
       f += b * (e - f);

@@ -115,6 +115,12 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
 
 /* ---- the observer and the null-space term (runtime_observer.c) ------------------------------- */
 
+/* The row of the observer's histories (dob_tau_sent, dob_fr_sent, jts_sent) that holds the
+ * step `age` steps before the last committed one (age 0: the last), a ring indexed by a mask. */
+typedef char MA(rt_history_is_a_power_of_two)[(MA_DOB_HISTORY & (MA_DOB_HISTORY - 1)) ? -1 : 1];
+static inline int MA(rt_sent_row)(const MA(controller) *c, int age) {
+  return (c->dob_head + age) & (MA_DOB_HISTORY - 1);
+}
 int MA(rt_observe_arm)(MA(controller) *c, int k, const real *terms, const real *dtheta,
                        real *dob_new, real *raw);
 void MA(rt_commit_observer_joints)(MA(controller) *c, int o, int n, const real *tau,

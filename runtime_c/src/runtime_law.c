@@ -275,10 +275,10 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
     /* friction identification: at t_{k-1}, the torque the joints lost (the compensations
      * applied less the raw residual) against that step's reference joint velocity */
     if (c->fault == MA_CTRL_FAULT_NONE && c->fid_active && raw_all) {
-      const real *fr_before = c->dob_fr_sent[p->dob_delay + 1];
-      const real *fr_after = c->dob_fr_sent[p->dob_delay];
-      const real *jts_before = c->jts_sent[p->dob_delay + 1];
-      const real *jts_after = c->jts_sent[p->dob_delay];
+      const int before = MA(rt_sent_row)(c, p->dob_delay + 1);
+      const int after = MA(rt_sent_row)(c, p->dob_delay);
+      const real *fr_before = c->dob_fr_sent[before], *fr_after = c->dob_fr_sent[after];
+      const real *jts_before = c->jts_sent[before], *jts_after = c->jts_sent[after];
       for (i = 0; i < MA_N; ++i) y[i] = C_(0.5) * (fr_before[i] + fr_after[i]) - raw[i];
       if (jts)
         for (i = 0; i < MA_N; ++i) y[i] += C_(0.5) * (jts_before[i] + jts_after[i]);

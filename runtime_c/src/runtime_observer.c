@@ -19,8 +19,8 @@ int MA(rt_observe_arm)(MA(controller) *c, int k, const real *terms, const real *
   /* every quantity at t_{k-1}: a centred there, the wrench sampled there, the torque the mean
    * of the two intervals around it (less its friction compensation: the history holds
    * tau - tau_fr) */
-  const real *tau_before = c->dob_tau_sent[p->dob_delay + 1];
-  const real *tau_after = c->dob_tau_sent[p->dob_delay];
+  const real *tau_before = c->dob_tau_sent[MA(rt_sent_row)(c, p->dob_delay + 1)];
+  const real *tau_after = c->dob_tau_sent[MA(rt_sent_row)(c, p->dob_delay)];
   const int o = offset[k], n = joints[k];
   const real *fk = c->dob_f_prev + 6 * k;
   const int on = p->dob_cutoff > C_(0.0);
@@ -47,43 +47,30 @@ int MA(rt_observe_arm)(MA(controller) *c, int k, const real *terms, const real *
   return 2;
 }
 
-/* Row k of history h takes row k - 1's entry j, for k = MA_DOB_HISTORY - 1 .. 1, oldest first.
- * Unrolled by the compiler (the loop as written costs a compare and a branch per move, and the
- * three histories of 12 joints make 252 moves a step: about 40 % of them overhead on a
- * Cortex-M4F, issue 29). */
-static void shift_history(real h[MA_DOB_HISTORY][MA_N], int j) {
-  int k;
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC unroll 8
-#elif defined(__clang__)
-#pragma unroll
-#endif
-  for (k = MA_DOB_HISTORY - 1; k > 0; --k) h[k][j] = h[k - 1][j];
-}
-
 /* After a good step: the observer's joint state of joints o .. o+n-1 (the torque sent less its
- * friction compensation and the joint torque loop's, and those compensations, into the
- * history; the estimate; the velocity the next acceleration differences against). tau_jts
- * NULL: the loop is off (its history shifts in 0, the torque is stored less tau_fr alone). The
- * loop's history is shifted when it is off too: it must hold 0 for the steps it was off when
- * a commit turns it on again. */
+ * friction compensation and the joint torque loop's, and those compensations, into a new row
+ * of the histories; the estimate; the velocity the next acceleration differences against).
+ * Called once per step (by ctrl_step for every joint, by a board for its arm's): it moves the
+ * rings' head back one row, so the row written is the oldest, and no row is copied (shifting
+ * the three histories of 12 joints was 252 moves a step, issue 29). tau_jts NULL: the loop is
+ * off (its row holds 0, the torque is stored less tau_fr alone): it must hold 0 for the steps
+ * it was off when a commit turns it on again. */
 void MA(rt_commit_observer_joints)(MA(controller) *c, int o, int n, const real *tau,
                                    const real *tau_fr, const real *tau_jts, const real *dob_new,
                                    const real *dtheta) {
   static const real off[MA_N] = {C_(0.0)}; /* the loop's compensation when it is off */
   const real *comp = tau_jts ? tau_jts : off;
+  const int row = (c->dob_head + MA_DOB_HISTORY - 1) & (MA_DOB_HISTORY - 1);
   int i;
+  c->dob_head = row;
   for (i = 0; i < n; ++i) {
     /* read before the stores into c (which the compiler cannot tell apart from the inputs);
      * x - (+0) is x bit for bit (-0 included), so the loop off stores tau - tau_fr */
     const real fr = tau_fr[i], jts = comp[i];
     const real sent = tau[i] - fr - jts, estimate = dob_new[i], velocity = dtheta[i];
-    shift_history(c->dob_tau_sent, o + i);
-    shift_history(c->dob_fr_sent, o + i);
-    shift_history(c->jts_sent, o + i);
-    c->dob_tau_sent[0][o + i] = sent;
-    c->dob_fr_sent[0][o + i] = fr;
-    c->jts_sent[0][o + i] = jts;
+    c->dob_tau_sent[row][o + i] = sent;
+    c->dob_fr_sent[row][o + i] = fr;
+    c->jts_sent[row][o + i] = jts;
     c->dob_estimate[o + i] = estimate;
     c->dob_dtheta_prev[o + i] = velocity;
   }

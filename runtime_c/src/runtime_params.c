@@ -295,6 +295,7 @@ void MA(ctrl_reset)(MA(controller) *c) {
   }
   for (i = 0; i < MA_NU; ++i) c->dob_f_prev[i] = C_(0.0);
   c->dob_steps = 0;
+  c->dob_head = 0;
   c->saturated_last = 0;
   c->fault = MA_CTRL_FAULT_NONE;
   c->status = 0u;

@@ -291,8 +291,8 @@ static void test_compensation(void) {
           "tau_fr[%d] %g vs %g", i, (double)out.tau_fr[i], expect);
     CHECK(fabs((double)(out.tau[i] - off.tau[i] - out.tau_fr[i])) <= 10.0 * T_TOL * (1.0 + fabs(expect)),
           "tau carries tau_fr [%d]", i);
-    CHECK(c.dob_tau_sent[0][i] == out.tau[i] - out.tau_fr[i] &&
-              c.dob_fr_sent[0][i] == out.tau_fr[i],
+    CHECK(c.dob_tau_sent[c.dob_head][i] == out.tau[i] - out.tau_fr[i] &&
+              c.dob_fr_sent[c.dob_head][i] == out.tau_fr[i],
           "observer history [%d]", i);
     CHECK(c.fr_dtheta_d_prev[i] == v[i] || fabs((double)(c.fr_dtheta_d_prev[i] - v[i])) < 10.0 * T_TOL,
           "reference velocity kept [%d]", i);

@@ -23,13 +23,15 @@ the contact feedforward, the anti-windup clamp, the null-space posture term of `
         internal  the pair (K_f, K_i) = s · ``INTERNAL_BASE``, s the largest of
                   ``INTERNAL_SCALES`` keeping every channel's margins (the most
                   rejection of the wrench's disturbances the margins allow);
+        contact   (press, surface) K_v = κ M (M the damped mass
+                  of ``force_loop.damped_mass``) for κ in ``CONTACT_KV_PER_KG``, each with
+                  the largest K_f of ``CONTACT_KF`` keeping them, no integral; the best of
+                  them goes on (trying every contact candidate with every pose integral
+                  took 20-30 min per press cell, about four times this);
         pose integral  K_iz = ω_i K_p for each ω_i of ``POSE_INTEGRAL_WI`` (0: none) whose
                   candidate keeps the margins: it removes the static error the identified
                   payload's residual leaves (``payload_residual``), at a phase cost near
                   the pose loop's crossover, and the score decides;
-        contact   (press, surface) K_v = κ M (M the damped mass of ``force_loop.damped_mass``)
-                  for κ in ``CONTACT_KV_PER_KG``, each with the largest K_f of
-                  ``CONTACT_KF`` keeping them; no integral;
     and the candidate meeting every margin with the smallest score wins (with a path, the
     score is read at the ``P95`` quantile of the model error's draws). When no candidate
     meets every margin, the one whose worst shortfall (in dB and degrees, each against its
@@ -188,6 +190,7 @@ class _Evaluator:
         self.count = 0
         self._last: tuple[Gains, object] | None = None
         self._channels: dict = {}
+        self._ranked: dict = {}
 
     def loop(self, g: Gains):
         """The cell's loop with ``g``; the last one kept (a candidate's margins, then its
@@ -216,6 +219,15 @@ class _Evaluator:
 
     def meets(self, g: Gains) -> bool:
         return _shortfall(self.margins(g)) == 0.0
+
+    def ranked(self, g: Gains) -> tuple[float, float]:
+        """(the worst shortfall below the floors, the score: inf unless every floor is met):
+        the search's order, kept per candidate (a press candidate is ranked among its
+        contact gains, then again against the best)."""
+        if g not in self._ranked:
+            short = _shortfall(self.margins(g))
+            self._ranked[g] = (short, self.score(g)[0] if short == 0.0 else math.inf)
+        return self._ranked[g]
 
     def score(self, g: Gains) -> tuple[float, cmg.NoiseResponse]:
         c = self.loop(g)
@@ -297,14 +309,15 @@ def synthesise(
                 if k is None:
                     continue
                 gi = _internal(gp, SCALES_UP[k])
-                for gz in _pose_integrals(gi, ev):
-                    for gc in _contacts(gz, mass, ev) if pushing else [gz]:
-                        ms = ev.margins(gc)
-                        short = _shortfall(ms)
-                        sc = ev.score(gc)[0] if short == 0.0 else math.inf
-                        if best_key is None or (short, sc) < best_key:
-                            best, best_key = gc, (short, sc)
-                            row["score"] = sc
+                if pushing:  # the contact gains first, then the pose integral on the best
+                    gc = min(_contacts(gi, mass, ev), key=ev.ranked)
+                    candidates = _pose_integrals(gc, ev)
+                else:
+                    candidates = _pose_integrals(gi, ev)
+                for gc in candidates:
+                    if best_key is None or ev.ranked(gc) < best_key:
+                        best, best_key = gc, ev.ranked(gc)
+                        row["score"] = best_key[1]
             search.append(row)
     if best is None:  # no internal pair met the margins anywhere: the gentlest candidate
         best = _internal(_position(g0, POSITION_WN[0]), SCALES_UP[0])

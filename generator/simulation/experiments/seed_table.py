@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from ...files import replace_atomically
+from ..control.gain_tables import VERSION
 from . import robustness as rb
 
 MARGIN = 0.2
@@ -151,6 +152,8 @@ def run(args) -> dict:
                             if design == "synthesis":
                                 _synthesise_first(system, exp, period)
                             table[key] = summarise(rb.run_cases(cases, jobs=args.jobs))
+                            if design == "synthesis":  # which search made the row's gains
+                                table[key]["synthesis_version"] = VERSION
                         except Exception as exc:  # a cell with no gains, or out of reach
                             table[key] = {"error": f"{type(exc).__name__}: {exc}"[:400]}
                         _write(table, out)
