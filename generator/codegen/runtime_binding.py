@@ -380,6 +380,8 @@ def _structs(manifest: dict, real):
             ("integral", real * nu),
             ("z_integral", real * nu),
             ("z_integral_on", ctypes.c_int),
+            ("friction_on", ctypes.c_int),
+            ("posture_on", ctypes.c_int),
             ("saturated_last", ctypes.c_int),
             ("fault", ctypes.c_int),
             ("status", ctypes.c_uint),

@@ -395,6 +395,9 @@ typedef struct MA(controller) {
   MA(real) integral[MA_NU];  /* int (h_d - h_c) dt */
   MA(real) z_integral[MA_NU]; /* int Psi (z_d - z_c) dt (the pose integral) */
   int z_integral_on;         /* set by ctrl_commit: some committed ki_z > 0 */
+  int friction_on;           /* set by ctrl_commit and ctrl_friction_end: some committed
+                                friction coefficient is not 0 (the step reads this flag) */
+  int posture_on;            /* set by ctrl_commit: some committed ns_kp or ns_kd is not 0 */
   int saturated_last;        /* last step saturated: freeze the integral (anti-windup) */
   int fault;                 /* MA_CTRL_FAULT_*, latched until ctrl_reset */
   unsigned status;           /* MA_CTRL_* flags of the last step */

@@ -4,8 +4,9 @@
  * compensation", "Friction identification" and "Joint torque sensing"). */
 #include "runtime_internal.h"
 
-int MA(rt_friction_on)(const MA(controller) *c) {
-  const MA(ctrl_params) *p = &c->active;
+int MA(rt_friction_on)(const MA(controller) *c) { return c->friction_on; }
+
+int MA(rt_friction_nonzero)(const MA(ctrl_params) *p) {
   int i;
   for (i = 0; i < MA_N; ++i)
     if (p->fr_viscous[i] != C_(0.0) || p->fr_coulomb_pos[i] != C_(0.0) ||
@@ -253,6 +254,7 @@ int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
     in_range = in_range && joint_friction_valid(est.viscous[i], est.coulomb_pos[i],
                                                 est.coulomb_neg[i], p->tau_max[i]);
   }
+  c->friction_on = MA(rt_friction_nonzero)(p);
   if (!in_range) c->committed = 0u;
   return MA_CTRL_OK;
 }

@@ -96,7 +96,7 @@ static inline void clear(real *x, int n) {
 
 /* ---- rotations, the selection, symmetric eigen-decomposition (runtime_math.c) ---------------- */
 
-void MA(rt_rotation_error)(const real *phi_d, const real *phi_c, real *e);
+void MA(rt_rotation_error)(const real *phi_d, const real *phi_c, const real *R_c, real *e);
 void MA(rt_select3)(const real *R, const int *s, const real *x, real *y);
 void MA(rt_sym_eig)(real *a, real *v, real *lam, int n);
 
@@ -131,7 +131,10 @@ void MA(rt_posture_sigma)(const MA(controller) *c, int first, int count, const r
 
 /* ---- friction (runtime_friction.c) ---------------------------------------------------------- */
 
+/* Whether the committed friction compensation is on: a flag ctrl_commit and
+ * ctrl_friction_end set from rt_friction_nonzero (the step does not scan 3 N coefficients). */
 int MA(rt_friction_on)(const MA(controller) *c);
+int MA(rt_friction_nonzero)(const MA(ctrl_params) *p);
 int MA(rt_friction_valid)(const MA(controller) *c);
 /* The identification's running sums zeroed (ctrl_init, ctrl_friction_begin). */
 void MA(rt_friction_clear_sums)(MA(controller) *c);

@@ -125,7 +125,9 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
   int i, k;
   for (k = 0; k < MA_R; ++k) {
     for (i = 0; i < 3; ++i) e_z[6 * k + i] = z_d[6 * k + i] - z_c[6 * k + i];
-    MA(rt_rotation_error)(z_d + 6 * k + 3, z_c + 6 * k + 3, e_z + 6 * k + 3);
+    /* the object's rotation is R_a itself (block 0), the others' from their coordinates */
+    MA(rt_rotation_error)(z_d + 6 * k + 3, z_c + 6 * k + 3, k == 0 ? R_a : NULL,
+                          e_z + 6 * k + 3);
   }
   for (i = 0; i < MA_NU; ++i) {
     e_u[i] = u_d[i] - u_c[i];
@@ -202,7 +204,8 @@ static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_o
 int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *out) {
   static const int offset[MA_R] = MA_DIM(ARM_OFFSETS);
   static const int nterms[MA_R] = MA_DIM(ARM_NTERMS);
-  real sigma[MA_N], v_d[MA_N], raw[MA_N], y[MA_N], comp[MA_N], jts_new[MA_N];
+  real sigma[MA_N], v_d[MA_N], raw[MA_N], y[MA_N], sum[MA_N], jts_new[MA_N];
+  const real *comp = sum; /* the compensations applied: tau_fr (+ tau_jts when that loop is on) */
   real x_p[MA_NU], x_f[MA_NU];
   real integral_new[MA_NU], z_integral_new[MA_NU], dob_new[MA_N];
   const MA(ctrl_params) *p;
@@ -251,11 +254,12 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
       c->fault = MA_CTRL_FAULT_NUMERIC;
     /* the joint torque loop: the residual loss the link-side sensors measured, cancelled */
     clear(out->tau_jts, MA_N);
-    for (i = 0; i < MA_N; ++i) comp[i] = out->tau_fr[i];
+    comp = out->tau_fr;
     if (jts && c->fault == MA_CTRL_FAULT_NONE) {
       if (!MA(rt_jts_loop)(c, in->tau_s, in->dtheta, jts_new, out->tau_jts))
         c->fault = MA_CTRL_FAULT_NUMERIC;
-      for (i = 0; i < MA_N; ++i) comp[i] = out->tau_fr[i] + out->tau_jts[i];
+      for (i = 0; i < MA_N; ++i) sum[i] = out->tau_fr[i] + out->tau_jts[i];
+      comp = sum;
     }
     /* the disturbance observer: estimate from the previous interval, then compensate (no
      * arm's estimate moves when one is not finite) */

@@ -14,12 +14,13 @@ static void rot_t(const real *R, const real *x, real *y) {
   for (i = 0; i < 3; ++i) y[i] = R[3 * i] * x[0] + R[3 * i + 1] * x[1] + R[3 * i + 2] * x[2];
 }
 
-/* exp([phi]x), Rodrigues, column-major. */
+/* exp([phi]x), Rodrigues, column-major: R = I + a K + b K^2 with K = [phi]x, written out as
+ * R = (1 - b t^2) I + b phi phi^T + a K (K^2 = phi phi^T - t^2 I; no 3 x 3 product). */
 static void exp_so3(const real *phi, real *R) {
-  real t2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2];
-  real t = M_(sqrt)(t2), a, b;
-  real k[9];
-  int i, j, m;
+  const real t2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2];
+  const real t = M_(sqrt)(t2);
+  real a, b, d;
+  int i, j;
   if (t < C_(1e-6)) {
     a = C_(1.0) - t2 / C_(6.0);
     b = C_(0.5) - t2 / C_(24.0);
@@ -27,17 +28,12 @@ static void exp_so3(const real *phi, real *R) {
     a = M_(sin)(t) / t;
     b = (C_(1.0) - M_(cos)(t)) / t2;
   }
-  /* k = [phi]x, column-major */
-  k[0] = C_(0.0); k[1] = phi[2]; k[2] = -phi[1];
-  k[3] = -phi[2]; k[4] = C_(0.0); k[5] = phi[0];
-  k[6] = phi[1]; k[7] = -phi[0]; k[8] = C_(0.0);
-  for (j = 0; j < 3; ++j) {
-    for (i = 0; i < 3; ++i) {
-      real kk = C_(0.0);
-      for (m = 0; m < 3; ++m) kk += k[i + 3 * m] * k[m + 3 * j];
-      R[i + 3 * j] = (i == j ? C_(1.0) : C_(0.0)) + a * k[i + 3 * j] + b * kk;
-    }
-  }
+  d = C_(1.0) - b * t2;
+  for (j = 0; j < 3; ++j)
+    for (i = 0; i < 3; ++i) R[i + 3 * j] = b * phi[i] * phi[j] + (i == j ? d : C_(0.0));
+  R[1] += a * phi[2]; R[2] -= a * phi[1];
+  R[3] -= a * phi[2]; R[5] += a * phi[0];
+  R[6] += a * phi[1]; R[7] -= a * phi[0];
 }
 
 /* Rotation vector of R (angle < pi). */
@@ -51,14 +47,21 @@ static void log_so3(const real *R, real *phi) {
   c = C_(0.5) * (R[0] + R[4] + R[8] - C_(1.0));
   if (c > C_(1.0)) c = C_(1.0);
   if (c < C_(-1.0)) c = C_(-1.0);
-  theta = M_(atan2)(s, c);
   if (c >= C_(0.0)) {
-    /* theta <= pi/2: the axis from the antisymmetric part, theta / sin(theta) by its series
-     * near 0 (where s -> 0 and v carries the whole rotation) */
-    k = s < C_(1e-6) ? C_(1.0) + theta * theta / C_(6.0) : theta / s;
+    /* theta <= pi/2: the axis from the antisymmetric part, v = sin(theta) a. Below 0.01 rad
+     * (every tracking error) theta / sin(theta) = asin(s) / s by its series to s^6 (the next
+     * term, 35 s^8 / 1152, is 3e-18 there), without the atan2 (a quarter of the rotation
+     * error's cost); above it theta = atan2(s, c). */
+    if (s < C_(1e-2)) {
+      const real s2 = s * s;
+      k = C_(1.0) + s2 * (C_(1.0) / C_(6.0) + s2 * (C_(3.0) / C_(40.0) + s2 * C_(5.0) / C_(112.0)));
+    } else {
+      k = M_(atan2)(s, c) / s;
+    }
     for (i = 0; i < 3; ++i) phi[i] = k * v[i];
     return;
   }
+  theta = M_(atan2)(s, c);
   {
     /* theta > pi/2: v = sin(theta) a loses the axis as theta -> pi, but the symmetric part
      * does not: (R + R^T) / 2 = c I + (1 - c) a a^T. Take the largest diagonal entry for the
@@ -77,12 +80,18 @@ static void log_so3(const real *R, real *phi) {
   }
 }
 
-/* Rotation-error vector log(exp(phi_d) exp(phi_c)^T) (world axes). */
-void MA(rt_rotation_error)(const real *phi_d, const real *phi_c, real *e) {
-  real Rd[9], Rc[9], Re[9];
+/* Rotation-error vector log(exp(phi_d) R_c^T) (world axes), R_c = exp(phi_c) unless given
+ * (R_c non-NULL: the measured rotation itself, which the sensor map already has for the object,
+ * so its phi_c is not read). */
+void MA(rt_rotation_error)(const real *phi_d, const real *phi_c, const real *R_c, real *e) {
+  real Rd[9], Rx[9], Re[9];
+  const real *Rc = R_c;
   int i, j, m;
   exp_so3(phi_d, Rd);
-  exp_so3(phi_c, Rc);
+  if (!Rc) {
+    exp_so3(phi_c, Rx);
+    Rc = Rx;
+  }
   for (j = 0; j < 3; ++j) {
     for (i = 0; i < 3; ++i) {
       real acc = C_(0.0);

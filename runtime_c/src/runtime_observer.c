@@ -82,6 +82,10 @@ void MA(rt_posture_sigma)(const MA(controller) *c, int first, int count, const r
                           const real *dtheta, real *sigma) {
   const MA(ctrl_params) *p = &c->active;
   int j;
+  if (!c->posture_on) { /* the paper's law (every gain 0): no joint's gains read */
+    for (j = 0; j < count; ++j) sigma[j] = C_(0.0);
+    return;
+  }
   for (j = 0; j < count; ++j) {
     const int i = first + j;
     sigma[j] = (p->ns_kp[i] == C_(0.0) && p->ns_kd[i] == C_(0.0))

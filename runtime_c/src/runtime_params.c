@@ -86,6 +86,8 @@ int MA(ctrl_init)(MA(controller) *c) {
   copy_fields(c);
   c->committed = 0u; /* the caller commits (see the header: code that forgets faults) */
   c->z_integral_on = 0;
+  c->friction_on = 0;
+  c->posture_on = 0;
   MA(ctrl_reset)(c);
   return MA_CTRL_OK;
 }
@@ -259,6 +261,10 @@ int MA(ctrl_commit)(MA(controller) *c) {
   copy_fields(c);
   c->z_integral_on = 0;
   for (i = 0; i < MA_NU; ++i) c->z_integral_on |= c->active.ki_z[i] > C_(0.0);
+  c->friction_on = MA(rt_friction_nonzero)(&c->active);
+  c->posture_on = 0;
+  for (i = 0; i < MA_N; ++i)
+    c->posture_on |= c->active.ns_kp[i] != C_(0.0) || c->active.ns_kd[i] != C_(0.0);
   c->committed = MA_CTRL_COMMITTED;
   return MA_CTRL_OK;
 }

@@ -303,6 +303,23 @@ static void test_compensation(void) {
 }
 
 /* The split step does not compensate friction: a board with it set faults (PARAMS). */
+/* The step reads a flag, not the coefficients: set by a commit and by an accepted fit. */
+static void test_compensation_flag(void) {
+  MA(friction_estimate) e;
+  int i;
+  MA(ctrl_init)(&c);
+  CHECK(c.friction_on == 0, "off after init");
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && c.friction_on == 0, "off: every coefficient 0");
+  CHECK(MA(ctrl_friction_begin)(&c, (real)0.1) == MA_CTRL_OK, "begin");
+  feed(3000, (real)1.0, 0.0, 0);
+  CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_OK, "fit accepted (joint %d)", e.joint);
+  CHECK(c.friction_on == 1, "on after the fit (the estimate is in the committed copy)");
+  for (i = 0; i < MA_N; ++i) c.fr_viscous[i] = c.fr_coulomb_pos[i] = c.fr_coulomb_neg[i] = 0;
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && c.friction_on == 0, "off again at commit");
+  c.fr_coulomb_neg[MA_N - 1] = (real)-0.5;
+  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && c.friction_on == 1, "one coefficient: on");
+}
+
 static void test_board_refuses(void) {
   static MA(board) b;
   MA(board_input) in;
@@ -332,6 +349,7 @@ int main(void) {
   test_refusals();
   test_parameters_validated();
   test_compensation();
+  test_compensation_flag();
   test_board_refuses();
   return t_report("test_friction");
 }

@@ -95,6 +95,7 @@ static void test_gain_on(int damped) {
   }
   CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "gains on validate");
   CHECK(MA(ctrl_commit)(&c0) == MA_CTRL_OK, "the gain-0 controller commits");
+  CHECK(c.posture_on == 1 && c0.posture_on == 0, "the commit sets posture_on from the gains");
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "step rc %d", rc);
   rc = MA(ctrl_step)(&c0, &in, &out0);
