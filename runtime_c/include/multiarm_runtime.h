@@ -398,6 +398,9 @@ typedef struct MA(controller) {
   int friction_on;           /* set by ctrl_commit and ctrl_friction_end: some committed
                                 friction coefficient is not 0 (the step reads this flag) */
   int posture_on;            /* set by ctrl_commit: some committed ns_kp or ns_kd is not 0 */
+  MA(real) f_h_alpha[MA_NU]; /* set by ctrl_commit: the wrist filters' a_i (see below) */
+  MA(real) dob_alpha;        /* set by ctrl_commit: the observer's b */
+  MA(real) jts_alpha;        /* set by ctrl_commit: the joint torque loop's b */
   int saturated_last;        /* last step saturated: freeze the integral (anti-windup) */
   int fault;                 /* MA_CTRL_FAULT_*, latched until ctrl_reset */
   unsigned status;           /* MA_CTRL_* flags of the last step */

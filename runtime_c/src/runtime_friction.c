@@ -67,7 +67,7 @@ int MA(rt_jts_loop)(const MA(controller) *c, const real *tau_s, const real *dthe
                     real *estimate_new, real *tau_jts) {
   const MA(ctrl_params) *p = &c->active;
   const int d = MA(rt_sent_row)(c, p->dob_delay);
-  const real b = p->jts_cutoff > C_(0.0) ? -M_(expm1)(-TWO_PI * p->jts_cutoff * p->dt) : C_(1.0);
+  const real b = c->jts_alpha;
   int i;
   for (i = 0; i < MA_N; ++i) {
     real f = c->jts_estimate[i];

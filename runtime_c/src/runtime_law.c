@@ -20,7 +20,7 @@ int MA(rt_filter_wrench)(const MA(controller) *c, int first, int count, const re
     if (!c->filter_primed || fc == C_(0.0)) {
       y[j] = x;
     } else {
-      real a = -M_(expm1)(-TWO_PI * fc * p->dt);
+      real a = c->f_h_alpha[i];
       real prev = c->f_h_filtered[i];
       y[j] = prev + a * (x - prev);
     }

@@ -37,7 +37,7 @@ int MA(rt_observe_arm)(MA(controller) *c, int k, const real *terms, const real *
     raw[i] = v;
   }
   if (!on) return 2;
-  b = -M_(expm1)(-TWO_PI * p->dob_cutoff * p->dt);
+  b = c->dob_alpha;
   for (i = 0; i < n; ++i) {
     real v = dob_new[i] + b * (raw[i] - dob_new[i]);
     if (v > p->dob_max[o + i]) v = p->dob_max[o + i];

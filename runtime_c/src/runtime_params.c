@@ -88,6 +88,9 @@ int MA(ctrl_init)(MA(controller) *c) {
   c->z_integral_on = 0;
   c->friction_on = 0;
   c->posture_on = 0;
+  for (i = 0; i < MA_NU; ++i) c->f_h_alpha[i] = C_(0.0);
+  c->dob_alpha = C_(0.0);
+  c->jts_alpha = C_(1.0);
   MA(ctrl_reset)(c);
   return MA_CTRL_OK;
 }
@@ -250,6 +253,9 @@ int MA(ctrl_validate)(const MA(controller) *c) {
   return MA_CTRL_OK;
 }
 
+/* A first-order low-pass's coefficient 1 - exp(-2 pi f_c dt) (0 at f_c = 0). */
+static real low_pass_alpha(real f_c, real dt) { return -M_(expm1)(-TWO_PI * f_c * dt); }
+
 int MA(ctrl_commit)(MA(controller) *c) {
   int rc, i;
   if (!c) return MA_CTRL_ERR_NULL;
@@ -265,6 +271,11 @@ int MA(ctrl_commit)(MA(controller) *c) {
   c->posture_on = 0;
   for (i = 0; i < MA_N; ++i)
     c->posture_on |= c->active.ns_kp[i] != C_(0.0) || c->active.ns_kd[i] != C_(0.0);
+  /* the filters' coefficients, once per commit (they were 2 r + 7 expm1 calls a step) */
+  for (i = 0; i < MA_NU; ++i) c->f_h_alpha[i] = low_pass_alpha(c->active.f_h_cutoff[i], c->active.dt);
+  c->dob_alpha = low_pass_alpha(c->active.dob_cutoff, c->active.dt);
+  c->jts_alpha = c->active.jts_cutoff > C_(0.0) ? low_pass_alpha(c->active.jts_cutoff, c->active.dt)
+                                               : C_(1.0);
   c->committed = MA_CTRL_COMMITTED;
   return MA_CTRL_OK;
 }
