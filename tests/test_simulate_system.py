@@ -17,6 +17,7 @@ in one line with exit status 2; and the dual PUMA default is what it was (the ru
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import re
 import shutil
@@ -41,10 +42,17 @@ from generator.simulation.control.model_folder import (
     check_folder,
     folder_for,
 )
-from generator.simulation.experiments.scenarios import PathError, Press, Track, reachable
+from generator.simulation.experiments.scenarios import (
+    SPEED_FRACTION,
+    PathError,
+    Press,
+    Scenario,
+    Track,
+    reachable,
+)
 from generator.simulation.plant.profile import PlantProfile
 
-from helpers import GENERATED, edited, write_toml
+from helpers import GENERATED, ROOT, edited, write_toml
 
 PRESETS = resources.files("generator.presets.systems")
 SHORT = {"track": 1.0, "press": 1.6}
@@ -312,3 +320,33 @@ def test_moves_out_of_reach_are_scaled():
     assert config.line == pytest.approx((0.6 * s, 0.0, 0.6 * s))
     with pytest.raises(PathError, match="out of reach on dual_puma560_rod"):
         reachable(system, Track(line=(6.0, 0.0, 0.0)))
+
+
+def test_moves_too_fast_for_a_joint_are_scaled():
+    """The reference may ask at most ``SPEED_FRACTION`` of a joint's speed limit. The UR10
+    pair + Jaco's track, unscaled, asks the Jaco's fourth joint about 98 % of its 0.84 rad/s
+    (it faulted there at 1 ms on every seed): ``check_path``'s ratio, held against the joint
+    path differenced between its own samples (independent of the J⁺ the ratio is formed with),
+    fails it, and ``reachable`` takes the next scale, 0.75. A limit tightened below what even
+    the smallest scale asks is refused in one line naming the speed."""
+    system = load_system(ROOT / "examples" / "systems" / "ur10_pair_jaco_plate.closed.toml")
+    check = Scenario(system, "track").check_path(samples=400)
+    limits = np.concatenate([m.arm.velocity for m in system.arms])
+    differenced = np.abs(np.diff(check.theta, axis=0)) / np.diff(check.t)[:, None] / limits
+    # the difference quotient is the speed at the interval's mean value point: within 2 % of
+    # the sampled peak at 400 samples over 10 s (the track's speeds change over ~1 s)
+    assert check.speed_ratio.max() == pytest.approx(differenced.max(), rel=0.02)
+    assert check.speed_ratio.max() > SPEED_FRACTION and not check.ok
+    config, s = reachable(system, "track")
+    assert s == 0.75
+    assert Scenario(system, config).check_path(samples=400).speed_ratio.max() <= SPEED_FRACTION
+
+    def slower(arm):
+        joints = tuple(dataclasses.replace(j, velocity=j.velocity / 20) for j in arm.joints)
+        return dataclasses.replace(arm, joints=joints)
+
+    slow = dataclasses.replace(
+        system, arms=tuple(dataclasses.replace(m, arm=slower(m.arm)) for m in system.arms)
+    )
+    with pytest.raises(PathError, match="reference speed reaches"):
+        reachable(slow, "track")

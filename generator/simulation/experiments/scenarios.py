@@ -83,6 +83,12 @@ SHORT_TRACK = 0.4
 MIN_SINGULAR = 0.05
 """Smallest singular value of every hand Jacobian (world-aligned, [v; ω], m and rad) accepted
 along an experiment's path."""
+SPEED_FRACTION = 0.8
+"""The largest share of a joint's speed limit (the description's ``velocity``) the reference
+may ask: the rest is the feedback's and the measured velocity's. The runtime faults when a
+measured |θ̇| passes its ``qd_max`` (the limit), and at 1 ms with the paper's 1e-4 rad encoders
+the velocity estimate moves in steps of q / T = 0.1 rad/s: the UR10 pair + Jaco's track, its
+Jaco wrist asked 98 % of its 0.84 rad/s, faulted there on every seed at 1 ms."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -425,6 +431,9 @@ class PathCheck:
     """(N, r) smallest singular value of each hand Jacobian."""
     limit_margin: np.ndarray
     """(N, r) smallest distance (rad) of each arm's joints from their limits."""
+    speed_ratio: np.ndarray | None = None
+    """(N, r) the largest |θ̇_j| / velocity_j of each arm's joints (0 where no limit is given;
+    None: not computed)."""
     error: str | None = None
     """The inverse kinematics' failure, if any (the arrays then end before it)."""
 
@@ -434,6 +443,7 @@ class PathCheck:
             self.error is None
             and bool(np.all(self.min_singular > MIN_SINGULAR))
             and bool(np.all(self.limit_margin > 0.0))
+            and (self.speed_ratio is None or bool(np.all(self.speed_ratio <= SPEED_FRACTION)))
         )
 
 
@@ -529,7 +539,7 @@ class Scenario:
         """IK at ``samples`` times over [0, duration] along the reference (each from the
         previous solution)."""
         refs = [ArmReference(m.arm) for m in self.system.arms]
-        ts, thetas, sing, margin = [], [], [], []
+        ts, thetas, sing, margin, speed = [], [], [], [], []
         q_prev, error = None, None
         for t in np.linspace(0.0, self.duration, samples):
             m = self.motion(float(t))
@@ -541,18 +551,25 @@ class Scenario:
             q_prev = st.q
             ts.append(t)
             thetas.append(st.q)
-            row_s, row_m = [], []
-            for mount, ref, q in zip(self.system.arms, refs, self.system.split(st.q), strict=True):
+            row_s, row_m, row_v = [], [], []
+            arms = zip(
+                self.system.arms, refs, self.system.split(st.q), self.system.split(st.qd),
+                strict=True,
+            )  # fmt: skip
+            for mount, ref, q, qd in arms:
                 row_s.append(np.linalg.svd(ref.jacobian(q), compute_uv=False)[-1])
                 row_m.append(float(np.min(np.minimum(q - mount.arm.lower, mount.arm.upper - q))))
+                row_v.append(float(np.max(np.abs(qd) / np.asarray(mount.arm.velocity))))
             sing.append(row_s)
             margin.append(row_m)
+            speed.append(row_v)
         r = self.system.r
         return PathCheck(
             t=np.array(ts),
             theta=np.array(thetas).reshape(-1, self.system.n),
             min_singular=np.array(sing).reshape(-1, r),
             limit_margin=np.array(margin).reshape(-1, r),
+            speed_ratio=np.array(speed).reshape(-1, r),
             error=error,
         )
 
@@ -571,8 +588,9 @@ def reachable(
 ) -> tuple[object, float]:
     """(config, s): ``experiment`` (a config or its name) with its moves ``scaled`` by the
     first s of ``scales`` whose path from the home object pose passes ``Scenario.check_path``
-    (inverse kinematics converging from sample to sample, every joint inside its limits, every
-    hand Jacobian's smallest singular value above ``MIN_SINGULAR``). The presets take the
+    (inverse kinematics converging from sample to sample, every joint inside its limits and
+    below ``SPEED_FRACTION`` of its speed limit, every hand Jacobian's smallest singular value
+    above ``MIN_SINGULAR``). The presets take the
     paper's moves unscaled (s = 1). ``PathError`` (one line) when no scale passes."""
     if isinstance(experiment, str):
         experiment = experiment_by_name(experiment)
@@ -583,12 +601,20 @@ def reachable(
         if check.ok:
             return config, float(s)
         last = check
-    why = last.error or (
-        "a hand Jacobian's smallest singular value reaches "
-        f"{float(last.min_singular.min()):.3f} (< {MIN_SINGULAR})"
-        if last.min_singular.size and last.min_singular.min() <= MIN_SINGULAR
-        else "a joint leaves its limits"
-    )
+    if last.error:
+        why = last.error
+    elif last.min_singular.size and last.min_singular.min() <= MIN_SINGULAR:
+        why = (
+            "a hand Jacobian's smallest singular value reaches "
+            f"{float(last.min_singular.min()):.3f} (< {MIN_SINGULAR})"
+        )
+    elif last.limit_margin.size and last.limit_margin.min() <= 0.0:
+        why = "a joint leaves its limits"
+    else:
+        why = (
+            f"a joint's reference speed reaches {float(last.speed_ratio.max()):.0%} of its limit "
+            f"(> {SPEED_FRACTION:.0%})"
+        )
     raise PathError(
         f"{experiment.name} is out of reach on {system.name} even with its moves scaled by "
         f"{scales[-1]:g} ({why})"
