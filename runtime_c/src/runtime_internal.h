@@ -65,10 +65,13 @@ static inline real hold_limit(const MA(controller) *c, int i, int trusted) {
 
 /* ---- small helpers --------------------------------------------------------------------------- */
 
+/* Every |x_i| <= bound, bound finite (every caller's is a validated f_max or ref_max: the
+ * committed copy only ever holds validated values or the defaults), so a NaN or an infinity
+ * fails the comparison by itself (no isfinite per element: 60 elements a step). */
 static inline int all_finite(const real *x, int n, real bound) {
   int i;
   for (i = 0; i < n; ++i) {
-    if (!isfinite(x[i]) || M_(fabs)(x[i]) > bound) return 0;
+    if (!(M_(fabs)(x[i]) <= bound)) return 0;
   }
   return 1;
 }

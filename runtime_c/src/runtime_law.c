@@ -51,13 +51,19 @@ int MA(rt_state_usable)(const MA(controller) *c, int first, int count, const rea
                         const real *dtheta, int trusted) {
   const MA(ctrl_params) *p = &c->active;
   int j;
+  if (trusted) {
+    /* every step: the limits' rows chosen once, not per joint; the committed limits are
+     * finite (ctrl_validate), so a NaN or an infinity fails these comparisons by itself */
+    const real *lo = p->q_min + first, *hi = p->q_max + first, *qd = p->qd_max + first;
+    for (j = 0; j < count; ++j)
+      if (!(theta[j] >= lo[j] && theta[j] <= hi[j] && M_(fabs)(dtheta[j]) <= qd[j])) return 0;
+    return 1;
+  }
   for (j = 0; j < count; ++j) {
     const int i = first + j;
-    const real lo = trusted ? p->q_min[i] : MA(rt_q_lower)[i];
-    const real hi = trusted ? p->q_max[i] : MA(rt_q_upper)[i];
-    const real qd = trusted ? p->qd_max[i] : default_qd_max(i);
-    if (!isfinite(theta[j]) || theta[j] < lo || theta[j] > hi) return 0;
-    if (!isfinite(dtheta[j]) || M_(fabs)(dtheta[j]) > qd) return 0;
+    if (!isfinite(theta[j]) || theta[j] < MA(rt_q_lower)[i] || theta[j] > MA(rt_q_upper)[i])
+      return 0;
+    if (!isfinite(dtheta[j]) || M_(fabs)(dtheta[j]) > default_qd_max(i)) return 0;
   }
   return 1;
 }

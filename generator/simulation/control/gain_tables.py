@@ -7,7 +7,7 @@ lever), the plant profile it was designed on (its seeds left out), the period,
 the experiment, the digest of the experiment's reference path (the score's tracking term) and
 ``VERSION`` (bumped whenever the search or its loop model changes). So a
 stored table is used only for the very cell it was made for: an edited preset, a user's own
-system or another profile is synthesised afresh (a minute or two) and cached.
+system or another profile is synthesised afresh (2-5 minutes) and cached.
 
     cache      <user cache>/gains/<key>.json, written atomically on first use; an unreadable
                file is synthesised again and replaced.
@@ -131,7 +131,7 @@ def synthesised(
 
     progress(
         f"synthesising the gains of {system.name} for {experiment} at {period * 1e3:g} ms "
-        "(once per cell; about a minute)"
+        "(once per cell and cached; 2-5 minutes on one core)"
     )
     k = key(system, experiment, profile, period, path)
     e = entry(synthesise(system, experiment, profile, period, start=base, path=path), k, experiment)

@@ -10,7 +10,8 @@ limit (the issue asks ≥ 20 % on each); a row "meets" when every seed meets eve
 press] [--plants pinocchio,mujoco] [--periods 0.007] [--designs rule,synthesis] [--seeds 5]
 [--jobs N] [--out DIR]`` writes ``DIR/seeds.json`` after every finished row (a rerun keeps the
 rows it finds and runs the others) and ``DIR/seeds.md``; default ``results/gains/seeds``.
-A full track is about a minute of one core at 7 ms and five at 1 ms.
+A full track is 20-75 s of one core at 7 ms (the dual PUMA fastest, three arms slowest) and
+up to five minutes at 1 ms.
 """
 
 from __future__ import annotations
