@@ -115,7 +115,9 @@
  *   that component passes unfiltered, y = x (not the a = 0 the formula would give). The first
  *   step after ctrl_reset (or a completed tare) sets y = x: no start-up transient. The filter
  *   state moves only on steps that complete without a fault. a is computed as
- *   -expm1(-2 pi f_c dt) (the same number, accurate for small f_c dt).
+ *   -expm1(-2 pi f_c dt) (the same number, accurate for small f_c dt), once by ctrl_commit
+ *   (f_h_alpha; the observer's and the joint torque loop's b likewise, dob_alpha and
+ *   jts_alpha), not every step.
  *   Why first order and not a 2nd-order Butterworth biquad: the filter sits inside the force
  *   loop, which at a 7 ms period already runs close to its delay-limited bandwidth; a biquad
  *   buys -40 dB/decade roll-off at the price of up to twice the phase lag below and around its
