@@ -98,6 +98,30 @@ def test_synthesis_is_deterministic_and_recorded(one_point):
     assert rec["predicted_rms"]["force"] > 0.0
 
 
+def test_press_takes_the_contact_gains_before_the_pose_integral(one_point):
+    """On a pushing experiment the search ranks the contact candidates (K_v, the largest K_f
+    keeping the margins) of each internal candidate first and tries the pose integrals on the
+    best of them only: the result's contact gains are that best candidate's, rebuilt here from
+    the result with its contact and pose-integral terms off, and its K_iz is one of the grid's
+    (ω_i K_p) that keeps the margins."""
+    system, profile = load_system("dual_puma560_rod"), PlantProfile.realistic()
+    res = synthesis.synthesise(system, "press", profile, 0.007, _start(system, profile, "press"))
+    assert res.met, res.failing
+    g = res.gains
+    cd = lm.cell_directions(system)
+    dist = cmg.Disturbances.of_profile(profile, system, cd.cell, X=cd.X)
+    ev = synthesis._Evaluator(system, cd, lm.Operating.of_profile(profile, 0.007), dist)
+    gi = dataclasses.replace(
+        g, kf=(0.0, 0.0), ki=(0.0, 0.0), kv=(0.0, 0.0), ki_z=(0.0,) * len(g.ki_z)
+    )
+    candidates = synthesis._contacts(gi, synthesis.damped_mass(cd.cell), ev)
+    best = min(candidates, key=ev.ranked)
+    assert (g.kv, g.kf, g.ki) == (best.kv, best.kf, best.ki)
+    allowed = {tuple(float(f"{wi * kp:.4g}") for kp in g.kp) for wi in synthesis.POSE_INTEGRAL_WI}
+    assert tuple(g.ki_z) in allowed
+    assert ev.ranked(g)[0] == 0.0  # the pose integral kept every floor
+
+
 def test_key_follows_what_the_synthesis_reads():
     system = load_system("dual_puma560_rod")
     p = PlantProfile.realistic()
