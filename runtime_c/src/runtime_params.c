@@ -271,11 +271,14 @@ int MA(ctrl_commit)(MA(controller) *c) {
   c->posture_on = 0;
   for (i = 0; i < MA_N; ++i)
     c->posture_on |= c->active.ns_kp[i] != C_(0.0) || c->active.ns_kd[i] != C_(0.0);
-  /* the filters' coefficients, once per commit (they were 2 r + 7 expm1 calls a step) */
-  for (i = 0; i < MA_NU; ++i) c->f_h_alpha[i] = low_pass_alpha(c->active.f_h_cutoff[i], c->active.dt);
+  /* the filters' coefficients, once per commit (they were 7 r + 1 expm1 calls a step: each
+   * wrist component's, each arm's observer's, the joint torque loop's) */
+  for (i = 0; i < MA_NU; ++i)
+    c->f_h_alpha[i] = low_pass_alpha(c->active.f_h_cutoff[i], c->active.dt);
   c->dob_alpha = low_pass_alpha(c->active.dob_cutoff, c->active.dt);
-  c->jts_alpha = c->active.jts_cutoff > C_(0.0) ? low_pass_alpha(c->active.jts_cutoff, c->active.dt)
-                                               : C_(1.0);
+  c->jts_alpha = c->active.jts_cutoff > C_(0.0)
+                     ? low_pass_alpha(c->active.jts_cutoff, c->active.dt)
+                     : C_(1.0);
   c->committed = MA_CTRL_COMMITTED;
   return MA_CTRL_OK;
 }
