@@ -107,7 +107,10 @@ def host_ram(folder: Path, precision: str, runtime: Path, tmp: Path) -> dict:
     probe.write_text(PROBE)
     sources = [str(folder / f"{prefix}.c"), *map(str, runtime_sources(runtime)), str(probe)]
     flags = _flags(folder, runtime, prefix, 1 if precision == "float" else 0)
-    subprocess.run(["gcc", *flags, *sources, "-lm", "-o", str(exe)], check=True)
+    # -z now: libm bound at load, so that the first step's stack is the step's own and not the
+    # lazy binder's (which saves the vector registers on it: 4.5 kB measured on a step whose
+    # own high-water mark is 2.5 kB)
+    subprocess.run(["gcc", *flags, *sources, "-lm", "-Wl,-z,now", "-o", str(exe)], check=True)
     out = json.loads(subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout)
     if out.pop("rc"):
         raise RuntimeError(f"the RAM probe's steps faulted on {folder}")
