@@ -27,7 +27,7 @@ the contact feedforward, the anti-windup clamp, the null-space posture term of `
                   of ``force_loop.damped_mass``) for κ in ``CONTACT_KV_PER_KG``, each with
                   the largest K_f of ``CONTACT_KF`` keeping them, no integral; the best of
                   them goes on (trying every contact candidate with every pose integral
-                  took 20-30 min per press cell, about four times this);
+                  took 20-30 min per press cell; this takes 3-5 min);
         pose integral  K_iz = ω_i K_p for each ω_i of ``POSE_INTEGRAL_WI`` (0: none) whose
                   candidate keeps the margins: it removes the static error the identified
                   payload's residual leaves (``payload_residual``), at a phase cost near
