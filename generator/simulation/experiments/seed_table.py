@@ -99,6 +99,8 @@ def markdown(table: dict) -> str:
         for key, row in rows:
             system, _, plant, period, design = key.split("|")
             cells = [_cell(row, n) for n in names]
+            if "synthesis_version" in row:  # which search made the gains
+                design += f" (version {row['synthesis_version']})"
             lines.append(
                 f"| {system} | {plant} | {period} | {design} | {len(row['seeds'])} | "
                 + " | ".join(cells)
