@@ -4,8 +4,6 @@
  * compensation", "Friction identification" and "Joint torque sensing"). */
 #include "runtime_internal.h"
 
-int MA(rt_friction_on)(const MA(controller) *c) { return c->friction_on; }
-
 int MA(rt_friction_nonzero)(const MA(ctrl_params) *p) {
   int i;
   for (i = 0; i < MA_N; ++i)

@@ -136,7 +136,7 @@ void MA(rt_posture_sigma)(const MA(controller) *c, int first, int count, const r
 
 /* Whether the committed friction compensation is on: a flag ctrl_commit and
  * ctrl_friction_end set from rt_friction_nonzero (the step does not scan 3 N coefficients). */
-int MA(rt_friction_on)(const MA(controller) *c);
+static inline int MA(rt_friction_on)(const MA(controller) *c) { return c->friction_on; }
 int MA(rt_friction_nonzero)(const MA(ctrl_params) *p);
 int MA(rt_friction_valid)(const MA(controller) *c);
 /* The identification's running sums zeroed (ctrl_init, ctrl_friction_begin). */

@@ -30,6 +30,27 @@ static void copy_fields(MA(controller) *c) {
   for (k = 0; k < sizeof c->active; ++k) to[k] = from[k];
 }
 
+/* A first-order low-pass's coefficient 1 - exp(-2 pi f_c dt) (0 at f_c = 0). */
+static real low_pass_alpha(real f_c, real dt) { return -M_(expm1)(-TWO_PI * f_c * dt); }
+
+/* The fields into the committed copy, and what the step reads derived from it once here (by
+ * ctrl_init from the defaults, by ctrl_commit from accepted fields): the flags of the optional
+ * terms and the filters' coefficients (they were 7 r + 1 expm1 calls a step: each wrist
+ * component's, each arm's observer's, the joint torque loop's). */
+static void activate(MA(controller) *c) {
+  const MA(ctrl_params) *p = &c->active;
+  int i;
+  copy_fields(c);
+  c->z_integral_on = 0;
+  for (i = 0; i < MA_NU; ++i) c->z_integral_on |= p->ki_z[i] > C_(0.0);
+  c->friction_on = MA(rt_friction_nonzero)(p);
+  c->posture_on = 0;
+  for (i = 0; i < MA_N; ++i) c->posture_on |= p->ns_kp[i] != C_(0.0) || p->ns_kd[i] != C_(0.0);
+  for (i = 0; i < MA_NU; ++i) c->f_h_alpha[i] = low_pass_alpha(p->f_h_cutoff[i], p->dt);
+  c->dob_alpha = low_pass_alpha(p->dob_cutoff, p->dt);
+  c->jts_alpha = p->jts_cutoff > C_(0.0) ? low_pass_alpha(p->jts_cutoff, p->dt) : C_(1.0);
+}
+
 int MA(ctrl_init)(MA(controller) *c) {
   int i;
   if (!c) return MA_CTRL_ERR_NULL;
@@ -83,14 +104,8 @@ int MA(ctrl_init)(MA(controller) *c) {
   c->f_max = C_(5000.0);
   c->ref_max = C_(1e6);
   c->hold_damping = DEFAULT_HOLD_DAMPING;
-  copy_fields(c);
+  activate(c);
   c->committed = 0u; /* the caller commits (see the header: code that forgets faults) */
-  c->z_integral_on = 0;
-  c->friction_on = 0;
-  c->posture_on = 0;
-  for (i = 0; i < MA_NU; ++i) c->f_h_alpha[i] = C_(0.0);
-  c->dob_alpha = C_(0.0);
-  c->jts_alpha = C_(1.0);
   MA(ctrl_reset)(c);
   return MA_CTRL_OK;
 }
@@ -253,32 +268,15 @@ int MA(ctrl_validate)(const MA(controller) *c) {
   return MA_CTRL_OK;
 }
 
-/* A first-order low-pass's coefficient 1 - exp(-2 pi f_c dt) (0 at f_c = 0). */
-static real low_pass_alpha(real f_c, real dt) { return -M_(expm1)(-TWO_PI * f_c * dt); }
-
 int MA(ctrl_commit)(MA(controller) *c) {
-  int rc, i;
+  int rc;
   if (!c) return MA_CTRL_ERR_NULL;
   rc = MA(ctrl_validate)(c);
   if (rc != MA_CTRL_OK) {
     c->committed = 0u;
     return rc;
   }
-  copy_fields(c);
-  c->z_integral_on = 0;
-  for (i = 0; i < MA_NU; ++i) c->z_integral_on |= c->active.ki_z[i] > C_(0.0);
-  c->friction_on = MA(rt_friction_nonzero)(&c->active);
-  c->posture_on = 0;
-  for (i = 0; i < MA_N; ++i)
-    c->posture_on |= c->active.ns_kp[i] != C_(0.0) || c->active.ns_kd[i] != C_(0.0);
-  /* the filters' coefficients, once per commit (they were 7 r + 1 expm1 calls a step: each
-   * wrist component's, each arm's observer's, the joint torque loop's) */
-  for (i = 0; i < MA_NU; ++i)
-    c->f_h_alpha[i] = low_pass_alpha(c->active.f_h_cutoff[i], c->active.dt);
-  c->dob_alpha = low_pass_alpha(c->active.dob_cutoff, c->active.dt);
-  c->jts_alpha = c->active.jts_cutoff > C_(0.0)
-                     ? low_pass_alpha(c->active.jts_cutoff, c->active.dt)
-                     : C_(1.0);
+  activate(c);
   c->committed = MA_CTRL_COMMITTED;
   return MA_CTRL_OK;
 }

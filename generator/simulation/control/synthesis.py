@@ -310,8 +310,8 @@ def synthesise(
                     continue
                 gi = _internal(gp, SCALES_UP[k])
                 if pushing:  # the contact gains first, then the pose integral on the best
-                    gc = min(_contacts(gi, mass, ev), key=ev.ranked)
-                    candidates = _pose_integrals(gc, ev)
+                    contact = min(_contacts(gi, mass, ev), key=ev.ranked)
+                    candidates = _pose_integrals(contact, ev)
                 else:
                     candidates = _pose_integrals(gi, ev)
                 for gc in candidates:

@@ -431,9 +431,9 @@ class PathCheck:
     """(N, r) smallest singular value of each hand Jacobian."""
     limit_margin: np.ndarray
     """(N, r) smallest distance (rad) of each arm's joints from their limits."""
-    speed_ratio: np.ndarray | None = None
-    """(N, r) the largest |θ̇_j| / velocity_j of each arm's joints (0 where no limit is given;
-    None: not computed)."""
+    speed_ratio: np.ndarray
+    """(N, r) the largest |θ̇_j| / velocity_j of each arm's joints (0 where no limit is
+    given)."""
     error: str | None = None
     """The inverse kinematics' failure, if any (the arrays then end before it)."""
 
@@ -443,7 +443,7 @@ class PathCheck:
             self.error is None
             and bool(np.all(self.min_singular > MIN_SINGULAR))
             and bool(np.all(self.limit_margin > 0.0))
-            and (self.speed_ratio is None or bool(np.all(self.speed_ratio <= SPEED_FRACTION)))
+            and bool(np.all(self.speed_ratio <= SPEED_FRACTION))
         )
 
 
