@@ -211,7 +211,7 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
   static const int offset[MA_R] = MA_DIM(ARM_OFFSETS);
   static const int nterms[MA_R] = MA_DIM(ARM_NTERMS);
   real sigma[MA_N], v_d[MA_N], raw[MA_N], y[MA_N], sum[MA_N], jts_new[MA_N];
-  const real *comp = sum; /* the compensations applied: tau_fr (+ tau_jts when that loop is on) */
+  const real *comp; /* the compensations applied: tau_fr (+ tau_jts when that loop is on) */
   real x_p[MA_NU], x_f[MA_NU];
   real integral_new[MA_NU], z_integral_new[MA_NU], dob_new[MA_N];
   const MA(ctrl_params) *p;
