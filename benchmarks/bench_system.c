@@ -33,6 +33,8 @@ static const real bench_payload[MA_NPAYLOAD] = MA_DIM(PAYLOAD_DEFAULT); /* the d
 
 typedef struct {
   MA(controller) ctrl;
+  MA(ctrl_scratch) scratch; /* the controller's */
+  MA(ctrl_params) params;
   MA(work) work;           /* H, L, J, Jdot_qdot, arm_terms, the bundles */
   MA(step_work) step_work; /* measure, control */
   int S;
@@ -71,7 +73,9 @@ static void *create(int S, const double *theta, const double *dtheta, const doub
     return NULL;
   }
   c->S = S;
-  if (MA(ctrl_init)(&c->ctrl) != MA_CTRL_OK || MA(ctrl_commit)(&c->ctrl) != MA_CTRL_OK) {
+  MA(ctrl_defaults)(&c->params);
+  if (MA(ctrl_init)(&c->ctrl, &c->scratch) != MA_CTRL_OK ||
+      MA(ctrl_commit)(&c->ctrl, &c->params) != MA_CTRL_OK) {
     strncpy(err, "ctrl_init/commit failed", (size_t)errlen);
     return NULL;
   }

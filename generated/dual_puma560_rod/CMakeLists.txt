@@ -43,7 +43,7 @@ endif()
 # an edited file stops the configure, and editing one re-runs it. Regenerate instead.
 foreach(_dual_puma560_rod_entry
   dual_puma560_rod.c=9b7d35fdb08f50aeb1c8c5420c7491ebb1085a29dfdcd0e9d72589b9a9ed7cf1
-  dual_puma560_rod.h=d94f6c34efce5e272182fbb2422be527e732a9f150d63c16e61af5f790797bcc)
+  dual_puma560_rod.h=01a95ca771a3ee255f8a6bbb811fbc8f470dbda399fc7d934224d8c3c48ebb3a)
   string(REPLACE "=" ";" _dual_puma560_rod_pair "${_dual_puma560_rod_entry}")
   list(GET _dual_puma560_rod_pair 0 _dual_puma560_rod_file)
   list(GET _dual_puma560_rod_pair 1 _dual_puma560_rod_want)

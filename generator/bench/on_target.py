@@ -213,6 +213,7 @@ def run_one(
         "stack_used": fw.stack["used"],
         "stack_below_main": fw.stack["below_main"],
         "controller_bytes": fw.sizes["controller"],
+        "scratch_bytes": fw.sizes["scratch"],
         "io_bytes": fw.sizes["input"] + fw.sizes["output"],
         "flash_bytes": image["text"] + image["data"] - fw.sizes["table"],
         "ram_bytes": image["data"] + image["bss"] - fw.sizes["results"],
@@ -334,7 +335,8 @@ def summary_line(res: dict) -> str:
         f"{res['torque_scale']:.1f} N m (tolerance {res['tolerance']:.0e}), "
         f"flags/faults {'same' if res['same_flow'] else 'DIFFER'}; "
         f"{res['instructions_mean']:.0f} instructions/step; stack {res['stack_used']} B; "
-        f"controller {res['controller_bytes']} B; flash {res['flash_bytes']} B"
+        f"controller {res['controller_bytes']} B + scratch {res['scratch_bytes']} B; "
+        f"flash {res['flash_bytes']} B"
     )
     if "host_float_error" in res:
         line += (
@@ -354,8 +356,8 @@ def markdown_table(results: list[dict]) -> str:
     """The README's table: one row per r, the M4F and M7 columns side by side."""
     rows = [
         "| r | core | instructions / step | CPI | cycles / step | % of 7 ms | stack | "
-        "controller RAM | flash |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "controller RAM | scratch | flash |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     single = [res for res in results if res.get("mode", "single") == "single"]
     for res in sorted(single, key=lambda x: (x["r"], x["target"])):
@@ -370,7 +372,7 @@ def markdown_table(results: list[dict]) -> str:
                 else "– | – | – | "
             )
             + f"{res['stack_used']:,} B | {res['controller_bytes']:,} B | "
-            f"{res['flash_bytes']:,} B |"
+            f"{res['scratch_bytes']:,} B | {res['flash_bytes']:,} B |"
         )
     return "\n".join(rows).replace(",", " ")
 

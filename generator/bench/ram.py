@@ -1,9 +1,10 @@
-"""The controller's RAM against r: ``sizeof(<prefix>_controller)`` and its parts, and the stack
-one control step uses.
+"""The controller's RAM against r: ``sizeof(<prefix>_controller)`` (what lasts between steps),
+its committed parameters, the caller's scratch (``<prefix>_ctrl_scratch``: what one step works
+in), and the stack one control step uses.
 
 For each generated folder (the bench's ring systems): on the host (gcc -O2, x86-64, double and
 float) a probe prints the sizes of the controller, of its committed parameters
-(``<prefix>_ctrl_params``) and of its scratch (``<prefix>_step_work``), and the stack
+(``<prefix>_ctrl_params``) and of the scratch, and the stack
 high-water mark of one ``ctrl_step`` (the probe paints 128 kB below its frame, steps, and finds
 the deepest byte written; its own frame is measured the same way without the step and taken
 out), at the runtime tests' nominal state (``t_nominal_input``) with the defaults, and again
@@ -44,8 +45,9 @@ __attribute__((noinline)) static size_t scan(void) {
 int main(void) {
   size_t own, nominal, deepest;
   int i, rc;
-  MA(ctrl_init)(&c);
-  if (MA(ctrl_commit)(&c) != MA_CTRL_OK) return 3;
+  ctrl_params p;
+  t_init(&c, &p);
+  if (MA(ctrl_commit)(&c, &p) != MA_CTRL_OK) return 3;
   t_nominal_input(&c, &in);
   paint();
   own = scan();
@@ -53,22 +55,22 @@ int main(void) {
   rc = MA(ctrl_step)(&c, &in, &out);
   nominal = scan();
   for (i = 0; i < MA_N; ++i) {
-    c.fr_viscous[i] = (real)0.2;
-    c.fr_coulomb_pos[i] = (real)0.5;
-    c.fr_coulomb_neg[i] = (real)-0.5;
+    p.fr_viscous[i] = (real)0.2;
+    p.fr_coulomb_pos[i] = (real)0.5;
+    p.fr_coulomb_neg[i] = (real)-0.5;
   }
-  c.manipulability_min = (real)1e9;
-  c.dob_cutoff = (real)10;
+  p.manipulability_min = (real)1e9;
+  p.dob_cutoff = (real)10;
   for (i = 0; i < MA_NU; ++i) in.u_d[i] = (real)0.01;
-  if (MA(ctrl_commit)(&c) != MA_CTRL_OK) return 4;
+  if (MA(ctrl_commit)(&c, &p) != MA_CTRL_OK) return 4;
   MA(ctrl_reset)(&c);
   for (i = 0; i < 4; ++i) rc |= MA(ctrl_step)(&c, &in, &out);
   paint();
   rc |= MA(ctrl_step)(&c, &in, &out);
   deepest = scan();
-  printf("{\"controller\": %zu, \"params\": %zu, \"work\": %zu, \"stack\": %zu, "
-         "\"stack_deepest\": %zu, \"rc\": %d}\n", sizeof c, sizeof c.active, sizeof c.work,
-         nominal - own, deepest - own, rc);
+  printf("{\"controller\": %zu, \"params\": %zu, \"scratch\": %zu, \"stack\": %zu, "
+         "\"stack_deepest\": %zu, \"rc\": %d}\n", sizeof c, sizeof c.active,
+         sizeof(MA(ctrl_scratch)), nominal - own, deepest - own, rc);
   return 0;
 }
 """
@@ -76,7 +78,7 @@ int main(void) {
 CROSS_PROBE = r"""#include "multiarm_runtime.h"
 char MA(probe_controller)[sizeof(MA(controller))];
 char MA(probe_params)[sizeof(MA(ctrl_params))];
-char MA(probe_work)[sizeof(MA(step_work))];
+char MA(probe_scratch)[sizeof(MA(ctrl_scratch))];
 """
 
 TARGETS = {
@@ -118,7 +120,7 @@ def host_ram(folder: Path, precision: str, runtime: Path, tmp: Path) -> dict:
 
 
 def target_sizes(folder: Path, target: str, runtime: Path, tmp: Path) -> dict | None:
-    """sizeof the controller, its committed parameters and its work on a Cortex-M target (from
+    """sizeof the controller, its committed parameters and the scratch on a Cortex-M target (from
     the symbol sizes of a cross-compiled probe), or None without arm-none-eabi-gcc."""
     if not shutil.which("arm-none-eabi-gcc"):
         return None
@@ -135,7 +137,7 @@ def target_sizes(folder: Path, target: str, runtime: Path, tmp: Path) -> dict | 
         m.group(2): int(m.group(1))
         for m in re.finditer(rf"^\d+ (\d+) \w {prefix}_probe_(\w+)$", nm, re.M)
     }
-    return {k: sizes[k] for k in ("controller", "params", "work")}
+    return {k: sizes[k] for k in ("controller", "params", "scratch")}
 
 
 def controller_ram(folders: list[Path], runtime: Path | None = None) -> list[dict]:
@@ -157,18 +159,22 @@ def controller_ram(folders: list[Path], runtime: Path | None = None) -> list[dic
 def ram_table(rows: list[dict]) -> str:
     """The Markdown table of ``controller_ram``'s rows."""
     lines = [
-        "| r | n | controller x86-64 double (B) | of which committed parameters / work | "
-        "float (B) | of which | M4F float (B) | M7 double (B) | step stack x86-64 double / "
-        "float (B) | deepest path double / float (B) |",
+        "| r | n | controller x86-64 double (B) | of which committed parameters | "
+        "scratch (caller's) | float: controller / parameters / scratch (B) | M4F float: "
+        "controller / scratch (B) | M7 double (B) | step stack x86-64 double / float (B) | "
+        "deepest path double / float (B) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
+
+    def pair(t: dict | None) -> str:
+        return f"{t['controller']} / {t['scratch']}" if t else "-"
+
     for row in rows:
         d, f = row["double"], row["float"]
-        m4f, m7 = row.get("m4f"), row.get("m7")
         lines.append(
-            f"| {row['r']} | {row['n']} | {d['controller']} | {d['params']} / {d['work']} | "
-            f"{f['controller']} | {f['params']} / {f['work']} | "
-            f"{m4f['controller'] if m4f else '-'} | {m7['controller'] if m7 else '-'} | "
+            f"| {row['r']} | {row['n']} | {d['controller']} | {d['params']} | {d['scratch']} | "
+            f"{f['controller']} / {f['params']} / {f['scratch']} | "
+            f"{pair(row.get('m4f'))} | {pair(row.get('m7'))} | "
             f"{d['stack']} / {f['stack']} | {d['stack_deepest']} / {f['stack_deepest']} |"
         )
     return "\n".join(lines)

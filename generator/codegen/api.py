@@ -331,7 +331,7 @@ ARM_KERNELS = (
     "inverse_dynamics",
 )
 
-API_VERSION = 9
+API_VERSION = 10
 """Version of the generated C API and of the runtime built on it (``MULTIARM_RUNTIME_API_VERSION``
 of runtime_c/include/multiarm_runtime.h): bumped whenever a prototype, the meaning of an
 argument, the work struct or a struct of the runtime changes. 1: multiarm 0.1.0 (``control``
@@ -366,7 +366,14 @@ compensation, which called Jpinv and Jpinv_dls) are new; the functions the runti
 take ``<prefix>_step_work``, sized for them
 (``<PREFIX>_SZ_ARG_STEP``, ``_SZ_RES_STEP``, ``_SZ_IW_STEP``, ``_SZ_W_STEP``), the
 controller's scratch; every other function keeps ``<prefix>_work``; the runtime's header
-types the per-arm tables' entries (``<prefix>_arm_measure_fn`` ...).
+types the per-arm tables' entries (``<prefix>_arm_measure_fn`` ...);
+10: the runtime's controller holds one copy of the parameters, the committed one, and what
+lasts between steps only: the caller owns its ``<prefix>_ctrl_params`` (``ctrl_defaults``,
+``ctrl_params_get``; ``ctrl_commit(c, &p)``, ``ctrl_validate(&p)``), the scratch
+``<prefix>_ctrl_scratch`` (the step terms and the step work, named to ``ctrl_init(c, &s)`` and
+``board_init(b, arm, &s)``) and the calibrations' sums (``<prefix>_tare_sums``,
+``_payload_sums``, ``_friction_sums``, named to each ``*_begin``); the generated prototypes are
+those of 9.
 Emitted as ``<PREFIX>_API_VERSION`` and in manifest.json; the C runtime refuses to compile
 against another version and the Python bindings refuse to load one.
 ``tests/test_codegen.py::test_api_version_tracks_the_prototypes`` fails when the prototypes
@@ -381,6 +388,7 @@ API_PROTOTYPES = {
     7: "18db0f69d9ea4faaa4f8e26d3c8ec77399aa5bc7fba7a3b52a306e190a897913",
     8: "18db0f69d9ea4faaa4f8e26d3c8ec77399aa5bc7fba7a3b52a306e190a897913",
     9: "87741b1997f6a78f9bb01802280dd34bdfca66f74fb1a52de7a2301500751d07",
+    10: "87741b1997f6a78f9bb01802280dd34bdfca66f74fb1a52de7a2301500751d07",
 }
 """``prototype_digest`` of the preset ``dual_puma560_rod`` at each API version (from 2 on)."""
 

@@ -99,10 +99,12 @@ EXAMPLE_TEMPLATE = """/* example/main.c: one step of the control runtime on the 
 
 #include "multiarm_runtime.h"
 
-/* Caller-owned storage, static (no heap): the controller holds the parameters, the state and
- * the generated kernels' scratch; `work` is the scratch of the direct call to measure (a
- * function the runtime calls: {prefix}_step_work). */
+/* Caller-owned storage, static (no heap): the controller holds the committed parameters and the
+ * state, `scratch` what one step works in, `params` the parameters to commit; `work` is the
+ * scratch of the direct call to measure (a function the runtime calls: {prefix}_step_work). */
 static {prefix}_controller ctrl;
+static {prefix}_ctrl_scratch scratch;
+static {prefix}_ctrl_params params;
 static {prefix}_ctrl_input in;
 static {prefix}_ctrl_output out;
 static {prefix}_step_work work;
@@ -113,7 +115,9 @@ int main(void) {{
   static {prefix}_real R_a[9], u[{P}_NU], h[{P}_NU], w[{P}_R], terms[{P}_NTERMS];
   int i, rc;
 
-  if ({prefix}_ctrl_init(&ctrl) != MA_CTRL_OK || {prefix}_ctrl_commit(&ctrl) != MA_CTRL_OK) {{
+  {prefix}_ctrl_defaults(&params);
+  if ({prefix}_ctrl_init(&ctrl, &scratch) != MA_CTRL_OK ||
+      {prefix}_ctrl_commit(&ctrl, &params) != MA_CTRL_OK) {{
     return 1;
   }}
   /* the sensor reads of this period (placeholders) */
@@ -123,7 +127,7 @@ int main(void) {{
   }}
   for (i = 0; i < {P}_NU; ++i) in.f_h[i] = 0;
   /* measure: the object's pose z at these joints becomes the reference z_d */
-  {prefix}_measure(in.theta, in.dtheta, in.f_h, sdot_a, ctrl.payload, in.z_d, R_a, u, h, w, terms,
+  {prefix}_measure(in.theta, in.dtheta, in.f_h, sdot_a, params.payload, in.z_d, R_a, u, h, w, terms,
   {indent}&work);
   /* step: u_d, du_d and h_d stay zero (static storage) */
   rc = {prefix}_ctrl_step(&ctrl, &in, &out);

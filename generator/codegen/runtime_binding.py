@@ -19,10 +19,14 @@ and multiarm_runtime.h fails loudly instead of corrupting memory.
     ctrl.set_contact_frame(R2)                           # R_e alone, checked and committed
     out["tau"], out["tau_pm"], out["h_c"], out["status"], flag_names(out["status"])
 
-The step runs the committed parameters (C API 8, multiarm_runtime.h "Parameters"): the fields
-written since the last ``commit()`` / ``check()`` are not seen by C, so ``step`` raises on a
-committed controller whose fields differ from its committed copy (``pending()``) rather than
-run what the caller did not mean; ``validate()`` checks the fields without committing them.
+The step runs the committed parameters (multiarm_runtime.h "Parameters"): the fields are the
+binding's own <prefix>_ctrl_params (C API 10: the caller's, not the controller's), written since
+the last ``commit()`` / ``check()`` they are not seen by C, so ``step`` raises on a committed
+controller whose fields differ from its committed copy (``pending()``) rather than run what the
+caller did not mean; ``validate()`` checks the fields without committing them. What C commits
+by itself (a calibration's result, the contact frame) the binding copies back into the fields.
+The object also owns the controller's scratch and the calibrations' sums (C API 10,
+multiarm_runtime.h "Memory").
 
 ``step`` returns a dict of copies: tau, tau_pm (= tau_p + tau_m = H x_p + L), tau_f (n), z_c,
 u_c, h_c, f_h (6r: the wrist wrenches the sensor map used, raw - bias, low-pass filtered), R_a
@@ -159,85 +163,37 @@ def flag_names(status: int) -> list[str]:
     return [name for bit, name in FLAG_NAMES.items() if status & bit]
 
 
-# Layout probe compiled with the runtime: sizes and offsets as the C compiler lays them out.
-_PROBE = r"""
-#include "multiarm_runtime.h"
-#include <stddef.h>
-#define PROBE_CAT_(a, b) a##b
-#define PROBE_CAT(a, b) PROBE_CAT_(a, b)
-size_t MA(ctrl_layout_probe)(int what);
-size_t MA(ctrl_layout_probe)(int what) {
-  switch (what) {
-    case 0: return sizeof(MA(controller));
-    case 1: return sizeof(MA(ctrl_input));
-    case 2: return sizeof(MA(ctrl_output));
-    case 3: return offsetof(MA(controller), s_e);
-    case 4: return offsetof(MA(controller), R_e);
-    case 5: return offsetof(MA(controller), hold_damping);
-    case 6: return offsetof(MA(controller), integral);
-    case 7: return offsetof(MA(controller), status);
-    case 8: return offsetof(MA(controller), work);
-    case 9: return offsetof(MA(ctrl_output), manipulability);
-    case 10: return offsetof(MA(ctrl_output), fault);
-    case 11: return offsetof(MA(controller), f_h_bias);
-    case 12: return offsetof(MA(controller), f_h_filtered);
-    case 13: return offsetof(MA(controller), tare_active);
-    case 14: return offsetof(MA(ctrl_output), f_h);
-    case 15: return offsetof(MA(controller), payload);
-    case 16: return offsetof(MA(controller), ident_ata);
-    case 17: return offsetof(MA(controller), ident_active);
-    case 18: return sizeof(MA(payload_estimate));
-    case 19: return offsetof(MA(payload_estimate), condition);
-    case 20: return offsetof(MA(payload_estimate), residual_moment);
-    case 21: return offsetof(MA(controller), dob_steps);
-    case 22: return offsetof(MA(ctrl_output), tau_d);
-    case 23: return offsetof(MA(controller), ns_kp);
-    case 24: return offsetof(MA(controller), ns_home);
-    case 25: return offsetof(MA(controller), fr_width);
-    case 26: return offsetof(MA(controller), fid_active);
-    case 27: return offsetof(MA(ctrl_output), tau_fr);
-    case 28: return sizeof(MA(friction_estimate));
-    case 29: return offsetof(MA(friction_estimate), joint);
-    case 30: return offsetof(MA(controller), dob_fr_sent);
-    case 31: return offsetof(MA(controller), active);
-    case 32: return offsetof(MA(controller), committed);
-    case 33: return sizeof(MA(ctrl_params));
-    case 34: return offsetof(MA(controller), jts_armature);
-    case 35: return offsetof(MA(controller), jts_sent);
-    case 36: return offsetof(MA(ctrl_input), tau_s);
-    case 37: return offsetof(MA(ctrl_output), tau_jts);
-    default: return 0;
-  }
-}
-"""
+# Layout probe compiled with the runtime: sizes and offsets as the C compiler lays them out, one
+# case per row of _PROBE_FIELDS (the probe's number, the binding's struct name, the member or
+# None for the size).
 _PROBE_FIELDS = [
     (0, "controller", None),
     (1, "input", None),
     (2, "output", None),
-    (3, "controller", "s_e"),
-    (4, "controller", "R_e"),
-    (5, "controller", "hold_damping"),
+    (3, "params", "s_e"),
+    (4, "params", "R_e"),
+    (5, "params", "hold_damping"),
     (6, "controller", "integral"),
     (7, "controller", "status"),
-    (8, "controller", "work"),
+    (8, "scratch", "work"),
     (9, "output", "manipulability"),
     (10, "output", "fault"),
-    (11, "controller", "f_h_bias"),
+    (11, "params", "f_h_bias"),
     (12, "controller", "f_h_filtered"),
-    (13, "controller", "tare_active"),
+    (13, "controller", "tare"),
     (14, "output", "f_h"),
-    (15, "controller", "payload"),
-    (16, "controller", "ident_ata"),
-    (17, "controller", "ident_active"),
+    (15, "params", "payload"),
+    (16, "payload_sums", "ata"),
+    (17, "controller", "ident"),
     (18, "estimate", None),
     (19, "estimate", "condition"),
     (20, "estimate", "residual_moment"),
     (21, "controller", "dob_steps"),
     (22, "output", "tau_d"),
-    (23, "controller", "ns_kp"),
-    (24, "controller", "ns_home"),
-    (25, "controller", "fr_width"),
-    (26, "controller", "fid_active"),
+    (23, "params", "ns_kp"),
+    (24, "params", "ns_home"),
+    (25, "params", "fr_width"),
+    (26, "controller", "fid"),
     (27, "output", "tau_fr"),
     (28, "friction", None),
     (29, "friction", "joint"),
@@ -245,11 +201,46 @@ _PROBE_FIELDS = [
     (31, "controller", "active"),
     (32, "controller", "committed"),
     (33, "params", None),
-    (34, "controller", "jts_armature"),
+    (34, "params", "jts_armature"),
     (35, "controller", "jts_sent"),
     (36, "input", "tau_s"),
     (37, "output", "tau_jts"),
+    (38, "scratch", None),
+    (39, "tare_sums", None),
+    (40, "payload_sums", None),
+    (41, "friction_sums", None),
+    (42, "friction_sums", "speed_min"),
+    (43, "controller", "scratch"),
+    (44, "payload_sums", "count"),
+    (45, "tare_sums", "count"),
 ]
+_PROBE_STRUCTS = {
+    "controller": "controller",
+    "input": "ctrl_input",
+    "output": "ctrl_output",
+    "params": "ctrl_params",
+    "estimate": "payload_estimate",
+    "friction": "friction_estimate",
+    "scratch": "ctrl_scratch",
+    "tare_sums": "tare_sums",
+    "payload_sums": "payload_sums",
+    "friction_sums": "friction_sums",
+}
+_PROBE = (
+    '#include "multiarm_runtime.h"\n#include <stddef.h>\n'
+    "size_t MA(ctrl_layout_probe)(int what);\n"
+    "size_t MA(ctrl_layout_probe)(int what) {\n  switch (what) {\n"
+    + "".join(
+        f"    case {i}: return "
+        + (
+            f"sizeof(MA({_PROBE_STRUCTS[st]}));\n"
+            if field is None
+            else f"offsetof(MA({_PROBE_STRUCTS[st]}), {field});\n"
+        )
+        for i, st, field in _PROBE_FIELDS
+    )
+    + "    default: return 0;\n  }\n}\n"
+)
 
 
 def build(
@@ -313,9 +304,10 @@ DOB_HISTORY = 8
 
 
 def _structs(manifest: dict, real):
-    """ctypes mirrors of <prefix>_step_work, <prefix>_controller, _ctrl_input, _ctrl_output,
-    _payload_estimate, _friction_estimate and _ctrl_params (the parameter fields, which the
-    controller holds twice: its own, then the committed copy ``active``).
+    """ctypes mirrors of <prefix>_ctrl_params (the caller's parameters and the controller's
+    committed copy ``active``), _controller, _ctrl_scratch (with <prefix>_step_work), _ctrl_input,
+    _ctrl_output, _payload_estimate, _friction_estimate and the calibrations' sums (_tare_sums,
+    _payload_sums, _friction_sums), as a dict by the probe's names.
 
     Long because the ctypes mirrors must list the C structs' fields in declaration order; one place
     keeps them next to each other."""
@@ -375,8 +367,35 @@ def _structs(manifest: dict, real):
     class ParamsStruct(ctypes.Structure):  # <prefix>_ctrl_params
         _fields_ = params
 
+    class TareSums(ctypes.Structure):
+        _fields_ = [("mean", real * nu), ("count", ctypes.c_int)]
+
+    class PayloadSums(ctypes.Structure):
+        _fields_ = [
+            ("ata", real * 16),
+            ("atb", real * 4),
+            ("btb", real * 2),
+            ("count", ctypes.c_int),
+        ]
+
+    class FrictionSums(ctypes.Structure):
+        _fields_ = [
+            ("ata", real * (6 * n)),
+            ("atb", real * (3 * n)),
+            ("yty", real * n),
+            ("pos", ctypes.c_int * n),
+            ("neg", ctypes.c_int * n),
+            ("vmax", real * n),
+            ("speed_min", real),
+        ]
+
+    class Scratch(ctypes.Structure):
+        _fields_ = [("terms", real * manifest["terms"]), ("work", Work)]
+
     class ControllerStruct(ctypes.Structure):
-        _fields_ = params + [
+        _fields_ = [
+            ("active", ParamsStruct),
+            ("committed", ctypes.c_uint),
             ("integral", real * nu),
             ("z_integral", real * nu),
             ("z_integral_on", ctypes.c_int),
@@ -390,9 +409,6 @@ def _structs(manifest: dict, real):
             ("status", ctypes.c_uint),
             ("f_h_filtered", real * nu),
             ("filter_primed", ctypes.c_int),
-            ("tare_mean", real * nu),
-            ("tare_count", ctypes.c_int),
-            ("tare_active", ctypes.c_int),
             ("dob_estimate", real * n),
             ("dob_dtheta_prev", real * n),
             ("dob_f_prev", real * nu),
@@ -401,25 +417,12 @@ def _structs(manifest: dict, real):
             ("fr_dtheta_d_prev", real * n),
             ("dob_steps", ctypes.c_int),
             ("dob_head", ctypes.c_int),
-            ("ident_ata", real * 16),
-            ("ident_atb", real * 4),
-            ("ident_btb", real * 2),
-            ("ident_count", ctypes.c_int),
-            ("ident_active", ctypes.c_int),
-            ("fid_ata", real * (6 * n)),
-            ("fid_atb", real * (3 * n)),
-            ("fid_yty", real * n),
-            ("fid_pos", ctypes.c_int * n),
-            ("fid_neg", ctypes.c_int * n),
-            ("fid_vmax", real * n),
-            ("fid_speed_min", real),
-            ("fid_active", ctypes.c_int),
             ("jts_estimate", real * n),
             ("jts_sent", real * (DOB_HISTORY * n)),
-            ("active", ParamsStruct),
-            ("committed", ctypes.c_uint),
-            ("terms", real * manifest["terms"]),
-            ("work", Work),
+            ("tare", ctypes.c_void_p),
+            ("ident", ctypes.c_void_p),
+            ("fid", ctypes.c_void_p),
+            ("scratch", ctypes.c_void_p),
         ]
 
     class InputStruct(ctypes.Structure):
@@ -480,7 +483,18 @@ def _structs(manifest: dict, real):
             ("joint", ctypes.c_int),
         ]
 
-    return ControllerStruct, InputStruct, OutputStruct, EstimateStruct, FrictionStruct, ParamsStruct
+    return {
+        "controller": ControllerStruct,
+        "input": InputStruct,
+        "output": OutputStruct,
+        "estimate": EstimateStruct,
+        "friction": FrictionStruct,
+        "params": ParamsStruct,
+        "scratch": Scratch,
+        "tare_sums": TareSums,
+        "payload_sums": PayloadSums,
+        "friction_sums": FrictionSums,
+    }
 
 
 class _ArrayField:
@@ -504,16 +518,20 @@ class _ArrayField:
 
 
 class _ScalarField:
-    def __init__(self, name: str, kind=float):
-        self.name, self.kind = name, kind
+    """A scalar of one of the binding's C structs: ``where`` names it (``_p`` the caller's
+    parameters, ``_c`` the controller, ``_tare_sums`` ...), ``field`` its member (default: the
+    attribute's name)."""
+
+    def __init__(self, name: str, kind=float, where: str = "_p", field: str | None = None):
+        self.name, self.kind, self.where, self.field = name, kind, where, field or name
 
     def __get__(self, obj, owner=None):
         if obj is None:
             return self
-        return self.kind(getattr(obj._c, self.name))
+        return self.kind(getattr(getattr(obj, self.where), self.field))
 
     def __set__(self, obj, value):
-        setattr(obj._c, self.name, self.kind(value))
+        setattr(getattr(obj, self.where), self.field, self.kind(value))
 
 
 _REAL_ARRAYS = (
@@ -526,20 +544,13 @@ _REAL_ARRAYS = (
     "integral_max",
     "ki_z",
     "z_integral_max",
-    "z_integral",
     "q_min",
     "q_max",
     "qd_max",
     "f_h_bias",
     "f_h_cutoff",
     "payload",
-    "integral",
-    "f_h_filtered",
-    "tare_mean",
-    "ident_atb",
-    "ident_btb",
     "dob_max",
-    "dob_estimate",
     "ns_kp",
     "ns_kd",
     "ns_home",
@@ -547,9 +558,19 @@ _REAL_ARRAYS = (
     "fr_coulomb_pos",
     "fr_coulomb_neg",
     "jts_armature",
-    "jts_estimate",
 )
 _INT_ARRAYS = ("s_e", "s_i")
+# state arrays: (struct attribute of Controller, member)
+_STATE_ARRAYS = {
+    "integral": ("_c", "integral"),
+    "z_integral": ("_c", "z_integral"),
+    "f_h_filtered": ("_c", "f_h_filtered"),
+    "dob_estimate": ("_c", "dob_estimate"),
+    "jts_estimate": ("_c", "jts_estimate"),
+    "tare_mean": ("_tare_sums", "mean"),
+    "ident_atb": ("_payload_sums", "atb"),
+    "ident_btb": ("_payload_sums", "btb"),
+}
 _REAL_SCALARS = (
     "dt",
     "manipulability_min",
@@ -615,7 +636,7 @@ PARAMETERS = (
     "jts_cutoff",
     "jts_armature",
 )
-"""The parameter fields of <prefix>_controller, in the header's order."""
+"""The fields of <prefix>_ctrl_params, in the header's order."""
 
 
 class Controller:
@@ -624,18 +645,30 @@ class Controller:
     # parameter and state fields (descriptors, attached below the class)
     R_e = _ArrayField("R_e", matrix=True)
     ident_ata = _ArrayField("ident_ata", matrix=True)
-    saturated_last = _ScalarField("saturated_last", int)
-    fault = _ScalarField("fault", int)
-    status = _ScalarField("status", int)
-    filter_primed = _ScalarField("filter_primed", int)
-    tare_count = _ScalarField("tare_count", int)
-    tare_active = _ScalarField("tare_active", int)
+    saturated_last = _ScalarField("saturated_last", int, "_c")
+    fault = _ScalarField("fault", int, "_c")
+    status = _ScalarField("status", int, "_c")
+    filter_primed = _ScalarField("filter_primed", int, "_c")
+    tare_count = _ScalarField("tare_count", int, "_tare_sums", "count")
     dob_delay = _ScalarField("dob_delay", int)
-    dob_steps = _ScalarField("dob_steps", int)
-    ident_count = _ScalarField("ident_count", int)
-    ident_active = _ScalarField("ident_active", int)
-    fid_active = _ScalarField("fid_active", int)
-    z_integral_on = _ScalarField("z_integral_on", int)
+    dob_steps = _ScalarField("dob_steps", int, "_c")
+    ident_count = _ScalarField("ident_count", int, "_payload_sums", "count")
+    z_integral_on = _ScalarField("z_integral_on", int, "_c")
+
+    @property
+    def tare_active(self) -> int:
+        """1 while a tare runs (the controller holds the binding's tare sums)."""
+        return int(bool(self._c.tare))
+
+    @property
+    def ident_active(self) -> int:
+        """1 while a payload identification runs."""
+        return int(bool(self._c.ident))
+
+    @property
+    def fid_active(self) -> int:
+        """1 while a friction identification runs."""
+        return int(bool(self._c.fid))
 
     def __init__(
         self,
@@ -655,28 +688,38 @@ class Controller:
         self._lib = ctypes.CDLL(str(self.library_path))
         self.dtype = np.float32 if self.precision == "float" else np.float64
         real = ctypes.c_float if self.precision == "float" else ctypes.c_double
-        cs, ins, outs, est, fric, params = _structs(m, real)
-        self._check_layout(cs, ins, outs, est, fric, params)
-        self._params_size = ctypes.sizeof(params)
-        self._c, self._in, self._out, self._est = cs(), ins(), outs(), est()
-        self._fric = fric()
+        types = _structs(m, real)
+        self._check_layout(types)
+        self._params_size = ctypes.sizeof(types["params"])
+        # the controller, the caller's parameters, the scratch and the calibrations' sums: this
+        # object owns them all (the controller points at the scratch and, while a calibration
+        # runs, at its sums)
+        self._c, self._p, self._s = types["controller"](), types["params"](), types["scratch"]()
+        self._tare_sums, self._payload_sums = types["tare_sums"](), types["payload_sums"]()
+        self._friction_sums = types["friction_sums"]()
+        self._in, self._out, self._est = types["input"](), types["output"](), types["estimate"]()
+        self._fric = types["friction"]()
         p = self.prefix
-        self._init = self._fn(f"{p}_ctrl_init", [ctypes.c_void_p])
+        self._defaults = self._fn(f"{p}_ctrl_defaults", [ctypes.c_void_p], None)
+        self._init = self._fn(f"{p}_ctrl_init", [ctypes.c_void_p] * 2)
+        self._params_get = self._fn(f"{p}_ctrl_params_get", [ctypes.c_void_p] * 2, None)
         self._validate = self._fn(f"{p}_ctrl_validate", [ctypes.c_void_p])
-        self._commit = self._fn(f"{p}_ctrl_commit", [ctypes.c_void_p])
+        self._commit = self._fn(f"{p}_ctrl_commit", [ctypes.c_void_p] * 2)
         self._set_frame = self._fn(f"{p}_ctrl_set_contact_frame", [ctypes.c_void_p] * 2)
         self._frame_buf = (real * 9)()
         self._reset = self._fn(f"{p}_ctrl_reset", [ctypes.c_void_p], None)
         self._step = self._fn(f"{p}_ctrl_step", [ctypes.c_void_p] * 3)
-        self._tare_begin = self._fn(f"{p}_ctrl_tare_begin", [ctypes.c_void_p])
+        self._tare_begin = self._fn(f"{p}_ctrl_tare_begin", [ctypes.c_void_p] * 2)
         self._tare_add = self._fn(f"{p}_ctrl_tare_add", [ctypes.c_void_p] * 3)
         self._tare_end = self._fn(f"{p}_ctrl_tare_end", [ctypes.c_void_p])
         self._tare_buf = (real * self.nu)(), (real * self.nu)()
-        self._payload_begin = self._fn(f"{p}_ctrl_payload_begin", [ctypes.c_void_p])
+        self._payload_begin = self._fn(f"{p}_ctrl_payload_begin", [ctypes.c_void_p] * 2)
         self._payload_add = self._fn(f"{p}_ctrl_payload_add", [ctypes.c_void_p] * 3)
         self._payload_end = self._fn(f"{p}_ctrl_payload_end", [ctypes.c_void_p] * 2)
         self._payload_valid = self._fn(f"{p}_ctrl_payload_valid", [ctypes.c_void_p])
-        self._friction_begin = self._fn(f"{p}_ctrl_friction_begin", [ctypes.c_void_p, real])
+        self._friction_begin = self._fn(
+            f"{p}_ctrl_friction_begin", [ctypes.c_void_p, ctypes.c_void_p, real]
+        )
         self._friction_add = self._fn(f"{p}_ctrl_friction_add", [ctypes.c_void_p] * 3)
         self._friction_end = self._fn(f"{p}_ctrl_friction_end", [ctypes.c_void_p] * 2)
         self._friction_buf = (real * self.n)(), (real * self.n)()
@@ -687,11 +730,13 @@ class Controller:
         )
         self._views = {}
         for name in _REAL_ARRAYS + _INT_ARRAYS:
-            self._views[name] = np.ctypeslib.as_array(getattr(self._c, name))
+            self._views[name] = np.ctypeslib.as_array(getattr(self._p, name))
+        for name, (where, field) in _STATE_ARRAYS.items():
+            self._views[name] = np.ctypeslib.as_array(getattr(getattr(self, where), field))
         if self.nu == 6:
             self._views["s_i"] = self._views["s_i"][:0]
-        self._views["R_e"] = np.ctypeslib.as_array(self._c.R_e).reshape((3, 3), order="F")
-        self._views["ident_ata"] = np.ctypeslib.as_array(self._c.ident_ata).reshape(
+        self._views["R_e"] = np.ctypeslib.as_array(self._p.R_e).reshape((3, 3), order="F")
+        self._views["ident_ata"] = np.ctypeslib.as_array(self._payload_sums.ata).reshape(
             (4, 4), order="F"
         )
         self._in_views = {k: np.ctypeslib.as_array(getattr(self._in, k)) for k in _INPUTS}
@@ -707,16 +752,8 @@ class Controller:
         f.argtypes, f.restype = argtypes, restype
         return f
 
-    def _check_layout(self, cs, ins, outs, est, fric, params):
+    def _check_layout(self, types: dict):
         probe = self._fn(f"{self.prefix}_ctrl_layout_probe", [ctypes.c_int], ctypes.c_size_t)
-        types = {
-            "controller": cs,
-            "input": ins,
-            "output": outs,
-            "estimate": est,
-            "friction": fric,
-            "params": params,
-        }
         for what, struct, field in _PROBE_FIELDS:
             t = types[struct]
             mine = ctypes.sizeof(t) if field is None else getattr(t, field).offset
@@ -730,23 +767,38 @@ class Controller:
 
     # ---- the C functions ------------------------------------------------------------------
     def init(self) -> int:
-        """<prefix>_ctrl_init (defaults, a cleared state), then <prefix>_ctrl_commit of the
-        defaults: unlike C's ctrl_init, the binding's commits them, as ``step`` refuses fields
+        """<prefix>_ctrl_init (defaults, a cleared state, this object's scratch), the parameter
+        fields set to the defaults (<prefix>_ctrl_params_get), then <prefix>_ctrl_commit of
+        them: unlike C's ctrl_init, the binding's commits them, as ``step`` refuses fields
         written since the last commit (so a forgotten commit cannot go unseen); returns the
         code (OK)."""
-        rc = self._init(ctypes.addressof(self._c))
-        return rc if rc != OK else self.commit()
+        rc = self._init(ctypes.addressof(self._c), ctypes.addressof(self._s))
+        if rc != OK:
+            return rc
+        self._params_get(ctypes.addressof(self._c), ctypes.addressof(self._p))
+        return self.commit()
 
     def validate(self) -> int:
         """<prefix>_ctrl_validate of the parameter fields (changes nothing): OK or the first
         error code (ERR_GAIN, ERR_PERIOD, ...)."""
-        return self._validate(ctypes.addressof(self._c))
+        return self._validate(ctypes.addressof(self._p))
 
     def commit(self) -> int:
-        """<prefix>_ctrl_commit: validate the parameter fields and, on OK, make them the ones
-        the steps run; any other code leaves the controller without committed parameters (its
-        steps fault with FAULT_PARAMS until a commit succeeds). Returns the code."""
-        return self._commit(ctypes.addressof(self._c))
+        """<prefix>_ctrl_commit of the parameter fields: on OK they become the ones the steps
+        run; any other code leaves the controller without committed parameters (its steps
+        fault with FAULT_PARAMS until a commit succeeds). Returns the code."""
+        return self._commit(ctypes.addressof(self._c), ctypes.addressof(self._p))
+
+    def _take_committed(self, *names: str) -> None:
+        """The committed values of ``names`` into the parameter fields (what a calibration's
+        end or the contact frame committed: the fields show them, other pending writes stay
+        pending)."""
+        for name in names:
+            ctypes.memmove(
+                ctypes.addressof(self._p) + getattr(type(self._p), name).offset,
+                ctypes.addressof(self._c.active) + getattr(type(self._p), name).offset,
+                getattr(type(self._p), name).size,
+            )
 
     def check(self) -> None:
         """commit(), raising ValueError with the code's name when the parameters are bad."""
@@ -762,14 +814,14 @@ class Controller:
         if x.shape != (3, 3):
             raise ValueError(f"set_contact_frame: R_e needs shape (3, 3), got {x.shape}")
         np.ctypeslib.as_array(self._frame_buf)[:] = x.ravel(order="F")
+        self._views["R_e"][...] = x  # the field shows the frame, set or refused
         return self._set_frame(ctypes.addressof(self._c), ctypes.addressof(self._frame_buf))
 
     def pending(self) -> bool:
         """Whether the parameter fields differ from the committed ones (written since the last
         commit, which the steps do not see)."""
-        at = ctypes.addressof(self._c)
-        mine = ctypes.string_at(at, self._params_size)
-        return mine != ctypes.string_at(at + type(self._c).active.offset, self._params_size)
+        mine = ctypes.string_at(ctypes.addressof(self._p), self._params_size)
+        return mine != ctypes.string_at(ctypes.addressof(self._c.active), self._params_size)
 
     def reset(self) -> None:
         """<prefix>_ctrl_reset: clears the integral, the latched fault and the flags."""
@@ -777,7 +829,7 @@ class Controller:
 
     def tare_begin(self) -> int:
         """<prefix>_ctrl_tare_begin: start a tare (discards earlier samples); returns OK."""
-        return self._tare_begin(ctypes.addressof(self._c))
+        return self._tare_begin(ctypes.addressof(self._c), ctypes.addressof(self._tare_sums))
 
     def tare_add(self, f_h_raw, f_h_expected=None) -> int:
         """<prefix>_ctrl_tare_add: one sample of raw - expected (expected None: zeros); OK, or
@@ -796,7 +848,10 @@ class Controller:
     def tare_end(self) -> int:
         """<prefix>_ctrl_tare_end: f_h_bias = the mean; OK, ERR_TARE (no tare or no samples) or
         ERR_BIAS (mean beyond f_max); f_h_bias is unchanged on an error."""
-        return self._tare_end(ctypes.addressof(self._c))
+        rc = self._tare_end(ctypes.addressof(self._c))
+        if rc == OK:
+            self._take_committed("f_h_bias")
+        return rc
 
     def tare(self, samples_raw, samples_expected=None) -> int:
         """A whole tare over the rows of ``samples_raw`` (K x 6r; expected: K x 6r or None);
@@ -814,7 +869,7 @@ class Controller:
 
     def payload_begin(self) -> int:
         """<prefix>_ctrl_payload_begin: start a payload identification (discards samples)."""
-        return self._payload_begin(ctypes.addressof(self._c))
+        return self._payload_begin(ctypes.addressof(self._c), ctypes.addressof(self._payload_sums))
 
     def payload_add(self, theta, f_h) -> int:
         """<prefix>_ctrl_payload_add: one sample of the object at rest, in contact with nothing
@@ -839,6 +894,8 @@ class Controller:
         PAYLOAD_COND_MAX; ERR_PAYLOAD: the estimate is not physical), mass, com (3),
         condition, rank, samples, residual_force (N), residual_moment (N m)."""
         rc = self._payload_end(ctypes.addressof(self._c), ctypes.addressof(self._est))
+        if rc == OK:
+            self._take_committed("payload")
         e = self._est
         return {
             "rc": int(rc),
@@ -876,7 +933,9 @@ class Controller:
     def friction_begin(self, speed_min: float) -> int:
         """<prefix>_ctrl_friction_begin: start a friction identification (discards samples);
         samples with |v| < speed_min (rad/s) are not used."""
-        return self._friction_begin(ctypes.addressof(self._c), float(speed_min))
+        return self._friction_begin(
+            ctypes.addressof(self._c), ctypes.addressof(self._friction_sums), float(speed_min)
+        )
 
     def friction_add(self, v, tau_friction) -> int:
         """<prefix>_ctrl_friction_add: one recorded sample (joint velocities v and the friction
@@ -899,6 +958,8 @@ class Controller:
         samples_pos, samples_neg, accepted and kept (bool: the fit within MA_FRICTION_SIGMA
         standard errors of the prior, which stays)."""
         rc = self._friction_end(ctypes.addressof(self._c), ctypes.addressof(self._fric))
+        if rc == OK:
+            self._take_committed("fr_viscous", "fr_coulomb_pos", "fr_coulomb_neg")
         e = self._fric
         out = {"rc": int(rc), "joint": int(e.joint)}
         for name, _ in e._fields_[:-1]:
@@ -963,7 +1024,7 @@ class Controller:
         return self._model
 
 
-for _name in _REAL_ARRAYS + _INT_ARRAYS:
+for _name in (*_REAL_ARRAYS, *_INT_ARRAYS, *_STATE_ARRAYS):
     setattr(Controller, _name, _ArrayField(_name))
 for _name in _REAL_SCALARS:
     setattr(Controller, _name, _ScalarField(_name))

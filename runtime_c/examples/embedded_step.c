@@ -5,14 +5,18 @@
  * also runs on a host. .ci/runtime_checks.sh links it for Cortex-M4F / M7 to report sizes. */
 #include "multiarm_runtime.h"
 
-static MA(controller) ctrl;
+static MA(controller) ctrl;     /* what lasts between steps */
+static MA(ctrl_scratch) scratch; /* what one step works in (could be the task's stack) */
+static MA(ctrl_params) params;  /* the caller's parameters: needed only to commit */
 static MA(ctrl_input) in;
 static MA(ctrl_output) out;
 volatile MA(real) torque_sink; /* stands for the torque command register */
 
 int main(void) {
   int k, i;
-  if (MA(ctrl_init)(&ctrl) != MA_CTRL_OK || MA(ctrl_commit)(&ctrl) != MA_CTRL_OK) return 1;
+  MA(ctrl_defaults)(&params);
+  if (MA(ctrl_init)(&ctrl, &scratch) != MA_CTRL_OK || MA(ctrl_commit)(&ctrl, &params) != MA_CTRL_OK)
+    return 1;
   for (k = 0; k < 100; ++k) {
     /* read theta, dtheta, f_h; compute the references z_d, u_d, du_d, h_d ... */
     (void)MA(ctrl_step)(&ctrl, &in, &out);

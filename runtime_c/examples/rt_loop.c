@@ -36,6 +36,8 @@ typedef MA(real) real;
 #define STR(x) STR_(x)
 
 static MA(controller) ctrl;
+static MA(ctrl_scratch) scratch;
+static MA(ctrl_params) params;
 static MA(ctrl_input) in;
 static MA(ctrl_output) out;
 static MA(work) plant_work;            /* the plant's model: arm_terms, L */
@@ -110,13 +112,14 @@ int main(int argc, char **argv) {
   per_ns = (long long *)malloc(sizeof(long long) * (size_t)cycles);
   if (!exec_ns || !lat_ns || !per_ns) return 2;
 
-  MA(ctrl_init)(&ctrl);
-  for (i = 0; i < 6; ++i) ctrl.s_e[i] = 1;
-  for (i = 0; i < MA_NU - 6; ++i) ctrl.s_i[i] = 1;
-  if (MA(ctrl_commit)(&ctrl) != MA_CTRL_OK) return 2;
-  period_ns = (long long)((double)ctrl.dt * 1e9 + 0.5);
+  MA(ctrl_init)(&ctrl, &scratch);
+  MA(ctrl_params_get)(&ctrl, &params);
+  for (i = 0; i < 6; ++i) params.s_e[i] = 1;
+  for (i = 0; i < MA_NU - 6; ++i) params.s_i[i] = 1;
+  if (MA(ctrl_commit)(&ctrl, &params) != MA_CTRL_OK) return 2;
+  period_ns = (long long)((double)params.dt * 1e9 + 0.5);
   for (i = 0; i < MA_N; ++i) {
-    real lo = ctrl.q_min[i], hi = ctrl.q_max[i];
+    real lo = params.q_min[i], hi = params.q_max[i];
     theta[i] = (hi - lo < (real)100) ? lo + (real)0.4 * (hi - lo) : (real)0.3;
     dtheta[i] = (real)0;
   }
@@ -136,7 +139,7 @@ int main(int argc, char **argv) {
 
   clock_gettime(CLOCK_MONOTONIC, &deadline);
   for (k = 0; k < cycles; ++k) {
-    double t = (double)(k + 1) * (double)ctrl.dt, s = sin(omega * t), co = cos(omega * t);
+    double t = (double)(k + 1) * (double)params.dt, s = sin(omega * t), co = cos(omega * t);
     int rc;
     add_ns(&deadline, period_ns);
     while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &deadline, NULL) == EINTR) {}
@@ -171,14 +174,14 @@ int main(int argc, char **argv) {
 
     /* the plant: theta_ddot = D^-1 (tau - L), semi-implicit Euler over one period */
     MA(arm_terms)(theta, dtheta, NULL, NULL, NULL, Dm, NULL, &plant_work);
-    MA(L)(theta, dtheta, NULL, ctrl.payload, Lm, &plant_work);
+    MA(L)(theta, dtheta, NULL, params.payload, Lm, &plant_work);
     for (i = 0; i < MA_N * MA_N; ++i) A[i] = (double)Dm[i];
     for (i = 0; i < MA_N; ++i) acc[i] = (double)(out.tau[i] - Lm[i]);
     if (rc != MA_CTRL_OK || solve(A, acc, MA_N) != 0)
       for (i = 0; i < MA_N; ++i) acc[i] = 0.0;
     for (i = 0; i < MA_N; ++i) {
-      dtheta[i] = (real)((double)dtheta[i] + (double)ctrl.dt * acc[i]);
-      theta[i] = (real)((double)theta[i] + (double)ctrl.dt * (double)dtheta[i]);
+      dtheta[i] = (real)((double)dtheta[i] + (double)params.dt * acc[i]);
+      theta[i] = (real)((double)theta[i] + (double)params.dt * (double)dtheta[i]);
     }
   }
 

@@ -37,22 +37,27 @@
 
 #if FW_SPLIT
 static MA(board) boards[MA_R];
+static MA(ctrl_scratch) scratch; /* the boards step in turn here: one scratch serves all */
 static MA(board_input) bin[MA_R];
 static MA(board_output) bout;
 static MA(msg_up) msg[MA_R];
 static const int fw_offsets[MA_R] = MA_DIM(ARM_OFFSETS);
 static const int fw_joints[MA_R] = MA_DIM(ARM_JOINTS);
 #define FW_CONTROLLER_BYTES sizeof boards
+#define FW_SCRATCH_BYTES sizeof scratch
 #define FW_INPUT_BYTES sizeof bin
 #define FW_OUTPUT_BYTES (sizeof bout + sizeof msg)
 #else
 static MA(controller) ctrl;
+static MA(ctrl_scratch) scratch;
 static MA(ctrl_input) in;
 static MA(ctrl_output) out;
 #define FW_CONTROLLER_BYTES sizeof ctrl
+#define FW_SCRATCH_BYTES sizeof scratch
 #define FW_INPUT_BYTES sizeof in
 #define FW_OUTPUT_BYTES sizeof out
 #endif
+static MA(ctrl_params) params; /* the defaults, committed once */
 static MA(real) tau[FW_STATES][MA_N];
 static unsigned long ticks[FW_STATES];
 static int rcs[FW_STATES], faults[FW_STATES];
@@ -154,16 +159,18 @@ int main(void) {
   t1 = systick_read();
   overhead = (t0 - t1) & FW_SYST_MASK;
   __asm__ volatile("mov %0, sp" : "=r"(sp));
+  MA(ctrl_defaults)(&params);
 #if FW_SPLIT
   for (j = 0; j < MA_R; ++j) {
-    if (MA(board_init)(&boards[j], j) != MA_CTRL_OK || MA(ctrl_commit)(&boards[j].c) != MA_CTRL_OK) {
+    if (MA(board_init)(&boards[j], j, &scratch) != MA_CTRL_OK ||
+        MA(ctrl_commit)(&boards[j].c, &params) != MA_CTRL_OK) {
       fw_write0("FW error board_init / ctrl_commit refused the defaults\n");
       return 2;
     }
   }
   for (k = 0; k < FW_STATES; ++k) split_step(k, overhead);
 #else
-  if (MA(ctrl_init)(&ctrl) != MA_CTRL_OK || MA(ctrl_commit)(&ctrl) != MA_CTRL_OK) {
+  if (MA(ctrl_init)(&ctrl, &scratch) != MA_CTRL_OK || MA(ctrl_commit)(&ctrl, &params) != MA_CTRL_OK) {
     fw_write0("FW error ctrl_init / ctrl_commit refused the defaults\n");
     return 2;
   }
@@ -194,6 +201,7 @@ int main(void) {
   flush_line();
   put_text("FW sizes");
   put_field("controller", FW_CONTROLLER_BYTES);
+  put_field("scratch", FW_SCRATCH_BYTES);
   put_field("input", FW_INPUT_BYTES);
   put_field("output", FW_OUTPUT_BYTES);
   put_field("table", sizeof fw_states);

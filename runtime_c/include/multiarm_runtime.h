@@ -135,27 +135,38 @@
  * identification ctrl_payload_begin / _add / _end below estimates m and c from wrist wrenches at
  * rest (docs/model.md#payload-identification).
  *
- * Parameters: validated when committed, not every step. The caller writes the controller's
- * parameter fields (c.kp[i] = ..., every field above "state" in MA(controller)), then calls
- * ctrl_commit(c): ctrl_validate, and on success a copy of the fields into the controller's
- * committed block c->active, the only parameters ctrl_step, the board step and the
- * identifications read. A field written without a commit is not seen: the step runs the last
- * committed parameters. A refused commit leaves the controller without committed parameters,
- * and its steps fault (MA_CTRL_FAULT_PARAMS, the gravity hold with the model's defaults) until
- * a commit succeeds: a bad parameter never reaches the law and stops it, as when the step
- * validated every parameter itself. ctrl_init leaves the defaults uncommitted, so code that
- * sets fields and forgets the commit faults at its first step instead of running the
- * defaults. ctrl_set_contact_frame checks and commits R_e alone (a frame that follows a
- * surface every step); tare_end, payload_end and friction_end write their checked results
- * into the field and the committed copy. The step checks one word (c->committed) where it ran
- * ctrl_validate's few hundred comparisons (about 15 % of its instructions at r = 2).
- *   Why a committed copy: the model is OSQP's osqp_update_* (settings checked when they are
- *   set, the solver running the accepted ones). A validated flag alone cannot see the
+ * Parameters: validated when committed, not every step. The caller owns its parameters, a
+ * MA(ctrl_params) (from ctrl_defaults, or ctrl_params_get of what a controller runs), writes
+ * its fields (p.kp[i] = ...) and hands it to ctrl_commit(c, &p): ctrl_validate, and on success
+ * a copy into the controller's committed block c->active, the only parameters ctrl_step, the
+ * board step and the identifications read. A refused commit leaves the controller without
+ * committed parameters, and its steps fault (MA_CTRL_FAULT_PARAMS, the gravity hold with the
+ * model's defaults) until a commit succeeds: a bad parameter never reaches the law and stops
+ * it, as when the step validated every parameter itself. ctrl_init puts the defaults in
+ * c->active uncommitted, so code that forgets the commit faults at its first step instead of
+ * running the defaults. ctrl_set_contact_frame checks and commits R_e alone (a frame that
+ * follows a surface every step); tare_end, payload_end and friction_end write their checked
+ * results into the committed copy: take them into your own parameters with ctrl_params_get
+ * before the next commit (a commit of an older copy puts the older values back). The step
+ * checks one word (c->committed) where it ran ctrl_validate's few hundred comparisons (about
+ * 15 % of its instructions at r = 2).
+ *   Why the controller keeps one copy: the model is OSQP's osqp_update_* (settings checked when
+ *   they are set, the solver running the accepted ones). A validated flag alone cannot see the
  *   caller's direct writes (c.kp[i] = ... after the check would reach the law unchecked); a
  *   change detector the step runs (a checksum of the ~260 parameter values) costs a pass over
- *   the parameters every step, a sizeable share of the validation it saves and more on the
- *   M4F, and a checksum can miss a change. The copy costs sizeof(MA(ctrl_params)) of RAM
- *   (2.1 kB double, 1.0 kB float at r = 2) and one comparison per step.
+ *   the parameters every step, and a checksum can miss a change. Until C API 10 the controller
+ *   held the caller's fields and the committed copy (2.4 kB double, 1.2 kB float at r = 2);
+ *   the caller's copy is now the caller's, for as long as it wants it.
+ *
+ * Memory: the controller (MA(controller)) holds what lasts from one step to the next: the
+ * committed parameters and the state, 5.7 kB double / 2.9 kB float at r = 2, linear in r.
+ * What one call needs and nothing carries past it, the step terms and the generated kernels'
+ * work vectors (MA(ctrl_scratch), 5.8 kB / 3.0 kB), is the caller's, named once to
+ * ctrl_init: a static buffer, the control task's stack, or one buffer shared by controllers
+ * that never run at the same time (two models in one binary, a controller and its twin). The
+ * calibrations' running sums (MA(tare_sums), MA(payload_sums), MA(friction_sums)) are the
+ * caller's too, named to the routine's begin and used until its end: 1.5 kB / 0.8 kB that a
+ * controller needs only while it calibrates.
  *
  * Frames and conventions: world frame Sigma0; z = [p_a; phi_a; p_b1 - p_a; log(R_b1 R_a^T); ...]
  * (phi = rotation vector); u = [v_a; w_a; s_b1 - s_a; ...]; h = [f_e; f_r], f_e the wrench the
@@ -301,68 +312,11 @@ enum {
   MA_CTRL_FAULT_LINK = 7        /* split mode: a message missing, of another step (seq) or of
                                    another arm, or board_step_torque without board_step_measure */
 };
-/* The parameter fields, written once for the two places that hold them: the controller's own,
- * the caller's to set, and its committed copy, the one the runtime reads (see ctrl_commit). */
-#define MA_CTRL_PARAMETERS                                                                         \
-  MA(real) kp[MA_NU];        /* K_p, diagonal, on e_z (1/s^2) */                                   \
-  MA(real) kd[MA_NU];        /* K_d, diagonal, on e_u (1/s) */                                     \
-  MA(real) kf[MA_NU];        /* K_f, diagonal, on e_h (acceleration-equivalent per N) */           \
-  MA(real) ki[MA_NU];        /* K_i, diagonal, on the integral of e_h */                           \
-  MA(real) kv[MA_NU];        /* K_v, diagonal, velocity damping in the force directions */         \
-  int s_e[6];                /* S_e: 1 = position controlled (contact frame axes) */               \
-  int s_i[MA_NU - 6 > 0 ? MA_NU - 6 : 1]; /* S_i (6(r-1) flags), object frame axes */              \
-  MA(real) R_e[9];           /* contact frame orientation in Sigma0, column-major */               \
-  MA(real) dt;               /* sample period, s (default 0.007) */                                \
-  MA(real) tau_max[MA_N];    /* torque limits |tau_j| <= tau_max[j] */                             \
-  MA(real) integral_max[MA_NU]; /* |int e_h dt| limit per component */                             \
-  /* Pose integral (see "Pose integral" above): K_iz on the integral of Psi e_z (1/s^3, >= 0;     \
-   * 0 = off, the default) and its clamp |int Psi e_z dt| <= z_integral_max (m s, rad s). */      \
-  MA(real) ki_z[MA_NU];                                                                            \
-  MA(real) z_integral_max[MA_NU];                                                                  \
-  MA(real) manipulability_min; /* below it the damped inverse is used */                           \
-  MA(real) damping;          /* damped least-squares lambda, >= ctrl_damping_min() */              \
-  MA(real) q_min[MA_N], q_max[MA_N]; /* accepted joint range (a fault outside) */                  \
-  MA(real) qd_max[MA_N];     /* accepted |dtheta| */                                               \
-  MA(real) f_max;            /* accepted |wrist wrench component| */                               \
-  MA(real) ref_max;          /* accepted |reference component| */                                  \
-  MA(real) hold_damping;     /* joint damping of the safe output, N m s/rad */                     \
-  MA(real) f_h_bias[MA_NU];  /* wrist sensor offsets subtracted from the raw f_h (N, N m) */       \
-  MA(real) f_h_cutoff[MA_NU]; /* low-pass cutoff per f_h component, Hz; 0 = unfiltered */          \
-  /* Joint-level disturbance observer (see "Disturbance observer" below): cutoff of its            \
-   * first-order filter (Hz; 0 = off), the actuation delay it assumes (samples between a           \
-   * command and the interval over which it acts, 0 .. MA_DOB_HISTORY - 2), and the bound          \
-   * |tau_d,j| <= dob_max[j] of the compensation. */                                               \
-  MA(real) dob_cutoff;                                                                             \
-  int dob_delay;                                                                                   \
-  MA(real) dob_max[MA_N];                                                                          \
-  MA(real) payload[MA_NPAYLOAD]; /* object: [m, c (object frame), I_xx, I_yy, I_zz, I_xy, I_xz,    \
-                                    I_yz] about the centre of mass (see above) */                  \
-  /* Null-space posture term (see "Null-space posture term" above), per joint: stiffness           \
-   * (1/s^2) and damping (1/s) of sigma, both >= 0 (0 = off, the default), and the posture         \
-   * ns_home, inside [q_min, q_max] where the gains are on (default the system's home              \
-   * configuration, the generated <PREFIX>_HOME). */                                               \
-  MA(real) ns_kp[MA_N];                                                                            \
-  MA(real) ns_kd[MA_N];                                                                            \
-  MA(real) ns_home[MA_N];                                                                          \
-  /* Friction compensation (see "Friction compensation" above), per joint: viscous b >= 0          \
-   * (N m s/rad), Coulomb levels c+ >= 0 and c- <= 0 (N m, each within tau_max), and the tanh      \
-   * width fr_width > 0 (rad/s) of the smoothed law; all zero after init (off). */                 \
-  MA(real) fr_viscous[MA_N];                                                                       \
-  MA(real) fr_coulomb_pos[MA_N];                                                                   \
-  MA(real) fr_coulomb_neg[MA_N];                                                                   \
-  MA(real) fr_width;                                                                               \
-  /* Joint torque sensing (see "Joint torque sensing" above): the loop's gain K_T in               \
-   * [0, MA_JTS_GAIN_MAX] (0 = off, the default: in->tau_s is not read), the cutoff of its         \
-   * first-order filter (Hz, [0, 1 / (2 dt)]; 0 = unfiltered) and per joint the rotor inertia      \
-   * the law's model includes (kg m^2, >= 0; default 0). */                                        \
-  MA(real) jts_gain;                                                                               \
-  MA(real) jts_cutoff;                                                                             \
-  MA(real) jts_armature[MA_N];
 #endif /* MULTIARM_RUNTIME_COMMON_H */
 
 /* The generated C API this runtime is written against (<PREFIX>_API_VERSION of the model
  * header; a folder generated by another multiarm version does not compile here). */
-#define MULTIARM_RUNTIME_API_VERSION 9
+#define MULTIARM_RUNTIME_API_VERSION 10
 #if MA_DIM(API_VERSION) != MULTIARM_RUNTIME_API_VERSION
 #error "the generated model's <PREFIX>_API_VERSION is not the one this runtime expects: regenerate it with the multiarm of this runtime"
 #endif
@@ -371,8 +325,63 @@ enum {
 extern "C" {
 #endif
 
+/* The law's parameters: the caller's to fill (ctrl_defaults, ctrl_params_get) and commit
+ * (ctrl_commit), the controller's committed copy c->active. */
 typedef struct MA(ctrl_params) {
-  MA_CTRL_PARAMETERS
+  MA(real) kp[MA_NU];        /* K_p, diagonal, on e_z (1/s^2) */
+  MA(real) kd[MA_NU];        /* K_d, diagonal, on e_u (1/s) */
+  MA(real) kf[MA_NU];        /* K_f, diagonal, on e_h (acceleration-equivalent per N) */
+  MA(real) ki[MA_NU];        /* K_i, diagonal, on the integral of e_h */
+  MA(real) kv[MA_NU];        /* K_v, diagonal, velocity damping in the force directions */
+  int s_e[6];                /* S_e: 1 = position controlled (contact frame axes) */
+  int s_i[MA_NU - 6 > 0 ? MA_NU - 6 : 1]; /* S_i (6(r-1) flags), object frame axes */
+  MA(real) R_e[9];           /* contact frame orientation in Sigma0, column-major */
+  MA(real) dt;               /* sample period, s (default 0.007) */
+  MA(real) tau_max[MA_N];    /* torque limits |tau_j| <= tau_max[j] */
+  MA(real) integral_max[MA_NU]; /* |int e_h dt| limit per component */
+  /* Pose integral (see "Pose integral" above): K_iz on the integral of Psi e_z (1/s^3, >= 0;
+   * 0 = off, the default) and its clamp |int Psi e_z dt| <= z_integral_max (m s, rad s). */
+  MA(real) ki_z[MA_NU];
+  MA(real) z_integral_max[MA_NU];
+  MA(real) manipulability_min; /* below it the damped inverse is used */
+  MA(real) damping;          /* damped least-squares lambda, >= ctrl_damping_min() */
+  MA(real) q_min[MA_N], q_max[MA_N]; /* accepted joint range (a fault outside) */
+  MA(real) qd_max[MA_N];     /* accepted |dtheta| */
+  MA(real) f_max;            /* accepted |wrist wrench component| */
+  MA(real) ref_max;          /* accepted |reference component| */
+  MA(real) hold_damping;     /* joint damping of the safe output, N m s/rad */
+  MA(real) f_h_bias[MA_NU];  /* wrist sensor offsets subtracted from the raw f_h (N, N m) */
+  MA(real) f_h_cutoff[MA_NU]; /* low-pass cutoff per f_h component, Hz; 0 = unfiltered */
+  /* Joint-level disturbance observer (see "Disturbance observer" below): cutoff of its
+   * first-order filter (Hz; 0 = off), the actuation delay it assumes (samples between a
+   * command and the interval over which it acts, 0 .. MA_DOB_HISTORY - 2), and the bound
+   * |tau_d,j| <= dob_max[j] of the compensation. */
+  MA(real) dob_cutoff;
+  int dob_delay;
+  MA(real) dob_max[MA_N];
+  MA(real) payload[MA_NPAYLOAD]; /* object: [m, c (object frame), I_xx, I_yy, I_zz, I_xy, I_xz,
+                                    I_yz] about the centre of mass (see above) */
+  /* Null-space posture term (see "Null-space posture term" above), per joint: stiffness
+   * (1/s^2) and damping (1/s) of sigma, both >= 0 (0 = off, the default), and the posture
+   * ns_home, inside [q_min, q_max] where the gains are on (default the system's home
+   * configuration, the generated <PREFIX>_HOME). */
+  MA(real) ns_kp[MA_N];
+  MA(real) ns_kd[MA_N];
+  MA(real) ns_home[MA_N];
+  /* Friction compensation (see "Friction compensation" above), per joint: viscous b >= 0
+   * (N m s/rad), Coulomb levels c+ >= 0 and c- <= 0 (N m, each within tau_max), and the tanh
+   * width fr_width > 0 (rad/s) of the smoothed law; all zero after init (off). */
+  MA(real) fr_viscous[MA_N];
+  MA(real) fr_coulomb_pos[MA_N];
+  MA(real) fr_coulomb_neg[MA_N];
+  MA(real) fr_width;
+  /* Joint torque sensing (see "Joint torque sensing" above): the loop's gain K_T in
+   * [0, MA_JTS_GAIN_MAX] (0 = off, the default: in->tau_s is not read), the cutoff of its
+   * first-order filter (Hz, [0, 1 / (2 dt)]; 0 = unfiltered) and per joint the rotor inertia
+   * the law's model includes (kg m^2, >= 0; default 0). */
+  MA(real) jts_gain;
+  MA(real) jts_cutoff;
+  MA(real) jts_armature[MA_N];
 } MA(ctrl_params);
 
 /* The types of the generated per-arm entry points the runtime calls through the tables
@@ -389,10 +398,43 @@ typedef int (*MA(arm_torque_dls_fn))(const MA(real) *, const MA(real) *, const M
 typedef int (*MA(arm_rnea_fn))(const MA(real) *, const MA(real) *, const MA(real) *,
                                MA(real) *, MA(step_work) *);
 
+/* What one call needs and none carries past it (see "Memory" above): the caller's, named to
+ * ctrl_init (board_init), never read before a call writes it. */
+typedef struct MA(ctrl_scratch) {
+  MA(real) terms[MA_DIM(NTERMS)]; /* the step terms, from measure to control */
+  MA(step_work) work;        /* sized for the functions the runtime calls (<PREFIX>_SZ_*_STEP),
+                                not for the model's largest (<PREFIX>_SZ_*): the last member,
+                                so an overrun leaves the struct (what ASan's redzones catch) */
+} MA(ctrl_scratch);
+
+/* The calibrations' running sums (see "Memory" above): the caller's, from the routine's begin
+ * to its end. */
+typedef struct MA(tare_sums) {
+  MA(real) mean[MA_NU];      /* running mean of (raw - expected) */
+  int count;                 /* samples since ctrl_tare_begin */
+} MA(tare_sums);
+typedef struct MA(payload_sums) {
+  MA(real) ata[16];          /* running mean of A^T A (4 x 4) */
+  MA(real) atb[4];           /*   ... of A^T b */
+  MA(real) btb[2];           /*   ... of |b_force|^2 and |b_moment|^2 (for the residuals) */
+  int count;                 /* samples since ctrl_payload_begin */
+} MA(payload_sums);
+typedef struct MA(friction_sums) {
+  MA(real) ata[MA_N][6];     /* per joint: running means of phi phi^T (vv, vs, v1, ss, s1, 11;
+                                phi = [v, tanh(v / fr_width), 1]) */
+  MA(real) atb[MA_N][3];     /*   ... of phi y (y the friction torque) */
+  MA(real) yty[MA_N];        /*   ... of y^2 */
+  int pos[MA_N], neg[MA_N];  /* samples with v >= speed_min and v <= -speed_min */
+  MA(real) vmax[MA_N];       /* the largest |v| among them */
+  MA(real) speed_min;        /* |v| below it: the sample is not used */
+} MA(friction_sums);
+
 typedef struct MA(controller) {
-  /* ---- parameters (set by init to defaults; change, then ctrl_commit: the step runs the
-   * committed copy below, never these fields) ---- */
-  MA_CTRL_PARAMETERS
+  /* ---- the committed parameters: what the runtime reads (ctrl_commit writes them; read-only
+   * to the caller, who reads them with ctrl_params_get) ---- */
+  MA(ctrl_params) active;    /* the parameters as the last accepted ctrl_commit saw them (and
+                                the identifications' results since, see ctrl_commit) */
+  unsigned committed;        /* MA_CTRL_COMMITTED while active holds validated parameters, else 0 */
   /* ---- state ---- */
   MA(real) integral[MA_NU];  /* int (h_d - h_c) dt */
   MA(real) z_integral[MA_NU]; /* int Psi (z_d - z_c) dt (the pose integral) */
@@ -408,9 +450,6 @@ typedef struct MA(controller) {
   unsigned status;           /* MA_CTRL_* flags of the last step */
   MA(real) f_h_filtered[MA_NU]; /* filter state y_{k-1}: the last wrench the sensor map used */
   int filter_primed;         /* 0 after reset: the next step sets y = x */
-  MA(real) tare_mean[MA_NU]; /* tare: running mean of (raw - expected) over tare_count samples */
-  int tare_count;            /* tare: samples accumulated since ctrl_tare_begin */
-  int tare_active;           /* tare: 1 between ctrl_tare_begin and ctrl_tare_end */
   MA(real) dob_estimate[MA_N]; /* observer: the filtered disturbance torque tau_d */
   MA(real) dob_dtheta_prev[MA_N]; /* observer: dtheta of the previous step */
   MA(real) dob_f_prev[MA_NU];  /* observer: the previous step's wrist wrenches, raw - bias */
@@ -423,32 +462,14 @@ typedef struct MA(controller) {
   int dob_steps;             /* observer: steps since reset (estimation starts when enough) */
   int dob_head;              /* observer: the histories' row of the last step (a ring: a commit
                                 moves it back one row instead of shifting every row) */
-  MA(real) ident_ata[16];    /* payload identification: running mean of A^T A (4 x 4) */
-  MA(real) ident_atb[4];     /*   ... of A^T b */
-  MA(real) ident_btb[2];     /*   ... of |b_force|^2 and |b_moment|^2 (for the residuals) */
-  int ident_count;           /*   samples since ctrl_payload_begin */
-  int ident_active;          /*   1 between ctrl_payload_begin and ctrl_payload_end */
-  MA(real) fid_ata[MA_N][6]; /* friction identification, per joint: running means of phi phi^T
-                                (vv, vs, v1, ss, s1, 11; phi = [v, tanh(v / fr_width), 1]) */
-  MA(real) fid_atb[MA_N][3]; /*   ... of phi y (y the friction torque) */
-  MA(real) fid_yty[MA_N];    /*   ... of y^2 */
-  int fid_pos[MA_N], fid_neg[MA_N]; /* samples with v >= speed_min and v <= -speed_min */
-  MA(real) fid_vmax[MA_N];   /*   the largest |v| among them */
-  MA(real) fid_speed_min;    /*   |v| below it: the sample is not used */
-  int fid_active;            /*   1 between ctrl_friction_begin and ctrl_friction_end */
   MA(real) jts_estimate[MA_N]; /* joint torque loop: the filtered residual loss f */
   MA(real) jts_sent[MA_DOB_HISTORY][MA_N]; /* ... the compensations tau_jts sent (the same
                                 ring) */
-  /* ---- the committed parameters: what the runtime reads (ctrl_commit writes them; read-only
-   * to the caller) ---- */
-  MA(ctrl_params) active;    /* the parameter fields as the last accepted ctrl_commit saw them
-                                (and the identifications' results since, see ctrl_commit) */
-  unsigned committed;        /* MA_CTRL_COMMITTED while active holds validated parameters, else 0 */
-  /* ---- scratch for the generated functions (nothing carried between steps) ---- */
-  MA(real) terms[MA_DIM(NTERMS)]; /* the step terms, from measure to control */
-  MA(step_work) work;        /* sized for the functions the runtime calls (<PREFIX>_SZ_*_STEP),
-                                not for the model's largest (<PREFIX>_SZ_*): the last member,
-                                so an overrun leaves the struct (what ASan's redzones catch) */
+  /* ---- the caller's buffers (see "Memory" above) ---- */
+  MA(tare_sums) *tare;       /* the tare's sums between ctrl_tare_begin and _end, else NULL */
+  MA(payload_sums) *ident;   /* the payload identification's, likewise */
+  MA(friction_sums) *fid;    /* the friction identification's, likewise */
+  MA(ctrl_scratch) *scratch; /* named to ctrl_init: the step's terms and work vectors */
 } MA(controller);
 
 typedef struct MA(ctrl_input) {
@@ -485,30 +506,34 @@ typedef struct MA(ctrl_output) {
  * description's <PREFIX>_PAYLOAD_DEFAULT, the null-space term off (ns_kp = ns_kd = 0, ns_home
  * the generated <PREFIX>_HOME), the friction compensation off (fr_* = 0, fr_width 0.05 rad/s),
  * the joint torque loop off (jts_gain = 0, jts_cutoff 0, jts_armature 0);
- * the state cleared and no tare, payload or friction identification in progress. The defaults
- * are in the parameter fields, NOT committed: call ctrl_commit before the first step (a step
- * before it faults with MA_CTRL_FAULT_PARAMS). Returns 0. */
-int MA(ctrl_init)(MA(controller) *c);
-/* Checks the parameter fields (the caller's, not the committed copy) and changes nothing;
- * returns MA_CTRL_OK or the first error code (ns_kp, ns_kd negative or not finite:
+ * fills *p (ctrl_defaults). ctrl_init: the defaults into c->active, NOT committed (call
+ * ctrl_commit before the first step: a step before it faults with MA_CTRL_FAULT_PARAMS), the
+ * state cleared, no tare, payload or friction identification in progress, and scratch (the
+ * caller's, see "Memory" above) the buffer every later call of this controller works in.
+ * Returns MA_CTRL_OK, or MA_CTRL_ERR_NULL when c or scratch is NULL. */
+void MA(ctrl_defaults)(MA(ctrl_params) *p);
+int MA(ctrl_init)(MA(controller) *c, MA(ctrl_scratch) *scratch);
+/* The parameters c runs (its committed copy; before any commit, ctrl_init's defaults) into *p:
+ * the starting point of a change (get, change fields, commit). */
+void MA(ctrl_params_get)(const MA(controller) *c, MA(ctrl_params) *p);
+/* Checks parameters and changes nothing; returns MA_CTRL_OK or the first error code (ns_kp,
+ * ns_kd negative or not finite:
  * MA_CTRL_ERR_GAIN; ns_home not finite, or outside [q_min, q_max] on a joint whose null-space
  * gains are not 0: MA_CTRL_ERR_LIMIT; a friction parameter outside its range:
  * MA_CTRL_ERR_FRICTION; a joint torque sensing parameter outside its range: MA_CTRL_ERR_JTS). */
-int MA(ctrl_validate)(const MA(controller) *c);
-/* Commits the parameter fields (see "Parameters" above): ctrl_validate, then on MA_CTRL_OK a
- * copy of the fields into c->active, the parameters every later step reads; returns
- * ctrl_validate's code. A field written after it is not seen until the next commit. On a
- * refusal the controller has no committed parameters (c->committed = 0) until a commit
+int MA(ctrl_validate)(const MA(ctrl_params) *p);
+/* Commits *p (see "Parameters" above): ctrl_validate, then on MA_CTRL_OK a copy of *p into
+ * c->active, the parameters every later step reads; returns ctrl_validate's code. *p is not
+ * kept: a field written after it is not seen until the next commit. On a refusal the controller has no committed parameters (c->committed = 0) until a commit
  * succeeds: ctrl_step and the board step fault with MA_CTRL_FAULT_PARAMS (the safe output with
  * the model's defaults; the fault latches until ctrl_reset, as any fault). The state (integral,
  * filter, observer) is kept: a gain changed on the fly takes effect at the next step. */
-int MA(ctrl_commit)(MA(controller) *c);
+int MA(ctrl_commit)(MA(controller) *c, const MA(ctrl_params) *p);
 /* Sets the contact frame alone, checked and committed in one call (the rotation check of
  * ctrl_validate, nine products instead of every parameter): for a frame that follows a surface
- * every step. Writes R_e into c->R_e and, when it is a rotation, into the committed copy
- * (returns MA_CTRL_OK; other fields written since the last commit stay uncommitted); else
- * returns MA_CTRL_ERR_FRAME and leaves the controller without committed parameters, as a
- * refused ctrl_commit. On a controller never committed it commits nothing. */
+ * every step. Writes R_e, when it is a rotation, into the committed copy (returns
+ * MA_CTRL_OK); else returns MA_CTRL_ERR_FRAME and leaves the controller without committed
+ * parameters, as a refused ctrl_commit. On a controller never committed it commits nothing. */
 int MA(ctrl_set_contact_frame)(MA(controller) *c, const MA(real) R_e[9]);
 /* The smallest damping lambda ctrl_validate accepts, at the model's precision. The damped
  * inverse solves (J_h J_h^T + lambda^2 I) x = y by Cholesky; Cholesky of a 6 x 6 matrix A runs
@@ -522,12 +547,14 @@ int MA(ctrl_set_contact_frame)(MA(controller) *c, const MA(real) R_e[9]);
  * holding). Double: ~1e-6 for the PUMA; float: ~0.015 (the default 0.05 is valid for both). */
 MA(real) MA(ctrl_damping_min)(void);
 /* Clears the integral, the wrist-wrench filter (the next step re-initialises it to its input),
- * the observer's and the joint torque loop's state, the fault and the flags. Keeps the parameters, the fields and the committed copy (f_h_bias and
- * payload included), and a tare or payload identification in progress. */
+ * the observer's and the joint torque loop's state, the fault and the flags. Keeps the
+ * committed parameters (f_h_bias and payload included), the scratch, and a tare, payload or
+ * friction identification in progress. */
 void MA(ctrl_reset)(MA(controller) *c);
 
 /* Tare: measure f_h_bias as the mean of (raw - expected) over N samples.
- *   ctrl_tare_begin(c);                                   starts, discarding earlier samples
+ *   ctrl_tare_begin(c, &sums);                            starts, clearing sums (the caller's,
+ *                                                         in use until tare_end)
  *   for (k = 0; k < N; ++k) ctrl_tare_add(c, f_h_raw, f_h_expected);   one per sensor sample
  *   ctrl_tare_end(c);                                     f_h_bias = the mean
  * f_h_expected is what an unbiased sensor would read at that moment (hand on object,
@@ -539,21 +566,22 @@ void MA(ctrl_reset)(MA(controller) *c);
  * tare_add returns MA_CTRL_ERR_TARE (the sample not counted) when no tare was begun or the
  * raw or expected wrench is not finite or beyond f_max. tare_end returns MA_CTRL_ERR_TARE with
  * no samples, MA_CTRL_ERR_BIAS when the mean is beyond f_max; in both cases f_h_bias is
- * unchanged. On success it writes the mean into f_h_bias and its committed copy, and
+ * unchanged. On success it writes the mean into the committed f_h_bias, and
  * re-initialises the filter (the bias steps, the filter does not smooth the step). tare_end
  * always ends the tare. All return MA_CTRL_ERR_NULL on NULL. The limits the tare, the payload
  * and the friction identifications check against (f_max, q_min, q_max, tau_max) and the
  * parameters they use (f_h_bias, payload, fr_width) are the committed ones. */
-int MA(ctrl_tare_begin)(MA(controller) *c);
+int MA(ctrl_tare_begin)(MA(controller) *c, MA(tare_sums) *sums);
 int MA(ctrl_tare_add)(MA(controller) *c, const MA(real) f_h_raw[MA_NU],
                       const MA(real) f_h_expected[MA_NU]);
 int MA(ctrl_tare_end)(MA(controller) *c);
 /* Payload identification (docs/model.md#payload-identification): estimate the object's mass m
  * and centre of mass c from the wrist wrenches with the object held at rest, in contact with
  * nothing, in a few poses:
- *   ctrl_payload_begin(c);                               starts, discarding earlier samples
+ *   ctrl_payload_begin(c, &sums);                        starts, clearing sums (the caller's,
+ *                                                        in use until payload_end)
  *   for each pose k (at rest): ctrl_payload_add(c, theta_k, f_h_k);   one or more samples
- *   rc = ctrl_payload_end(c, &estimate);                 least squares; writes c->payload
+ *   rc = ctrl_payload_end(c, &estimate);                 least squares; commits the payload
  * At rest the hands' resultant at O_a balances gravity, f_a = [-m g; -(R_a c) x m g] (world
  * axes), which is linear in x = (m, m c): A x = f_a with A = [-g 0; 0 [g]x R_a]. ctrl_payload_add
  * forms f_a from f_h - f_h_bias (tare the sensors first, hands free: the bias is not
@@ -568,9 +596,9 @@ int MA(ctrl_tare_end)(MA(controller) *c);
  * theta is not finite or outside [q_min, q_max], or f_h not finite or beyond f_max.
  * ctrl_payload_end: solves the 4 x 4 system by a symmetric eigen-decomposition (Jacobi, no heap),
  * fills *estimate (may be NULL) and, on success, writes m, c and the scaled inertia into
- * c->payload and its committed copy. Returns MA_CTRL_ERR_IDENT with no samples or when the rank is below 4 or the
+ * the committed payload. Returns MA_CTRL_ERR_IDENT with no samples or when the rank is below 4 or the
  * condition number above MA_PAYLOAD_COND_MAX, MA_CTRL_ERR_PAYLOAD when the estimate is not
- * physical; c->payload is then unchanged (estimate->mass is still the force-only estimate).
+ * physical; the payload is then unchanged (estimate->mass is still the force-only estimate).
  * It always ends the identification. All return MA_CTRL_ERR_NULL on NULL pointers. */
 typedef struct MA(payload_estimate) {
   MA(real) mass;             /* estimated m, kg */
@@ -581,7 +609,7 @@ typedef struct MA(payload_estimate) {
   MA(real) residual_force;   /* RMS of the force residual per component, N */
   MA(real) residual_moment;  /* RMS of the moment residual per component, N m */
 } MA(payload_estimate);
-int MA(ctrl_payload_begin)(MA(controller) *c);
+int MA(ctrl_payload_begin)(MA(controller) *c, MA(payload_sums) *sums);
 int MA(ctrl_payload_add)(MA(controller) *c, const MA(real) theta[MA_N],
                          const MA(real) f_h[MA_NU]);
 int MA(ctrl_payload_end)(MA(controller) *c, MA(payload_estimate) *estimate);
@@ -589,10 +617,11 @@ int MA(ctrl_payload_end)(MA(controller) *c, MA(payload_estimate) *estimate);
 int MA(ctrl_payload_valid)(const MA(real) p[MA_NPAYLOAD]);
 /* Friction identification (docs/model.md#friction-identification): estimate each joint's
  * viscous and Coulomb friction from what the joints lose while they move:
- *   ctrl_friction_begin(c, speed_min);          starts, discarding earlier samples
+ *   ctrl_friction_begin(c, &sums, speed_min);   starts, clearing sums (the caller's, in use
+ *                                               until friction_end)
  *   ctrl_step(...) during a calibration motion  each step adds one sample per joint, or
  *   ctrl_friction_add(c, v, tau_friction)       one recorded sample (joint velocities, torques)
- *   rc = ctrl_friction_end(c, &estimate);       least squares per joint; writes fr_* on OK
+ *   rc = ctrl_friction_end(c, &estimate);       least squares per joint; commits fr_* on OK
  * ctrl_step's sample is the observer's (see "Disturbance observer"): at t_{k-1}, the friction
  * torque y = tau_fr,mean - tau_d,raw (the torque applied beyond the model's inverse dynamics
  * at the measured acceleration and wrist wrench: the friction plus the model's error) against
@@ -633,7 +662,7 @@ typedef struct MA(friction_estimate) {
                                 errors of the prior in both b and c: the prior is kept */
   int joint;                 /* the first joint refused, -1 when every joint passed */
 } MA(friction_estimate);
-int MA(ctrl_friction_begin)(MA(controller) *c, MA(real) speed_min);
+int MA(ctrl_friction_begin)(MA(controller) *c, MA(friction_sums) *sums, MA(real) speed_min);
 int MA(ctrl_friction_add)(MA(controller) *c, const MA(real) v[MA_N],
                           const MA(real) tau_friction[MA_N]);
 int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate);
@@ -700,9 +729,9 @@ typedef struct MA(board_output) {
   int fault;                 /* this board's fault */
 } MA(board_output);
 
-/* ctrl_init of b->c, the board's arm (MA_CTRL_ERR_ARM outside 0 .. r - 1), seq = 0. Change the
- * parameters in b->c (identically on every board), then ctrl_commit(&b->c). */
-int MA(board_init)(MA(board) *b, int arm);
+/* ctrl_init of b->c with scratch, the board's arm (MA_CTRL_ERR_ARM outside 0 .. r - 1), seq = 0.
+ * Commit the same parameters on every board: ctrl_commit(&b->c, &p). */
+int MA(board_init)(MA(board) *b, int arm, MA(ctrl_scratch) *scratch);
 /* ctrl_reset of b->c; seq runs on (every board must reset in the same step). */
 void MA(board_reset)(MA(board) *b);
 /* Step part 1: fills *msg for this step (always: data zero when faulted). Returns MA_CTRL_OK,

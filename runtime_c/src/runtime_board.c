@@ -11,10 +11,10 @@ static const int arm_joints[MA_R] = MA_DIM(ARM_JOINTS);
 #define MSG_FAULT_MASK 0xffu
 #define MSG_SATURATED 0x100u
 
-int MA(board_init)(MA(board) *b, int arm) {
-  if (!b) return MA_CTRL_ERR_NULL;
+int MA(board_init)(MA(board) *b, int arm, MA(ctrl_scratch) *scratch) {
+  if (!b || !scratch) return MA_CTRL_ERR_NULL;
   if (arm < 0 || arm >= MA_R) return MA_CTRL_ERR_ARM;
-  MA(ctrl_init)(&b->c);
+  MA(ctrl_init)(&b->c, scratch);
   b->arm = arm;
   b->seq = 0u;
   MA(board_reset)(b);
@@ -40,9 +40,11 @@ int MA(board_step_measure)(MA(board) *b, const MA(board_input) *in, MA(msg_up) *
   c->status = 0u;
   /* the split step has no friction compensation, identification nor joint torque loop (see
    * the header) */
-  b->trusted = c->committed == MA_CTRL_COMMITTED && !MA(rt_friction_on)(c) && !c->fid_active &&
-               !MA(rt_jts_on)(c);
-  b->state_ok = MA(rt_state_usable)(c, arm_offset[b->arm], n, in->theta, in->dtheta, b->trusted);
+  b->trusted = c->committed == MA_CTRL_COMMITTED && c->scratch && !MA(rt_friction_on)(c) &&
+               !c->fid && !MA(rt_jts_on)(c);
+  /* no scratch (never initialised): nothing is computed, zero torque */
+  b->state_ok = c->scratch &&
+                MA(rt_state_usable)(c, arm_offset[b->arm], n, in->theta, in->dtheta, b->trusted);
   /* the checks of ctrl_step, on this arm's state and sensor (every board checks the references) */
   if (c->fault == MA_CTRL_FAULT_NONE) {
     if (!b->trusted) c->fault = MA_CTRL_FAULT_PARAMS;
@@ -59,7 +61,7 @@ int MA(board_step_measure)(MA(board) *b, const MA(board_input) *in, MA(msg_up) *
     real *d = msg->data;
     arm_measure[b->arm](in->theta, in->dtheta, b->f_h, d + MA_DIM(MSG_P_B), d + MA_DIM(MSG_R_B),
                         d + MA_DIM(MSG_S_B), d + MA_DIM(MSG_F_B), d + MA_DIM(MSG_W), b->terms,
-                        &c->work);
+                        &c->scratch->work);
     for (i = 0; i < MA_DIM(MSG_NREAL); ++i)
       if (!isfinite(d[i])) c->fault = MA_CTRL_FAULT_NUMERIC;
   }
@@ -96,10 +98,10 @@ static void board_safe_output(MA(board) *b, const MA(board_input) *in, MA(board_
      * as in safe_output */
     clear(obj, MA_DIM(NOBJECT));
     arm_measure[b->arm](in->theta, zeros, zeros, NULL, obj, NULL, NULL, NULL, b->terms,
-                        &c->work);
-    MA(couple_control)(obj, zeros, zeros, payload, NULL, NULL, NULL, n_r, &c->work);
+                        &c->scratch->work);
+    MA(couple_control)(obj, zeros, zeros, payload, NULL, NULL, NULL, n_r, &c->scratch->work);
     arm_torque_dls[b->arm](b->terms, zeros, zeros, zeros, zeros, n_r, &damping, out->tau_pm,
-                           NULL, &c->work);
+                           NULL, &c->scratch->work);
     for (i = 0; i < n; ++i) {
       real t = out->tau_pm[i] - hold * in->dtheta[i];
       real lim = hold_limit(c, o + i, trusted);
@@ -156,20 +158,20 @@ int MA(board_step_torque)(MA(board) *b, const MA(board_input) *in,
     for (i = 0; i < 6; ++i) out->f_h[i] = b->f_h[i];
     /* the couple, as on every board: measurement, the law's object-space part, coupling */
     MA(couple)(p_b, R_b, s_b, f_b, in->du_d, p->payload, out->z_c, out->R_a, out->u_c,
-               out->h_c, obj, &c->work);
+               out->h_c, obj, &c->scratch->work);
     measured = 1;
     MA(rt_object_law)(c, in->z_d, in->u_d, in->du_d, in->h_d, out->z_c, out->u_c, out->h_c,
                       out->R_a, saturated_any, integral_new, z_integral_new, x_p, x_f);
-    MA(couple_control)(obj, x_p, x_f, p->payload, w_p, y_f, m_x, n_r, &c->work);
+    MA(couple_control)(obj, x_p, x_f, p->payload, w_p, y_f, m_x, n_r, &c->scratch->work);
     /* this arm's torques */
     MA(rt_posture_sigma)(c, o, n, in->theta, in->dtheta, sigma);
     if (damped) {
       arm_torque_dls[arm](b->terms, sigma, w_p + 6 * arm, y_f + 6 * arm, m_x, n_r, &p->damping,
-                          out->tau_pm, out->tau_f, &c->work);
+                          out->tau_pm, out->tau_f, &c->scratch->work);
       c->status |= MA_CTRL_DAMPED;
     } else {
       arm_torque[arm](b->terms, sigma, w_p + 6 * arm, y_f + 6 * arm, m_x, n_r, out->tau_pm,
-                      out->tau_f, &c->work);
+                      out->tau_f, &c->scratch->work);
     }
     if (!MA(rt_observe_arm)(c, arm, b->terms, in->dtheta, dob_new, raw)) {
       c->fault = MA_CTRL_FAULT_NUMERIC;

@@ -6,12 +6,12 @@ static const real gravity[3] = MA_DIM(GRAVITY);
 
 /* ---- tare ------------------------------------------------------------------------------------ */
 
-int MA(ctrl_tare_begin)(MA(controller) *c) {
+int MA(ctrl_tare_begin)(MA(controller) *c, MA(tare_sums) *sums) {
   int i;
-  if (!c) return MA_CTRL_ERR_NULL;
-  for (i = 0; i < MA_NU; ++i) c->tare_mean[i] = C_(0.0);
-  c->tare_count = 0;
-  c->tare_active = 1;
+  if (!c || !sums) return MA_CTRL_ERR_NULL;
+  for (i = 0; i < MA_NU; ++i) sums->mean[i] = C_(0.0);
+  sums->count = 0;
+  c->tare = sums;
   return MA_CTRL_OK;
 }
 
@@ -20,46 +20,47 @@ int MA(ctrl_tare_add)(MA(controller) *c, const real f_h_raw[MA_NU],
   static const real zeros[MA_NU] = {0};
   const real *e = f_h_expected ? f_h_expected : zeros;
   const MA(ctrl_params) *p;
+  MA(tare_sums) *t;
   real k;
   int i;
   if (!c || !f_h_raw) return MA_CTRL_ERR_NULL;
   p = &c->active;
-  if (!c->tare_active || c->tare_count >= 0x7fffffff) return MA_CTRL_ERR_TARE;
+  t = c->tare;
+  if (!t || t->count >= 0x7fffffff) return MA_CTRL_ERR_TARE;
   if (!all_finite(f_h_raw, MA_NU, p->f_max) || !all_finite(e, MA_NU, p->f_max))
     return MA_CTRL_ERR_TARE;
   /* running mean (no growing sum to lose precision in float) */
-  c->tare_count += 1;
-  k = (real)c->tare_count;
-  for (i = 0; i < MA_NU; ++i) c->tare_mean[i] += ((f_h_raw[i] - e[i]) - c->tare_mean[i]) / k;
+  t->count += 1;
+  k = (real)t->count;
+  for (i = 0; i < MA_NU; ++i) t->mean[i] += ((f_h_raw[i] - e[i]) - t->mean[i]) / k;
   return MA_CTRL_OK;
 }
 
 int MA(ctrl_tare_end)(MA(controller) *c) {
   MA(ctrl_params) *p;
-  int i, was_active, n;
+  const MA(tare_sums) *t;
+  int i;
   if (!c) return MA_CTRL_ERR_NULL;
   p = &c->active;
-  was_active = c->tare_active;
-  n = c->tare_count;
-  c->tare_active = 0;
-  c->tare_count = 0;
-  if (!was_active || n <= 0) return MA_CTRL_ERR_TARE;
-  if (!all_finite(c->tare_mean, MA_NU, p->f_max)) return MA_CTRL_ERR_BIAS;
-  for (i = 0; i < MA_NU; ++i) c->f_h_bias[i] = p->f_h_bias[i] = c->tare_mean[i];
+  t = c->tare;
+  c->tare = NULL;
+  if (!t || t->count <= 0) return MA_CTRL_ERR_TARE;
+  if (!all_finite(t->mean, MA_NU, p->f_max)) return MA_CTRL_ERR_BIAS;
+  for (i = 0; i < MA_NU; ++i) p->f_h_bias[i] = t->mean[i];
   c->filter_primed = 0;
   return MA_CTRL_OK;
 }
 
 /* ---- payload identification ----------------------------------------------------------------- */
 
-int MA(ctrl_payload_begin)(MA(controller) *c) {
+int MA(ctrl_payload_begin)(MA(controller) *c, MA(payload_sums) *sums) {
   int i;
-  if (!c) return MA_CTRL_ERR_NULL;
-  for (i = 0; i < 16; ++i) c->ident_ata[i] = C_(0.0);
-  for (i = 0; i < 4; ++i) c->ident_atb[i] = C_(0.0);
-  c->ident_btb[0] = c->ident_btb[1] = C_(0.0);
-  c->ident_count = 0;
-  c->ident_active = 1;
+  if (!c || !sums) return MA_CTRL_ERR_NULL;
+  for (i = 0; i < 16; ++i) sums->ata[i] = C_(0.0);
+  for (i = 0; i < 4; ++i) sums->atb[i] = C_(0.0);
+  sums->btb[0] = sums->btb[1] = C_(0.0);
+  sums->count = 0;
+  c->ident = sums;
   return MA_CTRL_OK;
 }
 
@@ -69,19 +70,21 @@ int MA(ctrl_payload_begin)(MA(controller) *c) {
 int MA(ctrl_payload_add)(MA(controller) *c, const real theta[MA_N], const real f_h[MA_NU]) {
   static const real zeros[MA_N > 6 ? MA_N : 6] = {0};
   const MA(ctrl_params) *p;
+  MA(payload_sums) *s;
   real f_corr[MA_NU], f_a[6], R_a[9], a[24], ata[16], atb[4], k;
   int i, j, m;
-  if (!c || !theta || !f_h) return MA_CTRL_ERR_NULL;
+  if (!c || !theta || !f_h || !c->scratch) return MA_CTRL_ERR_NULL;
   p = &c->active;
-  if (!c->ident_active || c->ident_count >= 0x7fffffff) return MA_CTRL_ERR_IDENT;
+  s = c->ident;
+  if (!s || s->count >= 0x7fffffff) return MA_CTRL_ERR_IDENT;
   for (i = 0; i < MA_N; ++i)
     if (!isfinite(theta[i]) || theta[i] < p->q_min[i] || theta[i] > p->q_max[i])
       return MA_CTRL_ERR_IDENT;
   if (!all_finite(f_h, MA_NU, p->f_max)) return MA_CTRL_ERR_IDENT;
   for (i = 0; i < MA_NU; ++i) f_corr[i] = f_h[i] - p->f_h_bias[i];
   /* f_a does not depend on the payload given to the sensor map (only h does) */
-  MA(sensor)(theta, zeros, f_corr, zeros, p->payload, NULL, f_a, &c->work);
-  MA(z)(theta, NULL, R_a, NULL, &c->work);
+  MA(sensor)(theta, zeros, f_corr, zeros, p->payload, NULL, f_a, &c->scratch->work);
+  MA(z)(theta, NULL, R_a, NULL, &c->scratch->work);
   /* A, column-major 6 x 4: column 0 = [-g; 0], columns 1..3 = [0; [g]x R_a] */
   for (i = 0; i < 24; ++i) a[i] = C_(0.0);
   for (i = 0; i < 3; ++i) a[i] = -gravity[i];
@@ -102,12 +105,12 @@ int MA(ctrl_payload_add)(MA(controller) *c, const real theta[MA_N], const real f
       ata[i + 4 * j] = acc;
     }
   }
-  c->ident_count += 1;
-  k = (real)c->ident_count;
-  for (i = 0; i < 16; ++i) c->ident_ata[i] += (ata[i] - c->ident_ata[i]) / k;
-  for (i = 0; i < 4; ++i) c->ident_atb[i] += (atb[i] - c->ident_atb[i]) / k;
-  c->ident_btb[0] += ((f_a[0] * f_a[0] + f_a[1] * f_a[1] + f_a[2] * f_a[2]) - c->ident_btb[0]) / k;
-  c->ident_btb[1] += ((f_a[3] * f_a[3] + f_a[4] * f_a[4] + f_a[5] * f_a[5]) - c->ident_btb[1]) / k;
+  s->count += 1;
+  k = (real)s->count;
+  for (i = 0; i < 16; ++i) s->ata[i] += (ata[i] - s->ata[i]) / k;
+  for (i = 0; i < 4; ++i) s->atb[i] += (atb[i] - s->atb[i]) / k;
+  s->btb[0] += ((f_a[0] * f_a[0] + f_a[1] * f_a[1] + f_a[2] * f_a[2]) - s->btb[0]) / k;
+  s->btb[1] += ((f_a[3] * f_a[3] + f_a[4] * f_a[4] + f_a[5] * f_a[5]) - s->btb[1]) / k;
   return MA_CTRL_OK;
 }
 
@@ -116,25 +119,25 @@ int MA(ctrl_payload_add)(MA(controller) *c, const real theta[MA_N], const real f
 int MA(ctrl_payload_end)(MA(controller) *c, MA(payload_estimate) *estimate) {
   MA(ctrl_params) *p;
   real a[16], v[16], lam[4], x[4], lmax = C_(0.0), lmin, res_f, res_m, p_new[MA_NPAYLOAD], ratio;
-  int i, j, n, rank = 0, was_active;
+  int i, j, n, rank = 0;
+  const MA(payload_sums) *s;
   MA(payload_estimate) est;
   if (!c) return MA_CTRL_ERR_NULL;
   p = &c->active;
-  was_active = c->ident_active;
-  n = c->ident_count;
-  c->ident_active = 0;
-  c->ident_count = 0;
+  s = c->ident;
+  n = s ? s->count : 0;
+  c->ident = NULL;
   est.mass = C_(0.0);
   for (i = 0; i < 3; ++i) est.com[i] = C_(0.0);
   est.condition = (real)INFINITY;
   est.rank = 0;
   est.samples = n;
   est.residual_force = est.residual_moment = C_(0.0);
-  if (!was_active || n <= 0) {
+  if (n <= 0) {
     if (estimate) *estimate = est;
     return MA_CTRL_ERR_IDENT;
   }
-  for (i = 0; i < 16; ++i) a[i] = c->ident_ata[i];
+  for (i = 0; i < 16; ++i) a[i] = s->ata[i];
   MA(rt_sym_eig)(a, v, lam, 4);
   for (i = 0; i < 4; ++i) if (lam[i] > lmax) lmax = lam[i];
   lmin = lmax;
@@ -149,17 +152,17 @@ int MA(ctrl_payload_end)(MA(controller) *c, MA(payload_estimate) *estimate) {
   for (j = 0; j < 4; ++j) {
     real proj = C_(0.0);
     if (!(lam[j] > RANK_TOL * lmax)) continue;
-    for (i = 0; i < 4; ++i) proj += v[i + 4 * j] * c->ident_atb[i];
+    for (i = 0; i < 4; ++i) proj += v[i + 4 * j] * s->atb[i];
     for (i = 0; i < 4; ++i) x[i] += proj / lam[j] * v[i + 4 * j];
   }
   /* the mass alone: the force rows, -g m = F (the blocks of A^T A decouple) */
-  est.mass = c->ident_ata[0] > C_(0.0) ? c->ident_atb[0] / c->ident_ata[0] : C_(0.0);
+  est.mass = s->ata[0] > C_(0.0) ? s->atb[0] / s->ata[0] : C_(0.0);
   /* mean squared residuals: |b|^2 - 2 x^T A^T b + x^T A^T A x, force and moment blocks */
-  res_f = c->ident_btb[0] - C_(2.0) * x[0] * c->ident_atb[0] + x[0] * x[0] * c->ident_ata[0];
-  res_m = c->ident_btb[1];
+  res_f = s->btb[0] - C_(2.0) * x[0] * s->atb[0] + x[0] * x[0] * s->ata[0];
+  res_m = s->btb[1];
   for (i = 1; i < 4; ++i) {
-    res_m -= C_(2.0) * x[i] * c->ident_atb[i];
-    for (j = 1; j < 4; ++j) res_m += x[i] * c->ident_ata[i + 4 * j] * x[j];
+    res_m -= C_(2.0) * x[i] * s->atb[i];
+    for (j = 1; j < 4; ++j) res_m += x[i] * s->ata[i + 4 * j] * x[j];
   }
   est.residual_force = M_(sqrt)((res_f > C_(0.0) ? res_f : C_(0.0)) / C_(3.0));
   est.residual_moment = M_(sqrt)((res_m > C_(0.0) ? res_m : C_(0.0)) / C_(3.0));
@@ -176,6 +179,6 @@ int MA(ctrl_payload_end)(MA(controller) *c, MA(payload_estimate) *estimate) {
   for (i = 0; i < 3; ++i) p_new[i + 1] = est.com[i];
   for (i = 4; i < MA_NPAYLOAD; ++i) p_new[i] = p->payload[i] * ratio;
   if (!isfinite(ratio) || !MA(ctrl_payload_valid)(p_new)) return MA_CTRL_ERR_PAYLOAD;
-  for (i = 0; i < MA_NPAYLOAD; ++i) c->payload[i] = p->payload[i] = p_new[i];
+  for (i = 0; i < MA_NPAYLOAD; ++i) p->payload[i] = p_new[i];
   return MA_CTRL_OK;
 }

@@ -21,13 +21,13 @@ static int joint_friction_valid(real b, real cp, real cm, real tau_max) {
   return isfinite(cm) && cm <= C_(0.0) && cm >= -tau_max;
 }
 
-/* The parameter fields' friction (ctrl_validate; tau_max is valid here). */
-int MA(rt_friction_valid)(const MA(controller) *c) {
+/* The parameters' friction (ctrl_validate; tau_max is valid here). */
+int MA(rt_friction_valid)(const MA(ctrl_params) *p) {
   int i;
-  if (!finite_positive(&c->fr_width, 1) || c->fr_width > C_(MA_PARAM_MAX)) return 0;
+  if (!finite_positive(&p->fr_width, 1) || p->fr_width > C_(MA_PARAM_MAX)) return 0;
   for (i = 0; i < MA_N; ++i)
-    if (!joint_friction_valid(c->fr_viscous[i], c->fr_coulomb_pos[i], c->fr_coulomb_neg[i],
-                              c->tau_max[i]))
+    if (!joint_friction_valid(p->fr_viscous[i], p->fr_coulomb_pos[i], p->fr_coulomb_neg[i],
+                              p->tau_max[i]))
       return 0;
   return 1;
 }
@@ -40,8 +40,9 @@ int MA(rt_friction_compensation)(MA(controller) *c, const real *u_d, int damped,
   const MA(ctrl_params) *p = &c->active;
   const real w = p->fr_width;
   int i;
-  if (damped) MA(velocity_dls)(c->terms, u_d, &p->damping, v, &c->work);
-  else MA(velocity)(c->terms, u_d, v, &c->work);
+  MA(ctrl_scratch) *s = c->scratch;
+  if (damped) MA(velocity_dls)(s->terms, u_d, &p->damping, v, &s->work);
+  else MA(velocity)(s->terms, u_d, v, &s->work);
   for (i = 0; i < MA_N; ++i)
     if (!isfinite(v[i])) return 0;
   for (i = 0; i < MA_N; ++i) {
@@ -85,43 +86,41 @@ int MA(rt_jts_loop)(const MA(controller) *c, const real *tau_s, const real *dthe
 
 /* ---- identification -------------------------------------------------------------------------- */
 
-void MA(rt_friction_clear_sums)(MA(controller) *c) {
+int MA(ctrl_friction_begin)(MA(controller) *c, MA(friction_sums) *sums, MA(real) speed_min) {
   int i, k;
-  for (i = 0; i < MA_N; ++i) {
-    for (k = 0; k < 6; ++k) c->fid_ata[i][k] = C_(0.0);
-    for (k = 0; k < 3; ++k) c->fid_atb[i][k] = C_(0.0);
-    c->fid_yty[i] = C_(0.0);
-    c->fid_pos[i] = c->fid_neg[i] = 0;
-    c->fid_vmax[i] = C_(0.0);
-  }
-}
-
-int MA(ctrl_friction_begin)(MA(controller) *c, MA(real) speed_min) {
-  if (!c) return MA_CTRL_ERR_NULL;
+  if (!c || !sums) return MA_CTRL_ERR_NULL;
   if (!isfinite(speed_min) || speed_min < C_(0.0)) return MA_CTRL_ERR_FRICTION;
-  MA(rt_friction_clear_sums)(c);
-  c->fid_speed_min = speed_min;
-  c->fid_active = 1;
+  for (i = 0; i < MA_N; ++i) {
+    for (k = 0; k < 6; ++k) sums->ata[i][k] = C_(0.0);
+    for (k = 0; k < 3; ++k) sums->atb[i][k] = C_(0.0);
+    sums->yty[i] = C_(0.0);
+    sums->pos[i] = sums->neg[i] = 0;
+    sums->vmax[i] = C_(0.0);
+  }
+  sums->speed_min = speed_min;
+  c->fid = sums;
   return MA_CTRL_OK;
 }
 
 int MA(ctrl_friction_add)(MA(controller) *c, const MA(real) v[MA_N],
                           const MA(real) tau_friction[MA_N]) {
+  MA(friction_sums) *f;
   int i;
   if (!c || !v || !tau_friction) return MA_CTRL_ERR_NULL;
-  if (!c->fid_active || !finite_positive(&c->active.fr_width, 1)) return MA_CTRL_ERR_FRICTION;
+  f = c->fid;
+  if (!f || !finite_positive(&c->active.fr_width, 1)) return MA_CTRL_ERR_FRICTION;
   for (i = 0; i < MA_N; ++i)
     if (!isfinite(v[i]) || !isfinite(tau_friction[i])) return MA_CTRL_ERR_FRICTION;
   for (i = 0; i < MA_N; ++i) {
     const real x = v[i], y = tau_friction[i], s = M_(tanh)(x / c->active.fr_width);
     const real phi[3] = {x, s, C_(1.0)};
-    real k, *a = c->fid_ata[i];
+    real k, *a = f->ata[i];
     int n;
-    if (x >= c->fid_speed_min && c->fid_pos[i] < 0x3fffffff) ++c->fid_pos[i];
-    else if (x <= -c->fid_speed_min && c->fid_neg[i] < 0x3fffffff) ++c->fid_neg[i];
+    if (x >= f->speed_min && f->pos[i] < 0x3fffffff) ++f->pos[i];
+    else if (x <= -f->speed_min && f->neg[i] < 0x3fffffff) ++f->neg[i];
     else continue;
-    if (M_(fabs)(x) > c->fid_vmax[i]) c->fid_vmax[i] = M_(fabs)(x);
-    n = c->fid_pos[i] + c->fid_neg[i];
+    if (M_(fabs)(x) > f->vmax[i]) f->vmax[i] = M_(fabs)(x);
+    n = f->pos[i] + f->neg[i];
     k = (real)n; /* running means: no growing sum to lose precision in float */
     a[0] += (phi[0] * phi[0] - a[0]) / k;
     a[1] += (phi[0] * phi[1] - a[1]) / k;
@@ -129,10 +128,10 @@ int MA(ctrl_friction_add)(MA(controller) *c, const MA(real) v[MA_N],
     a[3] += (phi[1] * phi[1] - a[3]) / k;
     a[4] += (phi[1] - a[4]) / k;
     a[5] += (C_(1.0) - a[5]) / k;
-    c->fid_atb[i][0] += (phi[0] * y - c->fid_atb[i][0]) / k;
-    c->fid_atb[i][1] += (phi[1] * y - c->fid_atb[i][1]) / k;
-    c->fid_atb[i][2] += (y - c->fid_atb[i][2]) / k;
-    c->fid_yty[i] += (y * y - c->fid_yty[i]) / k;
+    f->atb[i][0] += (phi[0] * y - f->atb[i][0]) / k;
+    f->atb[i][1] += (phi[1] * y - f->atb[i][1]) / k;
+    f->atb[i][2] += (y - f->atb[i][2]) / k;
+    f->yty[i] += (y * y - f->yty[i]) / k;
   }
   return MA_CTRL_OK;
 }
@@ -140,15 +139,15 @@ int MA(ctrl_friction_add)(MA(controller) *c, const MA(real) v[MA_N],
 /* Joint i's fit: x = (b, c, d) from the running means (columns scaled to unit diagonal before
  * the eigen-decomposition), its standard errors, residual and condition into est. 0 when the
  * joint is refused. */
-static int fit_joint(const MA(controller) *c, int i, MA(friction_estimate) *est, real x[3]) {
-  const real *m = c->fid_ata[i], *g = c->fid_atb[i];
-  const int n = c->fid_pos[i] + c->fid_neg[i];
+static int fit_joint(const MA(friction_sums) *f, int i, MA(friction_estimate) *est, real x[3]) {
+  const real *m = f->ata[i], *g = f->atb[i];
+  const int n = f->pos[i] + f->neg[i];
   real a[9], v[9], lam[3], d[3], inv[9], lmax = C_(0.0), lmin, res, s2;
   int p, q, k;
-  est->samples_pos[i] = c->fid_pos[i];
-  est->samples_neg[i] = c->fid_neg[i];
+  est->samples_pos[i] = f->pos[i];
+  est->samples_neg[i] = f->neg[i];
   est->condition[i] = (real)INFINITY;
-  if (c->fid_pos[i] < MA_FRICTION_SAMPLES_MIN || c->fid_neg[i] < MA_FRICTION_SAMPLES_MIN)
+  if (f->pos[i] < MA_FRICTION_SAMPLES_MIN || f->neg[i] < MA_FRICTION_SAMPLES_MIN)
     return 0;
   a[0] = m[0]; a[1] = a[3] = m[1]; a[2] = a[6] = m[2];
   a[4] = m[3]; a[5] = a[7] = m[4]; a[8] = m[5];
@@ -178,7 +177,7 @@ static int fit_joint(const MA(controller) *c, int i, MA(friction_estimate) *est,
     x[p] = acc;
   }
   /* mean squared residual |y|^2 - 2 x^T A^T y + x^T A^T A x (means), unbiased over n - 3 */
-  res = c->fid_yty[i] - C_(2.0) * (x[0] * g[0] + x[1] * g[1] + x[2] * g[2]);
+  res = f->yty[i] - C_(2.0) * (x[0] * g[0] + x[1] * g[1] + x[2] * g[2]);
   res += x[0] * (m[0] * x[0] + m[1] * x[1] + m[2] * x[2]);
   res += x[1] * (m[1] * x[0] + m[3] * x[1] + m[4] * x[2]);
   res += x[2] * (m[2] * x[0] + m[4] * x[1] + m[5] * x[2]);
@@ -201,11 +200,12 @@ static int fit_joint(const MA(controller) *c, int i, MA(friction_estimate) *est,
 int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
   MA(friction_estimate) est;
   MA(ctrl_params) *p;
-  int i, ok, was_active, in_range = 1;
+  const MA(friction_sums) *f;
+  int i, ok, in_range = 1;
   if (!c) return MA_CTRL_ERR_NULL;
   p = &c->active;
-  was_active = c->fid_active;
-  c->fid_active = 0;
+  f = c->fid;
+  c->fid = NULL;
   est.joint = -1;
   for (i = 0; i < MA_N; ++i) {
     est.viscous[i] = est.coulomb_pos[i] = est.coulomb_neg[i] = est.offset[i] = C_(0.0);
@@ -214,10 +214,10 @@ int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
     est.samples_pos[i] = est.samples_neg[i] = 0;
     est.accepted[i] = est.kept[i] = 0;
   }
-  ok = was_active;
-  for (i = 0; i < MA_N && was_active; ++i) {
+  ok = f != NULL;
+  for (i = 0; i < MA_N && f; ++i) {
     real x[3], span, asym;
-    int joint_ok = fit_joint(c, i, &est, x);
+    int joint_ok = fit_joint(f, i, &est, x);
     if (joint_ok) {
       /* the prior's asymmetry (not identifiable from the data, see the header) */
       span = p->fr_coulomb_pos[i] - p->fr_coulomb_neg[i];
@@ -225,8 +225,8 @@ int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
       est.viscous[i] = x[0];
       est.coulomb_pos[i] = x[1] * (C_(1.0) + asym);
       est.coulomb_neg[i] = -x[1] * (C_(1.0) - asym);
-      joint_ok = est.coulomb_pos[i] + x[0] * c->fid_vmax[i] <= p->tau_max[i] &&
-                 -est.coulomb_neg[i] + x[0] * c->fid_vmax[i] <= p->tau_max[i];
+      joint_ok = est.coulomb_pos[i] + x[0] * f->vmax[i] <= p->tau_max[i] &&
+                 -est.coulomb_neg[i] + x[0] * f->vmax[i] <= p->tau_max[i];
     }
     est.accepted[i] = joint_ok;
     /* the data must show the prior wrong before it is replaced: a fit within MA_FRICTION_SIGMA
@@ -242,13 +242,13 @@ int MA(ctrl_friction_end)(MA(controller) *c, MA(friction_estimate) *estimate) {
   }
   if (estimate) *estimate = est;
   if (!ok) return MA_CTRL_ERR_FRICTION;
-  /* into the fields and the committed copy; an estimate outside ctrl_validate's ranges (a
+  /* into the committed copy; an estimate outside ctrl_validate's ranges (a
    * viscous b above MA_PARAM_MAX) leaves the controller uncommitted, as a refused commit */
   for (i = 0; i < MA_N; ++i) {
     if (est.kept[i]) continue; /* the prior stays: in range, as committed */
-    c->fr_viscous[i] = p->fr_viscous[i] = est.viscous[i];
-    c->fr_coulomb_pos[i] = p->fr_coulomb_pos[i] = est.coulomb_pos[i];
-    c->fr_coulomb_neg[i] = p->fr_coulomb_neg[i] = est.coulomb_neg[i];
+    p->fr_viscous[i] = est.viscous[i];
+    p->fr_coulomb_pos[i] = est.coulomb_pos[i];
+    p->fr_coulomb_neg[i] = est.coulomb_neg[i];
     in_range = in_range && joint_friction_valid(est.viscous[i], est.coulomb_pos[i],
                                                 est.coulomb_neg[i], p->tau_max[i]);
   }

@@ -138,9 +138,7 @@ void MA(rt_posture_sigma)(const MA(controller) *c, int first, int count, const r
  * ctrl_friction_end set from rt_friction_nonzero (the step does not scan 3 N coefficients). */
 static inline int MA(rt_friction_on)(const MA(controller) *c) { return c->friction_on; }
 int MA(rt_friction_nonzero)(const MA(ctrl_params) *p);
-int MA(rt_friction_valid)(const MA(controller) *c);
-/* The identification's running sums zeroed (ctrl_init, ctrl_friction_begin). */
-void MA(rt_friction_clear_sums)(MA(controller) *c);
+int MA(rt_friction_valid)(const MA(ctrl_params) *p);
 int MA(rt_friction_compensation)(MA(controller) *c, const real *u_d, int damped, real *v,
                                  real *tau_fr);
 /* The joint torque loop (runtime_friction.c): on when jts_gain > 0; its new estimate and

@@ -169,6 +169,7 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
 static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_ok, int trusted,
                         MA(ctrl_output) *out) {
   const MA(ctrl_params) *p = &c->active;
+  MA(ctrl_scratch) *s = c->scratch;
   static const real zeros[MA_NU > MA_N ? MA_NU : MA_N] = {0};
   const real *payload = trusted ? p->payload : MA(rt_payload_default);
   const real hold = trusted ? p->hold_damping : DEFAULT_HOLD_DAMPING;
@@ -186,9 +187,9 @@ static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_o
      * L is the same, but it stays finite at an exactly singular J, where the exact inverse
      * gives 0 * Inf = NaN (and so zero torque instead of the hold). */
     MA(measure)(in->theta, zeros, zeros, zeros, payload, NULL, NULL, NULL, NULL, NULL,
-                c->terms, &c->work);
-    MA(control_dls)(c->terms, zeros, zeros, zeros, &damping, payload, out->tau_pm, NULL,
-                    &c->work);
+                s->terms, &s->work);
+    MA(control_dls)(s->terms, zeros, zeros, zeros, &damping, payload, out->tau_pm, NULL,
+                    &s->work);
     for (i = 0; i < MA_N; ++i) {
       real t = out->tau_pm[i] - hold * in->dtheta[i];
       real lim = hold_limit(c, i, trusted);
@@ -215,13 +216,16 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
   real x_p[MA_NU], x_f[MA_NU];
   real integral_new[MA_NU], z_integral_new[MA_NU], dob_new[MA_N];
   const MA(ctrl_params) *p;
+  MA(ctrl_scratch) *s;
   int i, k, t, state_ok, trusted, damped = 0, saturated = 0, measured = 0, raw_all = 1, jts = 0;
   if (!c || !in || !out) return MA_CTRL_ERR_NULL;
-  p = &c->active; /* the committed parameters: the fields themselves are never read here */
+  p = &c->active; /* the committed parameters */
+  s = c->scratch;
   c->status = 0u;
-  /* parameters never committed, or refused by the last commit, never reach the law */
-  trusted = c->committed == MA_CTRL_COMMITTED;
-  state_ok = MA(rt_state_usable)(c, 0, MA_N, in->theta, in->dtheta, trusted);
+  /* parameters never committed, or refused by the last commit, never reach the law; without a
+   * scratch (a controller never initialised) nothing is computed: zero torque */
+  trusted = c->committed == MA_CTRL_COMMITTED && s;
+  state_ok = s && MA(rt_state_usable)(c, 0, MA_N, in->theta, in->dtheta, trusted);
   jts = trusted && MA(rt_jts_on)(c); /* off: in->tau_s is never read */
   if (c->fault == MA_CTRL_FAULT_NONE) {
     if (!trusted) c->fault = MA_CTRL_FAULT_PARAMS;
@@ -238,24 +242,24 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
   if (c->fault == MA_CTRL_FAULT_NONE) {
     /* measured z, R_a, u, h, manipulability (the sensor map uses the desired acceleration) */
     MA(measure)(in->theta, in->dtheta, out->f_h, in->du_d, p->payload, out->z_c, out->R_a,
-                out->u_c, out->h_c, out->manipulability, c->terms, &c->work);
+                out->u_c, out->h_c, out->manipulability, s->terms, &s->work);
     measured = 1;
     for (i = 0; i < MA_R; ++i) damped |= !(out->manipulability[i] >= p->manipulability_min);
     MA(rt_object_law)(c, in->z_d, in->u_d, in->du_d, in->h_d, out->z_c, out->u_c, out->h_c,
                       out->R_a, c->saturated_last, integral_new, z_integral_new, x_p, x_f);
     MA(rt_posture_sigma)(c, 0, MA_N, in->theta, in->dtheta, sigma);
     if (damped) {
-      MA(control_dls)(c->terms, sigma, x_p, x_f, &p->damping, p->payload, out->tau_pm,
-                      out->tau_f, &c->work);
+      MA(control_dls)(s->terms, sigma, x_p, x_f, &p->damping, p->payload, out->tau_pm,
+                      out->tau_f, &s->work);
       c->status |= MA_CTRL_DAMPED;
     } else {
-      MA(control)(c->terms, sigma, x_p, x_f, p->payload, out->tau_pm, out->tau_f, &c->work);
+      MA(control)(s->terms, sigma, x_p, x_f, p->payload, out->tau_pm, out->tau_f, &s->work);
     }
     /* friction compensation at the reference joint velocity (also the identification's
      * regressor) */
     clear(v_d, MA_N);
     clear(out->tau_fr, MA_N);
-    if ((MA(rt_friction_on)(c) || c->fid_active) &&
+    if ((MA(rt_friction_on)(c) || c->fid) &&
         !MA(rt_friction_compensation)(c, in->u_d, damped, v_d, out->tau_fr))
       c->fault = MA_CTRL_FAULT_NUMERIC;
     /* the joint torque loop: the residual loss the link-side sensors measured, cancelled */
@@ -271,7 +275,7 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
      * arm's estimate moves when one is not finite) */
     for (k = 0, t = 0; k < MA_R && c->fault == MA_CTRL_FAULT_NONE; t += nterms[k], ++k) {
       const int o = offset[k];
-      const int rc = MA(rt_observe_arm)(c, k, c->terms + t, in->dtheta + o, dob_new + o, raw + o);
+      const int rc = MA(rt_observe_arm)(c, k, s->terms + t, in->dtheta + o, dob_new + o, raw + o);
       if (!rc) c->fault = MA_CTRL_FAULT_NUMERIC;
       raw_all = raw_all && rc == 2;
     }
@@ -284,7 +288,7 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
       c->fault = MA_CTRL_FAULT_NUMERIC;
     /* friction identification: at t_{k-1}, the torque the joints lost (the compensations
      * applied less the raw residual) against that step's reference joint velocity */
-    if (c->fault == MA_CTRL_FAULT_NONE && c->fid_active && raw_all) {
+    if (c->fault == MA_CTRL_FAULT_NONE && c->fid && raw_all) {
       const int before = MA(rt_sent_row)(c, p->dob_delay + 1);
       const int after = MA(rt_sent_row)(c, p->dob_delay);
       const real *fr_before = c->dob_fr_sent[before], *fr_after = c->dob_fr_sent[after];

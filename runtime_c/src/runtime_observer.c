@@ -26,11 +26,11 @@ int MA(rt_observe_arm)(MA(controller) *c, int k, const real *terms, const real *
   const int on = p->dob_cutoff > C_(0.0);
   int i, j;
   for (i = 0; i < n; ++i) dob_new[i] = c->dob_estimate[o + i];
-  if (!((on || c->fid_active) && c->dob_steps > p->dob_delay + 1)) return 1;
+  if (!((on || c->fid) && c->dob_steps > p->dob_delay + 1)) return 1;
   for (j = 0; j < MA_DIM(N_ARM_MAX); ++j)
     a[j] = j < n ? (dtheta[j] - c->dob_dtheta_prev[o + j]) / p->dt : C_(0.0);
   /* D a + E + J^T R_h f: one inverse dynamics at a against the hand's wrench */
-  rnea[k](terms, a, fk, tau, &c->work);
+  rnea[k](terms, a, fk, tau, &c->scratch->work);
   for (i = 0; i < n; ++i) {
     real v = tau[i] - C_(0.5) * (tau_before[o + i] + tau_after[o + i]);
     if (!isfinite(v)) return 0;

@@ -1,18 +1,9 @@
-/* runtime_params.c: the parameters: ctrl_init (the defaults), ctrl_validate (every check the
- * law relies on), ctrl_commit and ctrl_set_contact_frame (the committed copy the runtime reads),
+/* runtime_params.c: the parameters: ctrl_defaults, ctrl_init, ctrl_validate (every check the
+ * law relies on), ctrl_commit, ctrl_params_get and ctrl_set_contact_frame (the committed copy
+ * the runtime reads),
  * ctrl_reset (the state), ctrl_payload_valid and ctrl_damping_min; and the model's default
  * tables the other files read. */
 #include "runtime_internal.h"
-
-/* ctrl_commit copies the parameter fields, the controller's first members, into its
- * MA(ctrl_params) byte for byte: both declare the same members in the same order
- * (MA_CTRL_PARAMETERS), so they are laid out alike; the compiler refuses a layout where not. */
-typedef char MA(rt_params_layout_check)[
-    offsetof(MA(controller), s_e) == offsetof(MA(ctrl_params), s_e) &&
-    offsetof(MA(controller), dob_delay) == offsetof(MA(ctrl_params), dob_delay) &&
-    offsetof(MA(controller), payload) == offsetof(MA(ctrl_params), payload) &&
-    offsetof(MA(controller), fr_width) == offsetof(MA(ctrl_params), fr_width) &&
-    offsetof(MA(controller), integral) == sizeof(MA(ctrl_params)) ? 1 : -1];
 
 const real MA(rt_q_lower)[MA_N] = MA_DIM(JOINT_LOWER);
 const real MA(rt_q_upper)[MA_N] = MA_DIM(JOINT_UPPER);
@@ -22,25 +13,17 @@ const real MA(rt_qd_limit)[MA_N] = MA_DIM(QD_MAX);
 static const real home_default[MA_N] = MA_DIM(HOME);
 const real MA(rt_payload_default)[MA_NPAYLOAD] = MA_DIM(PAYLOAD_DEFAULT);
 
-/* The parameter fields into the committed copy (as bytes: see the layout check above). */
-static void copy_fields(MA(controller) *c) {
-  const unsigned char *from = (const unsigned char *)c;
-  unsigned char *to = (unsigned char *)&c->active;
-  size_t k;
-  for (k = 0; k < sizeof c->active; ++k) to[k] = from[k];
-}
-
 /* A first-order low-pass's coefficient 1 - exp(-2 pi f_c dt) (0 at f_c = 0). */
 static real low_pass_alpha(real f_c, real dt) { return -M_(expm1)(-TWO_PI * f_c * dt); }
 
-/* The fields into the committed copy, and what the step reads derived from it once here (by
- * ctrl_init from the defaults, by ctrl_commit from accepted fields): the flags of the optional
- * terms and the filters' coefficients (they were 7 r + 1 expm1 calls a step: each wrist
- * component's, each arm's observer's, the joint torque loop's). */
-static void activate(MA(controller) *c) {
+/* *p into the committed copy, and what the step reads derived from it once here (by ctrl_init
+ * from the defaults, by ctrl_commit from accepted parameters): the flags of the optional terms
+ * and the filters' coefficients (they were 7 r + 1 expm1 calls a step: each wrist component's,
+ * each arm's observer's, the joint torque loop's). */
+static void activate(MA(controller) *c, const MA(ctrl_params) *from) {
   const MA(ctrl_params) *p = &c->active;
   int i;
-  copy_fields(c);
+  c->active = *from;
   c->z_integral_on = 0;
   for (i = 0; i < MA_NU; ++i) c->z_integral_on |= p->ki_z[i] > C_(0.0);
   c->friction_on = MA(rt_friction_nonzero)(p);
@@ -51,63 +34,66 @@ static void activate(MA(controller) *c) {
   c->jts_alpha = p->jts_cutoff > C_(0.0) ? low_pass_alpha(p->jts_cutoff, p->dt) : C_(1.0);
 }
 
-int MA(ctrl_init)(MA(controller) *c) {
+void MA(ctrl_defaults)(MA(ctrl_params) *p) {
   int i;
-  if (!c) return MA_CTRL_ERR_NULL;
+  if (!p) return;
   for (i = 0; i < MA_NU; ++i) {
-    c->kp[i] = C_(400.0);
-    c->kd[i] = C_(40.0);
-    c->kf[i] = C_(1.0);
-    c->ki[i] = C_(5.0);
-    c->kv[i] = C_(0.0);
-    c->integral_max[i] = C_(50.0);
-    c->ki_z[i] = C_(0.0);
-    c->z_integral_max[i] = C_(0.1);
-    c->f_h_bias[i] = C_(0.0);
-    c->f_h_cutoff[i] = C_(0.0);
-    c->tare_mean[i] = C_(0.0);
+    p->kp[i] = C_(400.0);
+    p->kd[i] = C_(40.0);
+    p->kf[i] = C_(1.0);
+    p->ki[i] = C_(5.0);
+    p->kv[i] = C_(0.0);
+    p->integral_max[i] = C_(50.0);
+    p->ki_z[i] = C_(0.0);
+    p->z_integral_max[i] = C_(0.1);
+    p->f_h_bias[i] = C_(0.0);
+    p->f_h_cutoff[i] = C_(0.0);
   }
-  c->tare_count = 0;
-  c->tare_active = 0;
-  c->dob_cutoff = C_(0.0);
-  c->dob_delay = 0;
-  for (i = 0; i < MA_NPAYLOAD; ++i) c->payload[i] = MA(rt_payload_default)[i];
-  for (i = 0; i < 16; ++i) c->ident_ata[i] = C_(0.0);
-  for (i = 0; i < 4; ++i) c->ident_atb[i] = C_(0.0);
-  c->ident_btb[0] = c->ident_btb[1] = C_(0.0);
-  c->ident_count = 0;
-  c->ident_active = 0;
-  for (i = 0; i < 6; ++i) c->s_e[i] = (i == 2) ? 0 : 1;
-  for (i = 0; i < (int)(sizeof c->s_i / sizeof c->s_i[0]); ++i) c->s_i[i] = 0;
-  for (i = 0; i < 9; ++i) c->R_e[i] = (i % 4 == 0) ? C_(1.0) : C_(0.0);
-  c->dt = C_(0.007);
+  p->dob_cutoff = C_(0.0);
+  p->dob_delay = 0;
+  for (i = 0; i < MA_NPAYLOAD; ++i) p->payload[i] = MA(rt_payload_default)[i];
+  for (i = 0; i < 6; ++i) p->s_e[i] = (i == 2) ? 0 : 1;
+  for (i = 0; i < (int)(sizeof p->s_i / sizeof p->s_i[0]); ++i) p->s_i[i] = 0;
+  for (i = 0; i < 9; ++i) p->R_e[i] = (i % 4 == 0) ? C_(1.0) : C_(0.0);
+  p->dt = C_(0.007);
   for (i = 0; i < MA_N; ++i) {
-    c->tau_max[i] = default_tau_max(i);
-    c->q_min[i] = MA(rt_q_lower)[i];
-    c->q_max[i] = MA(rt_q_upper)[i];
-    c->qd_max[i] = default_qd_max(i);
-    c->dob_max[i] = C_(0.5) * c->tau_max[i];
-    c->ns_kp[i] = C_(0.0);
-    c->ns_kd[i] = C_(0.0);
-    c->ns_home[i] = home_default[i];
-    c->fr_viscous[i] = c->fr_coulomb_pos[i] = c->fr_coulomb_neg[i] = C_(0.0);
+    p->tau_max[i] = default_tau_max(i);
+    p->q_min[i] = MA(rt_q_lower)[i];
+    p->q_max[i] = MA(rt_q_upper)[i];
+    p->qd_max[i] = default_qd_max(i);
+    p->dob_max[i] = C_(0.5) * p->tau_max[i];
+    p->ns_kp[i] = C_(0.0);
+    p->ns_kd[i] = C_(0.0);
+    p->ns_home[i] = home_default[i];
+    p->fr_viscous[i] = p->fr_coulomb_pos[i] = p->fr_coulomb_neg[i] = C_(0.0);
+    p->jts_armature[i] = C_(0.0);
   }
-  c->fr_width = C_(0.05);
-  c->jts_gain = C_(0.0);
-  c->jts_cutoff = C_(0.0);
-  for (i = 0; i < MA_N; ++i) c->jts_armature[i] = C_(0.0);
-  MA(rt_friction_clear_sums)(c);
-  c->fid_active = 0;
-  c->fid_speed_min = C_(0.0);
-  c->manipulability_min = C_(0.01);
-  c->damping = DEFAULT_DAMPING;
-  c->f_max = C_(5000.0);
-  c->ref_max = C_(1e6);
-  c->hold_damping = DEFAULT_HOLD_DAMPING;
-  activate(c);
+  p->fr_width = C_(0.05);
+  p->jts_gain = C_(0.0);
+  p->jts_cutoff = C_(0.0);
+  p->manipulability_min = C_(0.01);
+  p->damping = DEFAULT_DAMPING;
+  p->f_max = C_(5000.0);
+  p->ref_max = C_(1e6);
+  p->hold_damping = DEFAULT_HOLD_DAMPING;
+}
+
+int MA(ctrl_init)(MA(controller) *c, MA(ctrl_scratch) *scratch) {
+  MA(ctrl_params) defaults;
+  if (!c || !scratch) return MA_CTRL_ERR_NULL;
+  MA(ctrl_defaults)(&defaults);
+  activate(c, &defaults);
   c->committed = 0u; /* the caller commits (see the header: code that forgets faults) */
+  c->tare = NULL;
+  c->ident = NULL;
+  c->fid = NULL;
+  c->scratch = scratch;
   MA(ctrl_reset)(c);
   return MA_CTRL_OK;
+}
+
+void MA(ctrl_params_get)(const MA(controller) *c, MA(ctrl_params) *p) {
+  if (c && p) *p = c->active;
 }
 
 static int is_rotation(const real *R) {
@@ -193,90 +179,90 @@ MA(real) MA(ctrl_damping_min)(void) {
 
 /* The gains within MA_LOOP_GAIN_MAX (per sample: kp dt^2, kd dt, ki dt and the null-space
  * pair) and MA_PARAM_MAX (kf, kv, hold_damping); dt is valid here. */
-static int loop_gains_plausible(const MA(controller) *c) {
-  const real g = C_(MA_LOOP_GAIN_MAX), big = C_(MA_PARAM_MAX), dt = c->dt;
+static int loop_gains_plausible(const MA(ctrl_params) *p) {
+  const real g = C_(MA_LOOP_GAIN_MAX), big = C_(MA_PARAM_MAX), dt = p->dt;
   int i;
   for (i = 0; i < MA_NU; ++i)
-    if (c->kp[i] * dt * dt > g || c->kd[i] * dt > g || c->ki[i] * dt > g || c->kf[i] > big ||
-        c->kv[i] > big)
+    if (p->kp[i] * dt * dt > g || p->kd[i] * dt > g || p->ki[i] * dt > g || p->kf[i] > big ||
+        p->kv[i] > big)
       return 0;
   for (i = 0; i < MA_N; ++i)
-    if (c->ns_kp[i] * dt * dt > g || c->ns_kd[i] * dt > g) return 0;
-  return c->hold_damping <= big;
+    if (p->ns_kp[i] * dt * dt > g || p->ns_kd[i] * dt > g) return 0;
+  return p->hold_damping <= big;
 }
 
-int MA(ctrl_validate)(const MA(controller) *c) {
+int MA(ctrl_validate)(const MA(ctrl_params) *p) {
   int i;
-  if (!c) return MA_CTRL_ERR_NULL;
-  if (!finite_nonneg(c->kp, MA_NU) || !finite_nonneg(c->kd, MA_NU) ||
-      !finite_nonneg(c->kf, MA_NU) || !finite_nonneg(c->ki, MA_NU) ||
-      !finite_nonneg(c->kv, MA_NU) || !finite_nonneg(&c->hold_damping, 1) ||
-      !finite_nonneg(c->ns_kp, MA_N) || !finite_nonneg(c->ns_kd, MA_N))
+  if (!p) return MA_CTRL_ERR_NULL;
+  if (!finite_nonneg(p->kp, MA_NU) || !finite_nonneg(p->kd, MA_NU) ||
+      !finite_nonneg(p->kf, MA_NU) || !finite_nonneg(p->ki, MA_NU) ||
+      !finite_nonneg(p->kv, MA_NU) || !finite_nonneg(&p->hold_damping, 1) ||
+      !finite_nonneg(p->ns_kp, MA_N) || !finite_nonneg(p->ns_kd, MA_N))
     return MA_CTRL_ERR_GAIN;
-  if (!finite_positive(&c->dt, 1)) return MA_CTRL_ERR_PERIOD;
-  if (!loop_gains_plausible(c)) return MA_CTRL_ERR_GAIN;
-  if (!finite_positive(c->tau_max, MA_N) || !finite_positive(c->integral_max, MA_NU) ||
-      !finite_positive(c->qd_max, MA_N) || !finite_positive(&c->f_max, 1) ||
-      !finite_positive(&c->ref_max, 1))
+  if (!finite_positive(&p->dt, 1)) return MA_CTRL_ERR_PERIOD;
+  if (!loop_gains_plausible(p)) return MA_CTRL_ERR_GAIN;
+  if (!finite_positive(p->tau_max, MA_N) || !finite_positive(p->integral_max, MA_NU) ||
+      !finite_positive(p->qd_max, MA_N) || !finite_positive(&p->f_max, 1) ||
+      !finite_positive(&p->ref_max, 1))
     return MA_CTRL_ERR_LIMIT;
   /* f_max is the sensor's range, the integrator's to choose (and what lets the numeric-fault
    * path be exercised); the rest have no use beyond MA_PARAM_MAX */
-  if (c->ref_max > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_LIMIT;
-  for (i = 0; i < MA_NU; ++i) if (c->integral_max[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_LIMIT;
-  for (i = 0; i < MA_N; ++i) if (c->tau_max[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_LIMIT;
+  if (p->ref_max > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_LIMIT;
+  for (i = 0; i < MA_NU; ++i) if (p->integral_max[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_LIMIT;
+  for (i = 0; i < MA_N; ++i) if (p->tau_max[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_LIMIT;
   for (i = 0; i < MA_N; ++i) {
-    if (!isfinite(c->q_min[i]) || !isfinite(c->q_max[i]) || c->q_min[i] >= c->q_max[i])
+    if (!isfinite(p->q_min[i]) || !isfinite(p->q_max[i]) || p->q_min[i] >= p->q_max[i])
       return MA_CTRL_ERR_LIMIT;
     /* the posture must be reachable where the term acts (a narrowed range keeps the default
      * valid while the term is off) */
-    if (!isfinite(c->ns_home[i]) ||
-        ((c->ns_kp[i] != C_(0.0) || c->ns_kd[i] != C_(0.0)) &&
-         !(c->ns_home[i] >= c->q_min[i] && c->ns_home[i] <= c->q_max[i])))
+    if (!isfinite(p->ns_home[i]) ||
+        ((p->ns_kp[i] != C_(0.0) || p->ns_kd[i] != C_(0.0)) &&
+         !(p->ns_home[i] >= p->q_min[i] && p->ns_home[i] <= p->q_max[i])))
       return MA_CTRL_ERR_LIMIT;
   }
-  for (i = 0; i < 6; ++i) if (c->s_e[i] != 0 && c->s_e[i] != 1) return MA_CTRL_ERR_SELECTION;
-  for (i = 0; i < MA_NU - 6; ++i) if (c->s_i[i] != 0 && c->s_i[i] != 1) return MA_CTRL_ERR_SELECTION;
-  if (!is_rotation(c->R_e)) return MA_CTRL_ERR_FRAME;
-  if (!finite_nonneg(&c->manipulability_min, 1) || !finite_positive(&c->damping, 1) ||
-      c->damping < MA(ctrl_damping_min)() || c->damping > C_(MA_PARAM_MAX))
+  for (i = 0; i < 6; ++i) if (p->s_e[i] != 0 && p->s_e[i] != 1) return MA_CTRL_ERR_SELECTION;
+  for (i = 0; i < MA_NU - 6; ++i) if (p->s_i[i] != 0 && p->s_i[i] != 1) return MA_CTRL_ERR_SELECTION;
+  if (!is_rotation(p->R_e)) return MA_CTRL_ERR_FRAME;
+  if (!finite_nonneg(&p->manipulability_min, 1) || !finite_positive(&p->damping, 1) ||
+      p->damping < MA(ctrl_damping_min)() || p->damping > C_(MA_PARAM_MAX))
     return MA_CTRL_ERR_SINGULAR;
   /* cutoff: 0 (off) up to the Nyquist frequency 1 / (2 dt); dt is valid here */
-  if (!finite_nonneg(c->f_h_cutoff, MA_NU)) return MA_CTRL_ERR_FILTER;
+  if (!finite_nonneg(p->f_h_cutoff, MA_NU)) return MA_CTRL_ERR_FILTER;
   for (i = 0; i < MA_NU; ++i)
-    if (c->f_h_cutoff[i] * c->dt > C_(0.5)) return MA_CTRL_ERR_FILTER;
-  if (!all_finite(c->f_h_bias, MA_NU, c->f_max)) return MA_CTRL_ERR_BIAS;
-  if (!finite_nonneg(&c->dob_cutoff, 1) || c->dob_cutoff * c->dt > C_(0.5) ||
-      c->dob_delay < 0 || c->dob_delay > MA_DOB_HISTORY - 2 || !finite_positive(c->dob_max, MA_N))
+    if (p->f_h_cutoff[i] * p->dt > C_(0.5)) return MA_CTRL_ERR_FILTER;
+  if (!all_finite(p->f_h_bias, MA_NU, p->f_max)) return MA_CTRL_ERR_BIAS;
+  if (!finite_nonneg(&p->dob_cutoff, 1) || p->dob_cutoff * p->dt > C_(0.5) ||
+      p->dob_delay < 0 || p->dob_delay > MA_DOB_HISTORY - 2 || !finite_positive(p->dob_max, MA_N))
     return MA_CTRL_ERR_OBSERVER;
-  for (i = 0; i < MA_N; ++i) if (c->dob_max[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_OBSERVER;
-  if (!MA(ctrl_payload_valid)(c->payload)) return MA_CTRL_ERR_PAYLOAD;
-  if (!MA(rt_friction_valid)(c)) return MA_CTRL_ERR_FRICTION; /* tau_max is valid here */
+  for (i = 0; i < MA_N; ++i) if (p->dob_max[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_OBSERVER;
+  if (!MA(ctrl_payload_valid)(p->payload)) return MA_CTRL_ERR_PAYLOAD;
+  if (!MA(rt_friction_valid)(p)) return MA_CTRL_ERR_FRICTION; /* tau_max is valid here */
   /* the joint torque loop: the gain within the loop's bound, the cutoff up to Nyquist */
-  if (!finite_nonneg(&c->jts_gain, 1) || c->jts_gain > C_(MA_JTS_GAIN_MAX) ||
-      !finite_nonneg(&c->jts_cutoff, 1) || c->jts_cutoff * c->dt > C_(0.5) ||
-      !finite_nonneg(c->jts_armature, MA_N))
+  if (!finite_nonneg(&p->jts_gain, 1) || p->jts_gain > C_(MA_JTS_GAIN_MAX) ||
+      !finite_nonneg(&p->jts_cutoff, 1) || p->jts_cutoff * p->dt > C_(0.5) ||
+      !finite_nonneg(p->jts_armature, MA_N))
     return MA_CTRL_ERR_JTS;
-  for (i = 0; i < MA_N; ++i) if (c->jts_armature[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_JTS;
+  for (i = 0; i < MA_N; ++i) if (p->jts_armature[i] > C_(MA_PARAM_MAX)) return MA_CTRL_ERR_JTS;
   /* the pose integral: a sampled triple integrator is unstable for any plant once ki_z dt^3
    * exceeds the real-axis bound the other loop gains share */
-  if (!finite_nonneg(c->ki_z, MA_NU) || !finite_positive(c->z_integral_max, MA_NU))
+  if (!finite_nonneg(p->ki_z, MA_NU) || !finite_positive(p->z_integral_max, MA_NU))
     return MA_CTRL_ERR_POSE_INTEGRAL;
   for (i = 0; i < MA_NU; ++i)
-    if (c->ki_z[i] * c->dt * c->dt * c->dt > C_(MA_LOOP_GAIN_MAX) ||
-        c->z_integral_max[i] > C_(MA_PARAM_MAX))
+    if (p->ki_z[i] * p->dt * p->dt * p->dt > C_(MA_LOOP_GAIN_MAX) ||
+        p->z_integral_max[i] > C_(MA_PARAM_MAX))
       return MA_CTRL_ERR_POSE_INTEGRAL;
   return MA_CTRL_OK;
 }
 
-int MA(ctrl_commit)(MA(controller) *c) {
+int MA(ctrl_commit)(MA(controller) *c, const MA(ctrl_params) *p) {
   int rc;
-  if (!c) return MA_CTRL_ERR_NULL;
-  rc = MA(ctrl_validate)(c);
+  if (!c || !p) return MA_CTRL_ERR_NULL;
+  rc = MA(ctrl_validate)(p);
   if (rc != MA_CTRL_OK) {
     c->committed = 0u;
     return rc;
   }
-  activate(c);
+  activate(c, p);
   c->committed = MA_CTRL_COMMITTED;
   return MA_CTRL_OK;
 }
@@ -284,12 +270,11 @@ int MA(ctrl_commit)(MA(controller) *c) {
 int MA(ctrl_set_contact_frame)(MA(controller) *c, const MA(real) R_e[9]) {
   int i;
   if (!c || !R_e) return MA_CTRL_ERR_NULL;
-  for (i = 0; i < 9; ++i) c->R_e[i] = R_e[i];
-  if (!is_rotation(c->R_e)) {
+  if (!is_rotation(R_e)) {
     c->committed = 0u;
     return MA_CTRL_ERR_FRAME;
   }
-  for (i = 0; i < 9; ++i) c->active.R_e[i] = c->R_e[i];
+  for (i = 0; i < 9; ++i) c->active.R_e[i] = R_e[i];
   return MA_CTRL_OK;
 }
 

@@ -12,27 +12,28 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   static controller c;
+  static ctrl_params cp;
   static ctrl_input in;
   static ctrl_output out;
   real *fields = (real *)&in; /* the input struct is real arrays only */
   size_t nin = sizeof in / sizeof(real), k, off = 0;
   int i, valid;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   t_nominal_input(&c, &in);
   for (k = 0; k < nin && off + sizeof(real) <= size; ++k, off += sizeof(real))
     memcpy(&fields[k], data + off, sizeof(real));
   if (off + 4 * sizeof(real) <= size) {
-    memcpy(&c.kp[0], data + off, sizeof(real));
-    memcpy(&c.ki[1], data + off + sizeof(real), sizeof(real));
-    memcpy(&c.tau_max[2], data + off + 2 * sizeof(real), sizeof(real));
-    memcpy(&c.dt, data + off + 3 * sizeof(real), sizeof(real));
+    memcpy(&cp.kp[0], data + off, sizeof(real));
+    memcpy(&cp.ki[1], data + off + sizeof(real), sizeof(real));
+    memcpy(&cp.tau_max[2], data + off + 2 * sizeof(real), sizeof(real));
+    memcpy(&cp.dt, data + off + 3 * sizeof(real), sizeof(real));
   }
-  valid = MA(ctrl_commit)(&c) == MA_CTRL_OK;
+  valid = MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK;
   for (k = 0; k < 3; ++k) {
     MA(ctrl_step)(&c, &in, &out);
     for (i = 0; i < MA_N; ++i) {
       if (!isfinite(out.tau[i])) abort();
-      if (valid && fabs((double)out.tau[i]) > (double)c.tau_max[i]) abort();
+      if (valid && fabs((double)out.tau[i]) > (double)cp.tau_max[i]) abort();
     }
   }
   return 0;

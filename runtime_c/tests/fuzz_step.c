@@ -39,6 +39,7 @@ static double normal(void) { /* Box-Muller */
 }
 
 static controller c;
+static ctrl_params cp;
 static ctrl_input in;
 static ctrl_output out;
 static real z0[MA_NU];
@@ -82,47 +83,47 @@ static void random_rotation(real *R) {
 /* Returns 1 when the perturbation is meant to be valid. */
 static int perturb_params(void) {
   int i;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   if (coin(0.8)) {
     for (i = 0; i < MA_NU; ++i) {
-      c.kp[i] *= (real)unif_ab(0, 3);
-      c.kd[i] *= (real)unif_ab(0, 3);
-      c.kf[i] *= (real)unif_ab(0, 3);
-      c.ki[i] *= (real)unif_ab(0, 3);
-      c.kv[i] = (real)unif_ab(0, 10);
-      c.integral_max[i] = (real)pow(10.0, unif_ab(-4, 2));
+      cp.kp[i] *= (real)unif_ab(0, 3);
+      cp.kd[i] *= (real)unif_ab(0, 3);
+      cp.kf[i] *= (real)unif_ab(0, 3);
+      cp.ki[i] *= (real)unif_ab(0, 3);
+      cp.kv[i] = (real)unif_ab(0, 10);
+      cp.integral_max[i] = (real)pow(10.0, unif_ab(-4, 2));
     }
-    for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)pow(10.0, unif_ab(-2, 3.5));
+    for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)pow(10.0, unif_ab(-2, 3.5));
     if (coin(0.5))
-      for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e4;
-    for (i = 0; i < 6; ++i) c.s_e[i] = pick(2);
-    for (i = 0; i < MA_NU - 6; ++i) c.s_i[i] = pick(2);
-    if (coin(0.5)) random_rotation(c.R_e);
-    c.dt = (real)unif_ab(1e-4, 0.05);
-    c.manipulability_min = coin(0.2) ? (real)1e6 : (real)unif_ab(0, 0.05);
-    c.damping = (real)pow(10.0, unif_ab(-4, 0));
-    c.hold_damping = (real)unif_ab(0, 20);
-    c.qd_max[pick(MA_N)] = (real)unif_ab(1, 50);
-    c.f_max = (real)pow(10.0, unif_ab(2, 5));
-    c.ref_max = (real)pow(10.0, unif_ab(2, 8));
+      for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)1e4;
+    for (i = 0; i < 6; ++i) cp.s_e[i] = pick(2);
+    for (i = 0; i < MA_NU - 6; ++i) cp.s_i[i] = pick(2);
+    if (coin(0.5)) random_rotation(cp.R_e);
+    cp.dt = (real)unif_ab(1e-4, 0.05);
+    cp.manipulability_min = coin(0.2) ? (real)1e6 : (real)unif_ab(0, 0.05);
+    cp.damping = (real)pow(10.0, unif_ab(-4, 0));
+    cp.hold_damping = (real)unif_ab(0, 20);
+    cp.qd_max[pick(MA_N)] = (real)unif_ab(1, 50);
+    cp.f_max = (real)pow(10.0, unif_ab(2, 5));
+    cp.ref_max = (real)pow(10.0, unif_ab(2, 8));
     for (i = 0; i < MA_NU; ++i) {
-      c.f_h_bias[i] = coin(0.5) ? (real)0 : (real)(2.0 * normal());
+      cp.f_h_bias[i] = coin(0.5) ? (real)0 : (real)(2.0 * normal());
       /* 0 (off), or up to the Nyquist frequency 1 / (2 dt) */
-      c.f_h_cutoff[i] = coin(0.3) ? (real)0 : (real)(unif() * 0.5) / c.dt;
+      cp.f_h_cutoff[i] = coin(0.3) ? (real)0 : (real)(unif() * 0.5) / cp.dt;
     }
     /* a payload: mass x 0.2 .. 5, centre of mass up to 0.3 m, inertia scaled */
     if (coin(0.5)) {
       real s_m = (real)unif_ab(0.2, 5.0);
-      c.payload[0] *= s_m;
-      for (i = 1; i < 4; ++i) c.payload[i] = (real)(0.1 * normal());
-      for (i = 4; i < MA_NPAYLOAD; ++i) c.payload[i] *= s_m;
+      cp.payload[0] *= s_m;
+      for (i = 1; i < 4; ++i) cp.payload[i] = (real)(0.1 * normal());
+      for (i = 4; i < MA_NPAYLOAD; ++i) cp.payload[i] *= s_m;
     }
     /* the null-space posture term, on in half the draws */
     if (coin(0.5)) {
       for (i = 0; i < MA_N; ++i) {
-        c.ns_kp[i] = (real)unif_ab(0, 400);
-        c.ns_kd[i] = (real)unif_ab(0, 40);
-        c.ns_home[i] = c.q_min[i] + (c.q_max[i] - c.q_min[i]) * (real)unif();
+        cp.ns_kp[i] = (real)unif_ab(0, 400);
+        cp.ns_kd[i] = (real)unif_ab(0, 40);
+        cp.ns_home[i] = cp.q_min[i] + (cp.q_max[i] - cp.q_min[i]) * (real)unif();
       }
     }
     return 1;
@@ -131,37 +132,37 @@ static int perturb_params(void) {
   {
     real bad = coin(0.5) ? (real)NAN : (coin(0.5) ? (real)-1 : (real)INFINITY);
     switch (pick(14)) {
-      case 0: c.kp[pick(MA_NU)] = bad; break;
-      case 1: c.ki[pick(MA_NU)] = bad; break;
-      case 2: c.dt = coin(0.5) ? bad : (real)0; break;
-      case 3: c.tau_max[pick(MA_N)] = coin(0.5) ? bad : (real)0; break;
-      case 4: c.integral_max[pick(MA_NU)] = bad; break;
-      case 5: c.s_e[pick(6)] = 2 + pick(5); break;
-      case 6: c.R_e[pick(9)] = bad; break;
-      case 7: c.damping = coin(0.5) ? bad : (real)0; break;
-      case 8: c.hold_damping = bad; break;
-      case 9: c.f_h_cutoff[pick(MA_NU)] = coin(0.5) ? bad : (real)0.6 / c.dt; break;
+      case 0: cp.kp[pick(MA_NU)] = bad; break;
+      case 1: cp.ki[pick(MA_NU)] = bad; break;
+      case 2: cp.dt = coin(0.5) ? bad : (real)0; break;
+      case 3: cp.tau_max[pick(MA_N)] = coin(0.5) ? bad : (real)0; break;
+      case 4: cp.integral_max[pick(MA_NU)] = bad; break;
+      case 5: cp.s_e[pick(6)] = 2 + pick(5); break;
+      case 6: cp.R_e[pick(9)] = bad; break;
+      case 7: cp.damping = coin(0.5) ? bad : (real)0; break;
+      case 8: cp.hold_damping = bad; break;
+      case 9: cp.f_h_cutoff[pick(MA_NU)] = coin(0.5) ? bad : (real)0.6 / cp.dt; break;
       case 10: /* -1 is a valid bias: NaN, Inf or beyond f_max */
-        c.f_h_bias[pick(MA_NU)] = coin(0.5) ? (real)NAN
-                                  : (coin(0.5) ? (real)INFINITY : -c.f_max * (real)1.5);
+        cp.f_h_bias[pick(MA_NU)] = coin(0.5) ? (real)NAN
+                                  : (coin(0.5) ? (real)INFINITY : -cp.f_max * (real)1.5);
         break;
       case 11: /* mass, centre of mass or inertia */
         switch (pick(3)) {
-          case 0: c.payload[0] = coin(0.5) ? bad : (real)0; break;
-          case 1: c.payload[1 + pick(3)] = coin(0.5) ? (real)NAN : (real)20; break;
-          default: c.payload[4 + pick(3)] = coin(0.5) ? bad : (real)1e3; break; /* triangle */
+          case 0: cp.payload[0] = coin(0.5) ? bad : (real)0; break;
+          case 1: cp.payload[1 + pick(3)] = coin(0.5) ? (real)NAN : (real)20; break;
+          default: cp.payload[4 + pick(3)] = coin(0.5) ? bad : (real)1e3; break; /* triangle */
         }
         break;
       case 12: /* a posture gain, or a posture outside the range while the term is on */
         i = pick(MA_N);
         if (coin(0.5)) {
-          if (coin(0.5)) c.ns_kp[i] = bad; else c.ns_kd[i] = bad;
+          if (coin(0.5)) cp.ns_kp[i] = bad; else cp.ns_kd[i] = bad;
         } else {
-          c.ns_kd[i] = (real)1;
-          c.ns_home[i] = coin(0.5) ? (real)NAN : c.q_max[i] + (real)1;
+          cp.ns_kd[i] = (real)1;
+          cp.ns_home[i] = coin(0.5) ? (real)NAN : cp.q_max[i] + (real)1;
         }
         break;
-      default: i = pick(MA_N); c.q_min[i] = c.q_max[i] + (real)0.5; break;
+      default: i = pick(MA_N); cp.q_min[i] = cp.q_max[i] + (real)0.5; break;
     }
   }
   return 0;
@@ -170,7 +171,7 @@ static int perturb_params(void) {
 static void draw_input(void) {
   int i, wild = coin(0.05); /* a state partly beyond the accepted ranges */
   for (i = 0; i < MA_N; ++i) {
-    real lo = c.q_min[i], hi = c.q_max[i];
+    real lo = cp.q_min[i], hi = cp.q_max[i];
     if (hi - lo > (real)100) { lo = (real)-3; hi = (real)3; }
     in.theta[i] = lo + (hi - lo) * (real)(wild ? unif_ab(-0.2, 1.2) : unif());
     in.dtheta[i] = (real)(wild ? 30.0 * normal() : 2.0 * normal());
@@ -190,13 +191,13 @@ static void corrupt_input(void) {
   for (m = 0; m < count; ++m) {
     int f = pick(7), i;
     switch (f) {
-      case 0: i = pick(MA_N); in.theta[i] = special(c.q_max[i]); break;
-      case 1: i = pick(MA_N); in.dtheta[i] = special(c.qd_max[i]); break;
-      case 2: in.f_h[pick(MA_NU)] = special(c.f_max); break;
-      case 3: in.z_d[pick(MA_NU)] = special(c.ref_max); break;
-      case 4: in.u_d[pick(MA_NU)] = special(c.ref_max); break;
-      case 5: in.du_d[pick(MA_NU)] = special(c.ref_max); break;
-      default: in.h_d[pick(MA_NU)] = special(c.ref_max); break;
+      case 0: i = pick(MA_N); in.theta[i] = special(cp.q_max[i]); break;
+      case 1: i = pick(MA_N); in.dtheta[i] = special(cp.qd_max[i]); break;
+      case 2: in.f_h[pick(MA_NU)] = special(cp.f_max); break;
+      case 3: in.z_d[pick(MA_NU)] = special(cp.ref_max); break;
+      case 4: in.u_d[pick(MA_NU)] = special(cp.ref_max); break;
+      case 5: in.du_d[pick(MA_NU)] = special(cp.ref_max); break;
+      default: in.h_d[pick(MA_NU)] = special(cp.ref_max); break;
     }
   }
 }
@@ -209,14 +210,14 @@ int main(int argc, char **argv) {
   int valid = 1, i;
   rng_state ^= seed * 0xD1B54A32D192ED03ull;
   if (rng_state == 0) rng_state = 1;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   t_nominal_input(&c, &in);
   for (i = 0; i < MA_NU; ++i) z0[i] = in.z_d[i];
   for (s = 0; s < steps; ++s) {
     int rc, faulted;
     if (s == 0 || coin(0.002)) {
       int meant = perturb_params();
-      int code = MA(ctrl_commit)(&c);
+      int code = MA(ctrl_commit)(&c, &cp);
       ++n_perturb;
       valid = code == MA_CTRL_OK;
       if (!meant && valid) {
@@ -226,8 +227,8 @@ int main(int argc, char **argv) {
       n_invalid += !valid;
     }
     if (!valid && coin(0.1)) { /* back to sane parameters */
-      MA(ctrl_init)(&c);
-      valid = MA(ctrl_commit)(&c) == MA_CTRL_OK;
+      t_init(&c, &cp);
+      valid = MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK;
     }
     draw_input();
     if (coin(0.4)) corrupt_input();
@@ -236,44 +237,44 @@ int main(int argc, char **argv) {
     if (coin(0.002)) { /* a tare of a few samples, some corrupted; its codes are checked */
       int k, m = pick(4), rc_t;
       real raw[MA_NU];
-      MA(ctrl_tare_begin)(&c);
+      MA(ctrl_tare_begin)(&c, &t_tare);
       for (k = 0; k < m; ++k) {
         int corrupt = coin(0.2);
         for (i = 0; i < MA_NU; ++i) raw[i] = (real)(3.0 * normal());
-        if (corrupt) raw[pick(MA_NU)] = special(c.f_max);
+        if (corrupt) raw[pick(MA_NU)] = special(cp.f_max);
         rc_t = MA(ctrl_tare_add)(&c, raw, coin(0.5) ? NULL : in.f_h);
         if (rc_t != MA_CTRL_OK && rc_t != MA_CTRL_ERR_TARE) ++violations;
       }
       rc_t = MA(ctrl_tare_end)(&c);
       if (rc_t != MA_CTRL_OK && rc_t != MA_CTRL_ERR_TARE && rc_t != MA_CTRL_ERR_BIAS) ++violations;
-      if (valid) valid = MA(ctrl_commit)(&c) == MA_CTRL_OK;
+      if (valid) valid = MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK;
     }
     if (coin(0.002)) { /* a payload identification over random (often meaningless) samples */
       int k, m = pick(5), rc_p;
       real th[MA_N];
       MA(payload_estimate) est;
-      MA(ctrl_payload_begin)(&c);
+      MA(ctrl_payload_begin)(&c, &t_payload);
       for (k = 0; k < m; ++k) {
         for (i = 0; i < MA_N; ++i) th[i] = in.theta[i] + (real)(0.3 * normal());
-        if (coin(0.2)) th[pick(MA_N)] = special(c.q_max[0]);
+        if (coin(0.2)) th[pick(MA_N)] = special(cp.q_max[0]);
         rc_p = MA(ctrl_payload_add)(&c, th, in.f_h);
         if (rc_p != MA_CTRL_OK && rc_p != MA_CTRL_ERR_IDENT) ++violations;
       }
       rc_p = MA(ctrl_payload_end)(&c, &est);
       if (rc_p != MA_CTRL_OK && rc_p != MA_CTRL_ERR_IDENT && rc_p != MA_CTRL_ERR_PAYLOAD)
         ++violations;
-      if (rc_p == MA_CTRL_OK && !MA(ctrl_payload_valid)(c.payload)) ++violations;
-      if (valid) valid = MA(ctrl_commit)(&c) == MA_CTRL_OK;
+      if (rc_p == MA_CTRL_OK && !MA(ctrl_payload_valid)(cp.payload)) ++violations;
+      if (valid) valid = MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK;
     }
     rc = MA(ctrl_step)(&c, &in, &out);
     faulted = c.fault != MA_CTRL_FAULT_NONE;
     for (i = 0; i < MA_N; ++i) {
       int bad = !isfinite(out.tau[i]);
-      if (valid && !bad) bad = fabs((double)out.tau[i]) > (double)c.tau_max[i];
+      if (valid && !bad) bad = fabs((double)out.tau[i]) > (double)cp.tau_max[i];
       if (bad) {
         if (violations < 20)
           fprintf(stderr, "step %ld: tau[%d] = %g (tau_max %g, fault %d, status %u)\n", s, i,
-                  (double)out.tau[i], (double)c.tau_max[i], out.fault, out.status);
+                  (double)out.tau[i], (double)cp.tau_max[i], out.fault, out.status);
         ++violations;
       }
     }

@@ -67,11 +67,22 @@ static void board_input_of(const double *rec, int arm, MA(board_input) *in) {
   memcpy(in->h_d, rec + 2 * N + 4 * NU, sizeof in->h_d);
 }
 
+/* *dst = *src, a controller recorded in another process, with this process's scratch and no
+ * calibration in progress (the recorded pointers are the other process's). */
+static void adopt(MA(controller) *dst, const MA(controller) *src, MA(ctrl_scratch) *scratch) {
+  *dst = *src;
+  dst->scratch = scratch;
+  dst->tare = NULL;
+  dst->ident = NULL;
+  dst->fid = NULL;
+}
+
 /* One board's whole run: measure, send to every other board, receive theirs, torque. */
 static void run_board(int arm, const MA(controller) *params, const double *steps, int k_steps,
                       int socks[R][R], int drop_step, int drop_arm, int mode, double *tau_out,
                       double *fault_out, double *status_out) {
   static MA(board) b;
+  static MA(ctrl_scratch) scratch;
   MA(board_input) in;
   MA(board_output) out;
   MA(msg_up) mine, prev, theirs[R];
@@ -79,8 +90,8 @@ static void run_board(int arm, const MA(controller) *params, const double *steps
   real R_e[9];
   int k, j, i;
   memset(&prev, 0, sizeof prev);
-  if (MA(board_init)(&b, arm) != MA_CTRL_OK) exit(3);
-  b.c = *params;
+  if (MA(board_init)(&b, arm, &scratch) != MA_CTRL_OK) exit(3);
+  adopt(&b.c, params, &scratch);
   for (k = 0; k < k_steps; ++k) {
     const double *rec = steps + (size_t)k * REC;
     const int dropping = arm == drop_arm && k == drop_step;
@@ -117,6 +128,7 @@ static void run_board(int arm, const MA(controller) *params, const double *steps
 
 int main(int argc, char **argv) {
   static MA(controller) params, single, faulted;
+  static MA(ctrl_scratch) scratch; /* the single board's and its faulted twin's */
   MA(ctrl_input) in;
   MA(ctrl_output) out;
   real R_e[9];
@@ -165,7 +177,7 @@ int main(int argc, char **argv) {
     }
   }
   /* the single board, on the same inputs */
-  single = params;
+  adopt(&single, &params, &scratch);
   for (k = 0; k < k_steps; ++k) {
     const double *rec = steps + (size_t)k * REC;
     ctrl_input_of(rec, &in);
@@ -173,7 +185,7 @@ int main(int argc, char **argv) {
     MA(ctrl_set_contact_frame)(&single, R_e);
     if (k == drop_step) {
       /* ctrl_step's safe output at this step, the fault latched */
-      faulted = single;
+      faulted = single; /* the same scratch: it carries nothing between steps */
       faulted.fault = MA_CTRL_FAULT_LINK;
       MA(ctrl_step)(&faulted, &in, &out);
       memcpy(hold, out.tau, sizeof out.tau);

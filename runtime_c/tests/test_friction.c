@@ -6,6 +6,7 @@
 #include "test_util.h"
 
 static controller c;
+static ctrl_params cp;
 static MA(work) w2; /* Jpinv: a function the runtime does not call */
 
 /* A deterministic uniform draw in [-1, 1] (test code: an LCG, no stdlib rand). */
@@ -17,7 +18,7 @@ static double t_uniform(unsigned long *s) {
 /* The model friction every test draws from: joint i gets b_i, c_i (a fraction of its torque
  * limit, so the plausibility bound holds) and an offset d_i. */
 static void truth(int i, real *b, real *cm, real *d) {
-  const real lim = c.tau_max[i];
+  const real lim = cp.tau_max[i];
   *b = (real)0.02 * lim * (real)(1 + i % 3);
   *cm = (real)0.05 * lim * (real)(1 + i % 4);
   *d = (real)0.01 * lim * (real)((i % 5) - 2);
@@ -35,7 +36,7 @@ static void feed(int count, real amp, double noise, int one_sided) {
       truth(i, &b, &cm, &d);
       v[i] = amp * (real)sin(0.013 * (double)k * (double)(i + 1) + 0.3 * (double)i);
       if (one_sided) v[i] = (real)fabs((double)v[i]);
-      y[i] = b * v[i] + cm * (real)tanh((double)(v[i] / c.fr_width)) + d +
+      y[i] = b * v[i] + cm * (real)tanh((double)(v[i] / cp.fr_width)) + d +
              (real)(noise * t_uniform(&s));
     }
     CHECK(MA(ctrl_friction_add)(&c, v, y) == MA_CTRL_OK, "sample %d refused", k);
@@ -44,34 +45,37 @@ static void feed(int count, real amp, double noise, int one_sided) {
 
 static void test_exact_and_prior_asymmetry(void) {
   MA(friction_estimate) e;
+  ctrl_params got;
   int i;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   /* the prior: c+ = 3, c- = -1 on every joint (asymmetry a = 0.5) */
   for (i = 0; i < MA_N; ++i) {
-    c.fr_coulomb_pos[i] = (real)3.0;
-    c.fr_coulomb_neg[i] = (real)-1.0;
+    cp.fr_coulomb_pos[i] = (real)3.0;
+    cp.fr_coulomb_neg[i] = (real)-1.0;
   }
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "prior valid");
-  CHECK(MA(ctrl_friction_begin)(&c, (real)0.1) == MA_CTRL_OK, "begin");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "prior valid");
+  CHECK(MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1) == MA_CTRL_OK, "begin");
   feed(3000, (real)1.0, 0.0, 0);
   CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_OK, "noiseless fit accepted (joint %d)",
         e.joint);
+  MA(ctrl_params_get)(&c, &got);
   CHECK(e.joint == -1, "no joint refused: %d", e.joint);
   for (i = 0; i < MA_N; ++i) CHECK(e.accepted[i] == 1, "accepted [%d]", i);
   for (i = 0; i < MA_N; ++i) {
     real b, cm, d;
     const double tol = 1e3 * T_TOL; /* the normal equations square the data's rounding */
     truth(i, &b, &cm, &d);
-    CHECK(fabs((double)(e.viscous[i] - b)) <= tol * (double)c.tau_max[i], "b[%d] %g vs %g", i,
+    CHECK(fabs((double)(e.viscous[i] - b)) <= tol * (double)cp.tau_max[i], "b[%d] %g vs %g", i,
           (double)e.viscous[i], (double)b);
-    CHECK(fabs((double)(e.coulomb_pos[i] - (real)1.5 * cm)) <= tol * (double)c.tau_max[i],
+    CHECK(fabs((double)(e.coulomb_pos[i] - (real)1.5 * cm)) <= tol * (double)cp.tau_max[i],
           "c+[%d] %g vs %g", i, (double)e.coulomb_pos[i], 1.5 * (double)cm);
-    CHECK(fabs((double)(e.coulomb_neg[i] + (real)0.5 * cm)) <= tol * (double)c.tau_max[i],
+    CHECK(fabs((double)(e.coulomb_neg[i] + (real)0.5 * cm)) <= tol * (double)cp.tau_max[i],
           "c-[%d] %g vs %g", i, (double)e.coulomb_neg[i], -0.5 * (double)cm);
-    CHECK(fabs((double)(e.offset[i] - d)) <= tol * (double)c.tau_max[i], "d[%d]", i);
-    CHECK(c.fr_viscous[i] == e.viscous[i] && c.fr_coulomb_pos[i] == e.coulomb_pos[i] &&
-              c.fr_coulomb_neg[i] == e.coulomb_neg[i],
-          "written into the parameters [%d]", i);
+    CHECK(fabs((double)(e.offset[i] - d)) <= tol * (double)cp.tau_max[i], "d[%d]", i);
+    CHECK(got.fr_viscous[i] == e.viscous[i] && got.fr_coulomb_pos[i] == e.coulomb_pos[i] &&
+              got.fr_coulomb_neg[i] == e.coulomb_neg[i],
+          "ctrl_params_get returns them [%d]", i);
+    CHECK(cp.fr_coulomb_pos[i] == (real)3.0, "the caller's parameters untouched [%d]", i);
     CHECK(c.active.fr_viscous[i] == e.viscous[i] &&
               c.active.fr_coulomb_pos[i] == e.coulomb_pos[i] &&
               c.active.fr_coulomb_neg[i] == e.coulomb_neg[i],
@@ -81,17 +85,17 @@ static void test_exact_and_prior_asymmetry(void) {
     CHECK((double)e.condition[i] >= 1.0 && (double)e.condition[i] <= MA_FRICTION_COND_MAX,
           "condition [%d]", i);
   }
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "estimate valid");
+  CHECK(MA(ctrl_validate)(&got) == MA_CTRL_OK, "estimate valid");
   CHECK(c.committed == MA_CTRL_COMMITTED, "the controller stays committed");
-  CHECK(!c.fid_active, "identification ended");
+  CHECK(c.fid == NULL, "identification ended");
 }
 
 static void test_noise_bound(void) {
   MA(friction_estimate) e;
   int i;
   const double noise = 0.5; /* N m, uniform: sigma = 0.29 */
-  MA(ctrl_init)(&c);
-  CHECK(MA(ctrl_friction_begin)(&c, (real)0.1) == MA_CTRL_OK, "begin");
+  t_init(&c, &cp);
+  CHECK(MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1) == MA_CTRL_OK, "begin");
   feed(3000, (real)1.0, noise, 0);
   CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_OK, "noisy fit accepted (joint %d)", e.joint);
   for (i = 0; i < MA_N; ++i) {
@@ -116,30 +120,30 @@ static void test_prior_kept_within_the_noise(void) {
   MA(friction_estimate) e;
   int i;
   const double noise = 0.5;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   for (i = 0; i < MA_N; ++i) {
     real b, cm, d;
     truth(i, &b, &cm, &d);
-    c.fr_viscous[i] = b + (real)0.002; /* about 0.3 of the fit's standard errors (0.006-0.008) */
-    c.fr_coulomb_pos[i] = cm + (real)0.002;
-    c.fr_coulomb_neg[i] = -cm - (real)0.002;
+    cp.fr_viscous[i] = b + (real)0.002; /* about 0.3 of the fit's standard errors (0.006-0.008) */
+    cp.fr_coulomb_pos[i] = cm + (real)0.002;
+    cp.fr_coulomb_neg[i] = -cm - (real)0.002;
   }
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "prior near the truth valid");
-  CHECK(MA(ctrl_friction_begin)(&c, (real)0.1) == MA_CTRL_OK, "begin");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "prior near the truth valid");
+  CHECK(MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1) == MA_CTRL_OK, "begin");
   feed(3000, (real)1.0, noise, 0);
   CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_OK, "fit accepted (joint %d)", e.joint);
   for (i = 0; i < MA_N; ++i) {
     real b, cm, d;
     truth(i, &b, &cm, &d);
     CHECK(e.accepted[i] && e.kept[i], "joint %d: within the noise of the prior, kept", i);
-    CHECK(c.active.fr_viscous[i] == b + (real)0.002 && c.fr_viscous[i] == b + (real)0.002 &&
+    CHECK(c.active.fr_viscous[i] == b + (real)0.002 && cp.fr_viscous[i] == b + (real)0.002 &&
               c.active.fr_coulomb_pos[i] == cm + (real)0.002 &&
               c.active.fr_coulomb_neg[i] == -cm - (real)0.002,
           "joint %d: the prior unchanged", i);
   }
   /* far from the prior (the description's): written, none kept (test_noise_bound's data) */
-  MA(ctrl_init)(&c);
-  CHECK(MA(ctrl_friction_begin)(&c, (real)0.1) == MA_CTRL_OK, "begin");
+  t_init(&c, &cp);
+  CHECK(MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1) == MA_CTRL_OK, "begin");
   feed(3000, (real)1.0, noise, 0);
   CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_OK, "fit accepted (joint %d)", e.joint);
   for (i = 0; i < MA_N; ++i)
@@ -151,33 +155,35 @@ static void check_refused(const char *what, int joint_expected) {
   MA(friction_estimate) e;
   real before[MA_N];
   int i;
-  for (i = 0; i < MA_N; ++i) before[i] = c.fr_viscous[i];
+  for (i = 0; i < MA_N; ++i) before[i] = c.active.fr_viscous[i];
   CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_ERR_FRICTION, "%s: refused", what);
   CHECK(joint_expected < 0 ? e.joint >= 0 : e.joint == joint_expected, "%s: joint %d", what,
         e.joint);
   CHECK(e.joint < 0 || !e.accepted[e.joint], "%s: the refused joint is not accepted", what);
-  for (i = 0; i < MA_N; ++i) CHECK(c.fr_viscous[i] == before[i], "%s: unchanged [%d]", what, i);
-  CHECK(!c.fid_active, "%s: ended", what);
+  for (i = 0; i < MA_N; ++i)
+    CHECK(c.active.fr_viscous[i] == before[i], "%s: unchanged [%d]", what, i);
+  CHECK(c.fid == NULL, "%s: ended", what);
 }
 
 static void test_refusals(void) {
   real v[MA_N], y[MA_N], nan_ = (real)NAN;
   int i, k;
-  MA(ctrl_init)(&c);
-  for (i = 0; i < MA_N; ++i) c.fr_viscous[i] = (real)0.125;
+  t_init(&c, &cp);
+  for (i = 0; i < MA_N; ++i) cp.fr_viscous[i] = (real)0.125;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "a viscous prior");
   /* one direction only: the offset and the Coulomb level cannot be told apart */
-  MA(ctrl_friction_begin)(&c, (real)0.1);
+  MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1);
   feed(3000, (real)1.0, 0.0, 1);
   check_refused("one direction", 0);
   /* one joint moved one way only: that joint refused, the others accepted, nothing written */
   {
     MA(friction_estimate) e;
-    MA(ctrl_friction_begin)(&c, (real)0.1);
+    MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1);
     for (k = 0; k < 3000; ++k) {
       for (i = 0; i < MA_N; ++i) {
         v[i] = (real)sin(0.013 * (double)k * (double)(i + 1));
         if (i == 1) v[i] = (real)fabs((double)v[i]);
-        y[i] = (real)0.5 * v[i] + (real)tanh((double)(v[i] / c.fr_width));
+        y[i] = (real)0.5 * v[i] + (real)tanh((double)(v[i] / cp.fr_width));
       }
       MA(ctrl_friction_add)(&c, v, y);
     }
@@ -186,18 +192,19 @@ static void test_refusals(void) {
     for (i = 0; i < MA_N; ++i)
       if (i != 1)
         CHECK(e.accepted[i] && fabs((double)e.viscous[i] - 0.5) < 100.0 * T_TOL, "joint %d accepted", i);
-    for (i = 0; i < MA_N; ++i) CHECK(c.fr_viscous[i] == (real)0.125, "nothing written [%d]", i);
+    for (i = 0; i < MA_N; ++i)
+      CHECK(c.active.fr_viscous[i] == (real)0.125, "nothing written [%d]", i);
   }
   /* too few samples */
-  MA(ctrl_friction_begin)(&c, (real)0.1);
+  MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1);
   feed(60, (real)1.0, 0.0, 0);
   check_refused("few samples", -1);
   /* all samples below speed_min */
-  MA(ctrl_friction_begin)(&c, (real)0.1);
+  MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1);
   feed(3000, (real)0.05, 0.0, 0);
   check_refused("below speed_min", 0);
   /* +-1 rad/s only: v and tanh(v / w) are proportional (b and c not separable) */
-  MA(ctrl_friction_begin)(&c, (real)0.1);
+  MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1);
   for (k = 0; k < 400; ++k) {
     for (i = 0; i < MA_N; ++i) {
       v[i] = (k % 2) ? (real)1.0 : (real)-1.0;
@@ -207,7 +214,7 @@ static void test_refusals(void) {
   }
   check_refused("one speed", 0);
   /* friction that pushes (negative): beyond the noise */
-  MA(ctrl_friction_begin)(&c, (real)0.1);
+  MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1);
   for (k = 0; k < 3000; ++k) {
     for (i = 0; i < MA_N; ++i) {
       v[i] = (real)sin(0.013 * (double)k * (double)(i + 1));
@@ -217,11 +224,11 @@ static void test_refusals(void) {
   }
   check_refused("negative viscous", 0);
   /* a Coulomb level beyond the joint's torque limit */
-  MA(ctrl_friction_begin)(&c, (real)0.1);
+  MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1);
   for (k = 0; k < 3000; ++k) {
     for (i = 0; i < MA_N; ++i) {
       v[i] = (real)sin(0.013 * (double)k * (double)(i + 1));
-      y[i] = (real)2.0 * c.tau_max[i] * (real)tanh((double)(v[i] / c.fr_width));
+      y[i] = (real)2.0 * cp.tau_max[i] * (real)tanh((double)(v[i] / cp.fr_width));
     }
     MA(ctrl_friction_add)(&c, v, y);
   }
@@ -229,9 +236,9 @@ static void test_refusals(void) {
   /* not begun, bad arguments, a non-finite sample */
   CHECK(MA(ctrl_friction_end)(&c, NULL) == MA_CTRL_ERR_FRICTION, "end without begin");
   CHECK(MA(ctrl_friction_add)(&c, v, y) == MA_CTRL_ERR_FRICTION, "add without begin");
-  CHECK(MA(ctrl_friction_begin)(&c, (real)-1.0) == MA_CTRL_ERR_FRICTION, "negative speed_min");
-  CHECK(MA(ctrl_friction_begin)(&c, nan_) == MA_CTRL_ERR_FRICTION, "NaN speed_min");
-  MA(ctrl_friction_begin)(&c, (real)0.1);
+  CHECK(MA(ctrl_friction_begin)(&c, &t_friction, (real)-1.0) == MA_CTRL_ERR_FRICTION, "negative speed_min");
+  CHECK(MA(ctrl_friction_begin)(&c, &t_friction, nan_) == MA_CTRL_ERR_FRICTION, "NaN speed_min");
+  MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1);
   v[0] = nan_;
   CHECK(MA(ctrl_friction_add)(&c, v, y) == MA_CTRL_ERR_FRICTION, "NaN sample");
   CHECK(MA(ctrl_friction_add)(NULL, v, y) == MA_CTRL_ERR_NULL, "NULL controller");
@@ -241,21 +248,21 @@ static void test_refusals(void) {
 }
 
 static void test_parameters_validated(void) {
-  MA(ctrl_init)(&c);
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "defaults valid (compensation off)");
-  c.fr_viscous[0] = (real)-0.1;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_FRICTION, "negative viscous");
-  c.fr_viscous[0] = (real)0.0;
-  c.fr_coulomb_pos[0] = (real)2.0 * c.tau_max[0];
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_FRICTION, "Coulomb beyond tau_max");
-  c.fr_coulomb_pos[0] = (real)0.0;
-  c.fr_coulomb_neg[0] = (real)1.0;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_FRICTION, "positive c-");
-  c.fr_coulomb_neg[0] = (real)0.0;
-  c.fr_width = (real)0.0;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_FRICTION, "zero width");
-  c.fr_width = (real)NAN;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_FRICTION, "NaN width");
+  t_init(&c, &cp);
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "defaults valid (compensation off)");
+  cp.fr_viscous[0] = (real)-0.1;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_FRICTION, "negative viscous");
+  cp.fr_viscous[0] = (real)0.0;
+  cp.fr_coulomb_pos[0] = (real)2.0 * cp.tau_max[0];
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_FRICTION, "Coulomb beyond tau_max");
+  cp.fr_coulomb_pos[0] = (real)0.0;
+  cp.fr_coulomb_neg[0] = (real)1.0;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_FRICTION, "positive c-");
+  cp.fr_coulomb_neg[0] = (real)0.0;
+  cp.fr_width = (real)0.0;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_FRICTION, "zero width");
+  cp.fr_width = (real)NAN;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_FRICTION, "NaN width");
 }
 
 /* ctrl_step: tau_fr is the law at v = J^+ u_d (against the generated Jpinv from theta; the step
@@ -266,27 +273,27 @@ static void test_compensation(void) {
   ctrl_output out, off;
   real jp[MA_N * MA_NU], v[MA_N];
   int i, j;
-  MA(ctrl_init)(&c);
-  MA(ctrl_commit)(&c);
+  t_init(&c, &cp);
+  MA(ctrl_commit)(&c, &cp);
   t_nominal_input(&c, &in);
   for (i = 0; i < MA_NU; ++i) in.u_d[i] = (real)0.05 * (real)((i % 3) - 1);
   CHECK(MA(ctrl_step)(&c, &in, &off) == MA_CTRL_OK, "step, compensation off");
   MA(ctrl_reset)(&c);
   for (i = 0; i < MA_N; ++i) {
-    c.fr_viscous[i] = (real)(0.5 + 0.1 * i);
-    c.fr_coulomb_pos[i] = (real)(1.0 + 0.2 * i);
-    c.fr_coulomb_neg[i] = (real)(-0.8 - 0.1 * i);
+    cp.fr_viscous[i] = (real)(0.5 + 0.1 * i);
+    cp.fr_coulomb_pos[i] = (real)(1.0 + 0.2 * i);
+    cp.fr_coulomb_neg[i] = (real)(-0.8 - 0.1 * i);
   }
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "parameters valid");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "parameters valid");
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   MA(Jpinv)(in.theta, jp, &w2);
   for (i = 0; i < MA_N; ++i) {
     double acc = 0.0, expect;
     for (j = 0; j < MA_NU; ++j) acc += (double)jp[i + MA_N * j] * (double)in.u_d[j];
     v[i] = (real)acc;
-    expect = (double)c.fr_viscous[i] * acc +
-             (acc > 0 ? (double)c.fr_coulomb_pos[i] * tanh(acc / (double)c.fr_width)
-                      : -(double)c.fr_coulomb_neg[i] * tanh(acc / (double)c.fr_width));
+    expect = (double)cp.fr_viscous[i] * acc +
+             (acc > 0 ? (double)cp.fr_coulomb_pos[i] * tanh(acc / (double)cp.fr_width)
+                      : -(double)cp.fr_coulomb_neg[i] * tanh(acc / (double)cp.fr_width));
     CHECK(fabs((double)out.tau_fr[i] - expect) <= 10.0 * T_TOL * (1.0 + fabs(expect)),
           "tau_fr[%d] %g vs %g", i, (double)out.tau_fr[i], expect);
     CHECK(fabs((double)(out.tau[i] - off.tau[i] - out.tau_fr[i])) <= 10.0 * T_TOL * (1.0 + fabs(expect)),
@@ -307,17 +314,17 @@ static void test_compensation(void) {
 static void test_compensation_flag(void) {
   MA(friction_estimate) e;
   int i;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   CHECK(c.friction_on == 0, "off after init");
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && c.friction_on == 0, "off: every coefficient 0");
-  CHECK(MA(ctrl_friction_begin)(&c, (real)0.1) == MA_CTRL_OK, "begin");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK && c.friction_on == 0, "off: every coefficient 0");
+  CHECK(MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1) == MA_CTRL_OK, "begin");
   feed(3000, (real)1.0, 0.0, 0);
   CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_OK, "fit accepted (joint %d)", e.joint);
   CHECK(c.friction_on == 1, "on after the fit (the estimate is in the committed copy)");
-  for (i = 0; i < MA_N; ++i) c.fr_viscous[i] = c.fr_coulomb_pos[i] = c.fr_coulomb_neg[i] = 0;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && c.friction_on == 0, "off again at commit");
-  c.fr_coulomb_neg[MA_N - 1] = (real)-0.5;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && c.friction_on == 1, "one coefficient: on");
+  for (i = 0; i < MA_N; ++i) cp.fr_viscous[i] = cp.fr_coulomb_pos[i] = cp.fr_coulomb_neg[i] = 0;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK && c.friction_on == 0, "off again at commit");
+  cp.fr_coulomb_neg[MA_N - 1] = (real)-0.5;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK && c.friction_on == 1, "one coefficient: on");
 }
 
 static void test_board_refuses(void) {
@@ -326,9 +333,10 @@ static void test_board_refuses(void) {
   MA(msg_up) msg;
   ctrl_input full;
   int i;
-  MA(board_init)(&b, 0);
-  b.c.fr_viscous[0] = (real)0.5;
-  CHECK(MA(ctrl_commit)(&b.c) == MA_CTRL_OK, "valid for ctrl_step");
+  MA(board_init)(&b, 0, &t_scratch);
+  MA(ctrl_params_get)(&b.c, &cp);
+  cp.fr_viscous[0] = (real)0.5;
+  CHECK(MA(ctrl_commit)(&b.c, &cp) == MA_CTRL_OK, "valid for ctrl_step");
   t_nominal_input(&b.c, &full);
   memset(&in, 0, sizeof in);
   for (i = 0; i < MA_DIM(N_ARM_MAX) && i < MA_N; ++i) {
@@ -342,7 +350,7 @@ static void test_board_refuses(void) {
 }
 
 int main(void) {
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   test_exact_and_prior_asymmetry();
   test_noise_bound();
   test_prior_kept_within_the_noise();

@@ -8,10 +8,11 @@
 #include "test_util.h"
 
 static controller c, ref;
+static ctrl_params cp, refp;
 
 /* The recorded friction of joint i: a fraction of its limit, both signs (N m). */
 static real friction_of(const controller *k, int i) {
-  return (real)0.03 * k->tau_max[i] * (real)((i % 3) - 1 + (i % 2 ? 0.5 : 0.0));
+  return (real)0.03 * k->active.tau_max[i] * (real)((i % 3) - 1 + (i % 2 ? 0.5 : 0.0));
 }
 
 /* A slowly varying joint velocity (so the rotor share a = delta dtheta / dt is not zero). */
@@ -27,12 +28,12 @@ static void test_off_unchanged(void) {
   ctrl_input in, base;
   ctrl_output a, b;
   int k, i;
-  MA(ctrl_init)(&c);
-  MA(ctrl_init)(&ref);
-  c.dob_cutoff = ref.dob_cutoff = (real)5.0; /* the observer's history is touched too */
-  c.jts_cutoff = (real)20.0;
-  for (i = 0; i < MA_N; ++i) c.jts_armature[i] = (real)0.5;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && MA(ctrl_commit)(&ref) == MA_CTRL_OK, "commit");
+  t_init(&c, &cp);
+  t_init(&ref, &refp);
+  cp.dob_cutoff = refp.dob_cutoff = (real)5.0; /* the observer's history is touched too */
+  cp.jts_cutoff = (real)20.0;
+  for (i = 0; i < MA_N; ++i) cp.jts_armature[i] = (real)0.5;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK && MA(ctrl_commit)(&ref, &refp) == MA_CTRL_OK, "commit");
   t_nominal_input(&c, &base);
   in = base;
   for (k = 0; k < 40; ++k) {
@@ -54,17 +55,17 @@ static void run_cancel(int delay, real cutoff, int feedforward, double tol, int 
   ctrl_output on, off;
   real sent[MA_DOB_HISTORY][MA_N], prev_dtheta[MA_N];
   int k, i, j;
-  MA(ctrl_init)(&c);
-  MA(ctrl_init)(&ref);
-  c.dob_delay = ref.dob_delay = delay;
-  c.jts_gain = (real)1.0;
-  c.jts_cutoff = cutoff;
-  for (i = 0; i < MA_N; ++i) c.jts_armature[i] = (real)(0.2 + 0.1 * i);
+  t_init(&c, &cp);
+  t_init(&ref, &refp);
+  cp.dob_delay = refp.dob_delay = delay;
+  cp.jts_gain = (real)1.0;
+  cp.jts_cutoff = cutoff;
+  for (i = 0; i < MA_N; ++i) cp.jts_armature[i] = (real)(0.2 + 0.1 * i);
   if (feedforward)
     for (i = 0; i < MA_N; ++i)
-      c.fr_viscous[i] = ref.fr_viscous[i] = (real)0.3, c.fr_coulomb_pos[i] = ref.fr_coulomb_pos[i] =
-          (real)0.5, c.fr_coulomb_neg[i] = ref.fr_coulomb_neg[i] = (real)-0.5;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && MA(ctrl_commit)(&ref) == MA_CTRL_OK, "commit on");
+      cp.fr_viscous[i] = refp.fr_viscous[i] = (real)0.3, cp.fr_coulomb_pos[i] = refp.fr_coulomb_pos[i] =
+          (real)0.5, cp.fr_coulomb_neg[i] = refp.fr_coulomb_neg[i] = (real)-0.5;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK && MA(ctrl_commit)(&ref, &refp) == MA_CTRL_OK, "commit on");
   t_nominal_input(&c, &base);
   for (i = 0; i < MA_NU; ++i) base.u_d[i] = (real)0.02 * (real)((i % 3) - 1);
   in = base;
@@ -75,8 +76,8 @@ static void run_cancel(int delay, real cutoff, int feedforward, double tol, int 
     /* the link-side torque at t_k: the command held over [t_{k-1}, t_k) (sent `delay` steps
      * before the last) less the friction and the rotor's share of the acceleration */
     for (i = 0; i < MA_N; ++i) {
-      const real a = (in.dtheta[i] - prev_dtheta[i]) / c.dt;
-      in.tau_s[i] = sent[delay][i] - friction_of(&c, i) - c.jts_armature[i] * a;
+      const real a = (in.dtheta[i] - prev_dtheta[i]) / cp.dt;
+      in.tau_s[i] = sent[delay][i] - friction_of(&c, i) - cp.jts_armature[i] * a;
     }
     CHECK(MA(ctrl_step)(&c, &in, &on) == MA_CTRL_OK, "on: step %d fault %d", k, on.fault);
     CHECK(MA(ctrl_step)(&ref, &in, &off) == MA_CTRL_OK, "off: step %d", k);
@@ -111,30 +112,30 @@ static void test_bad_parameters(void) {
   ctrl_output out;
   unsigned k;
   for (k = 0; k < sizeof bad_gain / sizeof bad_gain[0]; ++k) {
-    MA(ctrl_init)(&c);
-    c.jts_gain = bad_gain[k];
-    CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_JTS, "gain %g refused", (double)bad_gain[k]);
+    t_init(&c, &cp);
+    cp.jts_gain = bad_gain[k];
+    CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_ERR_JTS, "gain %g refused", (double)bad_gain[k]);
     t_nominal_input(&c, &in);
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
           "and the step faults (PARAMS)");
     CHECK(t_all_finite(out.tau, MA_N), "with a finite torque");
   }
-  MA(ctrl_init)(&c);
-  c.jts_gain = (real)MA_JTS_GAIN_MAX;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "the bound itself accepted");
-  c.jts_cutoff = (real)(0.5 / (double)c.dt) * (real)1.001;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_JTS, "a cutoff above Nyquist refused");
-  c.jts_cutoff = (real)-1.0;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_JTS, "a negative cutoff refused");
-  c.jts_cutoff = (real)0.0;
-  c.jts_armature[MA_N - 1] = (real)-0.01;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_JTS, "a negative rotor inertia refused");
-  c.jts_armature[MA_N - 1] = (real)NAN;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_JTS, "a NaN rotor inertia refused");
-  c.jts_armature[MA_N - 1] = (real)(2.0 * MA_PARAM_MAX);
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_JTS, "a rotor inertia beyond MA_PARAM_MAX refused");
-  c.jts_armature[MA_N - 1] = (real)0.1;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "valid again");
+  t_init(&c, &cp);
+  cp.jts_gain = (real)MA_JTS_GAIN_MAX;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "the bound itself accepted");
+  cp.jts_cutoff = (real)(0.5 / (double)cp.dt) * (real)1.001;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_ERR_JTS, "a cutoff above Nyquist refused");
+  cp.jts_cutoff = (real)-1.0;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_ERR_JTS, "a negative cutoff refused");
+  cp.jts_cutoff = (real)0.0;
+  cp.jts_armature[MA_N - 1] = (real)-0.01;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_ERR_JTS, "a negative rotor inertia refused");
+  cp.jts_armature[MA_N - 1] = (real)NAN;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_ERR_JTS, "a NaN rotor inertia refused");
+  cp.jts_armature[MA_N - 1] = (real)(2.0 * MA_PARAM_MAX);
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_ERR_JTS, "a rotor inertia beyond MA_PARAM_MAX refused");
+  cp.jts_armature[MA_N - 1] = (real)0.1;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "valid again");
 }
 
 /* A NaN or out-of-range tau_s with the loop on is a SENSOR fault with the safe output, never
@@ -143,16 +144,16 @@ static void test_bad_tau_s(void) {
   ctrl_input in;
   ctrl_output out;
   int i, k;
-  MA(ctrl_init)(&c);
-  c.jts_gain = (real)1.0;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "commit");
+  t_init(&c, &cp);
+  cp.jts_gain = (real)1.0;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "commit");
   t_nominal_input(&c, &in);
   for (k = 0; k < 5; ++k) {
-    for (i = 0; i < MA_N; ++i) in.tau_s[i] = (real)(0.9 * (double)c.f_max) * (real)(k % 2 ? 1 : -1);
+    for (i = 0; i < MA_N; ++i) in.tau_s[i] = (real)(0.9 * (double)cp.f_max) * (real)(k % 2 ? 1 : -1);
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "large tau_s: step %d", k);
     CHECK(t_all_finite(out.tau, MA_N), "finite torque");
     for (i = 0; i < MA_N; ++i)
-      CHECK(fabs((double)c.jts_estimate[i]) <= (double)c.tau_max[i], "estimate clamped [%d]", i);
+      CHECK(fabs((double)c.jts_estimate[i]) <= (double)cp.tau_max[i], "estimate clamped [%d]", i);
   }
   in.tau_s[3] = (real)NAN;
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_SENSOR,
@@ -160,7 +161,7 @@ static void test_bad_tau_s(void) {
   CHECK(t_all_finite(out.tau, MA_N) && (out.status & MA_CTRL_HOLD), "the safe output, finite");
   CHECK(t_all_zero(out.tau_jts, MA_N), "no compensation in the safe output");
   MA(ctrl_reset)(&c);
-  in.tau_s[3] = (real)2.0 * c.f_max;
+  in.tau_s[3] = (real)2.0 * cp.f_max;
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_SENSOR,
         "tau_s beyond f_max: SENSOR fault");
   CHECK(t_all_finite(out.tau, MA_N), "finite");
@@ -175,9 +176,10 @@ static void test_board_refuses(void) {
   static MA(board) b;
   MA(board_input) in;
   MA(msg_up) msg;
-  MA(board_init)(&b, 0);
-  b.c.jts_gain = (real)0.5;
-  CHECK(MA(ctrl_commit)(&b.c) == MA_CTRL_OK, "valid for ctrl_step");
+  MA(board_init)(&b, 0, &t_scratch);
+  MA(ctrl_params_get)(&b.c, &cp);
+  cp.jts_gain = (real)0.5;
+  CHECK(MA(ctrl_commit)(&b.c, &cp) == MA_CTRL_OK, "valid for ctrl_step");
   memset(&in, 0, sizeof in);
   CHECK(MA(board_step_measure)(&b, &in, &msg) == MA_CTRL_FAULT, "board faults");
   CHECK(b.c.fault == MA_CTRL_FAULT_PARAMS, "with PARAMS: %d", b.c.fault);

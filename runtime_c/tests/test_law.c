@@ -11,6 +11,7 @@
 #endif
 
 static controller c;
+static ctrl_params cp;
 static ctrl_input in;
 static ctrl_output out;
 
@@ -38,21 +39,21 @@ int main(void) {
     int rc;
     unsigned mask = MA_CTRL_SATURATED | MA_CTRL_DAMPED | MA_CTRL_INTEGRAL_CLAMPED;
     double e[9];
-    MA(ctrl_init)(&c);
-    load(c.kp, v->kp, MA_NU);
-    load(c.kd, v->kd, MA_NU);
-    load(c.kf, v->kf, MA_NU);
-    load(c.ki, v->ki, MA_NU);
-    load(c.kv, v->kv, MA_NU);
-    for (i = 0; i < 6; ++i) c.s_e[i] = v->s_e[i];
-    for (i = 0; i < MA_NU - 6; ++i) c.s_i[i] = v->s_i[i];
-    load(c.R_e, v->R_e, 9);
-    c.dt = (real)v->dt;
-    load(c.tau_max, v->tau_max, MA_N);
-    load(c.integral_max, v->integral_max, MA_NU);
-    c.manipulability_min = (real)v->manipulability_min;
-    c.damping = (real)v->damping;
-    rc = MA(ctrl_commit)(&c);
+    t_init(&c, &cp);
+    load(cp.kp, v->kp, MA_NU);
+    load(cp.kd, v->kd, MA_NU);
+    load(cp.kf, v->kf, MA_NU);
+    load(cp.ki, v->ki, MA_NU);
+    load(cp.kv, v->kv, MA_NU);
+    for (i = 0; i < 6; ++i) cp.s_e[i] = v->s_e[i];
+    for (i = 0; i < MA_NU - 6; ++i) cp.s_i[i] = v->s_i[i];
+    load(cp.R_e, v->R_e, 9);
+    cp.dt = (real)v->dt;
+    load(cp.tau_max, v->tau_max, MA_N);
+    load(cp.integral_max, v->integral_max, MA_NU);
+    cp.manipulability_min = (real)v->manipulability_min;
+    cp.damping = (real)v->damping;
+    rc = MA(ctrl_commit)(&c, &cp);
     CHECK(rc == MA_CTRL_OK, "%s: validate %d", v->name, rc);
     load(c.integral, v->integral0, MA_NU);
     load(in.theta, v->theta, MA_N);

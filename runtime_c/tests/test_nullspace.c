@@ -12,6 +12,7 @@
 #include "test_util.h"
 
 static controller c, c0;
+static ctrl_params cp, c0p;
 static ctrl_input in;
 static ctrl_output out, out0;
 
@@ -40,36 +41,36 @@ static int redundant_arm(void) {
 static void control_tau_pm(controller *ctrl, const real *sigma, int damped, real *tau_pm) {
   static const real zeros[MA_NU] = {0};
   if (damped)
-    MA(control_dls)(ctrl->terms, sigma, zeros, zeros, &ctrl->damping, ctrl->payload, tau_pm,
-                    NULL, &ctrl->work);
+    MA(control_dls)(ctrl->scratch->terms, sigma, zeros, zeros, &ctrl->active.damping, ctrl->active.payload, tau_pm,
+                    NULL, &ctrl->scratch->work);
   else
-    MA(control)(ctrl->terms, sigma, zeros, zeros, ctrl->payload, tau_pm, NULL, &ctrl->work);
+    MA(control)(ctrl->scratch->terms, sigma, zeros, zeros, ctrl->active.payload, tau_pm, NULL, &ctrl->scratch->work);
 }
 
 static void init_pair(void) {
   int i;
-  MA(ctrl_init)(&c);
-  MA(ctrl_init)(&c0);
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = c0.tau_max[i] = (real)1e6; /* no saturation */
+  t_init(&c, &cp);
+  t_init(&c0, &c0p);
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = c0p.tau_max[i] = (real)1e6; /* no saturation */
   t_nominal_input(&c, &in);
 }
 
 static void test_defaults(void) {
   int i;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   for (i = 0; i < MA_N; ++i) {
-    CHECK(c.ns_kp[i] == (real)0 && c.ns_kd[i] == (real)0, "off by default, joint %d", i);
-    CHECK(c.ns_home[i] >= c.q_min[i] && c.ns_home[i] <= c.q_max[i], "home in range, joint %d", i);
+    CHECK(cp.ns_kp[i] == (real)0 && cp.ns_kd[i] == (real)0, "off by default, joint %d", i);
+    CHECK(cp.ns_home[i] >= cp.q_min[i] && cp.ns_home[i] <= cp.q_max[i], "home in range, joint %d", i);
   }
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "defaults validate");
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "defaults validate");
 }
 
 static void test_gain_zero_is_sigma_zero(int damped) {
   int i, rc;
   init_pair();
-  if (damped) c.manipulability_min = c0.manipulability_min = (real)1e9;
-  for (i = 0; i < MA_N; ++i) c.ns_home[i] = in.theta[i] + (real)0.2; /* irrelevant at gain 0 */
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && MA(ctrl_commit)(&c0) == MA_CTRL_OK, "commit");
+  if (damped) cp.manipulability_min = c0p.manipulability_min = (real)1e9;
+  for (i = 0; i < MA_N; ++i) cp.ns_home[i] = in.theta[i] + (real)0.2; /* irrelevant at gain 0 */
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK && MA(ctrl_commit)(&c0, &c0p) == MA_CTRL_OK, "commit");
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "step rc %d", rc);
   CHECK(((out.status & MA_CTRL_DAMPED) != 0) == damped, "damped flag %u", out.status);
@@ -86,15 +87,15 @@ static void test_gain_on(int damped) {
   real sigma[MA_N], with[MA_N], without[MA_N], change[MA_N], want[MA_N];
   int i, rc;
   init_pair();
-  if (damped) c.manipulability_min = c0.manipulability_min = (real)1e9;
+  if (damped) cp.manipulability_min = c0p.manipulability_min = (real)1e9;
   for (i = 0; i < MA_N; ++i) {
-    c.ns_kp[i] = (real)25;
-    c.ns_kd[i] = (real)(5 + i % 3);
-    c.ns_home[i] = in.theta[i] + (real)0.05 * (real)((i % 5) - 2);
-    sigma[i] = -c.ns_kp[i] * (in.theta[i] - c.ns_home[i]) - c.ns_kd[i] * in.dtheta[i];
+    cp.ns_kp[i] = (real)25;
+    cp.ns_kd[i] = (real)(5 + i % 3);
+    cp.ns_home[i] = in.theta[i] + (real)0.05 * (real)((i % 5) - 2);
+    sigma[i] = -cp.ns_kp[i] * (in.theta[i] - cp.ns_home[i]) - cp.ns_kd[i] * in.dtheta[i];
   }
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "gains on validate");
-  CHECK(MA(ctrl_commit)(&c0) == MA_CTRL_OK, "the gain-0 controller commits");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "gains on validate");
+  CHECK(MA(ctrl_commit)(&c0, &c0p) == MA_CTRL_OK, "the gain-0 controller commits");
   CHECK(c.posture_on == 1 && c0.posture_on == 0, "the commit sets posture_on from the gains");
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "step rc %d", rc);
@@ -122,22 +123,22 @@ static void test_validation(void) {
   int b, j;
   for (b = 0; b < 3; ++b) {
     for (j = 0; j < MA_N; j += MA_N - 1) {
-      MA(ctrl_init)(&c);
-      c.ns_kp[j] = bad[b];
-      CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_GAIN, "bad ns_kp");
-      MA(ctrl_init)(&c);
-      c.ns_kd[j] = bad[b];
-      CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_GAIN, "bad ns_kd");
+      t_init(&c, &cp);
+      cp.ns_kp[j] = bad[b];
+      CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_GAIN, "bad ns_kp");
+      t_init(&c, &cp);
+      cp.ns_kd[j] = bad[b];
+      CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_GAIN, "bad ns_kd");
     }
   }
-  MA(ctrl_init)(&c);
-  c.ns_home[0] = (real)NAN;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_LIMIT, "ns_home NaN");
-  MA(ctrl_init)(&c);
-  c.ns_home[MA_N - 1] = c.q_max[MA_N - 1] + (real)1;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "ns_home out of range, term off: valid");
-  c.ns_kd[MA_N - 1] = (real)1;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_LIMIT, "ns_home out of range, term on");
+  t_init(&c, &cp);
+  cp.ns_home[0] = (real)NAN;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_LIMIT, "ns_home NaN");
+  t_init(&c, &cp);
+  cp.ns_home[MA_N - 1] = cp.q_max[MA_N - 1] + (real)1;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "ns_home out of range, term off: valid");
+  cp.ns_kd[MA_N - 1] = (real)1;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_LIMIT, "ns_home out of range, term on");
 }
 
 int main(void) {

@@ -14,6 +14,7 @@
 #include "test_util.h"
 
 static controller c;
+static ctrl_params cp;
 static ctrl_input in;
 static ctrl_output out;
 static const real tau_limit[MA_N] = MA_DIM(TAU_MAX);
@@ -47,8 +48,8 @@ static void log_plain(const double *R, double *phi) {
 }
 
 static void fresh(void) {
-  MA(ctrl_init)(&c);
-  MA(ctrl_commit)(&c);
+  t_init(&c, &cp);
+  MA(ctrl_commit)(&c, &cp);
   t_nominal_input(&c, &in);
 }
 
@@ -67,20 +68,20 @@ static void test_damping(void) {
   int rc;
   CHECK(isfinite(dmin) && dmin > (real)0 && dmin < (real)0.05, "damping_min %g", (double)dmin);
   fresh();
-  c.damping = dmin * (real)0.5;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_SINGULAR, "damping below the bound refused");
-  c.damping = dmin;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "damping at the bound accepted");
-  if (MA_N >= 6 && c.q_min[4] < (real)0 && c.q_max[4] > (real)0) {
-    c.manipulability_min = (real)1e3; /* always the damped inverse */
+  cp.damping = dmin * (real)0.5;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_SINGULAR, "damping below the bound refused");
+  cp.damping = dmin;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "damping at the bound accepted");
+  if (MA_N >= 6 && cp.q_min[4] < (real)0 && cp.q_max[4] > (real)0) {
+    cp.manipulability_min = (real)1e3; /* always the damped inverse */
     in.theta[4] = (real)0;            /* wrist axes 4 and 6 aligned: J exactly singular */
-    MA(ctrl_commit)(&c);
+    MA(ctrl_commit)(&c, &cp);
     rc = MA(ctrl_step)(&c, &in, &out);
     CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_DAMPED) && t_all_finite(out.tau, MA_N),
           "singular wrist at damping_min: rc %d fault %d status %u", rc, out.fault, out.status);
     MA(ctrl_reset)(&c);
-    c.damping = (real)1e-20;
-    MA(ctrl_commit)(&c);
+    cp.damping = (real)1e-20;
+    MA(ctrl_commit)(&c, &cp);
     rc = MA(ctrl_step)(&c, &in, &out);
     CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
           "damping 1e-20 never reaches the law: rc %d fault %d", rc, out.fault);
@@ -91,34 +92,34 @@ static void test_damping(void) {
 static void test_unvalidated(void) {
   int rc, i;
   fresh();
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "defaults valid");
-  c.tau_max[0] = (real)-INFINITY;
-  MA(ctrl_commit)(&c);
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "defaults valid");
+  cp.tau_max[0] = (real)-INFINITY;
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS, "tau_max -inf: rc %d fault %d",
         rc, out.fault);
   hold_ok("tau_max -inf after validate");
-  c.tau_max[0] = (real)100;
-  MA(ctrl_commit)(&c);
+  cp.tau_max[0] = (real)100;
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS, "the fault latches");
   MA(ctrl_reset)(&c);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "valid again after the fix and a reset");
   fresh();
-  c.kp[0] = (real)NAN;
-  MA(ctrl_commit)(&c);
+  cp.kp[0] = (real)NAN;
+  MA(ctrl_commit)(&c, &cp);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
         "NaN gain");
   hold_ok("NaN gain");
   fresh();
-  c.R_e[0] = (real)2;
-  MA(ctrl_commit)(&c);
+  cp.R_e[0] = (real)2;
+  MA(ctrl_commit)(&c, &cp);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
         "R_e not a rotation");
   fresh();
-  for (i = 0; i < MA_NPAYLOAD; ++i) c.payload[i] = (real)NAN;
-  c.hold_damping = (real)-1;
-  MA(ctrl_commit)(&c);
+  for (i = 0; i < MA_NPAYLOAD; ++i) cp.payload[i] = (real)NAN;
+  cp.hold_damping = (real)-1;
+  MA(ctrl_commit)(&c, &cp);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
         "NaN payload");
   hold_ok("NaN payload and negative hold damping: the hold uses the model's defaults");
@@ -135,13 +136,13 @@ static void tau_p_at(double d, real *tau_p) {
   double Rd[9], phi_d[3];
   int i, j, m, rc;
   fresh();
-  for (i = 0; i < MA_NU; ++i) c.kd[i] = c.kf[i] = c.ki[i] = c.kv[i] = (real)0;
+  for (i = 0; i < MA_NU; ++i) cp.kd[i] = cp.kf[i] = cp.ki[i] = cp.kv[i] = (real)0;
   for (i = 0; i < MA_N; ++i) {
     in.dtheta[i] = (real)0;
-    c.tau_max[i] = (real)MA_PARAM_MAX; /* no saturation */
+    cp.tau_max[i] = (real)MA_PARAM_MAX; /* no saturation */
   }
   for (i = 0; i < MA_NU; ++i) in.u_d[i] = in.du_d[i] = in.h_d[i] = (real)0;
-  MA(measure)(in.theta, in.dtheta, in.f_h, in.du_d, c.payload, z, R_a, u, h, w, c.terms, &c.work);
+  MA(measure)(in.theta, in.dtheta, in.f_h, in.du_d, cp.payload, z, R_a, u, h, w, c.scratch->terms, &c.scratch->work);
   for (i = 0; i < MA_NU; ++i) in.z_d[i] = z[i];
   rodrigues(z + 3, Rc);
   phi_z[0] = phi_z[1] = (real)0;
@@ -155,11 +156,11 @@ static void tau_p_at(double d, real *tau_p) {
     }
   log_plain(Rd, phi_d);
   for (i = 0; i < 3; ++i) in.z_d[3 + i] = (real)phi_d[i];
-  MA(ctrl_commit)(&c);
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "near-pi step (d = %g): rc %d fault %d", d, rc, out.fault);
   /* tau_p = tau_pm - tau_m, tau_m = L: control at x_p = x_f = 0 on the same step terms */
-  MA(control)(c.terms, NULL, NULL, NULL, c.payload, tau_m, NULL, &c.work);
+  MA(control)(c.scratch->terms, NULL, NULL, NULL, cp.payload, tau_m, NULL, &c.scratch->work);
   for (i = 0; i < MA_N; ++i) tau_p[i] = out.tau_pm[i] - tau_m[i];
 }
 

@@ -9,18 +9,19 @@
 #include "test_util.h"
 
 static controller c, c_ref;
+static ctrl_params cp, c_refp;
 static ctrl_input in;
 static ctrl_output out, out_ref;
 
 static void test_off_is_no_observer(void) {
   int k, i, same = 1;
-  MA(ctrl_init)(&c);
-  MA(ctrl_init)(&c_ref);
-  CHECK(MA(ctrl_commit)(&c_ref) == MA_CTRL_OK, "the unconfigured controller commits");
+  t_init(&c, &cp);
+  t_init(&c_ref, &c_refp);
+  CHECK(MA(ctrl_commit)(&c_ref, &c_refp) == MA_CTRL_OK, "the unconfigured controller commits");
   t_nominal_input(&c, &in);
-  c.dob_delay = 2;
-  for (i = 0; i < MA_N; ++i) c.dob_max[i] = (real)1;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "delay 2 and dob_max 1 validate with the observer off");
+  cp.dob_delay = 2;
+  for (i = 0; i < MA_N; ++i) cp.dob_max[i] = (real)1;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "delay 2 and dob_max 1 validate with the observer off");
   for (k = 0; k < 6; ++k) {
     for (i = 0; i < MA_N; ++i) in.dtheta[i] = (real)0.01 * (real)(k * (i % 3));
     MA(ctrl_step)(&c, &in, &out);
@@ -32,46 +33,46 @@ static void test_off_is_no_observer(void) {
 
 static void test_validation(void) {
   int i;
-  MA(ctrl_init)(&c);
-  c.dob_cutoff = (real)-1;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_OBSERVER, "negative cutoff refused");
-  c.dob_cutoff = (real)NAN;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_OBSERVER, "NaN cutoff refused");
-  c.dob_cutoff = (real)0.6 / c.dt;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_OBSERVER, "cutoff above 1 / (2 dt) refused");
-  c.dob_cutoff = (real)10;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "10 Hz accepted");
-  c.dob_delay = -1;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_OBSERVER, "negative delay refused");
-  c.dob_delay = MA_DOB_HISTORY - 1;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_OBSERVER, "delay beyond the history refused");
-  c.dob_delay = MA_DOB_HISTORY - 2;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "the longest delay accepted");
-  for (i = 0; i < MA_N; ++i) c.dob_max[i] = (real)1;
-  c.dob_max[MA_N - 1] = (real)0;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_OBSERVER, "dob_max 0 refused");
-  c.dob_max[MA_N - 1] = (real)INFINITY;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_OBSERVER, "dob_max inf refused");
+  t_init(&c, &cp);
+  cp.dob_cutoff = (real)-1;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_OBSERVER, "negative cutoff refused");
+  cp.dob_cutoff = (real)NAN;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_OBSERVER, "NaN cutoff refused");
+  cp.dob_cutoff = (real)0.6 / cp.dt;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_OBSERVER, "cutoff above 1 / (2 dt) refused");
+  cp.dob_cutoff = (real)10;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "10 Hz accepted");
+  cp.dob_delay = -1;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_OBSERVER, "negative delay refused");
+  cp.dob_delay = MA_DOB_HISTORY - 1;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_OBSERVER, "delay beyond the history refused");
+  cp.dob_delay = MA_DOB_HISTORY - 2;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "the longest delay accepted");
+  for (i = 0; i < MA_N; ++i) cp.dob_max[i] = (real)1;
+  cp.dob_max[MA_N - 1] = (real)0;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_OBSERVER, "dob_max 0 refused");
+  cp.dob_max[MA_N - 1] = (real)INFINITY;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_OBSERVER, "dob_max inf refused");
 }
 
 static void test_on(void) {
   int k, i, late = 1, exact = 1, bounded = 1;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   t_nominal_input(&c, &in);
-  c.dob_cutoff = (real)20;
-  c.dob_delay = 1;
-  for (i = 0; i < MA_N; ++i) c.dob_max[i] = (real)3;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "observer on validates");
+  cp.dob_cutoff = (real)20;
+  cp.dob_delay = 1;
+  for (i = 0; i < MA_N; ++i) cp.dob_max[i] = (real)3;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "observer on validates");
   for (k = 0; k < 12; ++k) {
     for (i = 0; i < MA_N; ++i) in.dtheta[i] = (real)0.05 * (real)((k + i) % 4) - (real)0.05;
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step %d OK", k);
     for (i = 0; i < MA_N; ++i) {
       real want = out.tau_pm[i] + out.tau_f[i] - out.tau_d[i];
-      if (want > c.tau_max[i]) want = c.tau_max[i];
-      if (want < -c.tau_max[i]) want = -c.tau_max[i];
+      if (want > cp.tau_max[i]) want = cp.tau_max[i];
+      if (want < -cp.tau_max[i]) want = -cp.tau_max[i];
       exact &= out.tau[i] == want;
-      bounded &= isfinite(out.tau_d[i]) && fabs((double)out.tau_d[i]) <= (double)c.dob_max[i];
-      if (k < c.dob_delay + 2) late &= out.tau_d[i] == (real)0;
+      bounded &= isfinite(out.tau_d[i]) && fabs((double)out.tau_d[i]) <= (double)cp.dob_max[i];
+      if (k < cp.dob_delay + 2) late &= out.tau_d[i] == (real)0;
     }
   }
   CHECK(late, "no estimate before dob_delay + 2 steps of history");

@@ -5,15 +5,16 @@
 #include "test_util.h"
 
 static controller c;
+static ctrl_params cp;
 
 static void fresh(void) {
-  CHECK(MA(ctrl_init)(&c) == MA_CTRL_OK, "init");
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "the defaults commit");
+  CHECK(t_init(&c, &cp) == MA_CTRL_OK, "init");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "the defaults commit");
 }
 
 #define EXPECT_CODE(code, what)                                                       \
   do {                                                                                \
-    int rc_ = MA(ctrl_validate)(&c);                                                  \
+    int rc_ = MA(ctrl_validate)(&cp);                                                  \
     CHECK(rc_ == (code), "%s: validate returned %d, expected %d", what, rc_, code);   \
     fresh();                                                                          \
   } while (0)
@@ -23,14 +24,14 @@ static void test_defaults(void) {
   static const real hi[MA_N] = MA_DIM(JOINT_UPPER);
   int i;
   fresh();
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "defaults validate");
-  CHECK(c.dt == (real)0.007, "default dt 7 ms");
-  for (i = 0; i < 6; ++i) CHECK(c.s_e[i] == (i == 2 ? 0 : 1), "S_e = diag(1,1,0,1,1,1)");
-  for (i = 0; i < MA_NU - 6; ++i) CHECK(c.s_i[i] == 0, "S_i = 0");
-  for (i = 0; i < 9; ++i) CHECK(c.R_e[i] == (i % 4 == 0 ? (real)1 : (real)0), "R_e = I");
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "defaults validate");
+  CHECK(cp.dt == (real)0.007, "default dt 7 ms");
+  for (i = 0; i < 6; ++i) CHECK(cp.s_e[i] == (i == 2 ? 0 : 1), "S_e = diag(1,1,0,1,1,1)");
+  for (i = 0; i < MA_NU - 6; ++i) CHECK(cp.s_i[i] == 0, "S_i = 0");
+  for (i = 0; i < 9; ++i) CHECK(cp.R_e[i] == (i % 4 == 0 ? (real)1 : (real)0), "R_e = I");
   for (i = 0; i < MA_N; ++i) {
-    CHECK(c.q_min[i] == lo[i] && c.q_max[i] == hi[i], "joint limits from the model, joint %d", i);
-    CHECK(c.tau_max[i] > (real)0, "tau_max positive");
+    CHECK(cp.q_min[i] == lo[i] && cp.q_max[i] == hi[i], "joint limits from the model, joint %d", i);
+    CHECK(cp.tau_max[i] > (real)0, "tau_max positive");
   }
   for (i = 0; i < MA_NU; ++i) CHECK(c.integral[i] == (real)0, "integral cleared");
   CHECK(c.fault == MA_CTRL_FAULT_NONE && c.status == 0u && c.saturated_last == 0, "state clear");
@@ -43,17 +44,17 @@ static void test_gains(void) {
     for (j = 0; j < MA_NU; j += MA_NU - 1) {
       for (k = 0; k < 5; ++k) {
         real *g[5];
-        g[0] = c.kp; g[1] = c.kd; g[2] = c.kf; g[3] = c.ki; g[4] = c.kv;
+        g[0] = cp.kp; g[1] = cp.kd; g[2] = cp.kf; g[3] = cp.ki; g[4] = cp.kv;
         g[k][j] = bad[b];
         EXPECT_CODE(MA_CTRL_ERR_GAIN, "bad gain");
       }
     }
-    c.hold_damping = bad[b];
+    cp.hold_damping = bad[b];
     EXPECT_CODE(MA_CTRL_ERR_GAIN, "bad hold_damping");
   }
   /* zero gains are valid */
-  for (j = 0; j < MA_NU; ++j) c.kp[j] = c.kd[j] = c.kf[j] = c.ki[j] = c.kv[j] = (real)0;
-  c.hold_damping = (real)0;
+  for (j = 0; j < MA_NU; ++j) cp.kp[j] = cp.kd[j] = cp.kf[j] = cp.ki[j] = cp.kv[j] = (real)0;
+  cp.hold_damping = (real)0;
   EXPECT_CODE(MA_CTRL_OK, "zero gains");
 }
 
@@ -61,10 +62,10 @@ static void test_period(void) {
   const real bad[5] = {(real)0, (real)-0.007, (real)NAN, (real)INFINITY, (real)-INFINITY};
   int b;
   for (b = 0; b < 5; ++b) {
-    c.dt = bad[b];
+    cp.dt = bad[b];
     EXPECT_CODE(MA_CTRL_ERR_PERIOD, "bad dt");
   }
-  c.dt = (real)1e-4;
+  cp.dt = (real)1e-4;
   EXPECT_CODE(MA_CTRL_OK, "small dt");
 }
 
@@ -73,39 +74,39 @@ static void test_limits(void) {
   int b, j;
   for (b = 0; b < 4; ++b) {
     for (j = 0; j < MA_N; j += MA_N - 1) {
-      c.tau_max[j] = bad[b];
+      cp.tau_max[j] = bad[b];
       EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad tau_max");
-      c.qd_max[j] = bad[b];
+      cp.qd_max[j] = bad[b];
       EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad qd_max");
     }
     for (j = 0; j < MA_NU; j += MA_NU - 1) {
-      c.integral_max[j] = bad[b];
+      cp.integral_max[j] = bad[b];
       EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad integral_max");
     }
-    c.f_max = bad[b];
+    cp.f_max = bad[b];
     EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad f_max");
-    c.ref_max = bad[b];
+    cp.ref_max = bad[b];
     EXPECT_CODE(MA_CTRL_ERR_LIMIT, "bad ref_max");
   }
   /* plausibility: tau_max, ref_max and integral_max within MA_PARAM_MAX */
   for (j = 0; j < MA_N; j += MA_N - 1) {
-    c.tau_max[j] = (real)MA_PARAM_MAX;
+    cp.tau_max[j] = (real)MA_PARAM_MAX;
     EXPECT_CODE(MA_CTRL_OK, "tau_max at MA_PARAM_MAX");
-    c.tau_max[j] = (real)1e30;
+    cp.tau_max[j] = (real)1e30;
     EXPECT_CODE(MA_CTRL_ERR_LIMIT, "tau_max 1e30");
   }
-  c.ref_max = (real)1e30;
+  cp.ref_max = (real)1e30;
   EXPECT_CODE(MA_CTRL_ERR_LIMIT, "ref_max 1e30");
-  c.integral_max[0] = (real)1e30;
+  cp.integral_max[0] = (real)1e30;
   EXPECT_CODE(MA_CTRL_ERR_LIMIT, "integral_max 1e30");
   for (j = 0; j < MA_N; j += MA_N - 1) {
-    c.q_min[j] = c.q_max[j];
+    cp.q_min[j] = cp.q_max[j];
     EXPECT_CODE(MA_CTRL_ERR_LIMIT, "q_min == q_max");
-    c.q_min[j] = c.q_max[j] + (real)1;
+    cp.q_min[j] = cp.q_max[j] + (real)1;
     EXPECT_CODE(MA_CTRL_ERR_LIMIT, "q_min > q_max");
-    c.q_min[j] = (real)NAN;
+    cp.q_min[j] = (real)NAN;
     EXPECT_CODE(MA_CTRL_ERR_LIMIT, "q_min NaN");
-    c.q_max[j] = (real)INFINITY;
+    cp.q_max[j] = (real)INFINITY;
     EXPECT_CODE(MA_CTRL_ERR_LIMIT, "q_max Inf");
   }
 }
@@ -115,16 +116,16 @@ static void test_selection(void) {
   int b, j;
   for (b = 0; b < 3; ++b) {
     for (j = 0; j < 6; ++j) {
-      c.s_e[j] = bad[b];
+      cp.s_e[j] = bad[b];
       EXPECT_CODE(MA_CTRL_ERR_SELECTION, "bad S_e flag");
     }
     for (j = 0; j < MA_NU - 6; ++j) {
-      c.s_i[j] = bad[b];
+      cp.s_i[j] = bad[b];
       EXPECT_CODE(MA_CTRL_ERR_SELECTION, "bad S_i flag");
     }
   }
-  for (j = 0; j < 6; ++j) c.s_e[j] = 1;
-  for (j = 0; j < MA_NU - 6; ++j) c.s_i[j] = 1;
+  for (j = 0; j < 6; ++j) cp.s_e[j] = 1;
+  for (j = 0; j < MA_NU - 6; ++j) cp.s_i[j] = 1;
   EXPECT_CODE(MA_CTRL_OK, "all position controlled");
 }
 
@@ -132,36 +133,36 @@ static void test_frame(void) {
   int i;
   /* a valid rotation: 90 degrees about x */
   const real rx[9] = {1, 0, 0, 0, 0, 1, 0, -1, 0};
-  for (i = 0; i < 9; ++i) c.R_e[i] = rx[i];
+  for (i = 0; i < 9; ++i) cp.R_e[i] = rx[i];
   EXPECT_CODE(MA_CTRL_OK, "R_e rotation about x");
-  for (i = 0; i < 9; ++i) c.R_e[i] = (real)1.01 * c.R_e[i];
+  for (i = 0; i < 9; ++i) cp.R_e[i] = (real)1.01 * cp.R_e[i];
   EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e scaled by 1.01");
-  c.R_e[8] = (real)-1; /* reflection: orthonormal, det -1 */
+  cp.R_e[8] = (real)-1; /* reflection: orthonormal, det -1 */
   EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e reflection");
-  c.R_e[3] = (real)0.1; /* skewed */
+  cp.R_e[3] = (real)0.1; /* skewed */
   EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e not orthogonal");
-  for (i = 0; i < 9; ++i) c.R_e[i] = (real)0;
+  for (i = 0; i < 9; ++i) cp.R_e[i] = (real)0;
   EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e zero");
-  c.R_e[4] = (real)NAN;
+  cp.R_e[4] = (real)NAN;
   EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e NaN");
-  c.R_e[0] = (real)INFINITY;
+  cp.R_e[0] = (real)INFINITY;
   EXPECT_CODE(MA_CTRL_ERR_FRAME, "R_e Inf");
 }
 
 static void test_singular_params(void) {
-  c.manipulability_min = (real)-0.01;
+  cp.manipulability_min = (real)-0.01;
   EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "negative manipulability threshold");
-  c.manipulability_min = (real)NAN;
+  cp.manipulability_min = (real)NAN;
   EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "NaN manipulability threshold");
-  c.damping = (real)0;
+  cp.damping = (real)0;
   EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "zero damping");
-  c.damping = (real)-0.05;
+  cp.damping = (real)-0.05;
   EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "negative damping");
-  c.damping = (real)INFINITY;
+  cp.damping = (real)INFINITY;
   EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "Inf damping");
-  c.damping = (real)1e30;
+  cp.damping = (real)1e30;
   EXPECT_CODE(MA_CTRL_ERR_SINGULAR, "damping 1e30");
-  c.manipulability_min = (real)0;
+  cp.manipulability_min = (real)0;
   EXPECT_CODE(MA_CTRL_OK, "zero threshold (never damped)");
 }
 
@@ -170,13 +171,13 @@ static void test_payload(void) {
   const real bad_mass[5] = {(real)0, (real)-1.5, (real)NAN, (real)INFINITY, (real)-INFINITY};
   int i, b;
   fresh();
-  for (i = 0; i < MA_NPAYLOAD; ++i) CHECK(c.payload[i] == def[i], "payload default %d", i);
+  for (i = 0; i < MA_NPAYLOAD; ++i) CHECK(cp.payload[i] == def[i], "payload default %d", i);
   for (b = 0; b < 5; ++b) {
-    c.payload[0] = bad_mass[b];
+    cp.payload[0] = bad_mass[b];
     EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "bad mass");
   }
   for (i = 0; i < MA_NPAYLOAD; ++i) {
-    c.payload[i] = (real)NAN;
+    cp.payload[i] = (real)NAN;
     EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "NaN payload entry");
   }
   /* centre of mass: within MA_PAYLOAD_COM_FACTOR radii of gyration of the described object
@@ -184,16 +185,16 @@ static void test_payload(void) {
   {
     double reach = MA_PAYLOAD_COM_FACTOR * sqrt((double)(def[4] + def[5] + def[6]) / (double)def[0]);
     if (reach < MA_PAYLOAD_COM_MIN) reach = MA_PAYLOAD_COM_MIN;
-    for (i = 0; i < MA_NPAYLOAD; ++i) c.payload[i] = def[i];
-    c.payload[1] = def[1] + (real)(0.6 * 0.99 * reach);
-    c.payload[3] = def[3] - (real)(0.8 * 0.99 * reach);
+    for (i = 0; i < MA_NPAYLOAD; ++i) cp.payload[i] = def[i];
+    cp.payload[1] = def[1] + (real)(0.6 * 0.99 * reach);
+    cp.payload[3] = def[3] - (real)(0.8 * 0.99 * reach);
     EXPECT_CODE(MA_CTRL_OK, "com within the object's reach");
-    c.payload[1] = def[1] + (real)(0.6 * 1.01 * reach);
-    c.payload[3] = def[3] - (real)(0.8 * 1.01 * reach);
+    cp.payload[1] = def[1] + (real)(0.6 * 1.01 * reach);
+    cp.payload[3] = def[3] - (real)(0.8 * 1.01 * reach);
     EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "com beyond the object's reach");
-    c.payload[1] = (real)6; c.payload[2] = (real)-6; c.payload[3] = (real)6; /* |c| = 10.4 */
+    cp.payload[1] = (real)6; cp.payload[2] = (real)-6; cp.payload[3] = (real)6; /* |c| = 10.4 */
     EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "com beyond 10 m");
-    c.payload[1] = def[1]; c.payload[2] = def[2]; c.payload[3] = def[3];
+    cp.payload[1] = def[1]; cp.payload[2] = def[2]; cp.payload[3] = def[3];
   }
   /* inertia [xx, yy, zz, xy, xz, yz] */
   {
@@ -217,29 +218,29 @@ static void test_payload(void) {
     cases[0] = ok1; cases[1] = ok2; cases[2] = notpd; cases[3] = neg; cases[4] = indefinite;
     cases[5] = tri; cases[6] = tri_rot;
     for (k = 0; k < 7; ++k) {
-      for (i = 0; i < 6; ++i) c.payload[4 + i] = scale * cases[k][i];
-      CHECK(MA(ctrl_payload_valid)(c.payload) == (want[k] == MA_CTRL_OK), "%s", what[k]);
+      for (i = 0; i < 6; ++i) cp.payload[4 + i] = scale * cases[k][i];
+      CHECK(MA(ctrl_payload_valid)(cp.payload) == (want[k] == MA_CTRL_OK), "%s", what[k]);
       EXPECT_CODE(want[k], what[k]);
     }
   }
   /* plausibility: mass and inertia trace within MA_PAYLOAD_MASS_FACTOR of the description's */
-  for (i = 0; i < MA_NPAYLOAD; ++i) c.payload[i] = def[i];
-  c.payload[0] = (real)(0.99 * MA_PAYLOAD_MASS_FACTOR) * def[0];
+  for (i = 0; i < MA_NPAYLOAD; ++i) cp.payload[i] = def[i];
+  cp.payload[0] = (real)(0.99 * MA_PAYLOAD_MASS_FACTOR) * def[0];
   EXPECT_CODE(MA_CTRL_OK, "mass just within the factor");
-  c.payload[0] = (real)(1.01 * MA_PAYLOAD_MASS_FACTOR) * def[0];
+  cp.payload[0] = (real)(1.01 * MA_PAYLOAD_MASS_FACTOR) * def[0];
   EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "mass beyond the factor");
-  c.payload[0] = (real)1e30;
+  cp.payload[0] = (real)1e30;
   EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "mass 1e30");
-  c.payload[0] = def[0];
-  for (i = 4; i < 7; ++i) c.payload[i] = (real)(1.01 * MA_PAYLOAD_MASS_FACTOR) * def[i];
+  cp.payload[0] = def[0];
+  for (i = 4; i < 7; ++i) cp.payload[i] = (real)(1.01 * MA_PAYLOAD_MASS_FACTOR) * def[i];
   EXPECT_CODE(MA_CTRL_ERR_PAYLOAD, "inertia beyond the factor");
-  for (i = 0; i < MA_NPAYLOAD; ++i) c.payload[i] = def[i];
+  for (i = 0; i < MA_NPAYLOAD; ++i) cp.payload[i] = def[i];
   EXPECT_CODE(MA_CTRL_OK, "the description's payload");
   CHECK(MA(ctrl_payload_valid)(NULL) == 0, "payload_valid NULL");
   /* reset keeps the payload */
-  c.payload[0] = (real)2;
+  cp.payload[0] = (real)2;
   MA(ctrl_reset)(&c);
-  CHECK(c.payload[0] == (real)2, "reset keeps the payload");
+  CHECK(cp.payload[0] == (real)2, "reset keeps the payload");
   fresh();
 }
 
@@ -256,8 +257,9 @@ static void test_reset_and_null(void) {
   for (i = 0; i < MA_NU; ++i) CHECK(c.integral[i] == (real)0, "reset clears the integral");
   CHECK(c.fault == MA_CTRL_FAULT_NONE && c.status == 0u && c.saturated_last == 0,
         "reset clears fault, flags, saturation memory");
-  CHECK(c.kp[0] == (real)400 && c.dt == (real)0.007, "reset keeps the parameters");
-  CHECK(MA(ctrl_init)(NULL) == MA_CTRL_ERR_NULL, "init NULL");
+  CHECK(cp.kp[0] == (real)400 && cp.dt == (real)0.007, "reset keeps the parameters");
+  CHECK(MA(ctrl_init)(NULL, &t_scratch) == MA_CTRL_ERR_NULL, "init NULL");
+  CHECK(MA(ctrl_init)(&c, NULL) == MA_CTRL_ERR_NULL, "init without a scratch");
   CHECK(MA(ctrl_validate)(NULL) == MA_CTRL_ERR_NULL, "validate NULL");
   MA(ctrl_reset)(NULL);
   t_nominal_input(&c, &in);
@@ -276,28 +278,28 @@ static void test_commit(void) {
   const real rz[9] = {0, 1, 0, -1, 0, 0, 0, 0, 1}; /* 90 degrees about z */
   real tare_raw[MA_NU];
   int i, rc, saturated = 0;
-  CHECK(MA(ctrl_init)(&c) == MA_CTRL_OK, "init");
+  CHECK(t_init(&c, &cp) == MA_CTRL_OK, "init");
   CHECK(c.committed == 0u, "init commits nothing");
   t_nominal_input(&c, &in);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS && (out.status & MA_CTRL_HOLD),
         "a step before any commit holds with PARAMS: rc %d fault %d", rc, out.fault);
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && c.committed == MA_CTRL_COMMITTED, "commit");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK && c.committed == MA_CTRL_COMMITTED, "commit");
   MA(ctrl_reset)(&c);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "committed defaults step");
   /* written, not committed: the step does not see it (a NaN gain, a torque limit of 1 mN m) */
-  c.kp[0] = (real)NAN;
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e-3;
+  cp.kp[0] = (real)NAN;
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)1e-3;
   rc = MA(ctrl_step)(&c, &in, &out);
-  for (i = 0; i < MA_N; ++i) saturated |= fabs((double)out.tau[i]) > (double)c.tau_max[i];
+  for (i = 0; i < MA_N; ++i) saturated |= fabs((double)out.tau[i]) > (double)cp.tau_max[i];
   CHECK(rc == MA_CTRL_OK && !(out.status & MA_CTRL_SATURATED) && saturated,
         "uncommitted fields unseen: rc %d status %u", rc, out.status);
   /* the bad gain committed: refused, and the step faults as it did when it validated */
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_GAIN && c.committed == 0u, "NaN gain refused");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_ERR_GAIN && c.committed == 0u, "NaN gain refused");
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS, "refused commit: PARAMS");
-  c.kp[0] = (real)400;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "fixed gain commits");
+  cp.kp[0] = (real)400;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "fixed gain commits");
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
         "the fault latches until reset");
   MA(ctrl_reset)(&c);
@@ -307,15 +309,19 @@ static void test_commit(void) {
     CHECK(fabs((double)out.tau[i]) <= (double)c.active.tau_max[i] &&
               c.active.tau_max[i] == (real)1e-3,
           "|tau_%d| = %g within the committed limit", i, (double)out.tau[i]);
-  /* the contact frame alone: checked and committed, the other pending fields stay pending */
+  /* the contact frame alone: checked and committed, the caller's pending changes stay its own */
   fresh();
-  c.kd[0] = (real)-1;
+  cp.kd[0] = (real)-1;
   CHECK(MA(ctrl_set_contact_frame)(&c, rz) == MA_CTRL_OK, "a rotation is set");
-  for (i = 0; i < 9; ++i)
-    CHECK(c.R_e[i] == rz[i] && c.active.R_e[i] == rz[i], "R_e[%d] set and committed", i);
+  for (i = 0; i < 9; ++i) CHECK(c.active.R_e[i] == rz[i], "R_e[%d] committed", i);
   CHECK(c.active.kd[0] == (real)40 && MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK,
         "a pending bad gain stays uncommitted");
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_GAIN, "and is refused when committed");
+  {
+    ctrl_params got;
+    MA(ctrl_params_get)(&c, &got);
+    CHECK(got.R_e[4] == rz[4] && got.kd[0] == (real)40, "ctrl_params_get: the committed copy");
+  }
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_ERR_GAIN, "and is refused when committed");
   fresh();
   {
     real skew[9];
@@ -323,21 +329,22 @@ static void test_commit(void) {
     skew[0] = (real)0.1;
     CHECK(MA(ctrl_set_contact_frame)(&c, skew) == MA_CTRL_ERR_FRAME && c.committed == 0u,
           "a non-rotation is refused");
-    CHECK(c.R_e[0] == (real)0.1, "and written to the field, as a refused commit leaves it");
+    CHECK(c.active.R_e[0] != (real)0.1, "and not written");
     rc = MA(ctrl_step)(&c, &in, &out);
     CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS, "refused frame: PARAMS");
   }
-  /* a tare's bias goes into the field and the committed copy */
+  /* a tare's bias goes into the committed copy, not into the caller's parameters */
   fresh();
-  CHECK(MA(ctrl_tare_begin)(&c) == MA_CTRL_OK, "tare begins");
+  CHECK(MA(ctrl_tare_begin)(&c, &t_tare) == MA_CTRL_OK, "tare begins");
   for (i = 0; i < MA_NU; ++i) tare_raw[i] = (real)(0.25 * (i + 1));
   CHECK(MA(ctrl_tare_add)(&c, tare_raw, NULL) == MA_CTRL_OK, "tare sample");
   CHECK(MA(ctrl_tare_end)(&c) == MA_CTRL_OK, "tare ends");
   for (i = 0; i < MA_NU; ++i)
-    CHECK(c.f_h_bias[i] == tare_raw[i] && c.active.f_h_bias[i] == tare_raw[i],
-          "tared bias %d in the field and committed", i);
+    CHECK(cp.f_h_bias[i] == (real)0 && c.active.f_h_bias[i] == tare_raw[i],
+          "tared bias %d committed", i);
   CHECK(c.committed == MA_CTRL_COMMITTED, "the tare keeps the controller committed");
-  CHECK(MA(ctrl_commit)(NULL) == MA_CTRL_ERR_NULL, "commit NULL");
+  CHECK(MA(ctrl_commit)(NULL, &cp) == MA_CTRL_ERR_NULL, "commit NULL");
+  CHECK(MA(ctrl_commit)(&c, NULL) == MA_CTRL_ERR_NULL, "commit NULL parameters");
   CHECK(MA(ctrl_set_contact_frame)(NULL, rz) == MA_CTRL_ERR_NULL &&
             MA(ctrl_set_contact_frame)(&c, NULL) == MA_CTRL_ERR_NULL,
         "set_contact_frame NULL");

@@ -9,6 +9,7 @@
 #include "test_util.h"
 
 static controller c;
+static ctrl_params cp;
 static MA(step_work) w2;
 
 static const real g_world[3] = MA_DIM(GRAVITY);
@@ -28,7 +29,7 @@ static void cross(const real *a, const real *b, real *y) {
 /* f_a of the sensor map for wrist wrenches f (theta at rest) */
 static void resultant(const real *theta, const real *f, real *f_a) {
   static const real zeros[MA_N > 6 ? MA_N : 6] = {0};
-  MA(sensor)(theta, zeros, f, zeros, c.payload, NULL, f_a, &w2);
+  MA(sensor)(theta, zeros, f, zeros, cp.payload, NULL, f_a, &w2);
 }
 
 /* Solve the 6 x 6 a x = b (column-major a, overwritten) by Gaussian elimination with partial
@@ -108,24 +109,24 @@ static void test_exact_recovery(void) {
   const real m = (real)1.8, com[3] = {(real)0.04, (real)-0.03, (real)0.02};
   MA(payload_estimate) est;
   int k, i, rc;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   poses(theta);
-  for (i = 0; i < MA_NPAYLOAD; ++i) old[i] = c.payload[i];
+  for (i = 0; i < MA_NPAYLOAD; ++i) old[i] = cp.payload[i];
   /* a wrist bias, which payload_add must subtract */
-  for (i = 0; i < MA_NU; ++i) c.f_h_bias[i] = (real)0.1 * (real)((i % 3) - 1);
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "the bias commits");
-  CHECK(MA(ctrl_payload_begin)(&c) == MA_CTRL_OK, "begin");
+  for (i = 0; i < MA_NU; ++i) cp.f_h_bias[i] = (real)0.1 * (real)((i % 3) - 1);
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "the bias commits");
+  CHECK(MA(ctrl_payload_begin)(&c, &t_payload) == MA_CTRL_OK, "begin");
   for (k = 0; k < 3; ++k) {
     synthetic_wrenches(theta[k], m, com, (real)20, k, f_h);
-    for (i = 0; i < MA_NU; ++i) f_h[i] += c.f_h_bias[i];
+    for (i = 0; i < MA_NU; ++i) f_h[i] += cp.f_h_bias[i];
     CHECK(MA(ctrl_payload_add)(&c, theta[k], f_h) == MA_CTRL_OK, "add pose %d", k);
     CHECK(MA(ctrl_payload_add)(&c, theta[k], f_h) == MA_CTRL_OK, "add pose %d again", k);
   }
-  CHECK(c.ident_count == 6 && c.ident_active == 1, "six samples counted");
+  CHECK(t_payload.count == 6 && c.ident == &t_payload, "six samples counted");
   rc = MA(ctrl_payload_end)(&c, &est);
   CHECK(rc == MA_CTRL_OK, "end: rc %d (rank %d, condition %g)", rc, est.rank,
         (double)est.condition);
-  CHECK(c.ident_active == 0 && c.ident_count == 0, "end ends the identification");
+  CHECK(c.ident == NULL, "end ends the identification");
   CHECK(est.rank == 4 && est.samples == 6, "rank %d samples %d", est.rank, est.samples);
   CHECK(est.condition >= (real)1 && est.condition < (real)MA_PAYLOAD_COND_MAX, "condition %g",
         (double)est.condition);
@@ -135,14 +136,14 @@ static void test_exact_recovery(void) {
           (double)est.com[i]);
   CHECK(est.residual_force < (real)(T_TOL * 100) && est.residual_moment < (real)(T_TOL * 100),
         "residuals %g %g", (double)est.residual_force, (double)est.residual_moment);
-  CHECK(fabs((double)c.payload[0] - (double)m) < T_TOL * 10, "payload mass written");
+  CHECK(fabs((double)c.active.payload[0] - (double)m) < T_TOL * 10, "payload mass written");
   for (i = 0; i < 3; ++i)
-    CHECK(fabs((double)c.payload[1 + i] - (double)com[i]) < T_TOL * 10, "payload com written");
+    CHECK(fabs((double)c.active.payload[1 + i] - (double)com[i]) < T_TOL * 10, "payload com written");
   for (i = 4; i < MA_NPAYLOAD; ++i)
-    CHECK(fabs((double)c.payload[i] - (double)old[i] * (double)(m / old[0])) <=
+    CHECK(fabs((double)c.active.payload[i] - (double)old[i] * (double)(m / old[0])) <=
               T_TOL * 10 * fabs((double)old[i]) + 1e-15,
           "inertia entry %d scaled by the mass ratio", i);
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "the identified payload validates");
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "the identified payload validates");
 }
 
 static void test_one_pose_is_not_enough(void) {
@@ -150,10 +151,10 @@ static void test_one_pose_is_not_enough(void) {
   const real m = (real)2.0, com[3] = {(real)0.05, (real)0.0, (real)-0.02};
   MA(payload_estimate) est;
   int i, rc;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   poses(theta);
-  for (i = 0; i < MA_NPAYLOAD; ++i) old[i] = c.payload[i];
-  MA(ctrl_payload_begin)(&c);
+  for (i = 0; i < MA_NPAYLOAD; ++i) old[i] = c.active.payload[i];
+  MA(ctrl_payload_begin)(&c, &t_payload);
   synthetic_wrenches(theta[0], m, com, (real)5, 3, f_h);
   for (i = 0; i < 4; ++i) CHECK(MA(ctrl_payload_add)(&c, theta[0], f_h) == MA_CTRL_OK, "add");
   rc = MA(ctrl_payload_end)(&c, &est);
@@ -162,7 +163,7 @@ static void test_one_pose_is_not_enough(void) {
   CHECK(isinf(est.condition), "one pose: condition infinite");
   CHECK(fabs((double)est.mass - (double)m) < T_TOL * 10, "one pose still gives the mass: %g",
         (double)est.mass);
-  for (i = 0; i < MA_NPAYLOAD; ++i) CHECK(c.payload[i] == old[i], "payload unchanged");
+  for (i = 0; i < MA_NPAYLOAD; ++i) CHECK(c.active.payload[i] == old[i], "payload unchanged");
 }
 
 static void test_errors(void) {
@@ -170,62 +171,62 @@ static void test_errors(void) {
   const real com[3] = {(real)0.0, (real)0.0, (real)0.0};
   MA(payload_estimate) est;
   int i, k;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   poses(theta);
   synthetic_wrenches(theta[0], (real)1.5, com, (real)0, 0, f_h);
   CHECK(MA(ctrl_payload_add)(&c, theta[0], f_h) == MA_CTRL_ERR_IDENT, "add before begin");
   CHECK(MA(ctrl_payload_end)(&c, &est) == MA_CTRL_ERR_IDENT, "end before begin");
-  CHECK(MA(ctrl_payload_begin)(&c) == MA_CTRL_OK, "begin");
+  CHECK(MA(ctrl_payload_begin)(&c, &t_payload) == MA_CTRL_OK, "begin");
   CHECK(MA(ctrl_payload_end)(&c, NULL) == MA_CTRL_ERR_IDENT, "end without samples");
-  MA(ctrl_payload_begin)(&c);
+  MA(ctrl_payload_begin)(&c, &t_payload);
   for (i = 0; i < MA_N; ++i) bad[i] = theta[0][i];
   bad[2] = (real)NAN;
   CHECK(MA(ctrl_payload_add)(&c, bad, f_h) == MA_CTRL_ERR_IDENT, "theta NaN");
-  bad[2] = c.q_max[2] + (real)1;
+  bad[2] = cp.q_max[2] + (real)1;
   CHECK(MA(ctrl_payload_add)(&c, bad, f_h) == MA_CTRL_ERR_IDENT, "theta out of range");
   f_h[3] = (real)INFINITY;
   CHECK(MA(ctrl_payload_add)(&c, theta[0], f_h) == MA_CTRL_ERR_IDENT, "f_h Inf");
-  f_h[3] = c.f_max * (real)2;
+  f_h[3] = cp.f_max * (real)2;
   CHECK(MA(ctrl_payload_add)(&c, theta[0], f_h) == MA_CTRL_ERR_IDENT, "f_h beyond f_max");
-  CHECK(c.ident_count == 0, "bad samples not counted");
+  CHECK(t_payload.count == 0, "bad samples not counted");
   CHECK(MA(ctrl_payload_add)(NULL, theta[0], f_h) == MA_CTRL_ERR_NULL, "add NULL c");
   CHECK(MA(ctrl_payload_add)(&c, NULL, f_h) == MA_CTRL_ERR_NULL, "add NULL theta");
   CHECK(MA(ctrl_payload_add)(&c, theta[0], NULL) == MA_CTRL_ERR_NULL, "add NULL f_h");
-  CHECK(MA(ctrl_payload_begin)(NULL) == MA_CTRL_ERR_NULL, "begin NULL");
+  CHECK(MA(ctrl_payload_begin)(NULL, &t_payload) == MA_CTRL_ERR_NULL, "begin NULL");
   CHECK(MA(ctrl_payload_end)(NULL, &est) == MA_CTRL_ERR_NULL, "end NULL");
   MA(ctrl_payload_end)(&c, NULL);
   /* an unphysical estimate (the object "pulls up": negative mass) is refused */
-  for (i = 0; i < MA_NPAYLOAD; ++i) old[i] = c.payload[i];
-  MA(ctrl_payload_begin)(&c);
+  for (i = 0; i < MA_NPAYLOAD; ++i) old[i] = c.active.payload[i];
+  MA(ctrl_payload_begin)(&c, &t_payload);
   for (k = 0; k < 3; ++k) {
     synthetic_wrenches(theta[k], (real)-1.0, com, (real)0, k, f_h);
     CHECK(MA(ctrl_payload_add)(&c, theta[k], f_h) == MA_CTRL_OK, "add");
   }
   CHECK(MA(ctrl_payload_end)(&c, &est) == MA_CTRL_ERR_PAYLOAD, "negative mass refused");
   CHECK(fabs((double)est.mass + 1.0) < T_TOL * 10, "estimate reported: %g", (double)est.mass);
-  for (i = 0; i < MA_NPAYLOAD; ++i) CHECK(c.payload[i] == old[i], "payload unchanged");
+  for (i = 0; i < MA_NPAYLOAD; ++i) CHECK(c.active.payload[i] == old[i], "payload unchanged");
   /* reset keeps an identification in progress */
-  MA(ctrl_payload_begin)(&c);
+  MA(ctrl_payload_begin)(&c, &t_payload);
   synthetic_wrenches(theta[0], (real)1.5, com, (real)0, 0, f_h);
   MA(ctrl_payload_add)(&c, theta[0], f_h);
   MA(ctrl_reset)(&c);
-  CHECK(c.ident_active == 1 && c.ident_count == 1, "reset keeps the identification");
+  CHECK(c.ident == &t_payload && t_payload.count == 1, "reset keeps the identification");
   /* the identified payload is used by the step: h_c's f_e changes with the payload */
   {
     ctrl_input in;
     ctrl_output out;
     real h1[MA_NU];
-    MA(ctrl_init)(&c);
-    MA(ctrl_commit)(&c);
+    t_init(&c, &cp);
+    MA(ctrl_commit)(&c, &cp);
     t_nominal_input(&c, &in);
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
     for (i = 0; i < MA_NU; ++i) h1[i] = out.h_c[i];
     MA(ctrl_reset)(&c);
-    c.payload[0] *= (real)1.2;
-    MA(ctrl_commit)(&c);
+    cp.payload[0] *= (real)1.2;
+    MA(ctrl_commit)(&c, &cp);
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step, heavier payload");
     /* f_e = f_a - M_a sdot_a - N_a, N_a's force part -m g: f_e,z changes by 0.2 m g_z */
-    CHECK(fabs((double)(out.h_c[2] - h1[2]) - 0.2 / 1.2 * (double)c.payload[0] * (double)g_world[2]) <
+    CHECK(fabs((double)(out.h_c[2] - h1[2]) - 0.2 / 1.2 * (double)cp.payload[0] * (double)g_world[2]) <
               1e3 * T_TOL,
           "f_e z shifts by 0.2 m g: %g", (double)(out.h_c[2] - h1[2]));
   }

@@ -8,6 +8,7 @@
 #include "test_util.h"
 
 static controller c, ref;
+static ctrl_params cp, refp;
 
 /* Off: ki_z 0 with another clamp gives the default controller's torques bit for bit, and the
  * integral stays zero. */
@@ -15,10 +16,10 @@ static void test_off_unchanged(void) {
   ctrl_input in;
   ctrl_output a, b;
   int k, i;
-  MA(ctrl_init)(&c);
-  MA(ctrl_init)(&ref);
-  for (i = 0; i < MA_NU; ++i) c.z_integral_max[i] = (real)3.0;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && MA(ctrl_commit)(&ref) == MA_CTRL_OK, "commit");
+  t_init(&c, &cp);
+  t_init(&ref, &refp);
+  for (i = 0; i < MA_NU; ++i) cp.z_integral_max[i] = (real)3.0;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK && MA(ctrl_commit)(&ref, &refp) == MA_CTRL_OK, "commit");
   CHECK(c.z_integral_on == 0, "off after init");
   t_nominal_input(&c, &in);
   for (k = 0; k < 20; ++k) {
@@ -37,13 +38,13 @@ static void test_first_step_is_doubled_kp(void) {
   ctrl_output a, b;
   double e;
   int i;
-  MA(ctrl_init)(&c);
-  MA(ctrl_init)(&ref);
+  t_init(&c, &cp);
+  t_init(&ref, &refp);
   for (i = 0; i < MA_NU; ++i) {
-    c.ki_z[i] = c.kp[i] / c.dt;
-    ref.kp[i] = (real)2.0 * c.kp[i];
+    cp.ki_z[i] = cp.kp[i] / cp.dt;
+    refp.kp[i] = (real)2.0 * cp.kp[i];
   }
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK && MA(ctrl_commit)(&ref) == MA_CTRL_OK, "commit on");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK && MA(ctrl_commit)(&ref, &refp) == MA_CTRL_OK, "commit on");
   CHECK(c.z_integral_on == 1, "on after commit");
   t_nominal_input(&c, &in);
   CHECK(MA(ctrl_step)(&c, &in, &a) == MA_CTRL_OK, "step with the integral");
@@ -62,13 +63,13 @@ static void test_selected_directions(void) {
   ctrl_output out;
   const int steps = 25;
   int k, i;
-  MA(ctrl_init)(&c);
-  for (i = 0; i < MA_NU; ++i) c.ki_z[i] = (real)1.0; /* small: the loop is not closed here */
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "commit");
+  t_init(&c, &cp);
+  for (i = 0; i < MA_NU; ++i) cp.ki_z[i] = (real)1.0; /* small: the loop is not closed here */
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "commit");
   t_nominal_input(&c, &in);
   for (k = 0; k < steps; ++k) CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step %d", k);
   for (i = 0; i < 2; ++i)
-    CHECK(fabs((double)c.z_integral[i] - steps * (double)c.dt * 0.01) < 1e-4 * steps * 0.007 * 0.01
+    CHECK(fabs((double)c.z_integral[i] - steps * (double)cp.dt * 0.01) < 1e-4 * steps * 0.007 * 0.01
               + (sizeof(real) == 4 ? 1e-8 : 1e-15),
           "x, y: %g after %d steps", (double)c.z_integral[i], steps);
   CHECK(c.z_integral[2] == (real)0.0, "the force-controlled z never winds up: %g",
@@ -83,12 +84,12 @@ static void test_clamp_freeze_reset(void) {
   ctrl_output out;
   real held[MA_NU];
   int k, i;
-  MA(ctrl_init)(&c);
+  t_init(&c, &cp);
   for (i = 0; i < MA_NU; ++i) {
-    c.ki_z[i] = (real)1.0;
-    c.z_integral_max[i] = (real)2e-4;
+    cp.ki_z[i] = (real)1.0;
+    cp.z_integral_max[i] = (real)2e-4;
   }
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "commit");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "commit");
   t_nominal_input(&c, &in);
   for (k = 0; k < 10; ++k) CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step %d", k);
   CHECK(out.status & MA_CTRL_INTEGRAL_CLAMPED, "clamped flag");
@@ -96,10 +97,10 @@ static void test_clamp_freeze_reset(void) {
     CHECK(fabs((double)c.z_integral[i]) <= 2e-4 * (1.0 + 1e-6), "|I_z[%d]| %g within the clamp",
           i, (double)c.z_integral[i]);
   /* saturate: the next step integrates (saturated_last 0), the one after is frozen */
-  MA(ctrl_init)(&c);
-  for (i = 0; i < MA_NU; ++i) c.ki_z[i] = (real)1.0;
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e-3;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "commit saturating");
+  t_init(&c, &cp);
+  for (i = 0; i < MA_NU; ++i) cp.ki_z[i] = (real)1.0;
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)1e-3;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "commit saturating");
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "first step");
   CHECK(out.status & MA_CTRL_SATURATED, "the output saturates");
   for (i = 0; i < MA_NU; ++i) held[i] = c.z_integral[i];
@@ -117,18 +118,18 @@ static void test_bad_parameters(void) {
   const double bad_max[] = {0.0, -1.0, (double)NAN, 2e6};
   size_t k;
   for (k = 0; k < sizeof bad_gain / sizeof bad_gain[0]; ++k) {
-    MA(ctrl_init)(&c);
-    c.ki_z[3] = (real)bad_gain[k];
-    CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_POSE_INTEGRAL, "ki_z %g refused", bad_gain[k]);
+    t_init(&c, &cp);
+    cp.ki_z[3] = (real)bad_gain[k];
+    CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_ERR_POSE_INTEGRAL, "ki_z %g refused", bad_gain[k]);
     CHECK(c.committed != MA_CTRL_COMMITTED, "and not committed");
   }
-  MA(ctrl_init)(&c);
-  c.ki_z[0] = (real)(0.99 * limit);
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "ki_z just below the bound accepted");
+  t_init(&c, &cp);
+  cp.ki_z[0] = (real)(0.99 * limit);
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "ki_z just below the bound accepted");
   for (k = 0; k < sizeof bad_max / sizeof bad_max[0]; ++k) {
-    MA(ctrl_init)(&c);
-    c.z_integral_max[1] = (real)bad_max[k];
-    CHECK(MA(ctrl_commit)(&c) == MA_CTRL_ERR_POSE_INTEGRAL, "z_integral_max %g refused",
+    t_init(&c, &cp);
+    cp.z_integral_max[1] = (real)bad_max[k];
+    CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_ERR_POSE_INTEGRAL, "z_integral_max %g refused",
           bad_max[k]);
   }
 }

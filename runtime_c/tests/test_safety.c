@@ -13,6 +13,7 @@
 #include "test_util.h"
 
 static controller c;
+static ctrl_params cp;
 static ctrl_input in;
 static ctrl_output out;
 static MA(step_work) w2;
@@ -23,16 +24,16 @@ static void expected_hold(const controller *cc, const ctrl_input *x, real *tau) 
   static const real zero[MA_NU > MA_N ? MA_NU : MA_N];
   real tf[MA_N], tm[MA_N];
   int i;
-  MA(measure)(x->theta, zero, zero, zero, cc->payload, NULL, NULL, NULL, NULL, NULL, terms2,
+  MA(measure)(x->theta, zero, zero, zero, cc->active.payload, NULL, NULL, NULL, NULL, NULL, terms2,
               &w2);
-  MA(control_dls)(terms2, zero, zero, zero, &cc->damping, cc->payload, tm, tf, &w2);
-  for (i = 0; i < MA_N; ++i) tau[i] = t_clamp(tm[i] - cc->hold_damping * x->dtheta[i],
-                                               cc->tau_max[i]);
+  MA(control_dls)(terms2, zero, zero, zero, &cc->active.damping, cc->active.payload, tm, tf, &w2);
+  for (i = 0; i < MA_N; ++i) tau[i] = t_clamp(tm[i] - cc->active.hold_damping * x->dtheta[i],
+                                               cc->active.tau_max[i]);
 }
 
 static void fresh(void) {
-  MA(ctrl_init)(&c);
-  MA(ctrl_commit)(&c);
+  t_init(&c, &cp);
+  MA(ctrl_commit)(&c, &cp);
   t_nominal_input(&c, &in);
 }
 
@@ -98,10 +99,10 @@ static void test_bad_inputs(void) {
           case 3: v = (real)(T_REAL_MAX / 4); break;      /* huge, finite */
           case 4: v = -(real)1e30; break;                 /* huge, finite */
           default: /* just out of range */
-            if (f == F_THETA) v = c.q_max[idx[k]] + (real)0.01;
-            else if (f == F_DTHETA) v = -(real)1.01 * c.qd_max[idx[k]];
-            else if (f == F_FH) v = (real)1.01 * c.f_max;
-            else v = -(real)1.01 * c.ref_max;
+            if (f == F_THETA) v = cp.q_max[idx[k]] + (real)0.01;
+            else if (f == F_DTHETA) v = -(real)1.01 * cp.qd_max[idx[k]];
+            else if (f == F_FH) v = (real)1.01 * cp.f_max;
+            else v = -(real)1.01 * cp.ref_max;
         }
         field(&in, f)[idx[k]] = v;
         rc = MA(ctrl_step)(&c, &in, &out);
@@ -153,8 +154,8 @@ static void test_latch(void) {
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_SENSOR, "first cause kept");
   check_zero("latched, then bad theta");
-  in.theta[0] = c.q_min[0] + (real)0.4 * (c.q_max[0] - c.q_min[0]);
-  if (c.q_max[0] - c.q_min[0] >= (real)100) in.theta[0] = (real)0.3;
+  in.theta[0] = cp.q_min[0] + (real)0.4 * (cp.q_max[0] - cp.q_min[0]);
+  if (cp.q_max[0] - cp.q_min[0] >= (real)100) in.theta[0] = (real)0.3;
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT, "still latched");
   check_hold("latched, theta good again");
@@ -168,27 +169,27 @@ static void test_numeric_fault(void) {
   real before[MA_NU];
   int i, rc;
   fresh();
-  for (i = 0; i < MA_NU; ++i) c.kp[i] = (real)(T_REAL_MAX / 2);
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_GAIN, "huge gains are refused (MA_LOOP_GAIN_MAX)");
+  for (i = 0; i < MA_NU; ++i) cp.kp[i] = (real)(T_REAL_MAX / 2);
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_GAIN, "huge gains are refused (MA_LOOP_GAIN_MAX)");
   fresh();
   /* valid parameters that still overflow: the largest force gain on wrenches near the
    * largest finite number (f_max raised to let them through) */
-  c.f_max = (real)T_REAL_MAX;
+  cp.f_max = (real)T_REAL_MAX;
   for (i = 0; i < MA_NU; ++i) {
-    c.kf[i] = (real)MA_PARAM_MAX;
+    cp.kf[i] = (real)MA_PARAM_MAX;
     c.integral[i] = (real)0.25;
     before[i] = c.integral[i];
     in.f_h[i] = (real)(T_REAL_MAX / 4);
   }
-  for (i = 0; i < 6; ++i) c.s_e[i] = 0; /* every object direction force-controlled */
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "the largest finite parameters are valid");
+  for (i = 0; i < 6; ++i) cp.s_e[i] = 0; /* every object direction force-controlled */
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "the largest finite parameters are valid");
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_NUMERIC, "overflow -> numeric fault "
         "(rc %d fault %d)", rc, out.fault);
   check_hold("numeric fault");
   for (i = 0; i < MA_NU; ++i) CHECK(c.integral[i] == before[i], "integral untouched on a fault");
-  for (i = 0; i < MA_NU; ++i) c.kf[i] = (real)0;
-  MA(ctrl_commit)(&c);
+  for (i = 0; i < MA_NU; ++i) cp.kf[i] = (real)0;
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_NUMERIC, "numeric fault latched");
   MA(ctrl_reset)(&c);
@@ -198,22 +199,22 @@ static void test_numeric_fault(void) {
 static void test_saturation(void) {
   int i, rc, clipped = 0;
   fresh();
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1;
-  MA(ctrl_commit)(&c);
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)1;
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "saturating step rc %d", rc);
   CHECK(out.status & MA_CTRL_SATURATED, "SATURATED flag");
   CHECK(c.saturated_last == 1, "saturation remembered for anti-windup");
   for (i = 0; i < MA_N; ++i) {
     real raw = out.tau_pm[i] + out.tau_f[i];
-    CHECK(out.tau[i] == t_clamp(raw, c.tau_max[i]), "tau[%d] = clamp(sum)", i);
-    CHECK(fabs((double)out.tau[i]) <= (double)c.tau_max[i], "|tau[%d]| <= tau_max", i);
-    clipped += fabs((double)raw) > (double)c.tau_max[i];
+    CHECK(out.tau[i] == t_clamp(raw, cp.tau_max[i]), "tau[%d] = clamp(sum)", i);
+    CHECK(fabs((double)out.tau[i]) <= (double)cp.tau_max[i], "|tau[%d]| <= tau_max", i);
+    clipped += fabs((double)raw) > (double)cp.tau_max[i];
   }
   CHECK(clipped > 0, "some joint clipped");
   fresh();
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e6;
-  MA(ctrl_commit)(&c);
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)1e6;
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && !(out.status & MA_CTRL_SATURATED), "no flag when within limits");
   for (i = 0; i < MA_N; ++i)
@@ -226,30 +227,30 @@ static void test_integral(void) {
   /* clamping */
   fresh();
   for (i = 0; i < MA_NU; ++i) {
-    c.integral_max[i] = (real)1e-3;
+    cp.integral_max[i] = (real)1e-3;
     in.h_d[i] = (real)(i % 2 ? 500 : -500);
   }
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e6;
-  MA(ctrl_commit)(&c);
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)1e6;
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_INTEGRAL_CLAMPED), "INTEGRAL_CLAMPED flag");
   for (i = 0; i < MA_NU; ++i)
-    CHECK(c.integral[i] == (i % 2 ? c.integral_max[i] : -c.integral_max[i]),
+    CHECK(c.integral[i] == (i % 2 ? cp.integral_max[i] : -cp.integral_max[i]),
           "integral[%d] = %g clamped to +-%g", i, (double)c.integral[i],
-          (double)c.integral_max[i]);
+          (double)cp.integral_max[i]);
   /* one unsaturated step integrates e_h dt exactly */
   fresh();
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e6;
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)1e6;
   for (i = 0; i < MA_NU; ++i) c.integral[i] = prev[i] = (real)0.5;
-  MA(ctrl_commit)(&c);
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && !(out.status & MA_CTRL_INTEGRAL_FROZEN), "integrating");
   for (i = 0; i < MA_NU; ++i)
-    CHECK(fabs((double)(c.integral[i] - (prev[i] + (in.h_d[i] - out.h_c[i]) * c.dt))) < 1e-5,
+    CHECK(fabs((double)(c.integral[i] - (prev[i] + (in.h_d[i] - out.h_c[i]) * cp.dt))) < 1e-5,
           "integral[%d] += e_h dt", i);
   /* anti-windup: a saturated step, then the integral is frozen for the next step */
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e-3;
-  MA(ctrl_commit)(&c);
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)1e-3;
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_SATURATED), "saturated");
   CHECK(!(out.status & MA_CTRL_INTEGRAL_FROZEN), "not frozen yet (last step unsaturated)");
@@ -257,8 +258,8 @@ static void test_integral(void) {
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_INTEGRAL_FROZEN), "FROZEN after saturation");
   for (i = 0; i < MA_NU; ++i) CHECK(c.integral[i] == prev[i], "integral[%d] frozen", i);
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e6; /* saturation ends */
-  MA(ctrl_commit)(&c);
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)1e6; /* saturation ends */
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && (out.status & MA_CTRL_INTEGRAL_FROZEN) &&
         !(out.status & MA_CTRL_SATURATED), "still frozen for the step after the last saturated");
@@ -266,7 +267,7 @@ static void test_integral(void) {
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK && !(out.status & MA_CTRL_INTEGRAL_FROZEN), "integrating again");
   for (i = 0; i < MA_NU; ++i)
-    CHECK(fabs((double)(c.integral[i] - (prev[i] + (in.h_d[i] - out.h_c[i]) * c.dt))) < 1e-5,
+    CHECK(fabs((double)(c.integral[i] - (prev[i] + (in.h_d[i] - out.h_c[i]) * cp.dt))) < 1e-5,
           "integral[%d] resumes", i);
 }
 
@@ -276,10 +277,10 @@ static void test_integral(void) {
 static void setup_direct(int position) {
   int i;
   fresh();
-  for (i = 0; i < MA_NU; ++i) c.kp[i] = c.kd[i] = c.kf[i] = c.ki[i] = c.kv[i] = (real)0;
-  for (i = 0; i < 6; ++i) c.s_e[i] = position;
-  for (i = 0; i < MA_NU - 6; ++i) c.s_i[i] = position;
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)1e6;
+  for (i = 0; i < MA_NU; ++i) cp.kp[i] = cp.kd[i] = cp.kf[i] = cp.ki[i] = cp.kv[i] = (real)0;
+  for (i = 0; i < 6; ++i) cp.s_e[i] = position;
+  for (i = 0; i < MA_NU - 6; ++i) cp.s_i[i] = position;
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)1e6;
   for (i = 0; i < MA_NU; ++i) {
     in.du_d[i] = (real)0.3 * (real)((i % 5) - 2);
     in.h_d[i] = (real)2 * (real)((i % 3) - 1);
@@ -290,21 +291,21 @@ static void check_direct(int damped, const char *what) {
   static const real zero[MA_NU > MA_N ? MA_NU : MA_N];
   real tpm[MA_N], tf[MA_N], tpm2[MA_N], tf2[MA_N];
   int rc;
-  MA(ctrl_commit)(&c);
+  MA(ctrl_commit)(&c, &cp);
   rc = MA(ctrl_step)(&c, &in, &out);
   CHECK(rc == MA_CTRL_OK, "%s: rc %d fault %d", what, rc, out.fault);
   CHECK(!!(out.status & MA_CTRL_DAMPED) == damped, "%s: DAMPED flag %d (status %u)", what,
         damped, out.status);
-  MA(measure)(in.theta, in.dtheta, NULL, NULL, c.payload, NULL, NULL, NULL, NULL, NULL, terms2,
+  MA(measure)(in.theta, in.dtheta, NULL, NULL, cp.payload, NULL, NULL, NULL, NULL, NULL, terms2,
               &w2);
   if (damped) {
-    MA(control_dls)(terms2, zero, in.du_d, zero, &c.damping, c.payload, tpm, tf, &w2);
-    MA(control_dls)(terms2, zero, zero, in.h_d, &c.damping, c.payload, tpm2, tf2, &w2);
+    MA(control_dls)(terms2, zero, in.du_d, zero, &cp.damping, cp.payload, tpm, tf, &w2);
+    MA(control_dls)(terms2, zero, zero, in.h_d, &cp.damping, cp.payload, tpm2, tf2, &w2);
   } else {
-    MA(control)(terms2, zero, in.du_d, zero, c.payload, tpm, tf, &w2);
-    MA(control)(terms2, zero, zero, in.h_d, c.payload, tpm2, tf2, &w2);
+    MA(control)(terms2, zero, in.du_d, zero, cp.payload, tpm, tf, &w2);
+    MA(control)(terms2, zero, zero, in.h_d, cp.payload, tpm2, tf2, &w2);
   }
-  if (c.s_e[0]) {
+  if (cp.s_e[0]) {
     CHECK(t_rel_err(out.tau_pm, tpm, MA_N, 1e-9) < T_TOL, "%s: tau_pm (err %g)", what,
           t_rel_err(out.tau_pm, tpm, MA_N, 1e-9));
     /* Psi_bar = I - R_a S_i R_a^T: zero up to round-off */
@@ -323,27 +324,27 @@ static void test_damped(void) {
   char what[96];
   for (position = 0; position <= 1; ++position) {
     setup_direct(position);
-    c.manipulability_min = (real)0;
+    cp.manipulability_min = (real)0;
     sprintf(what, "threshold 0, S = %d", position);
     check_direct(0, what);
     setup_direct(position);
-    c.manipulability_min = (real)1e6; /* far above any arm's manipulability: forced */
+    cp.manipulability_min = (real)1e6; /* far above any arm's manipulability: forced */
     sprintf(what, "threshold 1e6, S = %d", position);
     check_direct(1, what);
   }
   /* the flag follows the reported manipulability against the default threshold */
   setup_direct(1);
-  MA(ctrl_commit)(&c);
+  MA(ctrl_commit)(&c, &cp);
   MA(ctrl_step)(&c, &in, &out);
-  for (below = 0, i = 0; i < MA_R; ++i) below |= out.manipulability[i] < c.manipulability_min;
+  for (below = 0, i = 0; i < MA_R; ++i) below |= out.manipulability[i] < cp.manipulability_min;
   CHECK(!!(out.status & MA_CTRL_DAMPED) == below, "flag iff w < threshold");
   /* an exactly singular wrist (joint 5 of arm 0 at 0, PUMA-like arms): damped, finite */
-  if (MA_N >= 6 && c.q_min[4] < (real)0 && c.q_max[4] > (real)0) {
+  if (MA_N >= 6 && cp.q_min[4] < (real)0 && cp.q_max[4] > (real)0) {
     setup_direct(1);
     in.theta[4] = (real)0;
     sprintf(what, "singular wrist");
     check_direct(1, what);
-    CHECK(out.manipulability[0] < c.manipulability_min, "singular wrist: w = %g",
+    CHECK(out.manipulability[0] < cp.manipulability_min, "singular wrist: w = %g",
           (double)out.manipulability[0]);
     /* the safe output at a singular wrist is still the gravity hold */
     in.f_h[0] = (real)NAN;
@@ -359,9 +360,9 @@ static void test_hold_within_model_limit(void) {
   static const real limit[MA_N] = MA_DIM(TAU_MAX);
   int i, rc;
   fresh();
-  for (i = 0; i < MA_N; ++i) c.tau_max[i] = (real)MA_PARAM_MAX;
-  c.hold_damping = (real)MA_PARAM_MAX;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "tau_max at MA_PARAM_MAX is valid");
+  for (i = 0; i < MA_N; ++i) cp.tau_max[i] = (real)MA_PARAM_MAX;
+  cp.hold_damping = (real)MA_PARAM_MAX;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "tau_max at MA_PARAM_MAX is valid");
   for (i = 0; i < MA_N; ++i) in.dtheta[i] = (real)(i % 2 ? 0.5 : -0.5);
   in.f_h[0] = (real)NAN; /* a sensor fault: the hold */
   rc = MA(ctrl_step)(&c, &in, &out);

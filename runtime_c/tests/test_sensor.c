@@ -13,6 +13,7 @@
 #include "test_util.h"
 
 static controller c;
+static ctrl_params cp;
 static ctrl_input in;
 static ctrl_output out;
 static MA(step_work) w2;
@@ -25,8 +26,8 @@ static real terms2[MA_DIM(NTERMS)];
 #endif
 
 static void fresh(void) {
-  MA(ctrl_init)(&c);
-  MA(ctrl_commit)(&c);
+  t_init(&c, &cp);
+  MA(ctrl_commit)(&c, &cp);
   t_nominal_input(&c, &in);
 }
 
@@ -41,7 +42,7 @@ static int close_to(real got, double want, double scale) {
 /* h_c of the sensor map evaluated on the wrench y (what ctrl_step must give). */
 static void expected_h(const real *y, real *h) {
   real z[MA_NU], R_a[9], u[MA_NU], w[MA_R];
-  MA(measure)(in.theta, in.dtheta, y, in.du_d, c.payload, z, R_a, u, h, w, terms2, &w2);
+  MA(measure)(in.theta, in.dtheta, y, in.du_d, cp.payload, z, R_a, u, h, w, terms2, &w2);
 }
 
 static void test_step_response(void) {
@@ -50,9 +51,9 @@ static void test_step_response(void) {
   real x0[MA_NU], x1[MA_NU], h[MA_NU];
   int k, i, ok = 1;
   fresh();
-  c.dt = dt;
-  for (i = 0; i < MA_NU; ++i) c.f_h_cutoff[i] = fc;
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "5 Hz cutoff validates");
+  cp.dt = dt;
+  for (i = 0; i < MA_NU; ++i) cp.f_h_cutoff[i] = fc;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "5 Hz cutoff validates");
   a = (double)coeff(fc, dt);
   CHECK(a > 0.19 && a < 0.20, "a = 1 - exp(-2 pi 5 0.007) = 0.1973 (got %g)", a);
   for (i = 0; i < MA_NU; ++i) {
@@ -109,8 +110,8 @@ static void test_per_component_and_off(void) {
   int i;
   double a = (double)coeff((real)20, (real)0.007);
   fresh();
-  for (i = 0; i < MA_NU; ++i) c.f_h_cutoff[i] = (i % 2) ? (real)20 : (real)0; /* odd only */
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "mixed cutoffs validate");
+  for (i = 0; i < MA_NU; ++i) cp.f_h_cutoff[i] = (i % 2) ? (real)20 : (real)0; /* odd only */
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "mixed cutoffs validate");
   for (i = 0; i < MA_NU; ++i) x0[i] = in.f_h[i];
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   for (i = 0; i < MA_NU; ++i) in.f_h[i] = x0[i] + (real)4;
@@ -133,8 +134,8 @@ static void test_fault_does_not_move_the_filter(void) {
   real y[MA_NU];
   int i;
   fresh();
-  for (i = 0; i < MA_NU; ++i) c.f_h_cutoff[i] = (real)10;
-  MA(ctrl_commit)(&c);
+  for (i = 0; i < MA_NU; ++i) cp.f_h_cutoff[i] = (real)10;
+  MA(ctrl_commit)(&c, &cp);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   for (i = 0; i < MA_NU; ++i) y[i] = c.f_h_filtered[i];
   in.z_d[0] = (real)NAN; /* a reference fault */
@@ -155,25 +156,25 @@ static void test_bias(void) {
   fresh();
   for (i = 0; i < MA_NU; ++i) {
     b[i] = (real)((i % 6) < 3 ? 1.0 : 0.1) * (real)((i % 2) ? -1 : 1);
-    c.f_h_bias[i] = b[i];
+    cp.f_h_bias[i] = b[i];
     x0[i] = in.f_h[i];
     in.f_h[i] = x0[i] + b[i]; /* a biased sensor */
   }
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "bias validates");
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "bias validates");
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   for (i = 0; i < MA_NU; ++i)
     CHECK(close_to(out.f_h[i], (double)x0[i], 10.0), "raw - bias, comp %d", i);
   expected_h(x0, h);
   CHECK(t_rel_err(out.h_c, h, MA_NU, 1.0) < T_TOL, "h_c of the unbiased wrench");
   /* bias then filter: y_1 = (x0) + a ((x1 - b) - x0) */
-  for (i = 0; i < MA_NU; ++i) c.f_h_cutoff[i] = (real)3;
-  MA(ctrl_commit)(&c);
+  for (i = 0; i < MA_NU; ++i) cp.f_h_cutoff[i] = (real)3;
+  MA(ctrl_commit)(&c, &cp);
   MA(ctrl_reset)(&c);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   for (i = 0; i < MA_NU; ++i) in.f_h[i] += (real)2;
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   for (i = 0; i < MA_NU; ++i)
-    CHECK(close_to(out.f_h[i], (double)x0[i] + (double)coeff((real)3, c.dt) * 2.0, 10.0),
+    CHECK(close_to(out.f_h[i], (double)x0[i] + (double)coeff((real)3, cp.dt) * 2.0, 10.0),
           "bias subtracted before the filter, comp %d", i);
   /* validation */
   {
@@ -182,18 +183,18 @@ static void test_bias(void) {
     for (k = 0; k < 4; ++k) {
       for (i = 0; i < MA_NU; i += MA_NU - 1) {
         fresh();
-        c.f_h_bias[i] = bad[k];
-        CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_BIAS, "bad bias %g rejected",
+        cp.f_h_bias[i] = bad[k];
+        CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_BIAS, "bad bias %g rejected",
               (double)bad[k]);
       }
     }
     fresh();
-    c.f_h_bias[0] = c.f_max;
-    c.f_h_bias[1] = -c.f_max;
-    CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "|bias| = f_max accepted");
+    cp.f_h_bias[0] = cp.f_max;
+    cp.f_h_bias[1] = -cp.f_max;
+    CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "|bias| = f_max accepted");
     /* a NaN bias is an invalid parameter, never a NaN torque */
-    c.f_h_bias[2] = (real)NAN;
-    MA(ctrl_commit)(&c);
+    cp.f_h_bias[2] = (real)NAN;
+    MA(ctrl_commit)(&c, &cp);
     CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_FAULT && out.fault == MA_CTRL_FAULT_PARAMS,
           "NaN bias at step time: parameter fault");
     CHECK(t_all_finite(out.tau, MA_N) && (out.status & MA_CTRL_HOLD), "gravity hold");
@@ -206,21 +207,21 @@ static void test_filter_validation(void) {
   for (k = 0; k < 4; ++k) {
     for (i = 0; i < MA_NU; i += MA_NU - 1) {
       fresh();
-      c.f_h_cutoff[i] = bad[k];
-      CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_FILTER, "bad cutoff %g rejected",
+      cp.f_h_cutoff[i] = bad[k];
+      CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_FILTER, "bad cutoff %g rejected",
             (double)bad[k]);
     }
   }
   fresh();
-  c.f_h_cutoff[3] = (real)0.5 / c.dt; /* Nyquist: accepted */
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "cutoff at 1 / (2 dt) accepted");
-  c.f_h_cutoff[3] = (real)0.51 / c.dt;
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_ERR_FILTER, "cutoff above 1 / (2 dt) rejected");
-  c.dt = (real)0.001; /* the same cutoff is below Nyquist at 1 kHz */
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "cutoff valid at a shorter period");
+  cp.f_h_cutoff[3] = (real)0.5 / cp.dt; /* Nyquist: accepted */
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "cutoff at 1 / (2 dt) accepted");
+  cp.f_h_cutoff[3] = (real)0.51 / cp.dt;
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_ERR_FILTER, "cutoff above 1 / (2 dt) rejected");
+  cp.dt = (real)0.001; /* the same cutoff is below Nyquist at 1 kHz */
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "cutoff valid at a shorter period");
   fresh();
-  c.f_h_cutoff[0] = (real)1e-30; /* tiny but valid: a = 0 or nearly, y holds */
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "tiny cutoff accepted");
+  cp.f_h_cutoff[0] = (real)1e-30; /* tiny but valid: a = 0 or nearly, y holds */
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "tiny cutoff accepted");
 }
 
 static void test_tare(void) {
@@ -238,15 +239,15 @@ static void test_tare(void) {
   /* errors first */
   CHECK(MA(ctrl_tare_add)(&c, x0, NULL) == MA_CTRL_ERR_TARE, "add without begin");
   CHECK(MA(ctrl_tare_end)(&c) == MA_CTRL_ERR_TARE, "end without begin");
-  CHECK(MA(ctrl_tare_begin)(&c) == MA_CTRL_OK, "begin");
+  CHECK(MA(ctrl_tare_begin)(&c, &t_tare) == MA_CTRL_OK, "begin");
   CHECK(MA(ctrl_tare_end)(&c) == MA_CTRL_ERR_TARE, "end with no samples");
-  CHECK(c.tare_active == 0, "end ends the tare");
-  for (i = 0; i < MA_NU; ++i) CHECK(c.f_h_bias[i] == (real)0, "bias unchanged after an error");
-  CHECK(MA(ctrl_tare_begin)(NULL) == MA_CTRL_ERR_NULL && MA(ctrl_tare_end)(NULL) ==
+  CHECK(c.tare == NULL, "end ends the tare");
+  for (i = 0; i < MA_NU; ++i) CHECK(c.active.f_h_bias[i] == (real)0, "bias unchanged after an error");
+  CHECK(MA(ctrl_tare_begin)(NULL, &t_tare) == MA_CTRL_ERR_NULL && MA(ctrl_tare_end)(NULL) ==
         MA_CTRL_ERR_NULL && MA(ctrl_tare_add)(NULL, x0, NULL) == MA_CTRL_ERR_NULL &&
         MA(ctrl_tare_add)(&c, NULL, NULL) == MA_CTRL_ERR_NULL, "NULL");
   /* N samples of raw = expected + bias + zero-mean "noise": the mean is the bias */
-  CHECK(MA(ctrl_tare_begin)(&c) == MA_CTRL_OK, "begin");
+  CHECK(MA(ctrl_tare_begin)(&c, &t_tare) == MA_CTRL_OK, "begin");
   for (k = 0; k < n; ++k) {
     for (i = 0; i < MA_NU; ++i) {
       real noise = (real)0.3 * (real)(((k * 7 + i * 3) % 11) - 5);
@@ -258,7 +259,7 @@ static void test_tare(void) {
       real saved = raw[3];
       raw[3] = (real)NAN;
       CHECK(MA(ctrl_tare_add)(&c, raw, expected) == MA_CTRL_ERR_TARE, "NaN sample refused");
-      raw[3] = c.f_max * (real)2;
+      raw[3] = cp.f_max * (real)2;
       CHECK(MA(ctrl_tare_add)(&c, raw, expected) == MA_CTRL_ERR_TARE, "huge sample refused");
       raw[3] = saved;
       expected[5] = (real)INFINITY;
@@ -266,45 +267,48 @@ static void test_tare(void) {
       expected[5] = (real)(5 % 3) - (real)1;
     }
   }
-  CHECK(c.tare_count == n, "count %d", c.tare_count);
+  CHECK(t_tare.count == n, "count %d", t_tare.count);
   CHECK(MA(ctrl_tare_end)(&c) == MA_CTRL_OK, "end");
   for (i = 0; i < MA_NU; ++i)
-    CHECK(close_to(c.f_h_bias[i], mean[i], 100.0), "bias = mean, comp %d: %g vs %g", i,
-          (double)c.f_h_bias[i], mean[i]);
-  CHECK(MA(ctrl_commit)(&c) == MA_CTRL_OK, "tared bias validates");
+    CHECK(close_to(c.active.f_h_bias[i], mean[i], 100.0), "bias = mean, comp %d: %g vs %g", i,
+          (double)c.active.f_h_bias[i], mean[i]);
+  MA(ctrl_params_get)(&c, &cp); /* the tared bias into the caller's parameters */
+  CHECK(cp.f_h_bias[0] == c.active.f_h_bias[0] && MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK,
+        "tared bias validates");
   /* the bias in the raw input is removed after the tare */
   for (i = 0; i < MA_NU; ++i) in.f_h[i] = x0[i] + (real)mean[i];
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK, "step");
   for (i = 0; i < MA_NU; ++i)
     CHECK(close_to(out.f_h[i], (double)x0[i], 100.0), "bias removed, comp %d", i);
   /* expected NULL = zeros; a mean beyond f_max: ERR_BIAS and the bias is kept */
-  CHECK(MA(ctrl_tare_begin)(&c) == MA_CTRL_OK, "begin");
+  CHECK(MA(ctrl_tare_begin)(&c, &t_tare) == MA_CTRL_OK, "begin");
   for (i = 0; i < MA_NU; ++i) raw[i] = (real)2;
   CHECK(MA(ctrl_tare_add)(&c, raw, NULL) == MA_CTRL_OK, "add, NULL expected");
   CHECK(MA(ctrl_tare_end)(&c) == MA_CTRL_OK, "end");
-  for (i = 0; i < MA_NU; ++i) CHECK(c.f_h_bias[i] == (real)2, "NULL expected reads as 0");
-  CHECK(MA(ctrl_tare_begin)(&c) == MA_CTRL_OK, "begin");
+  for (i = 0; i < MA_NU; ++i) CHECK(c.active.f_h_bias[i] == (real)2, "NULL expected reads as 0");
+  CHECK(MA(ctrl_tare_begin)(&c, &t_tare) == MA_CTRL_OK, "begin");
   for (i = 0; i < MA_NU; ++i) {
-    raw[i] = c.f_max;
-    expected[i] = -c.f_max; /* raw - expected = 2 f_max */
+    raw[i] = cp.f_max;
+    expected[i] = -cp.f_max; /* raw - expected = 2 f_max */
   }
   CHECK(MA(ctrl_tare_add)(&c, raw, expected) == MA_CTRL_OK, "add");
   CHECK(MA(ctrl_tare_end)(&c) == MA_CTRL_ERR_BIAS, "mean beyond f_max: ERR_BIAS");
-  for (i = 0; i < MA_NU; ++i) CHECK(c.f_h_bias[i] == (real)2, "bias kept after ERR_BIAS");
+  for (i = 0; i < MA_NU; ++i) CHECK(c.active.f_h_bias[i] == (real)2, "bias kept after ERR_BIAS");
   /* a tare re-primes the filter; ctrl_reset keeps a tare in progress and the bias */
-  for (i = 0; i < MA_NU; ++i) c.f_h_cutoff[i] = (real)5;
-  MA(ctrl_commit)(&c);
+  MA(ctrl_params_get)(&c, &cp);
+  for (i = 0; i < MA_NU; ++i) cp.f_h_cutoff[i] = (real)5;
+  MA(ctrl_commit)(&c, &cp);
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK && c.filter_primed, "primed");
-  CHECK(MA(ctrl_tare_begin)(&c) == MA_CTRL_OK, "begin");
+  CHECK(MA(ctrl_tare_begin)(&c, &t_tare) == MA_CTRL_OK, "begin");
   CHECK(MA(ctrl_tare_add)(&c, raw, NULL) == MA_CTRL_OK, "add");
   MA(ctrl_reset)(&c);
-  CHECK(c.tare_active == 1 && c.tare_count == 1, "reset keeps the tare in progress");
-  CHECK(c.f_h_bias[0] == (real)2, "reset keeps the bias");
+  CHECK(c.tare == &t_tare && t_tare.count == 1, "reset keeps the tare in progress");
+  CHECK(c.active.f_h_bias[0] == (real)2, "reset keeps the bias");
   CHECK(MA(ctrl_step)(&c, &in, &out) == MA_CTRL_OK && c.filter_primed, "primed");
   CHECK(MA(ctrl_tare_end)(&c) == MA_CTRL_OK && c.filter_primed == 0, "tare end re-primes");
   /* init: no tare in progress */
-  MA(ctrl_init)(&c);
-  CHECK(c.tare_active == 0 && c.tare_count == 0, "init: no tare");
+  t_init(&c, &cp);
+  CHECK(c.tare == NULL, "init: no tare");
 }
 
 static void test_default_tau_max(void) {
@@ -313,7 +317,7 @@ static void test_default_tau_max(void) {
   fresh();
   for (i = 0; i < MA_N; ++i) {
     real want = lim[i] < (real)1e9 ? lim[i] : (real)500;
-    CHECK(c.tau_max[i] == want, "tau_max[%d] = %g, generated limit %g", i, (double)c.tau_max[i],
+    CHECK(cp.tau_max[i] == want, "tau_max[%d] = %g, generated limit %g", i, (double)cp.tau_max[i],
           (double)lim[i]);
   }
 #if defined(DUAL_PUMA560_ROD_TAU_MAX)
@@ -321,10 +325,10 @@ static void test_default_tau_max(void) {
   {
     static const double puma[6] = {97.6, 186.4, 89.4, 24.2, 20.1, 21.3};
     for (i = 0; i < MA_N; ++i)
-      CHECK(fabs((double)c.tau_max[i] - puma[i % 6]) < 1e-5 * puma[i % 6], "PUMA joint %d", i);
+      CHECK(fabs((double)cp.tau_max[i] - puma[i % 6]) < 1e-5 * puma[i % 6], "PUMA joint %d", i);
   }
 #endif
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "defaults validate");
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "defaults validate");
 }
 
 static void test_default_qd_max(void) {
@@ -333,10 +337,10 @@ static void test_default_qd_max(void) {
   fresh();
   for (i = 0; i < MA_N; ++i) {
     real want = lim[i] < (real)1e9 ? lim[i] : (real)20;
-    CHECK(c.qd_max[i] == want, "qd_max[%d] = %g, generated limit %g", i, (double)c.qd_max[i],
+    CHECK(cp.qd_max[i] == want, "qd_max[%d] = %g, generated limit %g", i, (double)cp.qd_max[i],
           (double)lim[i]);
   }
-  CHECK(MA(ctrl_validate)(&c) == MA_CTRL_OK, "defaults validate");
+  CHECK(MA(ctrl_validate)(&cp) == MA_CTRL_OK, "defaults validate");
 }
 
 int main(void) {

@@ -13,6 +13,15 @@ typedef MA(real) real;
 typedef MA(controller) controller;
 typedef MA(ctrl_input) ctrl_input;
 typedef MA(ctrl_output) ctrl_output;
+typedef MA(ctrl_params) ctrl_params;
+
+/* The caller's buffers of every controller of a test: one scratch for all (it carries nothing
+ * from one call to the next, so controllers stepped in turn share it, as the header allows)
+ * and the calibrations' sums. */
+static MA(ctrl_scratch) t_scratch;
+static MA(tare_sums) t_tare;
+static MA(payload_sums) t_payload;
+static MA(friction_sums) t_friction;
 
 #if MA_DIM(SINGLE_PRECISION)
 #define T_REAL_MAX FLT_MAX
@@ -74,6 +83,14 @@ static inline real t_clamp(real x, real lim) {
   return x > lim ? lim : (x < -lim ? -lim : x);
 }
 
+/* ctrl_init with the shared scratch, and *p the defaults it put in c (unused by some tests). */
+static inline int t_init(controller *c, ctrl_params *p) {
+  int rc = MA(ctrl_init)(c, &t_scratch);
+  MA(ctrl_params_get)(c, p);
+  (void)t_tare, (void)t_payload, (void)t_friction;
+  return rc;
+}
+
 /* A usable joint state: 40 % of the way through each joint's range (0.3 where the range is
  * unbounded), velocities small; wrist wrenches small. References: the measured pose plus a
  * small offset, zero velocity and acceleration, a small force reference. */
@@ -82,7 +99,7 @@ static inline void t_nominal_input(controller *c, ctrl_input *in) {
   real z[MA_NU], R_a[9], u[MA_NU], h[MA_NU], w[MA_R];
   memset(in, 0, sizeof *in);
   for (i = 0; i < MA_N; ++i) {
-    real lo = c->q_min[i], hi = c->q_max[i];
+    real lo = c->active.q_min[i], hi = c->active.q_max[i];
     in->theta[i] = (hi - lo < (real)100) ? lo + (real)0.4 * (hi - lo) : (real)0.3;
     in->dtheta[i] = (real)0.1 * (real)((i % 3) - 1);
   }
@@ -90,8 +107,8 @@ static inline void t_nominal_input(controller *c, ctrl_input *in) {
     in->f_h[i] = (real)(i % 5) - (real)2;
     in->h_d[i] = (real)0.5 * (real)((i % 4) - 1);
   }
-  MA(measure)(in->theta, in->dtheta, in->f_h, in->du_d, c->payload, z, R_a, u, h, w, c->terms,
-              &c->work);
+  MA(measure)(in->theta, in->dtheta, in->f_h, in->du_d, c->active.payload, z, R_a, u, h, w,
+              c->scratch->terms, &c->scratch->work);
   for (i = 0; i < MA_NU; ++i) in->z_d[i] = z[i] + (real)0.01;
 }
 

@@ -1,17 +1,17 @@
-/* test_work.c: the controller's scratch is sized for the functions the runtime calls, and they
+/* test_work.c: the controller's scratch (the caller's MA(ctrl_scratch)) is sized for the functions the runtime calls, and they
  * never reach beyond it (issue 29 item 4).
  *  - the generated <PREFIX>_SZ_*_STEP (the maxima over the functions that take
  *    <prefix>_step_work) are at most the model's <PREFIX>_SZ_* and the real work is smaller;
- *    the controller's work member is a <prefix>_step_work and its last member;
+ *    the scratch's work member is a <prefix>_step_work and its last member;
  *  - every function that takes <prefix>_step_work, called on a work allocated alone on the
  *    heap, and every path of the runtime that calls them (ctrl_step exact and damped, with the
  *    friction compensation, the observer and a friction identification, the safe output, the
- *    payload identification), on a controller allocated alone; w is the work's last array and
- *    the work the controller's last member, so an access past the smaller work leaves the
+ *    payload identification), on a scratch allocated alone; w is the work's last array and
+ *    the work the scratch's last member, so an access past the smaller work leaves the
  *    allocation (under ASan the bytes of tail padding after w, 4 in float, are poisoned too):
  *    under ASan (runtime_checks' asan build, -DMULTIARM_SANITIZE=ON) a heap-buffer-overflow,
  *    which fails this test (a work one real short is caught in measure, the largest); the
- *    split step of every arm too (each board alone on the heap: its kernels are the ones the
+ *    split step of every arm too (each board's scratch alone on the heap: its kernels are the ones the
  *    function test calls on the exact work). Without ASan it checks the sizes and that every
  *    call returns. */
 #include "test_util.h"
@@ -31,9 +31,9 @@
 #endif
 
 /* The bytes from a work's start to the end of w, its last array, and the same for a
- * controller, whose last member is its work. */
+ * scratch, whose last member is its work. */
 #define STEP_WORK_EXTENT (offsetof(MA(step_work), w) + sizeof(((MA(step_work) *)0)->w))
-#define CONTROLLER_EXTENT (offsetof(MA(controller), work) + STEP_WORK_EXTENT)
+#define SCRATCH_EXTENT (offsetof(MA(ctrl_scratch), work) + STEP_WORK_EXTENT)
 
 /* size bytes on the heap, of which those from used on (tail padding) are poisoned under ASan. */
 static void *alloc_poisoned(size_t size, size_t used) {
@@ -66,10 +66,10 @@ static void test_sizes(void) {
   CHECK(MA_DIM(SZ_W_STEP) < MA_DIM(SZ_W), "the step's work %d below the model's %d",
         MA_DIM(SZ_W_STEP), MA_DIM(SZ_W));
   CHECK(sizeof(MA(step_work)) < sizeof(MA(work)), "the step's scratch is the smaller");
-  CHECK(sizeof(((MA(controller) *)0)->work) == sizeof(MA(step_work)),
-        "the controller holds a step work");
-  CHECK(offsetof(MA(controller), work) + sizeof(MA(step_work)) == sizeof(MA(controller)),
-        "the work is the controller's last member");
+  CHECK(sizeof(((MA(ctrl_scratch) *)0)->work) == sizeof(MA(step_work)),
+        "the scratch holds a step work");
+  CHECK(offsetof(MA(ctrl_scratch), work) + sizeof(MA(step_work)) == sizeof(MA(ctrl_scratch)),
+        "the work is the scratch's last member");
   CHECK(STEP_WORK_EXTENT <= sizeof(MA(step_work)) &&
             sizeof(MA(step_work)) - STEP_WORK_EXTENT < sizeof(void *),
         "w is the work's last member");
@@ -125,45 +125,53 @@ static void test_functions(const ctrl_input *in, const real *payload) {
   free_poisoned(work, sizeof *work);
 }
 
-/* The runtime's paths, on a controller alone on the heap, up to the end of its work's w. */
+/* The runtime's paths, on a controller and its scratch alone on the heap, up to the end of its
+ * work's w. */
 static void test_runtime_paths(const ctrl_input *nominal) {
-  controller *c = (controller *)alloc_poisoned(sizeof(controller), CONTROLLER_EXTENT);
+  controller *c = (controller *)malloc(sizeof(controller));
+  MA(ctrl_scratch) *s =
+      (MA(ctrl_scratch) *)alloc_poisoned(sizeof(MA(ctrl_scratch)), SCRATCH_EXTENT);
+  ctrl_params p;
   ctrl_input in = *nominal;
   ctrl_output out;
   MA(payload_estimate) est;
   MA(friction_estimate) fest;
   int i, k, ok = 1;
-  if (!c) { CHECK(0, "malloc"); return; }
-  MA(ctrl_init)(c);
+  if (!c || !s) { CHECK(0, "malloc"); free(c); free_poisoned(s, sizeof *s); return; }
+  MA(ctrl_init)(c, s);
+  MA(ctrl_defaults)(&p);
   for (i = 0; i < MA_N; ++i) {
-    c->fr_viscous[i] = (real)0.2;
-    c->fr_coulomb_pos[i] = (real)0.5;
-    c->fr_coulomb_neg[i] = (real)-0.5;
-    c->dob_max[i] = (real)5;
+    p.fr_viscous[i] = (real)0.2;
+    p.fr_coulomb_pos[i] = (real)0.5;
+    p.fr_coulomb_neg[i] = (real)-0.5;
+    p.dob_max[i] = (real)5;
   }
-  c->dob_cutoff = (real)10;
-  CHECK(MA(ctrl_commit)(c) == MA_CTRL_OK, "friction and observer on commit");
+  p.dob_cutoff = (real)10;
+  CHECK(MA(ctrl_commit)(c, &p) == MA_CTRL_OK, "friction and observer on commit");
   for (i = 0; i < MA_NU; ++i) in.u_d[i] = (real)0.02 * (real)((i % 3) - 1);
-  CHECK(MA(ctrl_friction_begin)(c, (real)0) == MA_CTRL_OK, "a friction identification runs");
+  CHECK(MA(ctrl_friction_begin)(c, &t_friction, (real)0) == MA_CTRL_OK,
+        "a friction identification runs");
   for (k = 0; k < 6; ++k) { /* exact inverse: measure, control, velocity, rnea */
     for (i = 0; i < MA_N; ++i) in.dtheta[i] = nominal->dtheta[i] + (real)0.01 * (real)k;
     ok &= MA(ctrl_step)(c, &in, &out) == MA_CTRL_OK;
   }
   (void)MA(ctrl_friction_end)(c, &fest);
-  c->manipulability_min = (real)1e9; /* damped: control_dls, velocity_dls */
-  CHECK(MA(ctrl_commit)(c) == MA_CTRL_OK, "damped commit");
+  MA(ctrl_params_get)(c, &p);
+  p.manipulability_min = (real)1e9; /* damped: control_dls, velocity_dls */
+  CHECK(MA(ctrl_commit)(c, &p) == MA_CTRL_OK, "damped commit");
   for (k = 0; k < 3; ++k) ok &= MA(ctrl_step)(c, &in, &out) == MA_CTRL_OK;
   CHECK(ok && (out.status & MA_CTRL_DAMPED) && !t_all_zero(out.tau_fr, MA_N),
         "exact and damped steps with friction and observer (status %u)", out.status);
   in.f_h[0] = (real)NAN; /* the safe output: measure, control_dls */
   CHECK(MA(ctrl_step)(c, &in, &out) == MA_CTRL_FAULT && (out.status & MA_CTRL_HOLD), "hold");
-  CHECK(MA(ctrl_payload_begin)(c) == MA_CTRL_OK, "payload identification"); /* sensor, z */
+  CHECK(MA(ctrl_payload_begin)(c, &t_payload) == MA_CTRL_OK, "payload identification");
   for (k = 0; k < 3; ++k) {
     for (i = 0; i < MA_N; ++i) in.theta[i] = nominal->theta[i] + (real)0.05 * (real)(k * (i % 2));
     CHECK(MA(ctrl_payload_add)(c, in.theta, nominal->f_h) == MA_CTRL_OK, "payload sample %d", k);
   }
-  (void)MA(ctrl_payload_end)(c, &est);
-  free_poisoned(c, sizeof *c);
+  (void)MA(ctrl_payload_end)(c, &est); /* sensor, z */
+  free(c);
+  free_poisoned(s, sizeof *s);
 }
 
 /* Arm k's board input from the nominal state (the references on every board). */
@@ -180,10 +188,12 @@ static void board_input_of(const ctrl_input *nominal, int k, MA(board_input) *bi
   memcpy(bin->z_d, nominal->z_d, sizeof bin->z_d);
 }
 
-/* The split step: one board per arm, each alone on the heap (arm<i>_measure, couple,
- * couple_control, arm<i>_torque and _torque_dls, arm<i>_rnea). */
+/* The split step: one board per arm, each and its scratch alone on the heap (arm<i>_measure,
+ * couple, couple_control, arm<i>_torque and _torque_dls, arm<i>_rnea). */
 static void test_boards(const ctrl_input *nominal) {
   MA(board) *b[MA_R];
+  MA(ctrl_scratch) *s[MA_R];
+  ctrl_params p;
   MA(msg_up) msgs[MA_R];
   const MA(msg_up) *sent[MA_R];
   MA(board_input) bin;
@@ -191,16 +201,18 @@ static void test_boards(const ctrl_input *nominal) {
   int k, step, ok = 1;
   for (k = 0; k < MA_R; ++k) {
     b[k] = (MA(board) *)malloc(sizeof *b[k]);
-    if (!b[k]) { CHECK(0, "malloc"); return; }
-    MA(board_init)(b[k], k);
-    b[k]->c.dob_cutoff = (real)10;
-    CHECK(MA(ctrl_commit)(&b[k]->c) == MA_CTRL_OK, "board %d commits", k);
+    s[k] = (MA(ctrl_scratch) *)alloc_poisoned(sizeof(MA(ctrl_scratch)), SCRATCH_EXTENT);
+    if (!b[k] || !s[k]) { CHECK(0, "malloc"); return; }
+    MA(board_init)(b[k], k, s[k]);
+    MA(ctrl_defaults)(&p);
+    p.dob_cutoff = (real)10;
+    CHECK(MA(ctrl_commit)(&b[k]->c, &p) == MA_CTRL_OK, "board %d commits", k);
   }
   for (step = 0; step < 6; ++step) {
     for (k = 0; k < MA_R; ++k) {
       if (step == 3) { /* damped from step 3 */
-        b[k]->c.manipulability_min = (real)1e9;
-        CHECK(MA(ctrl_commit)(&b[k]->c) == MA_CTRL_OK, "board %d damped commit", k);
+        p.manipulability_min = (real)1e9;
+        CHECK(MA(ctrl_commit)(&b[k]->c, &p) == MA_CTRL_OK, "board %d damped commit", k);
       }
       board_input_of(nominal, k, &bin);
       ok &= MA(board_step_measure)(b[k], &bin, &msgs[k]) == MA_CTRL_OK;
@@ -212,16 +224,20 @@ static void test_boards(const ctrl_input *nominal) {
     }
   }
   CHECK(ok && (bout.status & MA_CTRL_DAMPED), "six split steps on every board, exact then damped");
-  for (k = 0; k < MA_R; ++k) free(b[k]);
+  for (k = 0; k < MA_R; ++k) {
+    free(b[k]);
+    free_poisoned(s[k], sizeof *s[k]);
+  }
 }
 
 int main(void) {
   static controller c0;
+  static ctrl_params c0p;
   ctrl_input in;
-  MA(ctrl_init)(&c0);
+  t_init(&c0, &c0p);
   t_nominal_input(&c0, &in);
   test_sizes();
-  test_functions(&in, c0.payload);
+  test_functions(&in, c0p.payload);
   test_runtime_paths(&in);
   test_boards(&in);
   return t_report("test_work");
