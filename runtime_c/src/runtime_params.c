@@ -23,7 +23,7 @@ static real low_pass_alpha(real f_c, real dt) { return -M_(expm1)(-TWO_PI * f_c 
 static void activate(MA(controller) *c, const MA(ctrl_params) *from) {
   const MA(ctrl_params) *p = &c->active;
   int i;
-  c->active = *from;
+  if (from != p) c->active = *from;
   c->z_integral_on = 0;
   for (i = 0; i < MA_NU; ++i) c->z_integral_on |= p->ki_z[i] > C_(0.0);
   c->friction_on = MA(rt_friction_nonzero)(p);
@@ -79,10 +79,9 @@ void MA(ctrl_defaults)(MA(ctrl_params) *p) {
 }
 
 int MA(ctrl_init)(MA(controller) *c, MA(ctrl_scratch) *scratch) {
-  MA(ctrl_params) defaults;
   if (!c || !scratch) return MA_CTRL_ERR_NULL;
-  MA(ctrl_defaults)(&defaults);
-  activate(c, &defaults);
+  MA(ctrl_defaults)(&c->active); /* in place: no second copy on the stack */
+  activate(c, &c->active);
   c->committed = 0u; /* the caller commits (see the header: code that forgets faults) */
   c->tare = NULL;
   c->ident = NULL;

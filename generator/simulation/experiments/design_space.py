@@ -88,12 +88,18 @@ def run_point(point: dict) -> dict:
     return out
 
 
-def points(plants=PLANTS, sensing=DEFAULT_SENSING) -> list[dict]:
-    """Every combination (module docstring), press and track each."""
+def points(
+    plants=PLANTS,
+    sensing=DEFAULT_SENSING,
+    knowledge=KNOWLEDGE,
+    resolutions=RESOLUTIONS,
+    periods=PERIODS,
+) -> list[dict]:
+    """Every combination of the given axes (module docstring), press and track each."""
     return [
         dict(experiment=e, plant=p, friction=f, resolution=r, period=t, sensing=s)
         for p, s, f, r, t, e in itertools.product(
-            plants, sensing, KNOWLEDGE, RESOLUTIONS, PERIODS, EXPERIMENTS
+            plants, sensing, knowledge, resolutions, periods, EXPERIMENTS
         )
     ]
 
@@ -153,8 +159,14 @@ def markdown(runs: list[dict]) -> str:
         "|---|---|---|---|---|---|---|---|" + ("---|" if column else ""),
     ]
     plants = sorted({r["plant"] for r in runs}, key=PLANTS.index)
-    for p, s, f, r, t in itertools.product(plants, sensings, KNOWLEDGE, RESOLUTIONS, PERIODS):
-        lines.append(_row(runs, p, f, r, t, s if column else None))
+    have = {
+        (r["plant"], bool(r.get("sensing", False)), r["friction"], r["resolution"], r["period"])
+        for r in runs
+    }
+    for key in itertools.product(plants, sensings, KNOWLEDGE, RESOLUTIONS, PERIODS):
+        if key in have:  # a point of an axis a sweep did not run has no row
+            p, s, f, r, t = key
+            lines.append(_row(runs, p, f, r, t, s if column else None))
     return "\n".join(lines) + "\n"
 
 
@@ -206,19 +218,24 @@ def main(argv: list[str] | None = None) -> int:
         default="off",
         help="the sensing axis: off (default, the committed table's points), on, or both",
     )
+    p.add_argument("--knowledge", nargs="+", choices=KNOWLEDGE, default=list(KNOWLEDGE))
+    p.add_argument("--resolutions", nargs="+", type=float, default=list(RESOLUTIONS))
+    p.add_argument("--periods", nargs="+", type=float, default=list(PERIODS), help="seconds")
     args = p.parse_args(argv)
     out = Path(args.out)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     sensing = {"off": (False,), "on": (True,), "both": SENSING}[args.joint_torque_sensing]
-    every = points(args.plants, sensing)
-    done = [out / "runs" / point_name(p) for p in every]
-    todo = [p for p, f in zip(every, done, strict=True) if not f.is_file()]
+    every = points(args.plants, sensing, args.knowledge, args.resolutions, args.periods)
+    todo = [p for p in every if not (out / "runs" / point_name(p)).is_file()]
     print(f"{len(every) - len(todo)} of {len(every)} runs kept from {out / 'runs'}", flush=True)
     with ProcessPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         for k, r in enumerate(pool.map(run_point, todo), 1):
             replace_atomically(out / "runs" / point_name(r), json.dumps(r, indent=1).encode())
             print(f"[{k}/{len(todo)}] {json.dumps(r)}", flush=True)
-    runs = [json.loads(f.read_text(encoding="utf-8")) for f in done]
+    # the table: every run kept in runs/ on the whole grid (earlier sweeps' axes included)
+    grid = points(PLANTS, SENSING, KNOWLEDGE, RESOLUTIONS, PERIODS)
+    kept = [out / "runs" / point_name(p) for p in grid]
+    runs = [json.loads(f.read_text(encoding="utf-8")) for f in kept if f.is_file()]
     replace_atomically(out / "design_space.json", json.dumps(runs, indent=1).encode())
     replace_atomically(out / "design_space.md", markdown(runs).encode())
     tmp = out / "design_space.partial.png"
