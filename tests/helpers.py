@@ -267,12 +267,14 @@ _FK_ARMS = {
     "puma560": PumaFK,
     "panda": lambda: UrdfFK("panda_description/urdf/panda.urdf", "panda_link0", "panda_hand_tcp"),
     "ur5": lambda: UrdfFK("ur_description/urdf/ur5_robot.urdf", "base_link", "tool0"),
+    "xarm7": lambda: UrdfFK("xarm_description/urdf/xarm7.urdf", "link_base", "link_eef"),
 }
 _FK = {}
 
 
 def fk_of(arm: str):
-    """Pinocchio's forward kinematics of the arm named ``arm`` (puma560, panda, ur5), cached."""
+    """Pinocchio's forward kinematics of the arm named ``arm`` (puma560, panda, ur5, xarm7),
+    cached."""
     if arm not in _FK:
         _FK[arm] = _FK_ARMS[arm]()
     return _FK[arm]

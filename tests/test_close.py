@@ -30,7 +30,7 @@ from generator.description.system_file import HEADER
 from helpers import DELETE, ROOT, edited, fk_of, pose_rpy, write_toml
 
 EXAMPLES = ROOT / "examples"
-SYSTEMS = ("ur5_pair_box", "ur5_panda_plate")
+SYSTEMS = ("ur5_pair_box", "ur5_panda_plate", "xarm7_pair_box")
 HAND_TOL = 1e-9
 """Object-pose agreement (m / rad) of the written file under Pinocchio's kinematics: the solver
 stops at 1e-12 and the file rounds angles to 1e-10 deg (2e-12 rad, 2e-12 m at 1 m reach) and

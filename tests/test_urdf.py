@@ -346,6 +346,7 @@ URDF_ARMS = {
     "ur5": REPO / "examples" / "arms" / "ur5.toml",
     "ur10": REPO / "examples" / "arms" / "ur10.toml",
     "jaco2": REPO / "examples" / "arms" / "jaco2.toml",
+    "xarm7": REPO / "examples" / "arms" / "xarm7.toml",
     "mini": REPO / "tests" / "bad_inputs" / "urdf" / "ok_mini.toml",
 }
 """Every URDF arm the repository uses (the preset, the example arms, the corpus's base); the
