@@ -26,6 +26,7 @@ from generator.simulation.control.runtime_controller import RuntimeController
 from generator.simulation.experiments.calibration import identify_friction
 from generator.simulation.experiments.closed_loop import cell_for
 from generator.simulation.experiments.scenarios import Scenario, experiment_by_name, reachable
+from generator.simulation.plant.hardware import Hardware
 from generator.simulation.plant.profile import ModelMismatch, profile_by_name
 
 from helpers import prepared_for_calibration
@@ -35,17 +36,18 @@ SPEED = 0.3
 """rad/s: where the friction torque is compared."""
 
 
-def _identified(plant: str, factor: float, seed: int) -> tuple[dict, RuntimeController]:
+def _identified(
+    plant: str, factor: float, seed: int, period: float = 0.007
+) -> tuple[dict, RuntimeController]:
     system = load_system("dual_puma560_rod")
-    profile = profile_by_name("realistic", seed=seed)
+    profile = Hardware("test", period, 1.0e-4).applied(profile_by_name("realistic", seed=seed))
     profile = dataclasses.replace(
         profile, mismatch=dataclasses.replace(profile.mismatch or ModelMismatch(), friction=factor)
     )
     config, _ = reachable(system, experiment_by_name("track"))
     scenario = Scenario(system, config)
-    cell = cell_for(
-        system, "track", profile=profile, gains=derive(system, "track", profile).gains, plant=plant
-    )
+    gains = derive(system, "track", profile, period=period).gains
+    cell = cell_for(system, "track", profile=profile, gains=gains, plant=plant, dt_ctrl=period)
     ctrl = prepared_for_calibration(cell, scenario)
     return identify_friction(ctrl, cell, scenario), ctrl
 
@@ -78,3 +80,23 @@ def test_identified_friction_is_the_plants(plant, factor, seed):
     used = np.asarray(ctrl.ctrl.fr_viscous) * SPEED + np.asarray(ctrl.ctrl.fr_coulomb_pos)
     err = np.abs(used / (truth_b * SPEED + np.asarray(est["true_coulomb_pos"])) - 1.0)
     assert float(err.max()) <= TORQUE_TOL[plant], err
+
+
+def test_identification_at_2_ms_is_as_good_as_at_7_ms():
+    """At a 2 ms period the paper's 1e-4 rad encoders differenced over one period give velocity
+    steps 3.5 times the 7 ms ones; the runtime fits the means of 7 ms windows
+    (MA_FRICTION_WINDOW), whose telescoped acceleration keeps the fit's standard errors within
+    about 3 times the 7 ms ones (2.1-2.8 times measured). Fitted on single samples (before
+    the windows) this cell kept the description's friction, half the plant's, on some joints
+    (results/hardware: track position 0.19 mm against the exact friction's 0.07 mm); with the
+    windows no joint keeps it and every joint's friction torque is the plant's within the 7 ms
+    bound."""
+    est, _ = _identified("pinocchio", 2.0, 0, period=0.002)
+    assert est["refused"] is None, est["refused"]
+    assert not est["kept_prior_not_significant"], est["kept_prior_not_significant"]
+    truth_b = np.asarray(est["true_viscous"])
+    for side, sign in (("pos", 1.0), ("neg", -1.0)):
+        torque_true = truth_b * SPEED + sign * np.asarray(est[f"true_coulomb_{side}"])
+        torque_est = np.asarray(est["viscous"]) * SPEED + sign * np.asarray(est[f"coulomb_{side}"])
+        err = np.abs(torque_est / torque_true - 1.0)
+        assert float(err.max()) <= TORQUE_TOL["pinocchio"], (side, err)

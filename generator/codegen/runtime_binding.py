@@ -387,6 +387,10 @@ def _structs(manifest: dict, real):
             ("neg", ctypes.c_int * n),
             ("vmax", real * n),
             ("speed_min", real),
+            ("win_phi", real * (2 * n)),
+            ("win_y", real * n),
+            ("win_count", ctypes.c_int),
+            ("win_len", ctypes.c_int),
         ]
 
     class Scratch(ctypes.Structure):

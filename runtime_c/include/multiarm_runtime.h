@@ -252,8 +252,17 @@ enum {
                                         beyond is a data error; -D to hold another object */
 #endif
 #define MA_PAYLOAD_TRIANGLE_TOL 1e-6 /* triangle inequality to 1e-6 of the trace (float-safe) */
-#define MA_FRICTION_SAMPLES_MIN 50   /* friction identification: samples per joint and direction
-                                        (0.35 s at 7 ms) below which a joint is refused */
+#define MA_FRICTION_SAMPLES_MIN 50   /* friction identification: samples (windows, see
+                                        MA_FRICTION_WINDOW) per joint and direction (0.35 s)
+                                        below which a joint is refused */
+#ifndef MA_FRICTION_WINDOW
+#define MA_FRICTION_WINDOW 0.007     /* s: the friction identification's samples are the means of
+                                        consecutive windows of about this length (round(window /
+                                        dt) steps, at least 1): at a 1 ms period the observer's
+                                        raw estimate differences 1 ms velocities, seven times the
+                                        encoders' quantum per step, and a window keeps its noise
+                                        that of the 7 ms the identification was validated at */
+#endif
 #define MA_FRICTION_COND_MAX 1e6     /* largest accepted condition number of a joint's 3 x 3 normal
                                         matrix, columns scaled to unit diagonal */
 #define MA_FRICTION_SIGMA 3.0        /* a negative estimate within this many standard errors of 0
@@ -427,6 +436,9 @@ typedef struct MA(friction_sums) {
   int pos[MA_N], neg[MA_N];  /* samples with v >= speed_min and v <= -speed_min */
   MA(real) vmax[MA_N];       /* the largest |v| among them */
   MA(real) speed_min;        /* |v| below it: the sample is not used */
+  MA(real) win_phi[MA_N][2]; /* the current window's sums of v and tanh(v / fr_width) ... */
+  MA(real) win_y[MA_N];      /*   ... and of y */
+  int win_count, win_len;    /*   its samples so far, and the window's length in samples */
 } MA(friction_sums);
 
 typedef struct MA(controller) {
@@ -621,12 +633,16 @@ int MA(ctrl_payload_valid)(const MA(real) p[MA_NPAYLOAD]);
  *                                               until friction_end)
  *   ctrl_step(...) during a calibration motion  each step adds one sample per joint, or
  *   ctrl_friction_add(c, v, tau_friction)       one recorded sample (joint velocities, torques)
+ *                                               per committed dt
  *   rc = ctrl_friction_end(c, &estimate);       least squares per joint; commits fr_* on OK
  * ctrl_step's sample is the observer's (see "Disturbance observer"): at t_{k-1}, the friction
  * torque y = tau_fr,mean - tau_d,raw (the torque applied beyond the model's inverse dynamics
  * at the measured acceleration and wrist wrench: the friction plus the model's error) against
  * the reference joint velocity v = J^+ u_d (the regressor free of encoder noise). Per joint the
- * model y = b v + c tanh(v / fr_width) + d is fitted on the samples with |v| >= speed_min: d
+ * model y = b v + c tanh(v / fr_width) + d is fitted on the windows' means (MA_FRICTION_WINDOW:
+ * round(MA_FRICTION_WINDOW / dt) consecutive samples, the committed dt, at least 1; one sample
+ * per window at the default 7 ms) of v, tanh(v / fr_width) and y, which the model holds exactly
+ * as it holds each sample, with |mean v| >= speed_min: d
  * takes what does not change sign with v (a gravity or payload error, the Coulomb asymmetry, which
  * a constant cannot be told from: c+ - |c-| is not identifiable here), c the mean Coulomb level
  * and b the viscous slope (the motion must pass through several speeds in both directions).

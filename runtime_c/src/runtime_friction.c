@@ -98,8 +98,39 @@ int MA(ctrl_friction_begin)(MA(controller) *c, MA(friction_sums) *sums, MA(real)
     sums->vmax[i] = C_(0.0);
   }
   sums->speed_min = speed_min;
+  for (i = 0; i < MA_N; ++i) sums->win_phi[i][0] = sums->win_phi[i][1] = sums->win_y[i] = C_(0.0);
+  sums->win_count = 0;
+  {
+    /* the window in samples of the committed dt (valid, > 0, when committed; 1 otherwise) */
+    const real w = c->active.dt > C_(0.0) ? C_(MA_FRICTION_WINDOW) / c->active.dt : C_(1.0);
+    sums->win_len = w < C_(1.5) ? 1 : (w > C_(1000.0) ? 1000 : (int)(w + C_(0.5)));
+  }
   c->fid = sums;
   return MA_CTRL_OK;
+}
+
+/* One window's means (phi = [v, tanh(v / fr_width), 1], y) into joint i's running means, when
+ * |v| >= speed_min. */
+static void add_window(MA(friction_sums) *f, int i, real v, real s, real y) {
+  const real phi[3] = {v, s, C_(1.0)};
+  real k, *a = f->ata[i];
+  int n;
+  if (v >= f->speed_min && f->pos[i] < 0x3fffffff) ++f->pos[i];
+  else if (v <= -f->speed_min && f->neg[i] < 0x3fffffff) ++f->neg[i];
+  else return;
+  if (M_(fabs)(v) > f->vmax[i]) f->vmax[i] = M_(fabs)(v);
+  n = f->pos[i] + f->neg[i];
+  k = (real)n; /* running means: no growing sum to lose precision in float */
+  a[0] += (phi[0] * phi[0] - a[0]) / k;
+  a[1] += (phi[0] * phi[1] - a[1]) / k;
+  a[2] += (phi[0] - a[2]) / k;
+  a[3] += (phi[1] * phi[1] - a[3]) / k;
+  a[4] += (phi[1] - a[4]) / k;
+  a[5] += (C_(1.0) - a[5]) / k;
+  f->atb[i][0] += (phi[0] * y - f->atb[i][0]) / k;
+  f->atb[i][1] += (phi[1] * y - f->atb[i][1]) / k;
+  f->atb[i][2] += (y - f->atb[i][2]) / k;
+  f->yty[i] += (y * y - f->yty[i]) / k;
 }
 
 int MA(ctrl_friction_add)(MA(controller) *c, const MA(real) v[MA_N],
@@ -112,27 +143,17 @@ int MA(ctrl_friction_add)(MA(controller) *c, const MA(real) v[MA_N],
   for (i = 0; i < MA_N; ++i)
     if (!isfinite(v[i]) || !isfinite(tau_friction[i])) return MA_CTRL_ERR_FRICTION;
   for (i = 0; i < MA_N; ++i) {
-    const real x = v[i], y = tau_friction[i], s = M_(tanh)(x / c->active.fr_width);
-    const real phi[3] = {x, s, C_(1.0)};
-    real k, *a = f->ata[i];
-    int n;
-    if (x >= f->speed_min && f->pos[i] < 0x3fffffff) ++f->pos[i];
-    else if (x <= -f->speed_min && f->neg[i] < 0x3fffffff) ++f->neg[i];
-    else continue;
-    if (M_(fabs)(x) > f->vmax[i]) f->vmax[i] = M_(fabs)(x);
-    n = f->pos[i] + f->neg[i];
-    k = (real)n; /* running means: no growing sum to lose precision in float */
-    a[0] += (phi[0] * phi[0] - a[0]) / k;
-    a[1] += (phi[0] * phi[1] - a[1]) / k;
-    a[2] += (phi[0] - a[2]) / k;
-    a[3] += (phi[1] * phi[1] - a[3]) / k;
-    a[4] += (phi[1] - a[4]) / k;
-    a[5] += (C_(1.0) - a[5]) / k;
-    f->atb[i][0] += (phi[0] * y - f->atb[i][0]) / k;
-    f->atb[i][1] += (phi[1] * y - f->atb[i][1]) / k;
-    f->atb[i][2] += (y - f->atb[i][2]) / k;
-    f->yty[i] += (y * y - f->yty[i]) / k;
+    f->win_phi[i][0] += v[i];
+    f->win_phi[i][1] += M_(tanh)(v[i] / c->active.fr_width);
+    f->win_y[i] += tau_friction[i];
   }
+  if (++f->win_count < f->win_len) return MA_CTRL_OK;
+  for (i = 0; i < MA_N; ++i) {
+    const real k = (real)f->win_count;
+    add_window(f, i, f->win_phi[i][0] / k, f->win_phi[i][1] / k, f->win_y[i] / k);
+    f->win_phi[i][0] = f->win_phi[i][1] = f->win_y[i] = C_(0.0);
+  }
+  f->win_count = 0;
   return MA_CTRL_OK;
 }
 

@@ -113,6 +113,40 @@ static void test_noise_bound(void) {
   }
 }
 
+/* At a 1 ms period the samples are the means of 7-sample windows (MA_FRICTION_WINDOW 7 ms):
+ * noiseless data is still fitted exactly (the model holds the windows' means of v, tanh(v / w)
+ * and y as it holds each sample); at 7 ms a window is one sample, as before the windows. (What
+ * the window is for, the observer's differenced velocity, is the closed-loop test's:
+ * tests/test_calibration_loop.py.) */
+static void test_window_at_1_ms(void) {
+  MA(friction_estimate) e;
+  int i;
+  const double tol = 1e3 * T_TOL;
+  t_init(&c, &cp);
+  cp.dt = (real)0.001;
+  CHECK(MA(ctrl_commit)(&c, &cp) == MA_CTRL_OK, "1 ms commits");
+  CHECK(MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1) == MA_CTRL_OK, "begin");
+  CHECK(t_friction.win_len == 7, "window of %d samples at 1 ms", t_friction.win_len);
+  feed(21000, (real)1.0, 0.0, 0);
+  CHECK(MA(ctrl_friction_end)(&c, &e) == MA_CTRL_OK, "noiseless windows accepted (joint %d)",
+        e.joint);
+  for (i = 0; i < MA_N; ++i) {
+    real b, cm, d;
+    truth(i, &b, &cm, &d);
+    CHECK(e.samples_pos[i] + e.samples_neg[i] <= 3000, "windows, not samples [%d]: %d", i,
+          e.samples_pos[i] + e.samples_neg[i]);
+    CHECK(fabs((double)(e.viscous[i] - b)) <= tol * (double)cp.tau_max[i], "b[%d]", i);
+    CHECK(fabs((double)(e.coulomb_pos[i] - cm)) <= tol * (double)cp.tau_max[i], "c[%d]", i);
+    CHECK(fabs((double)(e.offset[i] - d)) <= tol * (double)cp.tau_max[i], "d[%d]", i);
+  }
+  /* 7 ms: one sample per window, as before the windows */
+  t_init(&c, &cp);
+  CHECK(MA(ctrl_friction_begin)(&c, &t_friction, (real)0.1) == MA_CTRL_OK &&
+            t_friction.win_len == 1,
+        "7 ms: windows of one sample");
+  MA(ctrl_friction_end)(&c, NULL);
+}
+
 /* The data must show the prior wrong before it is replaced: with the prior at the truth plus a
  * small offset (within the noise's standard errors) the prior is kept and nothing is written;
  * with it far off, the estimate is written. */
@@ -353,6 +387,7 @@ int main(void) {
   t_init(&c, &cp);
   test_exact_and_prior_asymmetry();
   test_noise_bound();
+  test_window_at_1_ms();
   test_prior_kept_within_the_noise();
   test_refusals();
   test_parameters_validated();
