@@ -213,3 +213,11 @@ def test_design_space_takes_a_sensing_axis():
     mixed = ds.markdown([run(off[0], 1.5), run(on, 0.5)])
     assert "joint torque sensing" in mixed
     assert "| pinocchio | on | described | 0.0001 | 7 |" in mixed and "| 0.50 |" in mixed
+    # the axes' options choose points; the table has a row per point run, none for the others
+    sub = ds.points(("pinocchio",), (True,), ("identified",), (1e-5,), (0.001,))
+    assert [(p["experiment"], p["sensing"], p["period"]) for p in sub] == [
+        ("track", True, 0.001),
+        ("press", True, 0.001),
+    ]
+    rows = [x for x in ds.markdown([run(sub[0], 0.4)]).splitlines() if x.startswith("| pinocchio")]
+    assert rows == ["| pinocchio | on | identified | 1e-05 | 1 | nan | 0.40 | nan | nan |"]
