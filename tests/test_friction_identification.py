@@ -87,10 +87,10 @@ def test_identification_at_2_ms_is_as_good_as_at_7_ms():
     steps 3.5 times the 7 ms ones; the runtime fits the means of 7 ms windows
     (MA_FRICTION_WINDOW), whose telescoped acceleration keeps the fit's standard errors within
     about 3 times the 7 ms ones (2.1-2.8 times measured). Fitted on single samples (before
-    the windows) this cell kept the description's friction, half the plant's, on some joints
-    (results/hardware: track position 0.19 mm against the exact friction's 0.07 mm); with the
-    windows no joint keeps it and every joint's friction torque is the plant's within the 7 ms
-    bound."""
+    the windows) this cell kept the description's friction, half the plant's, on joint 7 (its
+    standard error 4.6 N m against 2.1 N m now; the track's position 0.19 mm against the exact
+    friction's 0.07 mm); with the windows no joint keeps it and every joint's friction torque is
+    the plant's within the 7 ms bound."""
     est, _ = _identified("pinocchio", 2.0, 0, period=0.002)
     assert est["refused"] is None, est["refused"]
     assert not est["kept_prior_not_significant"], est["kept_prior_not_significant"]
