@@ -536,8 +536,8 @@ void MA(ctrl_params_get)(const MA(controller) *c, MA(ctrl_params) *p);
 int MA(ctrl_validate)(const MA(ctrl_params) *p);
 /* Commits *p (see "Parameters" above): ctrl_validate, then on MA_CTRL_OK a copy of *p into
  * c->active, the parameters every later step reads; returns ctrl_validate's code. *p is not
- * kept: a field written after it is not seen until the next commit. On a refusal the controller has no committed parameters (c->committed = 0) until a commit
- * succeeds: ctrl_step and the board step fault with MA_CTRL_FAULT_PARAMS (the safe output with
+ * kept: a field written after it is not seen until the next commit. On a refusal the
+ * controller has no committed parameters (c->committed = 0) until a commit succeeds: ctrl_step and the board step fault with MA_CTRL_FAULT_PARAMS (the safe output with
  * the model's defaults; the fault latches until ctrl_reset, as any fault). The state (integral,
  * filter, observer) is kept: a gain changed on the fly takes effect at the next step. */
 int MA(ctrl_commit)(MA(controller) *c, const MA(ctrl_params) *p);
