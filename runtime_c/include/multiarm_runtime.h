@@ -640,10 +640,10 @@ int MA(ctrl_payload_valid)(const MA(real) p[MA_NPAYLOAD]);
  * at the measured acceleration and wrist wrench: the friction plus the model's error) against
  * the reference joint velocity v = J^+ u_d (the regressor free of encoder noise). Per joint the
  * model y = b v + c tanh(v / fr_width) + d is fitted on the windows' means (MA_FRICTION_WINDOW:
- * round(MA_FRICTION_WINDOW / dt) consecutive samples, the committed dt, at least 1; one sample
- * per window at the default 7 ms) of v, tanh(v / fr_width) and y, which the model holds exactly
- * as it holds each sample, with |mean v| >= speed_min: d
- * takes what does not change sign with v (a gravity or payload error, the Coulomb asymmetry, which
+ * round(MA_FRICTION_WINDOW / dt) consecutive samples, dt the committed one when the
+ * identification begins, at least 1; one sample per window at the default 7 ms) of v,
+ * tanh(v / fr_width) and y, which the model holds exactly as it holds each sample, with
+ * |mean v| >= speed_min: d takes what does not change sign with v (a gravity or payload error, the Coulomb asymmetry, which
  * a constant cannot be told from: c+ - |c-| is not identifiable here), c the mean Coulomb level
  * and b the viscous slope (the motion must pass through several speeds in both directions).
  * The result keeps the asymmetry of the parameters set before (the prior, e.g. the
