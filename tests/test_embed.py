@@ -199,8 +199,11 @@ target_link_libraries(two_models PRIVATE alpha::model beta::model)
 ROD_MAIN = r"""
 #include "multiarm_runtime.h"
 static dual_puma560_rod_controller c;
+static dual_puma560_rod_ctrl_scratch s;
 int main(void) {
-  return dual_puma560_rod_ctrl_init(&c) != MA_CTRL_OK || dual_puma560_rod_ctrl_validate(&c);
+  dual_puma560_rod_ctrl_params p;
+  dual_puma560_rod_ctrl_defaults(&p);
+  return dual_puma560_rod_ctrl_init(&c, &s) != MA_CTRL_OK || dual_puma560_rod_ctrl_validate(&p);
 }
 """
 
