@@ -514,3 +514,35 @@ def test_compressed_track_keeps_every_segment_and_its_accelerations():
     assert moving[0] is False and any(moving)  # starts at rest, then moves
     with pytest.raises(ValueError, match="compression factor"):
         full.compressed(0.0)
+
+
+def test_rigid_rk4_substeps_keep_a_light_flanges_friction_stable():
+    """The rigid plant's explicit RK4 takes as many substeps as its fastest mode needs
+    (``integrators.rk4_substeps``). On two xArm 7 holding a box the smooth Coulomb law's slope at
+    rest over the flanges' 1.3e-4 kg m² is a 1.5e4 s⁻¹ mode: one 1 ms step per step turned the
+    box at 0.3 rad/s within 7 ms from an exact equilibrium. With the substeps the equilibrium
+    holds to rounding (the hold torques give zero acceleration; 1e-9 rad/s is 1e8 times below
+    what the plain steps gave), and the presets keep one substep (their fastest mode is the
+    constraint stabilisation's 200 s⁻¹), so their runs are unchanged."""
+    from generator.simulation.experiments.scenarios import Scenario, experiment_by_name
+    from generator.simulation.plant.integrators import rk4_substeps
+
+    from helpers import ROOT
+
+    for name, substeps in (
+        (ROOT / "examples" / "systems" / "xarm7_pair_box.closed.toml", None),
+        ("dual_puma560_rod", 1),
+    ):
+        system = load_system(name)
+        plant = Plant(system)
+        theta = np.asarray(Scenario(system, experiment_by_name("track")).start_state().q)
+        q, v = plant.state(theta, np.zeros(plant.n))
+        hold = plant.hold_torque(theta)
+        n = rk4_substeps(plant, q, v, hold, 1e-3)
+        if substeps is not None:
+            assert n == substeps
+            continue
+        assert n >= 8, n  # the mode needs h <= 1.5 / 1.5e4 s
+        for _ in range(7):
+            q, v = plant.step(q, v, hold, 1e-3)
+        assert float(np.max(np.abs(plant.object_twist(q, v)))) < 1e-9

@@ -71,6 +71,28 @@ def rk4_step(plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float):
     return q_new, v_new
 
 
+RK4_STABLE_STEP = 1.5
+"""|λ h| a substep of ``rk4_substeps`` keeps (RK4's real-axis stability bound is 2.785)."""
+
+
+def rk4_substeps(plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float) -> int:
+    """RK4 substeps of a step h that keep the plant's fastest mode, the largest |λ| of
+    ∂a/∂v at (q, v, τ) by finite differences, within ``RK4_STABLE_STEP``: 1 unless the step is
+    too long for it. Why: the smooth Coulomb law's slope at rest, c / w, over a light distal
+    link is a damping mode far faster than the grasp's (two xArm 7 holding a box: 1.5e4 s⁻¹ on
+    the flanges' 1.3e-4 kg m², where every preset's fastest is the constraint stabilisation's
+    200 s⁻¹); explicit RK4 at 1 ms amplifies it from an exact equilibrium."""
+    a0 = plant.acceleration(q, v, tau)
+    eps = 1e-6
+    jac = np.empty((plant.nv, plant.nv))
+    for k in range(plant.nv):
+        dv = np.zeros(plant.nv)
+        dv[k] = eps
+        jac[:, k] = (plant.acceleration(q, v + dv, tau) - a0) / eps
+    lam = float(np.max(np.abs(np.linalg.eigvals(jac))))
+    return max(1, int(np.ceil(lam * h / RK4_STABLE_STEP)))
+
+
 class Ros2:
     """ROS2 (module docstring) with its W⁻¹ cached for ``jacobian_interval`` seconds:
     W = M + γhD + γ²h²K, k_v = W⁻¹(M F_v − γh K F_q), k_q = F_q + γh k_v per stage.

@@ -58,7 +58,7 @@ import pinocchio as pin
 from ...description.system import SystemDescription
 from ...reference.closed_chain import ClosedChain
 from .grasp_springs import GraspSprings
-from .integrators import INTEGRATORS, JACOBIAN_INTERVAL, Ros2, euler_step, rk4_step
+from .integrators import INTEGRATORS, JACOBIAN_INTERVAL, Ros2, euler_step, rk4_step, rk4_substeps
 from .interface import Environment, Measurement, PlantInterface, cross3
 from .rigid_grasp import SOLVER_ACCURACY, SOLVER_MAX_ITERATIONS, RigidGrasp
 from .sensors import ForceSensors, SensorNoise
@@ -157,6 +157,8 @@ class Plant:
             None if torque_limit is None else np.asarray(torque_limit, dtype=float).reshape(self.n)
         )
         self.ros2 = Ros2(JACOBIAN_INTERVAL)
+        self._rk4_substeps: dict[float, int] = {}
+        """RK4 substeps per step length (``integrators.rk4_substeps``, at its first step)."""
 
     @property
     def constraint_models(self):
@@ -296,7 +298,17 @@ class Plant:
             return self.ros2.step(self, q, v, tau, h)
         if self.integrator == "euler":
             return euler_step(self, q, v, tau, h)
-        return rk4_step(self, q, v, tau, h)
+        if h not in self._rk4_substeps:  # the first step of this length (the run's start)
+            self._rk4_substeps[h] = rk4_substeps(self, q, v, tau, h)
+        n = self._rk4_substeps[h]
+        if n == 1:
+            return rk4_step(self, q, v, tau, h)
+        drift = None
+        for _ in range(n):
+            q, v = rk4_step(self, q, v, tau, h / n)
+            drift = drift or self.step_drift  # the violation at the step's start
+        self.step_drift = drift
+        return q, v
 
     def last_drift(self) -> tuple[float, float]:
         """(position m, rotation rad): the largest constraint violation at the state of the
