@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo results test test-slow test-all lint install clean generated notebooks robustness-results
+.PHONY: hardware-results demo results test test-slow test-all lint install clean generated notebooks robustness-results
 
 # The test extra pulls every extra ([all]: Pinocchio, example-robot-data, matplotlib, MuJoCo,
 # SciPy, and Dask so that the Dask test runs rather than skips) and the test tools.
@@ -42,6 +42,25 @@ demo: $(STAMP)
 # The demo into the repository's results/ (the committed snapshot): run it deliberately.
 results:
 	$(MAKE) demo DEMO_DIR=$(CURDIR) IGNORE_VERDICT=-
+
+# The paper's cell on both hardware options (results/hardware/, about 1.5 h on 2 cores): every
+# experiment of the dual and the triple PUMA on both plants at --hardware paper and modern, full
+# length (the runs' metrics.json under results/hardware/targets/<hardware>/, their verdict in
+# results/hardware/targets_<hardware>.md), then the design space's 144 runs.
+HARDWARE_SYSTEMS := dual_puma560_rod triple_puma560_plate
+HARDWARE_EXPERIMENTS := track press surface
+hardware-results: $(STAMP)
+	@for h in paper modern; do for s in $(HARDWARE_SYSTEMS); do for p in pinocchio mujoco; do \
+	  for e in $(HARDWARE_EXPERIMENTS); do run=build/hardware/$$h/$${s}_$${p}_$$e; \
+	  $(MULTIARM) simulate $$e --hardware $$h --system $$s --plant $$p --quiet --out $$run; \
+	  test $$? -le 1 || exit 1; mkdir -p results/hardware/targets/$$h/$${s}_$${p}_$$e; \
+	  cp $$run/metrics.json results/hardware/targets/$$h/$${s}_$${p}_$$e/; \
+	done; done; done; \
+	{ echo "# The paper's cell on --hardware $$h: the verdict of \`make hardware-results\`"; \
+	  echo; echo '```text'; $(MULTIARM) verdict results/hardware/targets/$$h; rc=$$?; \
+	  echo '```'; } > results/hardware/targets_$$h.md; test $$rc -le 1 || exit 1; done
+	$(BIN)/python -m generator.simulation.experiments.design_space --out results/hardware \
+	  --joint-torque-sensing both
 
 # The robustness snapshot (results/robustness*, hours on 2 cores): whole experiments, both plants,
 # the grid and 8 Monte-Carlo draws, then the loop model's boundaries against full-length runs of
