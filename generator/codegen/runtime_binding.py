@@ -798,10 +798,11 @@ class Controller:
         end or the contact frame committed: the fields show them, other pending writes stay
         pending)."""
         for name in names:
+            member = getattr(type(self._p), name)
             ctypes.memmove(
-                ctypes.addressof(self._p) + getattr(type(self._p), name).offset,
-                ctypes.addressof(self._c.active) + getattr(type(self._p), name).offset,
-                getattr(type(self._p), name).size,
+                ctypes.addressof(self._p) + member.offset,
+                ctypes.addressof(self._c.active) + member.offset,
+                member.size,
             )
 
     def check(self) -> None:

@@ -96,9 +96,9 @@ int MA(ctrl_friction_begin)(MA(controller) *c, MA(friction_sums) *sums, MA(real)
     sums->yty[i] = C_(0.0);
     sums->pos[i] = sums->neg[i] = 0;
     sums->vmax[i] = C_(0.0);
+    sums->win_phi[i][0] = sums->win_phi[i][1] = sums->win_y[i] = C_(0.0);
   }
   sums->speed_min = speed_min;
-  for (i = 0; i < MA_N; ++i) sums->win_phi[i][0] = sums->win_phi[i][1] = sums->win_y[i] = C_(0.0);
   sums->win_count = 0;
   {
     /* the window in samples of the committed dt (valid, > 0, when committed; 1 otherwise) */

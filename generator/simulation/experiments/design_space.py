@@ -233,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
             replace_atomically(out / "runs" / point_name(r), json.dumps(r, indent=1).encode())
             print(f"[{k}/{len(todo)}] {json.dumps(r)}", flush=True)
     # the table: every run kept in runs/ on the whole grid (earlier sweeps' axes included)
-    grid = points(PLANTS, SENSING, KNOWLEDGE, RESOLUTIONS, PERIODS)
+    grid = points(PLANTS, SENSING)
     kept = [out / "runs" / point_name(p) for p in grid]
     runs = [json.loads(f.read_text(encoding="utf-8")) for f in kept if f.is_file()]
     replace_atomically(out / "design_space.json", json.dumps(runs, indent=1).encode())

@@ -301,12 +301,10 @@ class Plant:
         if h not in self._rk4_substeps:  # the first step of this length (the run's start)
             self._rk4_substeps[h] = rk4_substeps(self, q, v, tau, h)
         n = self._rk4_substeps[h]
-        if n == 1:
-            return rk4_step(self, q, v, tau, h)
-        drift = None
-        for _ in range(n):
+        q, v = rk4_step(self, q, v, tau, h / n)
+        drift = self.step_drift  # the violation at the step's start, not at a substep's
+        for _ in range(n - 1):
             q, v = rk4_step(self, q, v, tau, h / n)
-            drift = drift or self.step_drift  # the violation at the step's start
         self.step_drift = drift
         return q, v
 
