@@ -26,6 +26,8 @@ two simulators on one physical model. Tolerances, and why:
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import mujoco  # a dependency: a broken install fails here, it does not skip
 import numpy as np
 import pytest
@@ -254,3 +256,47 @@ def test_run_drives_the_mujoco_plant(rod):
     assert np.abs(res["p_a"] - res["p_a"][0]).max() < 1e-4
     assert res["max_drift_position"] < 1e-6
     np.testing.assert_allclose(res["quat_a"][0], [0, 0, 0, 1], atol=1e-9)
+
+
+# ------------------------------------------------------------- a light, heavily damped joint
+def _held_speed(plant, system, seconds: float) -> float:
+    """max |θ̇| after holding ``system`` at home under its hold torques, open loop, 1 ms at a
+    time (the control period's hold), or ∞ once it runs away."""
+    theta = np.asarray(system.home, dtype=float)
+    q, v = plant.state(theta, np.zeros_like(theta))
+    tau = plant.hold_torque(theta)
+    for _ in range(round(seconds / 1e-3)):
+        q, v = plant.step(q, v, tau, 1e-3)
+        if not np.all(np.isfinite(v)) or np.max(np.abs(v)) > 1e3:
+            return np.inf
+    return float(np.max(np.abs(v[: plant.n])))
+
+
+def test_physics_step_resolves_a_light_damped_joint(monkeypatch):
+    """Two xArm 7 (URDF friction, doubled by the realistic profile; 1.4e-4 kg m² and no rotor on
+    the flanges) on the soft weld: the joints' damping mode λ_d ≈ 3.2e4 s⁻¹ cuts the physics
+    step from 0.1 ms to 25 µs (h λ_d ≤ 1), where the hold stays at rest. Left at 0.1 ms (the
+    rule switched off) the same hold runs away within a second (measured: at 0.73 s), so the
+    rule is what holds it. The presets keep their step: their λ_d ≤ 10 s⁻¹."""
+    from generator.simulation.plant import mujoco_plant as mp
+    from generator.simulation.plant.profile import PlantProfile
+
+    profile = PlantProfile.realistic(0)
+    systems = Path(__file__).parents[1] / "examples" / "systems"
+    xarm = load_system(str(systems / "xarm7_pair_box.closed.toml"))
+    plant_system = profile.plant_system(xarm)
+    plant = mp.mujoco_plant(plant_system, profile=profile)
+    assert plant.timestep == pytest.approx(1e-4)
+    assert plant.physics_step == pytest.approx(2.5e-5)
+    assert 3.0e4 < mp.STEP_FACTOR / plant.damping_stable_step() < 3.4e4
+    # at rest to 1e-8 rad/s: the hold torques balance to MuJoCo's solver tolerance
+    assert _held_speed(plant, plant_system, 1.0) < 1e-8
+    monkeypatch.setattr(mp, "STEP_FACTOR", 10.0)  # the rule off: the step stays 0.1 ms
+    loose = mp.mujoco_plant(plant_system, profile=profile)
+    assert loose.physics_step == pytest.approx(1e-4)
+    assert _held_speed(loose, plant_system, 1.0) > 1.0
+    monkeypatch.undo()
+    for name in ("dual_puma560_rod", "dual_panda_rod"):
+        system = load_system(name)
+        preset = mp.mujoco_plant(profile.plant_system(system), profile=profile)
+        assert preset.physics_step == preset.timestep

@@ -40,11 +40,21 @@ Integration (``integrator``, ``timestep``)
       damper's fastest mode. For each direction of the object (mass m_a, principal moments of
       I_a) against r springs with the hands held fixed the eigenvalues of
       J ẍ + r c ẋ + r k x = 0 are computed, and the step is cut to
-      h ≤ ``COMPLIANT_STEP_FACTOR`` / |λ|max (a divisor of ``timestep``). On the dual-PUMA rod
+      h ≤ ``STEP_FACTOR`` / |λ|max (a divisor of ``timestep``). On the dual-PUMA rod
       the spec's c_r = 2ζ√(k_r tr(I_a)/3) = 6.9 N m s/rad acts on the rod's axial moment
       7.5e-5 kg m² (r = 2): a real mode at −1.8e5 s⁻¹, hence h ≈ 5 µs — about 20× slower
       than the weld. (The same mode is there in any plant with this law; an explicit 1 ms RK4
       step is unstable on it.)
+    - Joint damping on a light link: implicitfast takes ``damping`` implicitly, yet a joint
+      whose viscous friction is large against its inertia, held by the soft weld, diverges
+      once h λ_d passes about 2, λ_d the largest generalised eigenvalue of (D, M) over the
+      arms' dofs at home. Two xArm 7 (URDF friction × 2, 1.4e-4 kg m² and no rotor on the
+      flange): λ_d = 3.2e4 s⁻¹; held at home open loop, h λ_d = 3.2 (0.1 ms) runs away at
+      0.73 s, 2.0 drifts to 0.1 rad/s in 1 s, 1.6 to 4e-5 rad/s, 0.8 stays at 1e-11 rad/s
+      (zero damping, a rotor's armature or a critically damped weld each hold it too). So
+      the step is cut to h ≤ ``STEP_FACTOR`` / λ_d as well (``damping_stable_step``); on
+      every preset λ_d ≤ 10 s⁻¹ and the step stays ``timestep``
+      (tests/test_mujoco_plant.py).
 
 Link-side joint torques (``measure``'s ``joint_torque``, ``joint_torque``)
     τ_s = (τ − b·|tanh(θ̇/w)|) + qfrc_passive − armature ⊙ qacc + the friction-dof rows of the
@@ -83,9 +93,9 @@ DEFAULT_TIMESTEP = 2.5e-4
 """s: the physics step (28 per 7 ms control period; see the module docstring)."""
 INTEGRATORS = ("implicitfast", "Euler", "implicit")
 GRASPS = ("weld", "compliant")
-COMPLIANT_STEP_FACTOR = 1.0
-"""h·|λ|max of the compliant grasp's fastest mode at the chosen physics step (semi-implicit
-Euler on a real mode is monotone for h|λ| ≤ 1, stable to 2)."""
+STEP_FACTOR = 1.0
+"""h·|λ|max of the fastest mode the physics step must resolve (the compliant grasp's, the
+joints' damping): semi-implicit Euler on a real mode is monotone for h|λ| ≤ 1, stable to 2."""
 
 
 @dataclass(frozen=True)
@@ -140,7 +150,8 @@ class MujocoPlant:
 
     Attributes: system, xml (the MJCF), model (MjModel), data (MjData), environment, n, r,
     nq, nv, chain (object_q, object_v: the object's slices of q and v), physics_step (the
-    step actually taken: ``timestep``, or less for the compliant grasp), compliance_gains
+    step actually taken: ``timestep``, or less for the compliant grasp or a light damped
+    joint), compliance_gains
     ((k_t, k_r, c_t, c_r), compliant only), step_drift.
     """
 
@@ -197,16 +208,15 @@ class MujocoPlant:
         self.bias_width = COULOMB_BIAS_WIDTH
         self.timestep = float(timestep)
         self.compliance_gains = None
-        self.physics_step = self.timestep
+        self.compliance = None
+        stable = self.damping_stable_step()
         if grasp == "compliant":
             self.compliance = compliance if compliance is not None else Compliance()
             self.compliance_gains = self.compliance.resolved(system)
-            self.physics_step = self.timestep / math.ceil(
-                self.timestep / self.compliant_stable_step() - 1e-9
-            )
-            self.model.opt.timestep = self.physics_step
-        else:
-            self.compliance = None
+            stable = min(stable, self.compliant_stable_step())
+        # a divisor of timestep, so that every control period is whole physics steps
+        self.physics_step = self.timestep / max(1, math.ceil(self.timestep / stable - 1e-9))
+        self.model.opt.timestep = self.physics_step
         # the weld's constraint rows are found per solve (efc_type, efc_id)
         self.forces = MujocoForces(self, joints, friction, environment, self.compliance_gains)
         self.torque_limit = None if torque_limit is None else np.asarray(torque_limit, float)
@@ -460,9 +470,33 @@ class MujocoPlant:
             tau[sl] = g[sl] + np.vstack([jp[:, sl], jr[:, sl]]).T @ f_h
         return tau
 
+    def damping_stable_step(self) -> float:
+        """The largest physics step (s) with h λ_d ≤ ``STEP_FACTOR``, λ_d the fastest mode of
+        the joints' damping over the arms' inertia at home (module docstring, "Integration");
+        ∞ without damping."""
+        m, d, n = self.model, self._aux, self.n
+        damping = np.asarray(m.dof_damping[:n], dtype=float)
+        if not np.any(damping > 0.0):
+            return math.inf
+        home = np.asarray(self.system.home, dtype=float)
+        d.qpos[:], d.qvel[:] = self.to_mujoco(*self.state(home, np.zeros(n)))
+        mujoco.mj_forward(m, d)
+        M = np.zeros((n, n))
+        e, col = np.zeros(m.nv), np.zeros(m.nv)
+        for k in range(n):  # mj_mulM's columns: one signature across MuJoCo's versions
+            e[:] = 0.0
+            e[k] = 1.0
+            mujoco.mj_mulM(m, d, col, e)
+            M[:, k] = col[:n]
+        # λ of M⁻¹D through the symmetric L⁻¹ D L⁻ᵀ (M = L Lᵀ): real and non-negative
+        L = np.linalg.cholesky(0.5 * (M + M.T))
+        Li = np.linalg.inv(L)
+        lam = float(np.max(np.linalg.eigvalsh(Li @ np.diag(damping) @ Li.T)))
+        return STEP_FACTOR / lam
+
     def compliant_stable_step(self) -> float:
         """The largest physics step (s) at which the compliant grasp's fastest mode has
-        h|λ| ≤ COMPLIANT_STEP_FACTOR (object alone against r springs, hands fixed: each of
+        h|λ| ≤ STEP_FACTOR (object alone against r springs, hands fixed: each of
         its translational directions and principal axes)."""
         k_t, k_r, c_t, c_r = self.compliance_gains
         r = self.r
@@ -473,10 +507,10 @@ class MujocoPlant:
         for J, k, c in inertias:
             ev = np.linalg.eigvals(np.array([[0.0, 1.0], [-r * k / J, -r * c / J]]))
             lam_max = max(lam_max, float(np.max(np.abs(ev))))
-        return COMPLIANT_STEP_FACTOR / lam_max
+        return STEP_FACTOR / lam_max
 
 
-__all__ = ["COMPLIANT_STEP_FACTOR", "Compliance", "DEFAULT_TIMESTEP", "MujocoPlant"]
+__all__ = ["STEP_FACTOR", "Compliance", "DEFAULT_TIMESTEP", "MujocoPlant"]
 
 
 def compliant_weld_solref(system: SystemDescription, grasp) -> tuple[float, float]:
