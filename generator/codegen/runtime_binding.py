@@ -213,6 +213,7 @@ _PROBE_FIELDS = [
     (43, "controller", "scratch"),
     (44, "payload_sums", "count"),
     (45, "tare_sums", "count"),
+    (46, "params", "ff_force_dirs"),
 ]
 _PROBE_STRUCTS = {
     "controller": "controller",
@@ -332,6 +333,7 @@ def _structs(manifest: dict, real):
         ("kv", real * nu),
         ("s_e", ctypes.c_int * 6),
         ("s_i", ctypes.c_int * max(nu - 6, 1)),
+        ("ff_force_dirs", ctypes.c_int),
         ("R_e", real * 9),
         ("dt", real),
         ("tau_max", real * n),
@@ -609,6 +611,7 @@ PARAMETERS = (
     "kv",
     "s_e",
     "s_i",
+    "ff_force_dirs",
     "R_e",
     "dt",
     "tau_max",
@@ -655,6 +658,7 @@ class Controller:
     filter_primed = _ScalarField("filter_primed", int, "_c")
     tare_count = _ScalarField("tare_count", int, "_tare_sums", "count")
     dob_delay = _ScalarField("dob_delay", int)
+    ff_force_dirs = _ScalarField("ff_force_dirs", int)
     dob_steps = _ScalarField("dob_steps", int, "_c")
     ident_count = _ScalarField("ident_count", int, "_payload_sums", "count")
     z_integral_on = _ScalarField("z_integral_on", int, "_c")

@@ -120,8 +120,8 @@ static void integrate(MA(controller) *c, const real *state, const real *e, const
  * errors (rotation-error vectors, B_a = I), the force integral (clamped, frozen while the
  * output saturated: anti-windup) into integral_new, the pose integral of Psi e_z (the same;
  * only when on: off, z_integral_new is not written and the caller keeps the state) into
- * z_integral_new, x_p = Psi [K_p e_z + K_d e_u + K_iz I_z + du_d]
- * and x_f = Psi_bar [K_f e_h + K_i int + K_v e_u + h_d]. Sets the integrals' status flags. */
+ * z_integral_new, x_p = Psi [K_p e_z + K_d e_u + K_iz I_z + du_d] (ff_force_dirs: the
+ * same with du_d outside Psi) and x_f = Psi_bar [K_f e_h + K_i int + K_v e_u + h_d]. Sets the integrals' status flags. */
 void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, const real *du_d,
                        const real *h_d, const real *z_c, const real *u_c, const real *h_c,
                        const real *R_a, int saturated_last, real *integral_new,
@@ -141,7 +141,9 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
   }
   integrate(c, c->integral, e_h, p->integral_max, saturated_last, integral_new);
   if (saturated_last) c->status |= MA_CTRL_INTEGRAL_FROZEN;
-  for (i = 0; i < MA_NU; ++i) x[i] = p->kp[i] * e_z[i] + p->kd[i] * e_u[i] + du_d[i];
+  /* off, du_d inside Psi as the paper writes it (the same bits as before the option) */
+  for (i = 0; i < MA_NU; ++i)
+    x[i] = p->kp[i] * e_z[i] + p->kd[i] * e_u[i] + (p->ff_force_dirs ? C_(0.0) : du_d[i]);
   if (c->z_integral_on) {
     /* Psi is linear: Psi (x + K_iz I_z) with I_z already selected (K_iz diagonal per 3-block
      * with equal entries keeps it so, and Psi Psi = Psi) */
@@ -151,6 +153,8 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
     for (i = 0; i < MA_NU; ++i) x[i] += p->ki_z[i] * z_integral_new[i];
   }
   apply_psi(c, R_a, x, x_p);
+  if (p->ff_force_dirs)
+    for (i = 0; i < MA_NU; ++i) x_p[i] += du_d[i]; /* Psi du_d + Psi_bar du_d */
   for (i = 0; i < MA_NU; ++i)
     x[i] = p->kf[i] * e_h[i] + p->ki[i] * integral_new[i] + p->kv[i] * e_u[i] + h_d[i];
   apply_psi(c, R_a, x, x_f);

@@ -54,6 +54,7 @@ void MA(ctrl_defaults)(MA(ctrl_params) *p) {
   for (i = 0; i < MA_NPAYLOAD; ++i) p->payload[i] = MA(rt_payload_default)[i];
   for (i = 0; i < 6; ++i) p->s_e[i] = (i == 2) ? 0 : 1;
   for (i = 0; i < (int)(sizeof p->s_i / sizeof p->s_i[0]); ++i) p->s_i[i] = 0;
+  p->ff_force_dirs = 0;
   for (i = 0; i < 9; ++i) p->R_e[i] = (i % 4 == 0) ? C_(1.0) : C_(0.0);
   p->dt = C_(0.007);
   for (i = 0; i < MA_N; ++i) {
@@ -221,6 +222,7 @@ int MA(ctrl_validate)(const MA(ctrl_params) *p) {
   }
   for (i = 0; i < 6; ++i) if (p->s_e[i] != 0 && p->s_e[i] != 1) return MA_CTRL_ERR_SELECTION;
   for (i = 0; i < MA_NU - 6; ++i) if (p->s_i[i] != 0 && p->s_i[i] != 1) return MA_CTRL_ERR_SELECTION;
+  if (p->ff_force_dirs != 0 && p->ff_force_dirs != 1) return MA_CTRL_ERR_SELECTION;
   if (!is_rotation(p->R_e)) return MA_CTRL_ERR_FRAME;
   if (!finite_nonneg(&p->manipulability_min, 1) || !finite_positive(&p->damping, 1) ||
       p->damping < MA(ctrl_damping_min)() || p->damping > C_(MA_PARAM_MAX))

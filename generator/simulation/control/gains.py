@@ -142,6 +142,11 @@ class Gains:
     (docs/model.md#null-space-posture-term); 0 = off."""
     ns_kd: float = 0.0
     """Null-space posture damping (1/s; the runtime's ``ns_kd``); 0 = off."""
+    ff_force_dirs: bool = False
+    """The reference acceleration in the force-controlled directions too (the runtime's
+    ``ff_force_dirs``, multiarm_runtime.h "Reference acceleration in the force-controlled
+    directions"): the inertial force of a path planned on the environment's nominal shape. On
+    for the surface, whose reference follows the nominal sinusoid; False: the paper's law."""
     note: str = ""
 
     def vectors(self, r: int) -> dict[str, np.ndarray]:
@@ -188,7 +193,9 @@ IDEAL_GAINS: dict[str, Gains] = {
         kf=(2.0, 0.0),
         ki=(200.0, 0.0),
         kv=(3000.0, 0.0),
-        note="S_e = diag(1,1,0,1,1,1) in Σe along the nominal surface normal",
+        ff_force_dirs=True,
+        note="S_e = diag(1,1,0,1,1,1) in Σe along the nominal surface normal; the path's "
+        "acceleration along the normal fed forward",
     ),
 }
 """The gains tuned on the ideal plant (rigid grasps, perfect sensors, no delay; the module
@@ -224,8 +231,10 @@ GAINS: dict[str, Gains] = {
         kf=(0.1, 0.0),
         ki=(0.0, 0.0),
         kv=(300.0, 0.0),
+        ff_force_dirs=True,
         **_REALISTIC,
-        note="realistic cell: as press, Σe along the nominal surface normal",
+        note="realistic cell: as press, Σe along the nominal surface normal, the path's "
+        "acceleration along the normal fed forward",
     ),
 }
 """The shipped gains (the realistic cell; see the module docstring "Gains on a realistic

@@ -196,6 +196,7 @@ class RuntimeController:
             setattr(c, name, vec)
         c.s_e = np.asarray(g.s_e, dtype=np.int32)
         c.s_i = np.tile(np.asarray(g.s_i, dtype=np.int32), r - 1)
+        c.ff_force_dirs = int(g.ff_force_dirs)
         c.integral_max = g.integral_max
         c.f_h_cutoff = np.full(6 * r, float(g.filter_hz))
         c.dob_cutoff = float(g.dob_hz)
