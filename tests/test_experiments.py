@@ -90,6 +90,36 @@ def test_smooth_surface_meets_the_targets():
     assert np.ptp(res["p_e"][:, 2]) > 0.009  # over the ±5 mm sinusoid
 
 
+def test_surface_feeds_the_paths_normal_acceleration_forward():
+    """The surface's gains feed the path's acceleration along the normal forward (``Gains.
+    ff_force_dirs``, the runtime's H Psi_bar du_d): without it the contact error carries the
+    cell's inertia along z times that acceleration (the fit's coefficient: tens of kg, the arms'
+    task-space mass), with it that component is gone. The coefficient is a least-squares fit of
+    the sliding error on [du_d,z, u_d,z, 1]; its size without the term is the dual PUMA's
+    (30.7 kg measured on the modern hardware's realistic cell). The realistic cell's gains on
+    the ideal plant: they have no contact integral, which on the ideal gains takes most of the
+    inertial part away by itself (0.3 kg left without the term). Measured: 31.8 kg and a largest
+    sliding error of 1.21 N without the term, 0.79 kg and 0.088 N with it."""
+    assert IDEAL_GAINS["surface"].ff_force_dirs and GAINS["surface"].ff_force_dirs
+    assert not IDEAL_GAINS["press"].ff_force_dirs and not GAINS["press"].ff_force_dirs
+
+    def inertial_part(gains):
+        scenario = Scenario(SYSTEM, experiment_by_name("surface"))
+        res, _ = simulate(SYSTEM, scenario, gains=gains)
+        exp = scenario.experiment
+        t = res["t"]
+        sliding = (t >= exp.slide_start) & (t <= exp.slide_start + exp.slide_time)
+        X = np.c_[res["du_d"][:, 2], res["u_d"][:, 2], np.ones(len(t))][sliding]
+        coef, *_ = np.linalg.lstsq(X, res["contact_force"][sliding] - 9.8, rcond=None)
+        return abs(coef[0]), np.ptp(res["du_d"][sliding, 2])
+
+    on, span = inertial_part(GAINS["surface"])
+    off, _ = inertial_part(dataclasses.replace(GAINS["surface"], ff_force_dirs=False))
+    assert span > 0.05  # the path does accelerate along z (±0.036 m/s² over the sinusoid)
+    assert off > 10.0, off  # without the term the error has an inertial part
+    assert on < 0.2 * off, (on, off)
+
+
 def test_rough_surface_is_bounded_and_settles_at_rest():
     res, scenario, m = closed_loop("surface", roughness=Roughness())
     assert_targets(m, "surface", rough=True)
