@@ -60,7 +60,7 @@ typedef double dual_puma560_rod_real;
  * `inputs`) and the model options (`model_options`: rotors = true, friction = "none", smooth_width
  * = 0.01); manifest.json `description_sha256`. A string literal (empty for a system built in
  * memory). */
-#define DUAL_PUMA560_ROD_DESCRIPTION_SHA256 "97963c6125b9044e9eded644f4996c31dc06cd3b9da76cd26230fa969c54d597"
+#define DUAL_PUMA560_ROD_DESCRIPTION_SHA256 "4296ff8a5676fdbd2d2bae40c35de2cad67e92273c14ed8ed823aaca64a7467f"
 
 /* ---- dimensions ------------------------------------------------------------------------ */
 #define DUAL_PUMA560_ROD_R 2 /* number of arms */

@@ -123,8 +123,9 @@ TARGET_NAMES: dict[str, tuple[str, ...]] = {
     "press": ("contact_hold_mean_abs_N", "contact_hold_rms_N"),
     "surface": ("contact_error_max_N", "contact_error_stop_max_N"),
 }
-"""The realistic-profile targets a system file may set in ``[targets.<experiment>]`` (the
-metric names of ``simulation.experiments.metrics``; limits in the metric's unit, > 0)."""
+"""The realistic-profile targets a system file may set in ``[targets.<experiment>]``, or for one
+named hardware in ``[targets.<hardware>.<experiment>]`` (the metric names of
+``simulation.experiments.metrics``; limits in the metric's unit, > 0)."""
 
 
 HARDWARE_NAMES = ("paper", "modern")
@@ -158,13 +159,18 @@ class SystemDescription:
     hardware: tuple[tuple[str, object], ...] = ()
     """The file's ``[hardware]`` (name, period, encoder_resolution, joint_torque_sensing; each
     optional): what its cell runs on when a command names none (default the paper's)."""
-    targets: tuple[tuple[str, str, float], ...] = ()
-    """(experiment, metric, limit) the file sets in ``[targets.<experiment>]``
-    (``TARGET_NAMES``), in place of the default limits; none by default."""
+    targets: tuple[tuple[str, str, str, float], ...] = ()
+    """(hardware, experiment, metric, limit) the file sets in ``[targets.<experiment>]``
+    (hardware "": any) and ``[targets.<hardware>.<experiment>]`` (``TARGET_NAMES``,
+    ``HARDWARE_NAMES``), in place of the default limits; none by default."""
 
-    def target_limits(self, experiment: str) -> dict[str, float]:
-        """The limits this system sets for ``experiment`` (metric name -> limit)."""
-        return {k: v for e, k, v in self.targets if e == experiment}
+    def target_limits(self, experiment: str, hardware: str | None = None) -> dict[str, float]:
+        """The limits this system sets for ``experiment`` (metric name -> limit) on the named
+        ``hardware`` (its own limits over the file's general ones; a hardware changed from its
+        named one, "paper+custom", or None takes the general ones only)."""
+        general = {k: v for h, e, k, v in self.targets if e == experiment and h == ""}
+        own = {k: v for h, e, k, v in self.targets if e == experiment and h and h == hardware}
+        return {**general, **own}
 
     @property
     def r(self) -> int:
@@ -378,12 +384,23 @@ def _read_hardware(r: Reader, value) -> tuple[tuple[str, object], ...]:
     return tuple(out)
 
 
-def _read_targets(r: Reader, value) -> tuple[tuple[str, str, float], ...]:
-    """``[targets.<experiment>]`` tables: known experiments and metrics, positive limits."""
+def _read_targets(r: Reader, value) -> tuple[tuple[str, str, str, float], ...]:
+    """``[targets.<experiment>]`` and ``[targets.<hardware>.<experiment>]`` tables: known
+    hardware, experiments and metrics, positive limits."""
     out = []
-    for exp, row in r.table(value, "targets", optional=tuple(TARGET_NAMES)).items():
-        for key, limit in r.table(row, f"targets.{exp}", optional=TARGET_NAMES[exp]).items():
-            out.append((exp, key, r.number(limit, f"targets.{exp}.{key}", positive=True)))
+
+    def experiments(table, where: str, hardware: str) -> None:
+        for exp, row in r.table(table, where, optional=tuple(TARGET_NAMES)).items():
+            for key, limit in r.table(row, f"{where}.{exp}", optional=TARGET_NAMES[exp]).items():
+                out.append(
+                    (hardware, exp, key, r.number(limit, f"{where}.{exp}.{key}", positive=True))
+                )
+
+    value = r.table(value, "targets", optional=tuple(TARGET_NAMES) + HARDWARE_NAMES)
+    experiments({k: v for k, v in value.items() if k in TARGET_NAMES}, "targets", "")
+    for hw in HARDWARE_NAMES:
+        if hw in value:
+            experiments(value[hw], f"targets.{hw}", hw)
     return tuple(out)
 
 

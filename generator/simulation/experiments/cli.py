@@ -504,7 +504,7 @@ def _cmd_simulate(args) -> int:
             name,
             rough=bool(args.roughness),
             profile=args.plant_profile,
-            limits=job.system.target_limits(name),
+            limits=job.system.target_limits(name, job.hardware.name),
         )
     report["targets"] = [
         {"name": t.name, "value": t.value, "limit": t.limit, "passed": t.passed, "text": t.text}
