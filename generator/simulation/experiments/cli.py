@@ -496,7 +496,8 @@ def _cmd_simulate(args) -> int:
         on = (m_on, ratio)
     else:
         title = (
-            f"{job.label}: the C runtime (law (7), 7 ms) on {_who(job.system)}, "
+            f"{job.label}: the C runtime (law (7), {job.hardware.period * 1e3:g} ms) on "
+            f"{_who(job.system)}, "
             f"{args.plant} plant, {args.plant_profile} profile"
         )
         targets = mt.targets(
