@@ -16,6 +16,7 @@ there; measured errors to 32 % at × 1) and is held within a factor 2. A prior l
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -37,9 +38,9 @@ SPEED = 0.3
 
 
 def _identified(
-    plant: str, factor: float, seed: int, period: float = 0.007
+    plant: str, factor: float, seed: int, period: float = 0.007, system: str = "dual_puma560_rod"
 ) -> tuple[dict, RuntimeController]:
-    system = load_system("dual_puma560_rod")
+    system = load_system(system)
     profile = Hardware("test", period, 1.0e-4).applied(profile_by_name("realistic", seed=seed))
     profile = dataclasses.replace(
         profile, mismatch=dataclasses.replace(profile.mismatch or ModelMismatch(), friction=factor)
@@ -100,3 +101,24 @@ def test_identification_at_2_ms_is_as_good_as_at_7_ms():
         torque_est = np.asarray(est["viscous"]) * SPEED + sign * np.asarray(est[f"coulomb_{side}"])
         err = np.abs(torque_est / torque_true - 1.0)
         assert float(err.max()) <= TORQUE_TOL["pinocchio"], (side, err)
+
+
+def test_a_redundant_arms_self_motion_is_in_the_regressor():
+    """Two xArm 7 (redundant): in the calibration the joints move in the arms' null space too
+    (44 % of the shoulder's speed), which no hand's motion shows, so J⁺ u_d alone misses it.
+    Fitted against J⁺ u_d alone, each shoulder (joints 1 and 8) took its Coulomb level for viscous
+    friction: 37.5 and 29.3 N m s/rad for the plant's 20, Coulomb 0 and 0.15 N m for 2; with the
+    measured self-motion in the regressor (runtime_c "Friction identification") 19.5 and 19.5,
+    1.62 and 1.66. The viscous slope is held within 15 % (its standard errors are 0.4-0.6 N m
+    s/rad, 3 of them 6-10 %) and the friction torque at ``SPEED`` within 10 % (6-7 % measured;
+    41 % and 11 % before)."""
+    xarm = Path(__file__).parents[1] / "examples" / "systems" / "xarm7_pair_box.closed.toml"
+    est, _ = _identified("pinocchio", 2.0, 0, system=str(xarm))
+    assert est["refused"] is None, est["refused"]
+    shoulders = [1, 8]
+    b, b_true = np.asarray(est["viscous"]), np.asarray(est["true_viscous"])
+    c, c_true = np.asarray(est["coulomb_pos"]), np.asarray(est["true_coulomb_pos"])
+    assert np.all(np.abs(b[shoulders] / b_true[shoulders] - 1.0) <= 0.15), b[shoulders]
+    torque = b * SPEED + c
+    err = np.abs(torque / (b_true * SPEED + c_true) - 1.0)
+    assert np.all(err[shoulders] <= 0.10), err[shoulders]

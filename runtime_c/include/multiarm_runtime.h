@@ -484,7 +484,8 @@ typedef struct MA(controller) {
                                 after it the one before, ... */
   MA(real) dob_fr_sent[MA_DOB_HISTORY][MA_N]; /* observer: the friction compensations sent
                                 (the same ring) */
-  MA(real) fr_dtheta_d_prev[MA_N]; /* the previous step's reference joint velocity J^+ u_d */
+  MA(real) fr_dtheta_d_prev[MA_N]; /* the previous step's J^+ u_d (while an identification
+                                      runs: its regressor, see "Friction identification") */
   int dob_steps;             /* observer: steps since reset (estimation starts when enough) */
   int dob_head;              /* observer: the histories' row of the last step (a ring: a commit
                                 moves it back one row instead of shifting every row) */
@@ -652,7 +653,11 @@ int MA(ctrl_payload_valid)(const MA(real) p[MA_NPAYLOAD]);
  * ctrl_step's sample is the observer's (see "Disturbance observer"): at t_{k-1}, the friction
  * torque y = tau_fr,mean - tau_d,raw (the torque applied beyond the model's inverse dynamics
  * at the measured acceleration and wrist wrench: the friction plus the model's error) against
- * the reference joint velocity v = J^+ u_d (the regressor free of encoder noise). Per joint the
+ * the reference joint velocity v = J^+ u_d (the regressor free of encoder noise) plus, on a
+ * system with a redundant arm, the measured self-motion dtheta - J^+ u_c, which moves the joints
+ * and their friction without moving a hand (two xArm 7 in their calibration: 44 % of the
+ * shoulder's speed; without it the fit took the Coulomb level for viscous friction, up to
+ * 100 % off). Per joint the
  * model y = b v + c tanh(v / fr_width) + d is fitted on the windows' means (MA_FRICTION_WINDOW:
  * round(MA_FRICTION_WINDOW / dt) consecutive samples, dt the committed one when the
  * identification begins, at least 1; one sample per window at the default 7 ms) of v,

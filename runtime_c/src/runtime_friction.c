@@ -53,6 +53,28 @@ int MA(rt_friction_compensation)(MA(controller) *c, const real *u_d, int damped,
   return 1;
 }
 
+int MA(rt_friction_regressor)(MA(controller) *c, const real *v_d, const real *dtheta,
+                              const real *u_c, int damped, real *v) {
+  int i;
+#if MA_N > 6 * MA_R
+  /* J^+ J dtheta through the law's u_c = J dtheta: what of the measured velocity the task
+   * space holds; the rest is self-motion, which moves the joints (and their friction) without
+   * moving any hand, so J^+ u_d cannot know it */
+  const MA(ctrl_params) *p = &c->active;
+  MA(ctrl_scratch) *s = c->scratch;
+  if (damped) MA(velocity_dls)(s->terms, u_c, &p->damping, v, &s->work);
+  else MA(velocity)(s->terms, u_c, v, &s->work);
+  for (i = 0; i < MA_N; ++i) {
+    v[i] = v_d[i] + (dtheta[i] - v[i]);
+    if (!isfinite(v[i])) return 0;
+  }
+#else
+  (void)c, (void)dtheta, (void)u_c, (void)damped; /* no self-motion: the reference alone */
+  for (i = 0; i < MA_N; ++i) v[i] = v_d[i];
+#endif
+  return 1;
+}
+
 /* ---- the joint torque loop -------------------------------------------------------------------- */
 
 int MA(rt_jts_on)(const MA(controller) *c) { return c->active.jts_gain > C_(0.0); }
