@@ -121,7 +121,8 @@ static void integrate(MA(controller) *c, const real *state, const real *e, const
  * output saturated: anti-windup) into integral_new, the pose integral of Psi e_z (the same;
  * only when on: off, z_integral_new is not written and the caller keeps the state) into
  * z_integral_new, x_p = Psi [K_p e_z + K_d e_u + K_iz I_z + du_d] (ff_force_dirs: the
- * same with du_d outside Psi) and x_f = Psi_bar [K_f e_h + K_i int + K_v e_u + h_d]. Sets the integrals' status flags. */
+ * same with du_d outside Psi) and x_f = Psi_bar [K_f e_h + K_i int + K_v e_u + h_d]. Sets the
+ * integrals' status flags. */
 void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, const real *du_d,
                        const real *h_d, const real *z_c, const real *u_c, const real *h_c,
                        const real *R_a, int saturated_last, real *integral_new,
