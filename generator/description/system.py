@@ -169,7 +169,7 @@ class SystemDescription:
         ``hardware`` (its own limits over the file's general ones; a hardware changed from its
         named one, "paper+custom", or None takes the general ones only)."""
         general = {k: v for h, e, k, v in self.targets if e == experiment and h == ""}
-        own = {k: v for h, e, k, v in self.targets if e == experiment and h and h == hardware}
+        own = {k: v for h, e, k, v in self.targets if e == experiment and h == hardware}
         return {**general, **own}
 
     @property

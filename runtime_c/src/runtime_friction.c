@@ -53,24 +53,24 @@ int MA(rt_friction_compensation)(MA(controller) *c, const real *u_d, int damped,
   return 1;
 }
 
-int MA(rt_friction_regressor)(MA(controller) *c, const real *v_d, const real *dtheta,
-                              const real *u_c, int damped, real *v) {
-  int i;
+int MA(rt_friction_self_motion)(MA(controller) *c, const real *dtheta, const real *u_c,
+                                int damped, real *v) {
 #if MA_N > 6 * MA_R
   /* J^+ J dtheta through the law's u_c = J dtheta: what of the measured velocity the task
    * space holds; the rest is self-motion, which moves the joints (and their friction) without
    * moving any hand, so J^+ u_d cannot know it */
   const MA(ctrl_params) *p = &c->active;
   MA(ctrl_scratch) *s = c->scratch;
-  if (damped) MA(velocity_dls)(s->terms, u_c, &p->damping, v, &s->work);
-  else MA(velocity)(s->terms, u_c, v, &s->work);
+  real range[MA_N];
+  int i;
+  if (damped) MA(velocity_dls)(s->terms, u_c, &p->damping, range, &s->work);
+  else MA(velocity)(s->terms, u_c, range, &s->work);
   for (i = 0; i < MA_N; ++i) {
-    v[i] = v_d[i] + (dtheta[i] - v[i]);
+    v[i] += dtheta[i] - range[i];
     if (!isfinite(v[i])) return 0;
   }
 #else
-  (void)c, (void)dtheta, (void)u_c, (void)damped; /* no self-motion: the reference alone */
-  for (i = 0; i < MA_N; ++i) v[i] = v_d[i];
+  (void)c, (void)dtheta, (void)u_c, (void)damped, (void)v; /* no self-motion */
 #endif
   return 1;
 }

@@ -141,11 +141,12 @@ int MA(rt_friction_nonzero)(const MA(ctrl_params) *p);
 int MA(rt_friction_valid)(const MA(ctrl_params) *p);
 int MA(rt_friction_compensation)(MA(controller) *c, const real *u_d, int damped, real *v,
                                  real *tau_fr);
-/* The friction identification's regressor (see the header, "Friction identification"): v_d, and
- * on a system with a redundant arm v_d + dtheta - J^+ u_c, the measured self-motion J^+ u_d
- * leaves out (the damped inverse on a damped step). Returns 0 when a value is not finite. */
-int MA(rt_friction_regressor)(MA(controller) *c, const real *v_d, const real *dtheta,
-                              const real *u_c, int damped, real *v);
+/* The friction identification's regressor (see the header, "Friction identification"): on a
+ * system with a redundant arm, v (J^+ u_d) += dtheta - J^+ u_c, the measured self-motion J^+ u_d
+ * leaves out (the damped inverse on a damped step); otherwise v is left as it is. Returns 0
+ * when a value is not finite. */
+int MA(rt_friction_self_motion)(MA(controller) *c, const real *dtheta, const real *u_c,
+                                int damped, real *v);
 /* The joint torque loop (runtime_friction.c): on when jts_gain > 0; its new estimate and
  * compensation from the link-side torques tau_s (0 when a value is not finite). */
 int MA(rt_jts_on)(const MA(controller) *c);

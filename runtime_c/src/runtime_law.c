@@ -216,7 +216,7 @@ static void safe_output(MA(controller) *c, const MA(ctrl_input) *in, int state_o
 int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *out) {
   static const int offset[MA_R] = MA_DIM(ARM_OFFSETS);
   static const int nterms[MA_R] = MA_DIM(ARM_NTERMS);
-  real sigma[MA_N], v_d[MA_N], v_fid[MA_N], raw[MA_N], y[MA_N], sum[MA_N], jts_new[MA_N];
+  real sigma[MA_N], v_d[MA_N], raw[MA_N], y[MA_N], sum[MA_N], jts_new[MA_N];
   const real *comp; /* the compensations applied: tau_fr (+ tau_jts when that loop is on) */
   real x_p[MA_NU], x_f[MA_NU];
   real integral_new[MA_NU], z_integral_new[MA_NU], dob_new[MA_N];
@@ -267,8 +267,10 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
     if ((MA(rt_friction_on)(c) || c->fid) &&
         !MA(rt_friction_compensation)(c, in->u_d, damped, v_d, out->tau_fr))
       c->fault = MA_CTRL_FAULT_NUMERIC;
+    /* while an identification runs, v_d (the compensation above has used it) becomes its
+     * regressor */
     if (c->fid && c->fault == MA_CTRL_FAULT_NONE &&
-        !MA(rt_friction_regressor)(c, v_d, in->dtheta, out->u_c, damped, v_fid))
+        !MA(rt_friction_self_motion)(c, in->dtheta, out->u_c, damped, v_d))
       c->fault = MA_CTRL_FAULT_NUMERIC;
     /* the joint torque loop: the residual loss the link-side sensors measured, cancelled */
     clear(out->tau_jts, MA_N);
@@ -318,7 +320,7 @@ int MA(ctrl_step)(MA(controller) *c, const MA(ctrl_input) *in, MA(ctrl_output) *
                                     dob_new, in->dtheta);
       if (jts)
         for (i = 0; i < MA_N; ++i) c->jts_estimate[i] = jts_new[i];
-      for (i = 0; i < MA_N; ++i) c->fr_dtheta_d_prev[i] = c->fid ? v_fid[i] : v_d[i];
+      for (i = 0; i < MA_N; ++i) c->fr_dtheta_d_prev[i] = v_d[i];
       for (i = 0; i < MA_NU; ++i) c->dob_f_prev[i] = in->f_h[i] - p->f_h_bias[i];
       if (c->dob_steps < MA_DOB_HISTORY) ++c->dob_steps;
       c->saturated_last = saturated;

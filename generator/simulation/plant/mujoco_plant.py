@@ -81,6 +81,7 @@ from types import SimpleNamespace
 
 import mujoco
 import numpy as np
+import scipy.linalg
 
 from ...description.system import SystemDescription
 from .interface import Environment, Measurement
@@ -488,11 +489,9 @@ class MujocoPlant:
             e[k] = 1.0
             mujoco.mj_mulM(m, d, col, e)
             M[:, k] = col[:n]
-        # λ of M⁻¹D through the symmetric L⁻¹ D L⁻ᵀ (M = L Lᵀ): real and non-negative
-        L = np.linalg.cholesky(0.5 * (M + M.T))
-        Li = np.linalg.inv(L)
-        lam = float(np.max(np.linalg.eigvalsh(Li @ np.diag(damping) @ Li.T)))
-        return STEP_FACTOR / lam
+        # D x = λ M x, both symmetric (M positive definite): λ real and non-negative
+        lam = scipy.linalg.eigh(np.diag(damping), 0.5 * (M + M.T), eigvals_only=True)
+        return STEP_FACTOR / float(lam.max())
 
     def compliant_stable_step(self) -> float:
         """The largest physics step (s) at which the compliant grasp's fastest mode has
