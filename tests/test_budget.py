@@ -77,6 +77,29 @@ def _insn(addr: int, size: int, mnemonic: str = "vadd.f32") -> str:
     return f"0x{addr:08x}:  {code}  {mnemonic} s0, s0, s1"
 
 
+def _trace(pc: int, host: int) -> str:
+    return f"Trace 0: 0x{host:x} [00000000/{pc:08x}/0/0]"
+
+
+def _one_call(tmp_path, blocks: list[tuple[int, int, list[str]]], executed: list[int]):
+    """The one call of the function at 0x2000 from main (0x1000) in a log of ``blocks``
+    ((pc, host, instruction lines), each translated on its first execution) executed in the
+    order ``executed`` (pcs) after main's block, then back in main."""
+    log = ["IN: main", _insn(0x1000, 4, "bl"), "", _trace(0x1000, 0x7F0010)]
+    seen, by_pc = set(), {pc: (host, lines) for pc, host, lines in blocks}
+    for pc in executed:
+        host, lines = by_pc[pc]
+        if pc not in seen:
+            log += ["IN: f", *lines, ""]
+            seen.add(pc)
+        log.append(_trace(pc, host))
+    log.append(_trace(0x1000, 0x7F0010))
+    path = tmp_path / "exec.log"
+    path.write_text("\n".join(log) + "\n")
+    (call,) = exec_trace.calls(path, 0x2000, (0x1000, 0x1100))
+    return call
+
+
 def test_line_entries_count_each_new_line_of_the_executed_stream(tmp_path):
     """main (0x1000) calls a function whose block A (0x2000-0x2013, five 4-byte instructions)
     branches to block B (0x2030-0x2041: a 2-byte then four 4-byte instructions, the last one
@@ -86,19 +109,43 @@ def test_line_entries_count_each_new_line_of_the_executed_stream(tmp_path):
     distinct. 58 bytes fetched, 15 instructions."""
     a = [_insn(0x2000 + 4 * k, 4) for k in range(5)]
     b = [_insn(0x2030, 2)] + [_insn(0x2032 + 4 * k, 4) for k in range(4)]
-    log = ["IN: main", _insn(0x1000, 4, "bl"), "", "Trace 0: 0x7f0010 [00000000/00001000/0/0]"]
-    log += ["IN: f", *a, "", "Trace 0: 0x7f0020 [00000000/00002000/0/0]"]
-    log += ["IN: f", *b, "", "Trace 0: 0x7f0030 [00000000/00002030/0/0]"]
-    log += [
-        "Trace 0: 0x7f0020 [00000000/00002000/0/0]",
-        "Trace 0: 0x7f0010 [00000000/00001000/0/0]",
-    ]
-    path = tmp_path / "exec.log"
-    path.write_text("\n".join(log) + "\n")
-    (call,) = exec_trace.calls(path, 0x2000, (0x1000, 0x1100))
+    call = _one_call(
+        tmp_path, [(0x2000, 0x7F0020, a), (0x2030, 0x7F0030, b)], [0x2000, 0x2030, 0x2000]
+    )
     assert call.instructions == 15 and call.fetched_bytes == 58
     assert dict(call.line_entries) == {16: 6, 32: 4}
     assert dict(call.branch_line_entries) == {16: 2, 32: 2}
     assert (call.distinct_lines(16), call.distinct_lines(32)) == (4, 3)
     both = call + call
     assert both.line_entries[16] == 12 and both.distinct_lines(16) == 4
+
+
+def test_the_sram_bound_prices_the_literal_loads_by_hand():
+    """The F407 with the step in SRAM1: the model's cycles + 2 per literal-pool load. 23 138 +
+    2 × 529 = 24 196 cycles / 168 MHz = 144.02 µs: 14.402 % of 1 ms, 2.057 % of 7 ms. The M7
+    row carries no such figure (its part is not the configuration's)."""
+    res = dict(_result("m4f", 23138.0, 4025.0, 2312.0), literal_loads=529.0)
+    m4f = budget.row(res)
+    assert m4f["sram_bound_cycles"] == 24196.0
+    assert m4f["sram_bound_shares"] == pytest.approx([0.144024, 0.020575], abs=1e-6)
+    assert "sram_bound_cycles" not in budget.row(
+        dict(_result("m7", 1.0, 1.0, 1.0), literal_loads=9)
+    )
+    assert budget.SRAM.target == "m4f" and budget.SRAM.stall_per_literal_load == 2.0
+
+
+def test_literal_loads_are_the_pc_relative_loads_of_the_executed_stream(tmp_path):
+    """A block of four instructions, two of them loads from a literal pool (an ``ldr`` and a
+    ``vldr`` relative to the pc) and one a load through a register (not a literal), executed
+    twice in one call: 4 literal loads."""
+    block = [
+        "0x00002000:  4a02       ldr r2, [pc, #8]",
+        "0x00002002:  ed9f 0a03  vldr s0, [pc, #12]",
+        "0x00002006:  6813       ldr r3, [r2, #0]",
+        "0x00002008:  e7fa       b #0x2000",
+    ]
+    call = _one_call(tmp_path, [(0x2000, 0x7F0020, block)], [0x2000, 0x2000])
+    assert call.instructions == 8 and call.literal_loads == 4
+    assert exec_trace.is_literal_load("vldr.64", "d0, [pc, #-16]")
+    assert not exec_trace.is_literal_load("ldr", "r0, [sp, #4]")
+    assert not exec_trace.is_literal_load("str", "r0, [pc, #4]")

@@ -81,6 +81,39 @@ PARTS = {
 }
 
 
+@dataclass(frozen=True)
+class SramExecution:
+    """A configuration in which the bound has no stall: the step's code run from SRAM."""
+
+    part: str
+    target: str
+    """The firmware target (``firmware.TARGETS``) the part's core is."""
+    stall_per_literal_load: float
+    """Core cycles a load from a literal pool adds in the bound: the pools lie in the code, so
+    the load's D-bus access and the I-bus fetches meet at SRAM1's one port of the bus matrix;
+    it waits for the fetch under way and displaces the next (two cycles at zero wait
+    states)."""
+    text: str
+    """What it takes and what stalls (the report's wording)."""
+    source: str
+
+
+SRAM = SramExecution(
+    "STM32F407 (Cortex-M4F)",
+    "m4f",
+    2.0,
+    "the step's code copied at start-up into SRAM1, remapped at 0x0000 0000 (SYSCFG_MEMRMP "
+    "MEM_MODE = 11), so that the core fetches it on its I-Code bus at zero wait states; its "
+    "constant tables, the controller, its scratch and the stack in the 64 KiB CCM data RAM "
+    "(D-bus only, zero wait states), so that the only data access that meets a fetch at SRAM1's "
+    "port is a load from a literal pool in the code: the bound is the model's cycles + 2 per "
+    "such load; SRAM1 holds 112 KiB",
+    "RM0090: the bus matrix (I-bus to code memory, CCM on the D-bus only), the embedded SRAM "
+    "(accessed at CPU speed with zero wait states) and the boot configuration's physical remap",
+)
+"""The F407 with the step in RAM: the pessimistic bound's line stalls removed by construction."""
+
+
 def bound_cycles(model_cycles: float, line_fetches: float, part: FlashPart) -> float:
     """The pessimistic bound: every line fetch stalls ``part.stall_cycles``."""
     return model_cycles + part.stall_cycles * line_fetches
@@ -111,6 +144,17 @@ def row(res: dict) -> dict:
         "distinct_lines": res["distinct_lines"][str(part.line_bytes)],
         "bound_cycles": bound,
         "bound_shares": period_shares(bound, part.clock_hz),
+        **(_sram_bound(res) if res["target"] == SRAM.target and "literal_loads" in res else {}),
+    }
+
+
+def _sram_bound(res: dict) -> dict:
+    """The bound with the step in SRAM (``SRAM``): the model's cycles and the literal loads'."""
+    cycles = res["cycles_mean"] + SRAM.stall_per_literal_load * res["literal_loads"]
+    return {
+        "literal_loads": res["literal_loads"],
+        "sram_bound_cycles": cycles,
+        "sram_bound_shares": period_shares(cycles, PARTS[SRAM.target].clock_hz),
     }
 
 
@@ -156,4 +200,4 @@ def parts_text() -> str:
         f"- {p.part} @ {p.clock_hz / 1e6:.0f} MHz: {p.wait_states} wait states, {p.cache}; "
         f"{p.stall_cycles:g} stall cycles per {p.line_bytes}-byte line fetch ({p.source})."
         for p in PARTS.values()
-    )
+    ) + (f"\n- {SRAM.part}, code in SRAM: {SRAM.text} ({SRAM.source}).")

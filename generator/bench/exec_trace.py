@@ -7,7 +7,8 @@ execution print). Replaying the Trace lines over the blocks gives the executed i
 stream, independently of ``-icount``: ``calls`` cuts it into the calls of one function (from
 the block at its entry to the first block back in the caller), with the instruction count and
 the mnemonic histogram of each, and how many of its branches were taken (a block whose
-successor does not start right after it); and what the core fetched for it: the bytes of its
+successor does not start right after it), its loads from literal pools (``literal_loads``);
+and what the core fetched for it: the bytes of its
 executed instructions and, for each line size of ``LINE_BYTES`` (a flash line of the STM32F4,
 16 bytes, and an instruction-cache line of the Cortex-M7, 32 bytes), how many times the stream
 entered a line other than the one it was in (``line_entries``: a line fetch each, when nothing
@@ -45,6 +46,9 @@ class Call:
     """Per line size: the entries a taken branch made (the rest follow on sequentially)."""
     lines: dict = field(default_factory=dict)
     """Per line size: the set of distinct lines the call's instructions lie in."""
+    literal_loads: int = 0
+    """Executed loads relative to the pc (literal pools: constants stored among the code,
+    read on the data side of the bus from the code's memory)."""
 
     def __add__(self, other: Call) -> Call:
         """Two calls as one (a board's measure and torque of one step)."""
@@ -56,6 +60,7 @@ class Call:
             self.line_entries + other.line_entries,
             self.branch_line_entries + other.branch_line_entries,
             {b: self.lines.get(b, set()) | other.lines.get(b, set()) for b in LINE_BYTES},
+            self.literal_loads + other.literal_loads,
         )
 
     def distinct_lines(self, line_bytes: int) -> int:
@@ -91,6 +96,12 @@ def key(mnemonic: str, operands: str) -> str:
     return mnemonic
 
 
+def is_literal_load(mnemonic: str, operands: str) -> bool:
+    """Whether the instruction loads relative to the pc (``ldr r0, [pc, #8]``, ``vldr s0, [pc,
+    #-16]``): a read of the code's own memory on the data side."""
+    return mnemonic.split(".")[0].startswith(("ldr", "vldr")) and "[pc" in operands.replace(" ", "")
+
+
 def symbols(elf: str | Path) -> dict[str, tuple[int, int]]:
     """[start, end) of every function symbol of the ELF (arm-none-eabi-nm -S, Thumb bit off)."""
     out = subprocess.run(
@@ -112,7 +123,9 @@ def calls(log: str | Path, entry: int, caller: tuple[int, int]) -> list[Call]:
     """The calls of the function at ``entry``, each ending at the first block that starts in
     ``caller`` ([start, end)), from the execution log ``log``."""
     blocks: dict[str, list[tuple[int, int, str]]] = {}
+    literals: dict[str, int] = {}
     pending: list[tuple[int, int, str]] | None = None
+    pending_literals = 0
     result: list[Call] = []
     current: Call | None = None
     last: list[tuple[int, int, str]] | None = None
@@ -121,19 +134,20 @@ def calls(log: str | Path, entry: int, caller: tuple[int, int]) -> list[Call]:
     with open(log, encoding="utf-8", errors="replace") as f:
         for line in f:
             if line.startswith("IN:"):
-                pending = []
+                pending, pending_literals = [], 0
                 continue
             m = _INSN.match(line)
             if m and pending is not None:
                 size = 2 * len(m.group(2).split())
                 pending.append((int(m.group(1), 16), size, key(m.group(3), m.group(4))))
+                pending_literals += is_literal_load(m.group(3), m.group(4))
                 continue
             m = _TRACE.match(line)
             if not m:
                 continue
             host, pc = m.group(1), int(m.group(2), 16)
             if pending:
-                blocks[host] = pending
+                blocks[host], literals[host] = pending, pending_literals
                 lines_of.pop(host, None)  # a block translated anew at a host address in use
             pending = None
             block = blocks.get(host)
@@ -150,6 +164,7 @@ def calls(log: str | Path, entry: int, caller: tuple[int, int]) -> list[Call]:
                 continue
             if current is not None:
                 current.instructions += len(block)
+                current.literal_loads += literals.get(host, 0)
                 current.mnemonics.update(insn[2] for insn in block)
                 if host not in lines_of:
                     lines_of[host] = {b: block_lines(block, b) for b in LINE_BYTES}

@@ -253,6 +253,7 @@ def fetch_figures(calls: list[exec_trace.Call]) -> dict:
     sizes = exec_trace.LINE_BYTES
     return {
         "fetched_bytes": float(np.mean([c.fetched_bytes for c in calls])),
+        "literal_loads": float(np.mean([c.literal_loads for c in calls])),
         "line_entries": {str(b): float(np.mean([c.line_entries[b] for c in calls])) for b in sizes},
         "branch_line_entries": {
             str(b): float(np.mean([c.branch_line_entries[b] for c in calls])) for b in sizes

@@ -149,7 +149,7 @@ def _groups(res: dict) -> list[str]:
 
 
 def _missed(res: dict) -> Iterator[str]:
-    return [k for k, v in res["ratios"].items() if v["met"] is False]
+    return [k for k, v in res["ratios"].items() if v["met"] is False and "withdrawn" not in v]
 
 
 def _group(res: dict, group: str):
@@ -231,10 +231,8 @@ def closing_note(res: dict) -> Iterator[str]:
             if v["value"] is None
             else (f"{v['value']:.0f}" if v["value"] > 50 else f"{v['value']:.3f}")
         )
-        yield (
-            f"| {v['label']} | {val} | {v['op']} {v['target']} | {_status(v['met'])} | "
-            f"{v['detail']} |"
-        )
+        status = f"withdrawn (issue {v['withdrawn']})" if "withdrawn" in v else _status(v["met"])
+        yield f"| {v['label']} | {val} | {v['op']} {v['target']} | {status} | {v['detail']} |"
     yield ""
     est = _structure_estimate(res, r2)
     missed = _missed(res)
@@ -269,6 +267,17 @@ def closing_note(res: dict) -> Iterator[str]:
                 f"(target {ra['step_text_2']['target']} kB)."
             )
         yield text
+        yield ""
+    withdrawn = [v for v in ra.values() if "withdrawn" in v]
+    if withdrawn:
+        yield (
+            "Withdrawn: "
+            + "; ".join(v["label"] for v in withdrawn)
+            + ". Issue 29 found them set against the wrong contestant (a whole control step "
+            "against only the per-arm inputs Pinocchio would feed it) and put the law on "
+            "Pinocchio's C++ API in their place; they are still measured, and section 10's "
+            "account of the step still explains them."
+        )
         yield ""
 
 
@@ -742,8 +751,14 @@ def budget_section(res: dict) -> Iterator[str]:
             f"limits it: the line fetches, {target_budget.spaced(stall)} of the bound's "
             f"{target_budget.spaced(m4f['bound_cycles'])} cycles; by the model (flash hidden) "
             f"the step takes {m4f['shares'][0]:.1%}. Code run from zero-wait-state RAM pays the "
-            "model's figure."
+            "model's figure and its loads from the literal pools: with the step in the F407's "
+            f"SRAM1 (below) the bound is {m4f['sram_bound_shares'][0]:.1%} of 1 ms "
+            f"({m4f['literal_loads']:.0f} literal loads a step)."
+            if "sram_bound_shares" in m4f
+            else f"the step takes {m4f['shares'][0]:.1%}."
         )
+        yield ""
+        yield f"The step in SRAM: {target_budget.SRAM.text} ({target_budget.SRAM.source})."
     if split:
         yield ""
         yield (

@@ -73,7 +73,7 @@ from ..model.symbolic_system import KERNELS, SymbolicSystem
 from ..reference.closed_chain import InverseKinematicsError, random_state
 from ..reference.models import HAND, arm_model
 from ..resources import build_cache, checkout, runtime_dir
-from . import on_target
+from . import budget, on_target
 from .composed_step import ComposedStepUnavailable, generate_composed
 from .firmware import FirmwareError
 from .pin_codegen import (
@@ -146,6 +146,11 @@ TARGETS = {
     "step_ir16_ir2": ("step instructions Ir(16) / Ir(2)", "<=", 9.0),
     "code_16_2": ("code size (x86-64 text) s(16) / s(2)", "<=", 9.0),
     "gen_16_2": ("generation time g(16) / g(2)", "<=", 9.0),
+    # issue 29's on the host: the step's instructions and its RAM (bench.ram)
+    "step_ir_2": ("r = 2 step instructions, x86-64 (callgrind)", "<=", 14000),
+    "ctrl_bytes_2_double": ("controller struct at r = 2, double, x86-64 (bytes)", "<=", 6000),
+    "ctrl_bytes_2_float": ("controller struct at r = 2, float, Cortex-M4F (bytes)", "<=", 3000),
+    "ctrl_bytes_16_2": ("controller struct c(16) / c(2), double (linear: 8)", "<=", 8.0),
     # issue 29's on the target (bench.budget, dual_puma560_rod, single board)
     "m4f_instructions": ("Cortex-M4F instructions per step (r = 2, float)", "<=", 17000),
     "m4f_bound_1ms": (
@@ -153,9 +158,26 @@ TARGETS = {
         "<=",
         0.15,
     ),
+    "m4f_sram_1ms": (
+        "share of 1 ms at 168 MHz on an STM32F407, the step's code in SRAM1 (r = 2)",
+        "<=",
+        0.15,
+    ),
 }
-"""Every ratio against its target (issue 15's, then issue 7's that still make sense); times are
-medians of one interleaved run, "cold" one call per period after evicting the caches."""
+"""Every ratio against its target (issue 15's, then issue 7's that still make sense, then issue
+29's); times are medians of one interleaved run, "cold" one call per period after evicting the
+caches."""
+
+WITHDRAWN = {
+    "step2_vs_pin2p": 29,
+    "step2_vs_pin2p_cold": 29,
+    "step2_vs_pcg_step": 29,
+    "step2_vs_pcg_step_cold": 29,
+    "step_text_2": 29,
+}
+"""Targets a later issue withdrew (key: the issue): issue 29 found them set against the wrong
+contestant, a whole control step against only the per-arm inputs Pinocchio would feed it. They
+are still measured and shown, with the status "withdrawn", and no longer count as missed."""
 
 
 # =============================================================================================
@@ -852,6 +874,34 @@ def _target_ratios(res: dict, put) -> None:
         if m4f
         else why,
     )
+    sram = m4f and "sram_bound_shares" in m4f[0]
+    put(
+        "m4f_sram_1ms",
+        m4f[0]["sram_bound_shares"][0] if sram else None,
+        f"cycle model {100 * m4f[0]['shares'][0]:.1f} %, + 2 stall cycles per literal-pool load "
+        f"({m4f[0]['literal_loads']:.0f} a step), {budget.SRAM.text}; the step runs "
+        f"{m4f[0]['distinct_lines'] * m4f[0]['line_bytes'] / 1000:.1f} kB of distinct code "
+        "(bench.budget.SRAM)"
+        if sram
+        else why + " (or without the literal loads' count)",
+    )
+
+
+def _ram_ratios(res: dict, put) -> None:
+    """The controller's bytes against issue 29's targets (``put`` of ``ratios``; bench.ram)."""
+    by_r = {row["r"]: row for row in res.get("ram", []) if isinstance(row, dict)}
+    why = "bench.ram not in this run"
+    two = by_r.get(2)
+    put("ctrl_bytes_2_double", two["double"]["controller"] if two else None,
+        "sizeof(<prefix>_controller), gcc x86-64" if two else why)  # fmt: skip
+    put("ctrl_bytes_2_float", two["m4f"]["controller"] if two else None,
+        "arm-none-eabi-gcc symbol size, MA_USE_FLOAT" if two else why)  # fmt: skip
+    top = by_r.get(max(by_r)) if by_r else None
+    if two and top and top["r"] == 16:
+        c2, c16 = two["double"]["controller"], top["double"]["controller"]
+        put("ctrl_bytes_16_2", c16 / c2, f"{c16} / {c2} B")
+    else:
+        put("ctrl_bytes_16_2", None, "needs r = 2 and 16 (a full run)")
 
 
 COLD_EVENTS = ("Ir", "I1mr", "D1mr", "D1mw", "ILmr", "DLmr", "DLmw")
@@ -898,6 +948,7 @@ def ratios(res: dict, rs) -> dict:
             "op": op,
             "met": None if value is None else bool(value <= target),
             "detail": detail,
+            **({"withdrawn": WITHDRAWN[key]} if key in WITHDRAWN else {}),
         }
 
     cg = res.get("callgrind", {})
@@ -955,6 +1006,9 @@ def ratios(res: dict, rs) -> dict:
             put("gen_16_2", sc[16]["generate_s"] / sc[2]["generate_s"], "best of 3")
     best = best_variant(res, "bundle", "")
     _target_ratios(res, put)
+    _ram_ratios(res, put)
+    ir2 = (cg.get(f"gen_step_{r2}") or {}).get("Ir")
+    put("step_ir_2", ir2, f"callgrind, gen_step_{r2}" if ir2 else "not run under callgrind")
     ratio("bundle_vs_pinocchio", "gen", best or "pin")
     sep = best_variant(res, "step", f"_sep_bundles_{r2}")
     ratio("step2_vs_pin_sep", f"gen_step_{r2}", sep or "pin_sep")
