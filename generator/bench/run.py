@@ -887,8 +887,11 @@ def _target_ratios(res: dict, put) -> None:
     )
 
 
-def _ram_ratios(res: dict, put) -> None:
-    """The controller's bytes against issue 29's targets (``put`` of ``ratios``; bench.ram)."""
+def _host_ratios(res: dict, r2: str, put) -> None:
+    """The r = 2 step's instructions and the controller's bytes against issue 29's targets
+    (``put`` of ``ratios``; callgrind, bench.ram)."""
+    ir2 = (res.get("callgrind", {}).get(f"gen_step_{r2}") or {}).get("Ir")
+    put("step_ir_2", ir2, f"callgrind, gen_step_{r2}" if ir2 else "not run under callgrind")
     by_r = {row["r"]: row for row in res.get("ram", []) if isinstance(row, dict)}
     why = "bench.ram not in this run"
     two = by_r.get(2)
@@ -1006,9 +1009,7 @@ def ratios(res: dict, rs) -> dict:
             put("gen_16_2", sc[16]["generate_s"] / sc[2]["generate_s"], "best of 3")
     best = best_variant(res, "bundle", "")
     _target_ratios(res, put)
-    _ram_ratios(res, put)
-    ir2 = (cg.get(f"gen_step_{r2}") or {}).get("Ir")
-    put("step_ir_2", ir2, f"callgrind, gen_step_{r2}" if ir2 else "not run under callgrind")
+    _host_ratios(res, r2, put)
     ratio("bundle_vs_pinocchio", "gen", best or "pin")
     sep = best_variant(res, "step", f"_sep_bundles_{r2}")
     ratio("step2_vs_pin_sep", f"gen_step_{r2}", sep or "pin_sep")
