@@ -126,7 +126,8 @@ endif()
 if(MULTIARM_BUILD_TESTS)
   enable_testing()
   foreach(t test_params test_safety test_sensor test_payload test_observer test_numerics
-            test_nullspace test_friction test_jts test_pose_integral test_feedforward test_work)
+            test_nullspace test_friction test_jts test_pose_integral test_feedforward
+            test_velocity_lag test_work)
     add_executable(${t} tests/${t}.c)
     target_link_libraries(${t} PRIVATE ${MULTIARM_PREFIX}::runtime)
     add_test(NAME ${t} COMMAND ${t})

@@ -14,6 +14,10 @@ position error and fails (the last assertion). Measured here: 1.09, 0.76 and 0.6
 
 from __future__ import annotations
 
+import dataclasses
+
+import pytest
+
 from generator.description.system import load_system
 from generator.simulation.control import cell_margins as cmg
 from generator.simulation.control.cell_model import cell_loop
@@ -22,6 +26,7 @@ from generator.simulation.control.loop_model import Operating, cell_directions
 from generator.simulation.experiments import metrics as mt
 from generator.simulation.experiments.closed_loop import simulate
 from generator.simulation.experiments.scenarios import Scenario, experiment_by_name
+from generator.simulation.plant.hardware import velocity_lag
 from generator.simulation.plant.profile import PlantProfile
 
 from helpers import ROOT
@@ -30,19 +35,35 @@ BANDS = {"position": (1 / 1.6, 1.6), "internal force": (0.5, 1.6), "internal mom
 """Simulated / predicted, per quantity (module docstring)."""
 
 
-def test_predicted_rms_follows_a_run_of_a_system_nobody_tuned():
+PROFILE = PlantProfile.realistic(seed=2)
+
+
+@pytest.fixture(scope="module")
+def cell():
     system = load_system(ROOT / "examples" / "systems" / "ur10_pair_box.closed.toml")
-    profile = PlantProfile.realistic(seed=2)
-    gains = derive(system, "track", profile).gains
     scenario = Scenario(system, experiment_by_name("track").compressed())
+    return system, scenario, derive(system, "track", PROFILE).gains
+
+
+def _predicted_and_run(system, scenario, gains):
+    """(predicted along the run's path, held at home, the run's metrics)."""
     cd = cell_directions(system)
-    cell = cell_loop(system, gains, Operating.of_profile(profile), cd=cd)
+    loop = cell_loop(system, gains, Operating.of_profile(PROFILE), cd=cd)
     path = scenario.reference_path(200)
-    moving = cmg.Disturbances.of_profile(profile, system, cd.cell, path=path, X=cd.X)
-    predicted = cmg.noise_rms(cell, moving)
-    held = cmg.noise_rms(cell, cmg.Disturbances.of_profile(profile, system, cd.cell))
-    res, _ = simulate(system, scenario, gains=gains, profile=profile)
-    m = mt.compute(res, scenario)
+    moving = cmg.Disturbances.of_profile(PROFILE, system, cd.cell, path=path, X=cd.X)
+    predicted = cmg.noise_rms(loop, moving)
+    held = cmg.noise_rms(loop, cmg.Disturbances.of_profile(PROFILE, system, cd.cell))
+    res, _ = simulate(system, scenario, gains=gains, profile=PROFILE)
+    return predicted, held, mt.compute(res, scenario)
+
+
+@pytest.fixture(scope="module")
+def rule_run(cell):
+    return _predicted_and_run(*cell)
+
+
+def test_predicted_rms_follows_a_run_of_a_system_nobody_tuned(rule_run):
+    predicted, held, m = rule_run
     ratios = {
         "position": m["position_rms_mm"] * 1e-3 / predicted.position,
         "internal force": m["internal_force_rms_N"] / predicted.force,
@@ -52,3 +73,23 @@ def test_predicted_rms_follows_a_run_of_a_system_nobody_tuned():
         lo, hi = BANDS[name]
         assert lo <= q <= hi, (name, q, m, predicted)
     assert m["position_rms_mm"] * 1e-3 / held.position > 3.0 * BANDS["position"][1]
+
+
+def test_the_velocity_lag_compensation_predicted_and_run(cell, rule_run):
+    """The same cell with e_u against the reference delayed as the encoders' velocity is
+    (``Gains.velocity_lag`` = T/2 + the 5 ms low-pass, the runtime's ``u_lag``): the run's
+    position error falls by more than a third, and the model, told of the lag, still predicts
+    it within the position band. Measured here: 0.200 -> 0.082 mm run, 0.183 -> 0.094 mm
+    predicted (ratio 0.87); the full 10 s track, seed 0: 0.225 -> 0.076 mm. Without the lag
+    reaching the runtime the run would not move; without it in the model the prediction would
+    stay at the lagged loop's 0.183 mm, 2.2 x the run, and leave the band."""
+    system, scenario, gains = cell
+    lag = velocity_lag(PROFILE, 0.007)
+    assert lag == 0.5 * 0.007 + PROFILE.encoders.filter_time
+    predicted, _, m = _predicted_and_run(
+        system, scenario, dataclasses.replace(gains, velocity_lag=lag)
+    )
+    assert m["position_rms_mm"] < (1 - 1 / 3) * rule_run[2]["position_rms_mm"], (m, rule_run[2])
+    q = m["position_rms_mm"] * 1e-3 / predicted.position
+    lo, hi = BANDS["position"]
+    assert lo <= q <= hi, (q, m, predicted)

@@ -43,7 +43,7 @@ endif()
 # an edited file stops the configure, and editing one re-runs it. Regenerate instead.
 foreach(_dual_puma560_rod_entry
   dual_puma560_rod.c=9b7d35fdb08f50aeb1c8c5420c7491ebb1085a29dfdcd0e9d72589b9a9ed7cf1
-  dual_puma560_rod.h=6f003c673b010e3d756f1c6b2be3c06710ee261fb7402012fa8896b130f9281f)
+  dual_puma560_rod.h=c832ddfda0a1d16c39cbe0f7bb884adc98a5c48249deb19380bc7fd134fc0926)
   string(REPLACE "=" ";" _dual_puma560_rod_pair "${_dual_puma560_rod_entry}")
   list(GET _dual_puma560_rod_pair 0 _dual_puma560_rod_file)
   list(GET _dual_puma560_rod_pair 1 _dual_puma560_rod_want)

@@ -51,7 +51,7 @@ typedef double dual_puma560_rod_real;
 #endif
 
 /* ---- API version: changes whenever a prototype below changes ------------------------- */
-#define DUAL_PUMA560_ROD_API_VERSION 11
+#define DUAL_PUMA560_ROD_API_VERSION 12
 /* The multiarm package that generated this folder (its version, a string literal). */
 #define DUAL_PUMA560_ROD_GENERATOR_VERSION "0.3.0"
 

@@ -331,7 +331,7 @@ ARM_KERNELS = (
     "inverse_dynamics",
 )
 
-API_VERSION = 11
+API_VERSION = 12
 """Version of the generated C API and of the runtime built on it (``MULTIARM_RUNTIME_API_VERSION``
 of runtime_c/include/multiarm_runtime.h): bumped whenever a prototype, the meaning of an
 argument, the work struct or a struct of the runtime changes. 1: multiarm 0.1.0 (``control``
@@ -375,7 +375,9 @@ lasts between steps only: the caller owns its ``<prefix>_ctrl_params`` (``ctrl_d
 ``_payload_sums``, ``_friction_sums``, named to each ``*_begin``); the generated prototypes are
 those of 9;
 11: the runtime's parameters have ``ff_force_dirs`` (the reference acceleration in the
-force-controlled directions, after ``s_i``); the generated prototypes are those of 10.
+force-controlled directions, after ``s_i``); the generated prototypes are those of 10;
+12: the runtime's parameters have ``u_lag`` (the measured velocity's lag e_u allows for,
+after ``dt``); the generated prototypes are those of 11.
 Emitted as ``<PREFIX>_API_VERSION`` and in manifest.json; the C runtime refuses to compile
 against another version and the Python bindings refuse to load one.
 ``tests/test_codegen.py::test_api_version_tracks_the_prototypes`` fails when the prototypes
@@ -392,6 +394,7 @@ API_PROTOTYPES = {
     9: "87741b1997f6a78f9bb01802280dd34bdfca66f74fb1a52de7a2301500751d07",
     10: "87741b1997f6a78f9bb01802280dd34bdfca66f74fb1a52de7a2301500751d07",
     11: "87741b1997f6a78f9bb01802280dd34bdfca66f74fb1a52de7a2301500751d07",
+    12: "87741b1997f6a78f9bb01802280dd34bdfca66f74fb1a52de7a2301500751d07",
 }
 """``prototype_digest`` of the preset ``dual_puma560_rod`` at each API version (from 2 on)."""
 

@@ -214,6 +214,7 @@ _PROBE_FIELDS = [
     (44, "payload_sums", "count"),
     (45, "tare_sums", "count"),
     (46, "params", "ff_force_dirs"),
+    (47, "params", "u_lag"),
 ]
 _PROBE_STRUCTS = {
     "controller": "controller",
@@ -336,6 +337,7 @@ def _structs(manifest: dict, real):
         ("ff_force_dirs", ctypes.c_int),
         ("R_e", real * 9),
         ("dt", real),
+        ("u_lag", real),
         ("tau_max", real * n),
         ("integral_max", real * nu),
         ("ki_z", real * nu),
@@ -579,6 +581,7 @@ _STATE_ARRAYS = {
 }
 _REAL_SCALARS = (
     "dt",
+    "u_lag",
     "manipulability_min",
     "damping",
     "f_max",
@@ -614,6 +617,7 @@ PARAMETERS = (
     "ff_force_dirs",
     "R_e",
     "dt",
+    "u_lag",
     "tau_max",
     "integral_max",
     "ki_z",

@@ -136,8 +136,9 @@ void MA(rt_object_law)(MA(controller) *c, const real *z_d, const real *u_d, cons
     MA(rt_rotation_error)(z_d + 6 * k + 3, z_c + 6 * k + 3, k == 0 ? R_a : NULL,
                           e_z + 6 * k + 3);
   }
+  /* e_u against the reference delayed as the measured velocity is (u_lag 0: the paper's) */
   for (i = 0; i < MA_NU; ++i) {
-    e_u[i] = u_d[i] - u_c[i];
+    e_u[i] = u_d[i] - p->u_lag * du_d[i] - u_c[i];
     e_h[i] = h_d[i] - h_c[i];
   }
   integrate(c, c->integral, e_h, p->integral_max, saturated_last, integral_new);

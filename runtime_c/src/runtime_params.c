@@ -57,6 +57,7 @@ void MA(ctrl_defaults)(MA(ctrl_params) *p) {
   p->ff_force_dirs = 0;
   for (i = 0; i < 9; ++i) p->R_e[i] = (i % 4 == 0) ? C_(1.0) : C_(0.0);
   p->dt = C_(0.007);
+  p->u_lag = C_(0.0);
   for (i = 0; i < MA_N; ++i) {
     p->tau_max[i] = default_tau_max(i);
     p->q_min[i] = MA(rt_q_lower)[i];
@@ -200,6 +201,8 @@ int MA(ctrl_validate)(const MA(ctrl_params) *p) {
       !finite_nonneg(p->ns_kp, MA_N) || !finite_nonneg(p->ns_kd, MA_N))
     return MA_CTRL_ERR_GAIN;
   if (!finite_positive(&p->dt, 1)) return MA_CTRL_ERR_PERIOD;
+  if (!finite_nonneg(&p->u_lag, 1) || p->u_lag > C_(MA_U_LAG_MAX_STEPS) * p->dt)
+    return MA_CTRL_ERR_PERIOD;
   if (!loop_gains_plausible(p)) return MA_CTRL_ERR_GAIN;
   if (!finite_positive(p->tau_max, MA_N) || !finite_positive(p->integral_max, MA_NU) ||
       !finite_positive(p->qd_max, MA_N) || !finite_positive(&p->f_max, 1) ||

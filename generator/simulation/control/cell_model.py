@@ -94,6 +94,8 @@ class Law:
     """1 = motion controlled (world axes: the contact frame at home is the world's)."""
     wrist_hz: float | None
     dob_hz: float
+    velocity_lag: float = 0.0
+    """s: the runtime's ``u_lag`` (e_u against u_d − u_lag u̇_d)."""
 
     @classmethod
     def of(cls, gains) -> Law:
@@ -113,6 +115,7 @@ class Law:
             s_e=np.asarray(gains.s_e, dtype=float),
             wrist_hz=gains.filter_hz if gains.filter_hz > 0 else None,
             dob_hz=float(gains.dob_hz),
+            velocity_lag=float(getattr(gains, "velocity_lag", 0.0)),
         )
 
 
@@ -218,6 +221,7 @@ class CellLoop:
         None: zero), the internal ones zero."""
         L, r, law, T = self._layout, self.r, self.law, self.T
         z_d, u_d, du_d = (np.zeros(6),) * 3 if ref is None else np.split(np.asarray(ref), 3)
+        u_d = u_d - law.velocity_lag * du_d  # e_u's reference, delayed as v̂ is (u_lag)
         f, x, v = (y[k * 6 * r : (k + 1) * 6 * r].reshape(r, 6) for k in range(3))
         x_prev = s[L["x_prev"]].reshape(r, 6)
         v_prev = s[L["v_prev"]].reshape(r, 6)

@@ -29,7 +29,7 @@ from ...resources import user_cache
 from .gains import Gains
 from .synthesis import FIELDS
 
-VERSION = 12
+VERSION = 13
 """The synthesis' version in every key: results of another version are not reused."""
 
 

@@ -147,6 +147,10 @@ class Gains:
     ``ff_force_dirs``, multiarm_runtime.h "Reference acceleration in the force-controlled
     directions"): the inertial force of a path planned on the environment's nominal shape. On
     for the surface, whose reference follows the nominal sinusoid; False: the paper's law."""
+    velocity_lag: float = 0.0
+    """s: the measured velocity's lag e_u allows for (the runtime's ``u_lag``, multiarm_runtime.h
+    "Velocity lag": e_u = u_d − u_lag u̇_d − u_c); 0: the paper's e_u. ``synthesis`` sets it to
+    the encoders' estimator's lag (``plant.hardware.velocity_lag``)."""
     note: str = ""
 
     def vectors(self, r: int) -> dict[str, np.ndarray]:

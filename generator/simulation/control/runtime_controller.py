@@ -212,6 +212,7 @@ class RuntimeController:
         c.ns_kp, c.ns_kd = np.full(n, float(g.ns_kp)), np.full(n, float(g.ns_kd))
         c.ns_home = np.asarray(self.scenario.system.home, dtype=float)
         c.dt = dt
+        c.u_lag = float(g.velocity_lag)
         c.R_e = np.eye(3)
         if self.friction == "described":
             for name, value in described_friction(self.scenario.system).items():

@@ -13,6 +13,12 @@ as a fraction of its target; the largest counts), the loop driven along the expe
 reference and its model error (the links', the payload's residual) included when a path is
 given (``tracking``), read at the ``P95`` quantile of that error's draws.
 
+The law's e_u compares the measured velocity with the reference delayed as the encoders'
+estimate is (``Gains.velocity_lag``, the runtime's ``u_lag``, from ``plant.hardware.velocity_lag``:
+half a period and the velocity low-pass's τ). Without it K_d reads the estimate's lag as an
+error and the soft pose gains the floors allow trail the circle by K_d τ u̇_d / K_p (UR10 pair,
+7 ms, full track: 1.01 mm, with it 0.64 mm).
+
 The search (``synthesise``), the structure of the law kept from the profile's table (S_e, S_i,
 the contact feedforward, the anti-windup clamp, the null-space posture term of ``gain_rule``):
     for every observer cutoff in ``DOB_HZ`` and wrist filter in ``WRIST_HZ``, one loop
@@ -46,6 +52,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from ..plant.hardware import velocity_lag
 from . import cell_margins as cmg
 from . import force_loop as fl
 from .cell_model import cell_loop
@@ -93,9 +100,11 @@ FIELDS = (
     "ki_z",
     "filter_hz",
     "dob_hz",
+    "velocity_lag",
 )
-"""The gains the synthesis chooses (the rest of ``Gains`` is the law's structure: selection,
-anti-windup, the null-space posture term)."""
+"""The gains the synthesis chooses (``velocity_lag`` it sets to the encoders' lag, not
+searched; the rest of ``Gains`` is the law's structure: selection, anti-windup, the null-space
+posture term)."""
 CONSTRAINED = ("joint", "internal")
 """The kinds of channel the floors hold on: every joint, and each hand's internal motion in the
 law's coordinates (the joint channels alone let an internal loop ring at 18°: on the runs the
@@ -283,7 +292,8 @@ def synthesise(
     whose structure is kept (``gain_rule.derive(..., checked=False)``'s: the rule without its
     step 4); ``path`` the experiment's ``tracking.ReferencePath`` (the score's tracking term;
     None: the cell scored held at home)."""
-    g0 = start
+    # e_u against the reference delayed as the estimated velocity is (runtime u_lag)
+    g0 = dataclasses.replace(start, velocity_lag=velocity_lag(profile, period))
     cd = cell_directions(system)
     dist = cmg.Disturbances.of_profile(profile, system, cd.cell, path=path, X=cd.X)
     ev = _Evaluator(system, cd, Operating.of_profile(profile, period), dist)

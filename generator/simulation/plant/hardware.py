@@ -47,6 +47,18 @@ def timed(profile, period: float):
     )
 
 
+def velocity_lag(profile, period: float) -> float:
+    """s: the lag of ``profile``'s encoder velocity at low frequency, read at ``period``: half a
+    period for the backward difference and τ for its backward-Euler low-pass
+    y_k = y_{k−1} + α (x_k − y_{k−1}), α = T / (T + τ), whose group delay at zero frequency
+    is T (1 − α) / α = τ; 0 with the plant's exact velocity or without encoders. What the
+    runtime's ``u_lag`` is set to (``Gains.velocity_lag``)."""
+    enc = profile.encoders
+    if enc is None or enc.velocity != "difference":
+        return 0.0
+    return 0.5 * float(period) + float(enc.filter_time)
+
+
 @dataclass(frozen=True)
 class Hardware:
     """What the controller runs on (module docstring)."""
@@ -120,4 +132,11 @@ def hardware_by_name(name: str, **overrides) -> Hardware:
     return dataclasses.replace(hw, name=f"{name}+custom", **overrides)
 
 
-__all__ = ["HARDWARE", "VELOCITY_FILTER_PERIODS", "Hardware", "hardware_by_name", "timed"]
+__all__ = [
+    "HARDWARE",
+    "VELOCITY_FILTER_PERIODS",
+    "Hardware",
+    "hardware_by_name",
+    "timed",
+    "velocity_lag",
+]
