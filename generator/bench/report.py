@@ -744,21 +744,22 @@ def budget_section(res: dict) -> Iterator[str]:
     m4f = single.get("m4f")
     if target and target["value"] is not None and m4f and not target["met"]:
         stall = m4f["bound_cycles"] - m4f["cycles"]
+        sram = (
+            " Code run from zero-wait-state RAM pays the model's figure and its loads from the "
+            "literal pools: with the step in the F407's SRAM1 (the configuration above) the "
+            f"bound is {m4f['sram_bound_shares'][0]:.1%} of 1 ms "
+            f"({m4f['literal_loads']:.0f} literal loads a step)."
+            if "sram_bound_shares" in m4f
+            else ""
+        )
         yield ""
         yield (
             f"Target: {target['label']} <= {target['target']:.0%}: "
             f"{target['value']:.1%}, missed by {target['value'] / target['target']:.1f} x. What "
             f"limits it: the line fetches, {target_budget.spaced(stall)} of the bound's "
             f"{target_budget.spaced(m4f['bound_cycles'])} cycles; by the model (flash hidden) "
-            f"the step takes {m4f['shares'][0]:.1%}. Code run from zero-wait-state RAM pays the "
-            "model's figure and its loads from the literal pools: with the step in the F407's "
-            f"SRAM1 (below) the bound is {m4f['sram_bound_shares'][0]:.1%} of 1 ms "
-            f"({m4f['literal_loads']:.0f} literal loads a step)."
-            if "sram_bound_shares" in m4f
-            else f"the step takes {m4f['shares'][0]:.1%}."
+            f"the step takes {m4f['shares'][0]:.1%}." + sram
         )
-        yield ""
-        yield f"The step in SRAM: {target_budget.SRAM.text} ({target_budget.SRAM.source})."
     if split:
         yield ""
         yield (

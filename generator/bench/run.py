@@ -878,10 +878,11 @@ def _target_ratios(res: dict, put) -> None:
     put(
         "m4f_sram_1ms",
         m4f[0]["sram_bound_shares"][0] if sram else None,
-        f"cycle model {100 * m4f[0]['shares'][0]:.1f} %, + 2 stall cycles per literal-pool load "
-        f"({m4f[0]['literal_loads']:.0f} a step), {budget.SRAM.text}; the step runs "
-        f"{m4f[0]['distinct_lines'] * m4f[0]['line_bytes'] / 1000:.1f} kB of distinct code "
-        "(bench.budget.SRAM)"
+        f"cycle model {100 * m4f[0]['shares'][0]:.1f} %, + "
+        f"{budget.SRAM.stall_per_literal_load:g} stall cycles per literal-pool load "
+        f"({m4f[0]['literal_loads']:.0f} a step); the step runs "
+        f"{m4f[0]['distinct_lines'] * m4f[0]['line_bytes'] / 1000:.1f} kB of distinct code, "
+        "SRAM1 holds 112 KiB (bench.budget.SRAM, section 8c)"
         if sram
         else why + " (or without the literal loads' count)",
     )

@@ -115,7 +115,7 @@ class Law:
             s_e=np.asarray(gains.s_e, dtype=float),
             wrist_hz=gains.filter_hz if gains.filter_hz > 0 else None,
             dob_hz=float(gains.dob_hz),
-            velocity_lag=float(getattr(gains, "velocity_lag", 0.0)),
+            velocity_lag=float(gains.velocity_lag),
         )
 
 
