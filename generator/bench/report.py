@@ -696,6 +696,30 @@ def controller_ram_section(res: dict) -> Iterator[str]:
     yield ""
 
 
+def _budget_target(res: dict, m4f: dict | None) -> Iterator[str]:
+    """Section 8c's paragraph on the F407's 1 ms target when the flash bound misses it: what
+    limits it, and the bound with the step in SRAM."""
+    target = res.get("ratios", {}).get("m4f_bound_1ms")
+    if target and target["value"] is not None and m4f and not target["met"]:
+        stall = m4f["bound_cycles"] - m4f["cycles"]
+        sram = (
+            " Code run from zero-wait-state RAM pays the model's figure and its loads from the "
+            "literal pools: with the step in the F407's SRAM1 (the configuration above) the "
+            f"bound is {m4f['sram_bound_shares'][0]:.1%} of 1 ms "
+            f"({m4f['literal_loads']:.0f} literal loads a step)."
+            if "sram_bound_shares" in m4f
+            else ""
+        )
+        yield ""
+        yield (
+            f"Target: {target['label']} <= {target['target']:.0%}: "
+            f"{target['value']:.1%}, missed by {target['value'] / target['target']:.1f} x. What "
+            f"limits it: the line fetches, {target_budget.spaced(stall)} of the bound's "
+            f"{target_budget.spaced(m4f['bound_cycles'])} cycles; by the model (flash hidden) "
+            f"the step takes {m4f['shares'][0]:.1%}." + sram
+        )
+
+
 def budget_section(res: dict) -> Iterator[str]:
     """## 8c. The step's share of the period on the target parts (only if measured)."""
     rows = res.get("budget")
@@ -740,26 +764,7 @@ def budget_section(res: dict) -> Iterator[str]:
         "than one step's code; the bound is what the step costs with no help at all, and "
         "the model what it costs with all of it."
     )
-    target = res.get("ratios", {}).get("m4f_bound_1ms")
-    m4f = single.get("m4f")
-    if target and target["value"] is not None and m4f and not target["met"]:
-        stall = m4f["bound_cycles"] - m4f["cycles"]
-        sram = (
-            " Code run from zero-wait-state RAM pays the model's figure and its loads from the "
-            "literal pools: with the step in the F407's SRAM1 (the configuration above) the "
-            f"bound is {m4f['sram_bound_shares'][0]:.1%} of 1 ms "
-            f"({m4f['literal_loads']:.0f} literal loads a step)."
-            if "sram_bound_shares" in m4f
-            else ""
-        )
-        yield ""
-        yield (
-            f"Target: {target['label']} <= {target['target']:.0%}: "
-            f"{target['value']:.1%}, missed by {target['value'] / target['target']:.1f} x. What "
-            f"limits it: the line fetches, {target_budget.spaced(stall)} of the bound's "
-            f"{target_budget.spaced(m4f['bound_cycles'])} cycles; by the model (flash hidden) "
-            f"the step takes {m4f['shares'][0]:.1%}." + sram
-        )
+    yield from _budget_target(res, single.get("m4f"))
     if split:
         yield ""
         yield (
